@@ -1,0 +1,55 @@
+//! Errors the model reports to its caller. Every message names the quantity and the value.
+
+use std::fmt;
+
+/// A parameter or input outside its valid range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamError {
+    /// Name of the variable, as the FMU and `reference-pump.md` spell it.
+    pub name: &'static str,
+    pub value: f64,
+    pub reason: String,
+}
+
+impl ParamError {
+    pub fn new(name: &'static str, value: f64, reason: impl Into<String>) -> Self {
+        Self { name, value, reason: reason.into() }
+    }
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} = {} is not allowed: {}", self.name, self.value, self.reason)
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+/// What can go wrong while the model runs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelError {
+    /// A parameter or input is invalid; the state is unchanged.
+    Param(ParamError),
+    /// The linear algebra failed (a singular or indefinite system: a bug or a degenerate grid).
+    LinearSolver(String),
+    /// The solution contains a non-finite number; the state is unchanged.
+    NonFinite(&'static str),
+}
+
+impl fmt::Display for ModelError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ModelError::Param(e) => e.fmt(f),
+            ModelError::LinearSolver(m) => write!(f, "pressure solver failed: {m}"),
+            ModelError::NonFinite(what) => write!(f, "non-finite value in {what}"),
+        }
+    }
+}
+
+impl std::error::Error for ModelError {}
+
+impl From<ParamError> for ModelError {
+    fn from(e: ParamError) -> Self {
+        ModelError::Param(e)
+    }
+}

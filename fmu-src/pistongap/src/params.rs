@@ -1,0 +1,327 @@
+//! Parameters of one piston–bore pair, with the reference pump of `reference-pump.md` as
+//! defaults. Names follow the input format pump engineers know (`d_B`, `l_KG`, ...); all
+//! values are SI.
+
+use crate::error::ParamError;
+use serde::{Deserialize, Serialize};
+
+/// Machine geometry and masses (reference-pump.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Geometry {
+    /// Pitch diameter of the pistons in the block, m.
+    pub d_b: f64,
+    /// Piston diameter, m.
+    pub d_k: f64,
+    /// Bore (bushing) diameter, m.
+    pub d_z: f64,
+    /// Piston length, flat end to ball centre, m.
+    pub l_k: f64,
+    /// Piston gap surface length, measured from the flat end, m. The chamfer (`l_ch`) lies
+    /// inside it, at the flat end; the cylindrical part spans `[l_ch, l_KG]` from the flat
+    /// end. This reading reproduces the figures of reference-pump.md (gap 34.1 → 27.1 mm,
+    /// entry into the bushing at 109.5°).
+    pub l_kg: f64,
+    /// Chamfer length at the piston's flat end, m.
+    pub l_ch: f64,
+    /// Bushing length, m.
+    pub l_f: f64,
+    /// Block top face to start of the bushing, m.
+    pub l_e: f64,
+    /// Piston flat end at ODC to the bottom of the chamber, m.
+    pub l_z0: f64,
+    /// Cylinder block length, m.
+    pub length_b: f64,
+    /// Kidney canal length (block bottom face to the chamber bottom), m.
+    pub length_canal_b: f64,
+    /// Ball centre to the centre of mass of piston and slipper, m.
+    pub l_sk: f64,
+    /// Mass of the piston/slipper assembly, kg.
+    pub m_k: f64,
+    /// Ball centre to the slipper running face, m.
+    pub l_g: f64,
+    /// Slipper sealing land outer diameter, m.
+    pub d_out_g: f64,
+    /// Slipper sealing land inner diameter, m.
+    pub d_in_g: f64,
+    /// Piston spin relative to the bore per shaft revolution, 1.
+    pub speed_k: f64,
+}
+
+impl Geometry {
+    /// Piston radius `R_K`, m.
+    pub fn r_k(&self) -> f64 {
+        0.5 * self.d_k
+    }
+    /// Pitch radius `R_B`, m.
+    pub fn r_b(&self) -> f64 {
+        0.5 * self.d_b
+    }
+    /// Radial clearance `R_Z - R_K`, m.
+    pub fn clearance(&self) -> f64 {
+        0.5 * (self.d_z - self.d_k)
+    }
+}
+
+impl Default for Geometry {
+    fn default() -> Self {
+        Self {
+            d_b: 84.16e-3,
+            d_k: 19.464e-3,
+            d_z: 19.504e-3,
+            l_k: 62.0e-3,
+            l_kg: 51.62e-3,
+            l_ch: 1.17e-3,
+            l_f: 34.1e-3,
+            l_e: 0.5e-3,
+            l_z0: 21.358e-3,
+            length_b: 69.44e-3,
+            length_canal_b: 9.95e-3,
+            l_sk: 26.022e-3,
+            m_k: 103.117e-3,
+            l_g: 5.24e-3,
+            d_out_g: 27.0e-3,
+            d_in_g: 9.0e-3,
+            speed_k: 1.0,
+        }
+    }
+}
+
+/// Elastic constants of piston (`K`) and bushing (`B`, `Z` in the thesis).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Materials {
+    pub e_k: f64,
+    pub nu_k: f64,
+    pub e_b: f64,
+    pub nu_b: f64,
+}
+
+impl Materials {
+    /// Equivalent modulus `E' = 1 / ((1 - nu_K²)/E_K + (1 - nu_Z²)/E_Z)` (thesis 2.4).
+    pub fn e_equivalent(&self) -> f64 {
+        1.0 / ((1.0 - self.nu_k * self.nu_k) / self.e_k + (1.0 - self.nu_b * self.nu_b) / self.e_b)
+    }
+}
+
+impl Default for Materials {
+    fn default() -> Self {
+        Self { e_k: 210e9, nu_k: 0.27, e_b: 130e9, nu_b: 0.32 }
+    }
+}
+
+/// Which fluid-property model the gap uses (physics.md §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FluidModel {
+    /// Constant `mu`, `rho`, `K`.
+    Constant,
+    /// Roelands viscosity and Dowson–Higginson density with a thermal term.
+    RoelandsDowsonHigginson,
+}
+
+/// Oil properties.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FluidParams {
+    pub model: FluidModel,
+    /// Dynamic viscosity of the constant-property fluid, Pa·s.
+    pub mu_const: f64,
+    /// Density of the constant-property fluid, kg/m³.
+    pub rho_const: f64,
+    /// Bulk modulus of the constant-property fluid, Pa.
+    pub k_const: f64,
+    /// Film temperature, K (the gap is isothermal until the thermal model lands).
+    pub t_film: f64,
+    /// Roelands constants `G0`, `S0`, `Z` (physics.md §5).
+    pub roelands_g0: f64,
+    pub roelands_s0: f64,
+    pub roelands_z: f64,
+    /// Density at ambient pressure and `t_ref`, kg/m³, and its temperature coefficient.
+    pub rho0: f64,
+    pub c_rho_t: f64,
+    /// Reference temperature of `rho0`, K.
+    pub t_ref: f64,
+}
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        Self {
+            model: FluidModel::Constant,
+            // ISO VG 32 at about 50 °C (Roelands with the constants below gives 18.5 mPa·s).
+            mu_const: 0.0185,
+            rho_const: 871.0,
+            k_const: 1.586e9,
+            t_film: 323.15,
+            roelands_g0: 3.6,
+            roelands_s0: 1.2,
+            roelands_z: 0.6,
+            rho0: 871.0,
+            c_rho_t: -0.6,
+            t_ref: 288.15,
+        }
+    }
+}
+
+/// Numerics of the gap solution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Numerics {
+    pub n_circ: usize,
+    pub n_axial: usize,
+    /// Internal shaft-angle step, rad.
+    pub angle_step: f64,
+    /// Largest internal time step, s (the step at standstill and at low speed).
+    pub time_step_max: f64,
+    /// Force-balance tolerance, relative to the external load.
+    pub newton_tol: f64,
+    pub newton_max_iter: usize,
+    /// Velocity perturbation of the finite-difference Jacobian, m/s.
+    pub delta_v: f64,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Self {
+            n_circ: 70,
+            n_axial: 50,
+            angle_step: 0.25_f64.to_radians(),
+            time_step_max: 1e-4,
+            newton_tol: 0.01,
+            newton_max_iter: 20,
+            delta_v: 1e-6,
+        }
+    }
+}
+
+/// Everything that defines one piston–bore pair and how it is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Parameters {
+    pub geometry: Geometry,
+    pub materials: Materials,
+    pub fluid: FluidParams,
+    pub numerics: Numerics,
+    /// Case pressure (absolute), Pa.
+    pub p_case: f64,
+    /// Cavitation pressure, the floor of the film pressure (absolute), Pa.
+    pub p_cav: f64,
+    /// Whether the cavitation floor is applied (off only for validation).
+    pub cavitation: bool,
+    /// Minimum film (surface roughness), m.
+    pub h_min: f64,
+    /// Largest swash angle accepted as input, rad.
+    pub beta_max: f64,
+    /// Shaft angle at the start, rad (0 = ODC).
+    pub phi0: f64,
+    /// Slipper friction on the swash plate included in the loads.
+    pub slipper_friction: bool,
+    /// Slipper film thickness of the Couette estimate of `F_TG`, m.
+    pub h_g: f64,
+}
+
+impl Default for Parameters {
+    fn default() -> Self {
+        Self {
+            geometry: Geometry::default(),
+            materials: Materials::default(),
+            fluid: FluidParams::default(),
+            numerics: Numerics::default(),
+            p_case: 1e5,
+            p_cav: 0.2e5,
+            cavitation: true,
+            h_min: 0.1e-6,
+            beta_max: 20f64.to_radians(),
+            phi0: 0.0,
+            slipper_friction: true,
+            h_g: 10e-6,
+        }
+    }
+}
+
+fn positive(name: &'static str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(ParamError::new(name, v, "must be finite and > 0")) }
+}
+
+fn in_range(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err(ParamError::new(name, v, format!("must lie in [{lo}, {hi}]")))
+    }
+}
+
+impl Parameters {
+    /// Checks every value and the consistency of the geometry.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let g = &self.geometry;
+        for (name, v) in [
+            ("d_B", g.d_b),
+            ("d_K", g.d_k),
+            ("d_Z", g.d_z),
+            ("l_K", g.l_k),
+            ("l_KG", g.l_kg),
+            ("l_F", g.l_f),
+            ("l_Z0", g.l_z0),
+            ("length_B", g.length_b),
+            ("m_K", g.m_k),
+            ("d_outG", g.d_out_g),
+            ("mu_const", self.fluid.mu_const),
+            ("rho_const", self.fluid.rho_const),
+            ("K_const", self.fluid.k_const),
+            ("T_film", self.fluid.t_film),
+            ("rho0", self.fluid.rho0),
+            ("E_K", self.materials.e_k),
+            ("E_B", self.materials.e_b),
+            ("h_min", self.h_min),
+            ("h_G", self.h_g),
+            ("angle_step", self.numerics.angle_step),
+            ("time_step_max", self.numerics.time_step_max),
+            ("newton_tol", self.numerics.newton_tol),
+            ("delta_v", self.numerics.delta_v),
+        ] {
+            positive(name, v)?;
+        }
+        for (name, v) in [
+            ("l_ch", g.l_ch),
+            ("l_e", g.l_e),
+            ("length_canal_B", g.length_canal_b),
+            ("l_SK", g.l_sk),
+            ("l_G", g.l_g),
+            ("d_inG", g.d_in_g),
+            ("speed_K", g.speed_k),
+            ("roelands_S0", self.fluid.roelands_s0),
+            ("roelands_Z", self.fluid.roelands_z),
+        ] {
+            in_range(name, v, 0.0, f64::MAX)?;
+        }
+        in_range("nu_K", self.materials.nu_k, 0.0, 0.4999)?;
+        in_range("nu_B", self.materials.nu_b, 0.0, 0.4999)?;
+        in_range("p_case", self.p_case, 0.0, 1e9)?;
+        in_range("p_cav", self.p_cav, 0.0, self.p_case)?;
+        in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
+        in_range("phi0", self.phi0, -1e3, 1e3)?;
+        in_range("angle_step", self.numerics.angle_step, 1e-5, 5f64.to_radians())?;
+        in_range("roelands_G0", self.fluid.roelands_g0, 0.0, 20.0)?;
+        in_range("c_rho_T", self.fluid.c_rho_t, -10.0, 10.0)?;
+        in_range("T_ref", self.fluid.t_ref, 200.0, 500.0)?;
+        in_range("T_film", self.fluid.t_film, 200.0, 500.0)?;
+        let n = &self.numerics;
+        in_range("n_circ", n.n_circ as f64, 8.0, 4096.0)?;
+        in_range("n_axial", n.n_axial as f64, 4.0, 4096.0)?;
+        in_range("newton_max_iter", n.newton_max_iter as f64, 1.0, 1000.0)?;
+        if g.d_z <= g.d_k {
+            return Err(ParamError::new("d_Z", g.d_z, format!("must exceed d_K = {}", g.d_k)));
+        }
+        if g.d_in_g >= g.d_out_g {
+            return Err(ParamError::new("d_inG", g.d_in_g, "must be smaller than d_outG"));
+        }
+        if g.l_ch >= g.l_kg {
+            return Err(ParamError::new("l_ch", g.l_ch, "must be shorter than l_KG"));
+        }
+        if g.l_kg > g.l_k {
+            return Err(ParamError::new("l_KG", g.l_kg, "must not exceed the piston length l_K"));
+        }
+        if g.length_canal_b + g.l_z0 >= g.length_b {
+            return Err(ParamError::new("l_Z0", g.l_z0, "leaves no room for the piston in the block"));
+        }
+        if self.h_min >= g.clearance() {
+            return Err(ParamError::new("h_min", self.h_min, "must be smaller than the clearance"));
+        }
+        Ok(())
+    }
+}
