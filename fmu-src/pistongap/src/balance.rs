@@ -1,0 +1,135 @@
+//! The force balance of the piston (physics.md §10): find the axis velocities `e_dot` (the
+//! squeeze velocities at the gap ends) for which
+//! `F_fluid(e_dot) + F_ext + F_c(e + e_dot dt) = 0`.
+//!
+//! Newton's method with a finite-difference Jacobian (Pelosi; perturbation `delta_v`), and a
+//! backtracking line search on `|dF|` so that the kink where contact or cavitation begins
+//! does not throw it off. Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms).
+//! Every evaluation is one exact pressure solve with the operator of the current film.
+
+use crate::Vec4;
+use crate::contact::ContactLaw;
+use crate::error::ModelError;
+use crate::film::Film;
+use crate::gap::{self, GapResult};
+use crate::grid::GapGrid;
+use crate::loads::ExternalLoads;
+use crate::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
+
+/// One instant's balance problem. The external loads depend on the gap friction (through
+/// the swash-plate reaction), so they are a function of it.
+pub struct BalanceProblem<'a> {
+    pub grid: &'a GapGrid,
+    pub film: &'a Film,
+    pub props: &'a CellProperties,
+    pub cond: &'a FlowConditions,
+    /// Piston spin, rad/s.
+    pub omega_k: f64,
+    pub contact: &'a ContactLaw,
+    /// Time step over which the contact film is predicted, s.
+    pub dt: f64,
+    pub loads: &'a dyn Fn(f64) -> ExternalLoads,
+}
+
+/// Settings of the Newton iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NewtonSettings {
+    pub tol: f64,
+    pub max_iter: usize,
+    pub delta_v: f64,
+}
+
+/// The balanced state of one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Balance {
+    pub e_dot: Vec4,
+    pub gap: GapResult,
+    pub loads: ExternalLoads,
+    pub contact_force: Vec4,
+    pub contact_cells: usize,
+    /// `|dF| / max(|F_ext|, 1 N)` at the solution.
+    pub residual: f64,
+    pub converged: bool,
+    pub iterations: usize,
+    pub pressure_solves: usize,
+}
+
+struct Evaluation {
+    residual: Vec4,
+    gap: GapResult,
+    loads: ExternalLoads,
+    contact: Vec4,
+    contact_cells: usize,
+}
+
+fn evaluate(problem: &BalanceProblem, solver: &mut ReynoldsSolver, e_dot: &Vec4, p: &mut [f64]) -> Result<Evaluation, ModelError> {
+    solver.solve(e_dot, p)?;
+    let gap = gap::evaluate(problem.grid, problem.film, problem.props, problem.cond, problem.omega_k, solver, p);
+    let loads = (problem.loads)(gap.friction_force);
+    let (contact, contact_cells) = problem.contact.force(problem.grid, problem.film, e_dot, problem.dt);
+    Ok(Evaluation { residual: gap.fluid_force() + loads.vector() + contact, gap, loads, contact, contact_cells })
+}
+
+/// Solves the balance from the guess `e_dot`; `p` holds the pressure of the result.
+pub fn solve(
+    problem: &BalanceProblem,
+    solver: &mut ReynoldsSolver,
+    settings: &NewtonSettings,
+    e_dot: Vec4,
+    p: &mut Vec<f64>,
+) -> Result<Balance, ModelError> {
+    let mut work = p.clone();
+    let mut solves = 1;
+    let mut x = e_dot;
+    let mut cur = evaluate(problem, solver, &x, p)?;
+    let scale = |ev: &Evaluation| ev.loads.vector().norm().max(1.0);
+    let mut iterations = 0;
+    let mut converged = cur.residual.norm() <= settings.tol * scale(&cur);
+    while !converged && iterations < settings.max_iter {
+        iterations += 1;
+        let mut jac = nalgebra::Matrix4::<f64>::zeros();
+        for q in 0..4 {
+            let mut xq = x;
+            xq[q] += settings.delta_v;
+            work.copy_from_slice(p);
+            let ev = evaluate(problem, solver, &xq, &mut work)?;
+            solves += 1;
+            jac.set_column(q, &((ev.residual - cur.residual) / settings.delta_v));
+        }
+        let Some(step) = jac.lu().solve(&(-cur.residual)) else { break };
+        let mut t = 1.0;
+        let accepted = loop {
+            let xt = x + step * t;
+            work.copy_from_slice(p);
+            let ev = evaluate(problem, solver, &xt, &mut work)?;
+            solves += 1;
+            if ev.residual.norm() < (1.0 - 1e-4 * t) * cur.residual.norm() {
+                break Some((xt, ev));
+            }
+            t *= 0.5;
+            if t < 1e-3 {
+                break None;
+            }
+        };
+        let Some((xt, ev)) = accepted else { break };
+        x = xt;
+        cur = ev;
+        p.copy_from_slice(&work);
+        converged = cur.residual.norm() <= settings.tol * scale(&cur);
+    }
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(ModelError::NonFinite("squeeze velocities"));
+    }
+    let residual = cur.residual.norm() / scale(&cur);
+    Ok(Balance {
+        e_dot: x,
+        gap: cur.gap,
+        loads: cur.loads,
+        contact_force: cur.contact,
+        contact_cells: cur.contact_cells,
+        residual,
+        converged,
+        iterations,
+        pressure_solves: solves,
+    })
+}

@@ -27,6 +27,8 @@ pub mod params;
 pub mod reynolds;
 
 pub use error::{ModelError, ParamError};
+pub use model::{Inputs, Outputs, PistonGapModel};
+pub use params::Parameters;
 
 
 

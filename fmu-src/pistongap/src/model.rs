@@ -1,1 +1,418 @@
-//! todo
+//! One piston in its bore over time: the model the FMU wraps.
+//!
+//! Time stepping (physics.md §10, thesis §2.1.4): internal steps of a fixed shaft angle
+//! (`angle_step / omega`, at most `time_step_max`; `time_step_max` at standstill), the last
+//! one shortened to land on the communication point. The balance at the current state gives
+//! the axis velocities; the axis moves by explicit Euler; then the balance is solved at the
+//! new state, which gives the outputs there and the velocities of the next step. Inputs are
+//! held constant over a communication step; when they change, the balance at the current
+//! state is solved again with the new inputs before the first internal step.
+
+use crate::Vec4;
+use crate::balance::{self, Balance, BalanceProblem, NewtonSettings};
+use crate::contact::ContactLaw;
+use crate::error::{ModelError, ParamError};
+use crate::film::{Film, PistonAxis};
+use crate::fluid::Fluid;
+use crate::grid::GapGrid;
+use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
+use crate::loads::{LoadCase, external_loads};
+use crate::params::Parameters;
+use crate::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// The three inputs of the contract (fmi.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Inputs {
+    /// Shaft speed, rad/s, >= 0.
+    pub shaft_speed: f64,
+    /// Displacement-chamber pressure (absolute), Pa.
+    pub p_dc: f64,
+    /// Swash-plate angle, rad.
+    pub swash_angle: f64,
+}
+
+impl Default for Inputs {
+    fn default() -> Self {
+        Self { shaft_speed: 2500.0 * PI / 30.0, p_dc: 1e5, swash_angle: 14f64.to_radians() }
+    }
+}
+
+/// Largest chamber pressure accepted, Pa (the fluid models' range).
+pub const P_DC_MAX: f64 = 1e9;
+/// Largest shaft speed accepted, rad/s (20 000 rpm).
+pub const SHAFT_SPEED_MAX: f64 = 20_000.0 * PI / 30.0;
+
+impl Inputs {
+    /// Refuses NaN, infinities and values outside the contract, naming the variable.
+    pub fn validate(&self, params: &Parameters) -> Result<(), ParamError> {
+        let check = |name: &'static str, v: f64, lo: f64, hi: f64| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(ParamError::new(name, v, format!("must be finite and in [{lo}, {hi}]")))
+            }
+        };
+        check("shaft_speed", self.shaft_speed, 0.0, SHAFT_SPEED_MAX)?;
+        check("p_DC", self.p_dc, params.p_cav, P_DC_MAX)?;
+        check("swash_angle", self.swash_angle, -params.beta_max, params.beta_max)?;
+        Ok(())
+    }
+}
+
+/// Everything the FMU reports (fmi.md), SI units.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Outputs {
+    pub f_friction: f64,
+    pub m_friction: f64,
+    pub q_leak: f64,
+    pub q_leak_dc: f64,
+    pub p_loss: f64,
+    pub p_loss_mech: f64,
+    pub p_loss_vol: f64,
+    pub q_leak_mean: f64,
+    pub p_loss_mean: f64,
+    pub f_friction_mean: f64,
+    pub v_leak: f64,
+    pub e_loss: f64,
+    pub h_min_film: f64,
+    pub p_max_film: f64,
+    pub e_dc_x: f64,
+    pub e_dc_y: f64,
+    pub e_case_x: f64,
+    pub e_case_y: f64,
+    pub f_correction_ratio: f64,
+    pub shaft_angle: f64,
+    pub l_gap: f64,
+    pub f_side: f64,
+    pub balance_residual: f64,
+}
+
+/// The state that evolves (what a saved FMU state must hold).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct State {
+    pub time: f64,
+    /// Shaft angle, rad (unwrapped).
+    pub phi: f64,
+    pub axis: PistonAxis,
+    /// Axis velocities at the gap ends from the balance at the current state, m/s.
+    pub e_dot: [f64; 4],
+    /// Film pressure of the last balance, Pa (warm start and lagged properties).
+    pub pressure: Vec<f64>,
+    /// Inputs the current balance was solved with.
+    pub inputs: Inputs,
+    pub v_leak: f64,
+    pub e_loss: f64,
+    pub outputs: Outputs,
+}
+
+/// Work counters, for benchmarks and the log.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Counters {
+    pub steps: usize,
+    pub balances: usize,
+    pub newton_iterations: usize,
+    pub unconverged_balances: usize,
+    pub pressure_solves: usize,
+}
+
+/// What one communication step did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepReport {
+    pub internal_steps: usize,
+    /// Balances that did not reach the tolerance (the step went on with the best found).
+    pub unconverged: Vec<(f64, f64)>,
+}
+
+/// One piston–bore pair with its state.
+pub struct PistonGapModel {
+    params: Parameters,
+    fluid: Fluid,
+    contact: ContactLaw,
+    solver: ReynoldsSolver,
+    state: State,
+    pub counters: Counters,
+}
+
+struct Instant {
+    grid: GapGrid,
+    extent: GapExtent,
+    film: Film,
+    props: CellProperties,
+    cond: FlowConditions,
+    case: LoadCase,
+    omega_k: f64,
+}
+
+impl PistonGapModel {
+    /// Builds the model at `phi0` with a centred piston. Fails with the offending parameter.
+    pub fn new(params: Parameters) -> Result<Self, ModelError> {
+        params.validate()?;
+        let (l_short, _) = gap_length_range(&params.geometry, params.beta_max);
+        if l_short < 2.0 * params.geometry.clearance() {
+            return Err(ParamError::new("beta_max", params.beta_max, format!("the gap would close: shortest gap {l_short} m")).into());
+        }
+        let g = &params.geometry;
+        let n = &params.numerics;
+        let grid = GapGrid::new(n.n_circ, n.n_axial, g.r_k(), g.l_f);
+        let solver = ReynoldsSolver::new(&grid)?;
+        let contact = ContactLaw::new(params.h_min, params.materials.e_equivalent(), g.r_k());
+        let state = State {
+            time: 0.0,
+            phi: params.phi0,
+            axis: PistonAxis::centred(g.l_e + g.l_f, g.l_e),
+            e_dot: [0.0; 4],
+            pressure: vec![params.p_case; grid.len()],
+            inputs: Inputs::default(),
+            v_leak: 0.0,
+            e_loss: 0.0,
+            outputs: Outputs::default(),
+        };
+        Ok(Self { fluid: Fluid::new(params.fluid), params, contact, solver, state, counters: Counters::default() })
+    }
+
+    pub fn params(&self) -> &Parameters {
+        &self.params
+    }
+
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    pub fn outputs(&self) -> &Outputs {
+        &self.state.outputs
+    }
+
+    /// Replaces the state (a restored FMU state). The caller guarantees it came from a model
+    /// with the same parameters.
+    pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
+        if state.pressure.len() != self.params.numerics.n_circ * self.params.numerics.n_axial {
+            return Err(ModelError::LinearSolver("state does not fit the grid".into()));
+        }
+        self.state = state;
+        Ok(())
+    }
+
+    /// Changes a tunable parameter between steps (case pressure, film temperature).
+    pub fn params_mut_tunable(&mut self, f: impl FnOnce(&mut Parameters)) -> Result<(), ParamError> {
+        let mut p = self.params;
+        f(&mut p);
+        p.validate()?;
+        self.params = p;
+        self.fluid = Fluid::new(p.fluid);
+        Ok(())
+    }
+
+    /// Internal time step at shaft speed `omega`, s.
+    pub fn internal_step(&self, omega: f64) -> f64 {
+        let n = &self.params.numerics;
+        if omega > 0.0 { (n.angle_step / omega).min(n.time_step_max) } else { n.time_step_max }
+    }
+
+    fn extent(&self, inputs: &Inputs) -> GapExtent {
+        let g = &self.params.geometry;
+        GapExtent::new(g, piston_motion(g, self.state.phi, inputs.shaft_speed, inputs.swash_angle).stroke)
+    }
+
+    fn instant(&self, inputs: &Inputs) -> Instant {
+        let p = &self.params;
+        let g = &p.geometry;
+        let motion = piston_motion(g, self.state.phi, inputs.shaft_speed, inputs.swash_angle);
+        let extent = GapExtent::new(g, motion.stroke);
+        let grid = GapGrid::new(p.numerics.n_circ, p.numerics.n_axial, g.r_k(), extent.length());
+        let e = self.state.axis.at_ends(extent.zeta_dc, extent.zeta_case);
+        let film = Film::rigid(&grid, g.clearance(), &e);
+        let props = if self.fluid.is_constant() {
+            let s = self.fluid.state(p.p_case, p.fluid.t_film);
+            CellProperties::uniform(&grid, s.mu, s.rho)
+        } else {
+            // Properties lag by one balance: evaluated at the previous pressure field.
+            let states: Vec<_> = self.state.pressure.iter().map(|&pk| self.fluid.state(pk, p.fluid.t_film)).collect();
+            CellProperties { mu: states.iter().map(|s| s.mu).collect(), rho: states.iter().map(|s| s.rho).collect() }
+        };
+        let omega_k = g.speed_k * inputs.shaft_speed;
+        let cond = FlowConditions {
+            u: omega_k * g.r_k(),
+            // The grid's y runs from the DC end out of the bore; the stroke is into the bore.
+            v: -motion.velocity,
+            p_dc: inputs.p_dc,
+            p_case: p.p_case,
+            h_min: p.h_min,
+            p_cav: p.cavitation.then_some(p.p_cav),
+        };
+        let slipper_drag = if p.slipper_friction {
+            let mu = self.fluid.state(p.p_case, p.fluid.t_film).mu;
+            mu * PI / 4.0 * (g.d_out_g * g.d_out_g - g.d_in_g * g.d_in_g) / p.h_g
+        } else {
+            0.0
+        };
+        let case = LoadCase {
+            phi: self.state.phi,
+            omega: inputs.shaft_speed,
+            beta: inputs.swash_angle,
+            p_dc: inputs.p_dc,
+            p_case: p.p_case,
+            motion,
+            extent,
+            slipper_drag,
+        };
+        Instant { grid, extent, film, props, cond, case, omega_k }
+    }
+
+    /// Solves the balance at the current state with `inputs`; stores velocities and outputs.
+    fn balance(&mut self, inputs: &Inputs, dt: f64) -> Result<(Balance, Instant), ModelError> {
+        let inst = self.instant(inputs);
+        self.solver.prepare(&inst.grid, &inst.film, &inst.props, &inst.cond);
+        let geometry = self.params.geometry;
+        let case = inst.case;
+        let loads = move |f_tk: f64| external_loads(&geometry, &case, f_tk);
+        let problem = BalanceProblem {
+            grid: &inst.grid,
+            film: &inst.film,
+            props: &inst.props,
+            cond: &inst.cond,
+            omega_k: inst.omega_k,
+            contact: &self.contact,
+            dt,
+            loads: &loads,
+        };
+        let n = &self.params.numerics;
+        let settings = NewtonSettings { tol: n.newton_tol, max_iter: n.newton_max_iter, delta_v: n.delta_v };
+        let guess = Vec4::from(self.state.e_dot);
+        let result = balance::solve(&problem, &mut self.solver, &settings, guess, &mut self.state.pressure)?;
+        self.counters.balances += 1;
+        self.counters.newton_iterations += result.iterations;
+        self.counters.pressure_solves += result.pressure_solves;
+        if !result.converged {
+            self.counters.unconverged_balances += 1;
+        }
+        self.state.e_dot = result.e_dot.into();
+        self.state.inputs = *inputs;
+        Ok((result, inst))
+    }
+
+    fn set_outputs(&mut self, b: &Balance, inst: &Instant) {
+        let e = self.state.axis.at_ends(inst.extent.zeta_dc, inst.extent.zeta_case);
+        let ext = b.loads.vector().norm();
+        let o = &mut self.state.outputs;
+        o.f_friction = b.gap.friction_force;
+        o.m_friction = b.gap.friction_torque;
+        o.q_leak = b.gap.q_case;
+        o.q_leak_dc = b.gap.q_dc;
+        o.p_loss_mech = b.gap.p_loss_mech;
+        o.p_loss_vol = b.gap.p_loss_vol;
+        o.p_loss = b.gap.p_loss();
+        o.h_min_film = b.gap.h_min;
+        o.p_max_film = b.gap.p_max;
+        (o.e_dc_x, o.e_dc_y, o.e_case_x, o.e_case_y) = (e[0], e[1], e[2], e[3]);
+        o.f_correction_ratio = if ext > 0.0 { b.contact_force.norm() / ext } else { 0.0 };
+        o.shaft_angle = self.state.phi;
+        o.l_gap = inst.grid.length;
+        o.f_side = (b.loads.radial[0].powi(2) + b.loads.radial[1].powi(2)).sqrt();
+        o.balance_residual = b.residual;
+        o.v_leak = self.state.v_leak;
+        o.e_loss = self.state.e_loss;
+    }
+
+    /// Solves the balance at the start (outputs valid right after initialisation).
+    pub fn initialize(&mut self, inputs: &Inputs) -> Result<StepReport, ModelError> {
+        inputs.validate(&self.params)?;
+        let dt = self.internal_step(inputs.shaft_speed);
+        let (b, inst) = self.balance(inputs, dt)?;
+        self.set_outputs(&b, &inst);
+        let o = &mut self.state.outputs;
+        (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
+        let mut report = StepReport::default();
+        if !b.converged {
+            report.unconverged.push((self.state.time, b.residual));
+        }
+        Ok(report)
+    }
+
+    /// Advances by `h` seconds with `inputs` held constant. On error the state is unchanged.
+    pub fn do_step(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(ParamError::new("communicationStepSize", h, "must be finite and > 0").into());
+        }
+        inputs.validate(&self.params)?;
+        let saved = self.state.clone();
+        let result = self.advance(h, inputs);
+        if result.is_err() {
+            self.state = saved;
+        }
+        result
+    }
+
+    fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
+        let mut report = StepReport::default();
+        let dt_nominal = self.internal_step(inputs.shaft_speed);
+        if self.state.inputs != *inputs {
+            self.balance(inputs, dt_nominal)?;
+        }
+        let n_steps = ((h / dt_nominal) - 1e-9).ceil().max(1.0) as usize;
+        let (mut int_q, mut int_p, mut int_f) = (0.0, 0.0, 0.0);
+        let t_end = self.state.time + h;
+        for k in 0..n_steps {
+            let dt = if k + 1 == n_steps { t_end - self.state.time } else { dt_nominal };
+            let before = self.state.outputs;
+            let extent = self.extent(inputs);
+            let e_dot = Vec4::from(self.state.e_dot);
+            self.state.axis.advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);
+            self.state.phi += inputs.shaft_speed * dt;
+            self.state.time = if k + 1 == n_steps { t_end } else { self.state.time + dt };
+            let (b, inst) = self.balance(inputs, dt_nominal)?;
+            if !b.converged {
+                report.unconverged.push((self.state.time, b.residual));
+            }
+            // Trapezoidal integrals over the internal step.
+            let q = 0.5 * (before.q_leak + b.gap.q_case) * dt;
+            let e = 0.5 * (before.p_loss + b.gap.p_loss()) * dt;
+            int_q += q;
+            int_p += e;
+            int_f += 0.5 * (before.f_friction + b.gap.friction_force) * dt;
+            self.state.v_leak += q;
+            self.state.e_loss += e;
+            self.set_outputs(&b, &inst);
+            self.counters.steps += 1;
+        }
+        let o = &mut self.state.outputs;
+        (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (int_q / h, int_p / h, int_f / h);
+        if o.as_array().iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::NonFinite("outputs"));
+        }
+        report.internal_steps = n_steps;
+        Ok(report)
+    }
+}
+
+impl Outputs {
+    /// All outputs, for checks that none is NaN.
+    pub fn as_array(&self) -> [f64; 23] {
+        [
+            self.f_friction,
+            self.m_friction,
+            self.q_leak,
+            self.q_leak_dc,
+            self.p_loss,
+            self.p_loss_mech,
+            self.p_loss_vol,
+            self.q_leak_mean,
+            self.p_loss_mean,
+            self.f_friction_mean,
+            self.v_leak,
+            self.e_loss,
+            self.h_min_film,
+            self.p_max_film,
+            self.e_dc_x,
+            self.e_dc_y,
+            self.e_case_x,
+            self.e_case_y,
+            self.f_correction_ratio,
+            self.shaft_angle,
+            self.l_gap,
+            self.f_side,
+            self.balance_residual,
+        ]
+    }
+}

@@ -1,1 +1,440 @@
-//! todo
+//! Pressure build-up: the Reynolds equation by finite volumes (physics.md §4).
+//!
+//! ```text
+//! div( rho h³/(12 mu) grad p ) = (u/2) d(rho h)/dx + (v/2) d(rho h)/dy + rho dh/dt
+//! ```
+//!
+//! on the unwrapped gap ([`GapGrid`]), periodic in `x`, with `p = p_dc` at `y = 0` and
+//! `p = p_case` at `y = length`. `(u, v)` is the piston surface velocity along the grid axes;
+//! the bore is at rest. `dh/dt` is the rigid squeeze of the piston axis velocities `e_dot`
+//! (physics.md §3–4): `dh/dt = -sum_k e_dot_k w_k(x, y)` with the reduction weights `w_k` of
+//! [`GapGrid::reduction_weights`].
+//!
+//! Discretisation: cell-centred finite volumes; face conductances `rho h³/(12 mu)` are
+//! harmonic means of the two cells (half a cell of the adjacent cell's conductance at the
+//! ends); the Couette (wedge) fluxes use `rho h` at the face (film sampled at the face,
+//! density averaged), i.e. a central scheme. Properties are given per cell and held fixed
+//! during a solve, so the system is linear and symmetric positive definite.
+//!
+//! Cells with `h < h_min` are collapsed (thesis 3.3): they are computed with `h = h_min`, and
+//! the gradient terms of `h` (wedge and squeeze) vanish there; the correction stress of
+//! [`crate::contact`] acts instead.
+//!
+//! Cavitation: `p >= p_cav` is the Swift–Stieber (Reynolds) condition, solved as the linear
+//! complementarity problem `A p - b = lambda >= 0, p - p_cav >= 0, lambda (p - p_cav) = 0`
+//! by a primal–dual active-set method. Every iteration is an exact sparse Cholesky solve of
+//! the system with the active cells fixed, so the free boundary is found exactly, not by a
+//! clamp after the fact. The active set of the previous solve is the start of the next.
+//!
+//! Not yet here (issue 3): the compressibility term `h drho/dt`, density as an unknown inside
+//! the flux terms, mass-conserving cavitation, translational squeeze of surface features,
+//! multigrid.
+
+use crate::Vec4;
+use crate::error::ModelError;
+use crate::film::Film;
+use crate::grid::GapGrid;
+use crate::linsolve::SparseSpd;
+
+/// Fluid properties per cell, held constant during one pressure solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellProperties {
+    /// Dynamic viscosity, Pa·s.
+    pub mu: Vec<f64>,
+    /// Density, kg/m³.
+    pub rho: Vec<f64>,
+}
+
+impl CellProperties {
+    pub fn uniform(grid: &GapGrid, mu: f64, rho: f64) -> Self {
+        Self { mu: vec![mu; grid.len()], rho: vec![rho; grid.len()] }
+    }
+}
+
+/// What the pressure equation needs besides the film.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlowConditions {
+    /// Piston surface velocity along the grid's `x` (circumferential), m/s.
+    pub u: f64,
+    /// Piston surface velocity along the grid's `y` (DC end → case end), m/s.
+    pub v: f64,
+    /// Pressure at the DC end (`y = 0`), Pa.
+    pub p_dc: f64,
+    /// Pressure at the case end (`y = length`), Pa.
+    pub p_case: f64,
+    /// Minimum film: cells below it are collapsed, m.
+    pub h_min: f64,
+    /// Cavitation floor, Pa; `None` lets the pressure fall freely (validation only).
+    pub p_cav: Option<f64>,
+}
+
+/// Counters of one solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolveStats {
+    /// Active-set iterations (each one linear solve).
+    pub iterations: usize,
+    /// Numeric factorisations done.
+    pub factorizations: usize,
+    /// Cells at the cavitation floor.
+    pub cavitated: usize,
+}
+
+/// Finite-volume Reynolds solver on one grid size. It keeps the assembled operator of the
+/// current film, the factorisation of its last active set, and that active set.
+#[derive(Debug)]
+pub struct ReynoldsSolver {
+    nx: usize,
+    ny: usize,
+    spd: SparseSpd,
+    /// Positions in the value array: diagonal, east neighbour, north neighbour (usize::MAX if
+    /// none), per cell.
+    pos_diag: Vec<usize>,
+    pos_east: Vec<usize>,
+    pos_north: Vec<usize>,
+    /// Conductances (mass flow per pressure difference) of each cell's east and north faces,
+    /// and of the boundary half cells at the DC (`y = 0`) and case ends.
+    c_east: Vec<f64>,
+    c_north: Vec<f64>,
+    c_dc: Vec<f64>,
+    c_case: Vec<f64>,
+    /// Couette mass flows through the end faces along +y, kg/s.
+    couette_dc: Vec<f64>,
+    couette_case: Vec<f64>,
+    /// Density at the end faces, kg/m³.
+    rho_dc: Vec<f64>,
+    rho_case: Vec<f64>,
+    /// Right-hand side without squeeze, and the squeeze part per unit of each `e_dot_k`.
+    b0: Vec<f64>,
+    b_squeeze: [Vec<f64>; 4],
+    conditions: Option<FlowConditions>,
+    /// Active (cavitated) cells of the last solve, and the set the factorisation holds.
+    active: Vec<bool>,
+    factored_active: Option<Vec<bool>>,
+    values: Vec<f64>,
+    rhs: Vec<f64>,
+    /// Work counters since construction.
+    pub total_factorizations: usize,
+    pub total_solves: usize,
+}
+
+const NONE: usize = usize::MAX;
+
+impl ReynoldsSolver {
+    pub fn new(grid: &GapGrid) -> Result<Self, ModelError> {
+        let (nx, ny) = (grid.n_circ, grid.n_axial);
+        let n = nx * ny;
+        let mut entries = Vec::with_capacity(3 * n);
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = grid.index(i, j);
+                entries.push((k, k));
+                let e = grid.index(grid.east(i), j);
+                entries.push((k.max(e), k.min(e)));
+                if j + 1 < ny {
+                    entries.push((k + nx, k));
+                }
+            }
+        }
+        let spd = SparseSpd::new(n, &entries).map_err(ModelError::LinearSolver)?;
+        let mut pos_diag = vec![0; n];
+        let mut pos_east = vec![0; n];
+        let mut pos_north = vec![NONE; n];
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = grid.index(i, j);
+                pos_diag[k] = spd.position(k, k);
+                pos_east[k] = spd.position(k, grid.index(grid.east(i), j));
+                if j + 1 < ny {
+                    pos_north[k] = spd.position(k + nx, k);
+                }
+            }
+        }
+        let values = vec![0.0; spd.nnz()];
+        Ok(Self {
+            nx,
+            ny,
+            spd,
+            pos_diag,
+            pos_east,
+            pos_north,
+            c_east: vec![0.0; n],
+            c_north: vec![0.0; n],
+            c_dc: vec![0.0; nx],
+            c_case: vec![0.0; nx],
+            couette_dc: vec![0.0; nx],
+            couette_case: vec![0.0; nx],
+            rho_dc: vec![0.0; nx],
+            rho_case: vec![0.0; nx],
+            b0: vec![0.0; n],
+            b_squeeze: std::array::from_fn(|_| vec![0.0; n]),
+            conditions: None,
+            active: vec![false; n],
+            factored_active: None,
+            values,
+            rhs: vec![0.0; n],
+            total_factorizations: 0,
+            total_solves: 0,
+        })
+    }
+
+    /// Non-zeros of the operator's lower triangle and of its Cholesky factor.
+    pub fn nnz(&self) -> (usize, usize) {
+        (self.spd.nnz(), self.spd.factor_nnz())
+    }
+
+    /// Assembles the operator and right-hand sides for a film, properties and conditions.
+    pub fn prepare(&mut self, grid: &GapGrid, film: &Film, props: &CellProperties, cond: &FlowConditions) {
+        assert_eq!((grid.n_circ, grid.n_axial), (self.nx, self.ny), "grid size changed");
+        let (nx, ny) = (self.nx, self.ny);
+        let (dx, dy) = (grid.dx(), grid.dy());
+        let h_min = cond.h_min;
+        let hc = |k: usize| film.h.values[k].max(h_min);
+        let conductance = |k: usize| props.rho[k] * hc(k).powi(3) / (12.0 * props.mu[k]);
+        let harmonic = |a: f64, b: f64| 2.0 * a * b / (a + b);
+        let area = dx * dy;
+
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = grid.index(i, j);
+                let ke = grid.index(grid.east(i), j);
+                self.c_east[k] = harmonic(conductance(k), conductance(ke)) * dy / dx;
+                self.c_north[k] = if j + 1 < ny { harmonic(conductance(k), conductance(k + nx)) * dx / dy } else { 0.0 };
+            }
+        }
+        for i in 0..nx {
+            let (k0, k1) = (grid.index(i, 0), grid.index(i, ny - 1));
+            self.c_dc[i] = conductance(k0) * dx / (0.5 * dy);
+            self.c_case[i] = conductance(k1) * dx / (0.5 * dy);
+            self.rho_dc[i] = props.rho[k0];
+            self.rho_case[i] = props.rho[k1];
+            self.couette_dc[i] = props.rho[k0] * film.h_north[i].max(h_min) * 0.5 * cond.v * dx;
+            self.couette_case[i] = props.rho[k1] * film.h_north[ny * nx + i].max(h_min) * 0.5 * cond.v * dx;
+        }
+
+        // Right-hand side: b = boundary terms - (wedge + squeeze) integrated over the cell.
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = grid.index(i, j);
+                let kw = grid.index(if i == 0 { nx - 1 } else { i - 1 }, j);
+                let ke = grid.index(grid.east(i), j);
+                let collapsed = film.h.values[k] < h_min;
+                let rho_e = 0.5 * (props.rho[k] + props.rho[ke]);
+                let rho_w = 0.5 * (props.rho[k] + props.rho[kw]);
+                let rho_n = if j + 1 < ny { 0.5 * (props.rho[k] + props.rho[k + nx]) } else { props.rho[k] };
+                let rho_s = if j > 0 { 0.5 * (props.rho[k] + props.rho[k - nx]) } else { props.rho[k] };
+                let (h_e, h_w, h_n, h_s) = if collapsed {
+                    let h = hc(k);
+                    (h, h, h, h)
+                } else {
+                    (
+                        film.h_east[k].max(h_min),
+                        film.h_east[kw].max(h_min),
+                        film.h_north[(j + 1) * nx + i].max(h_min),
+                        film.h_north[j * nx + i].max(h_min),
+                    )
+                };
+                let wedge = 0.5 * cond.u * dy * (rho_e * h_e - rho_w * h_w) + 0.5 * cond.v * dx * (rho_n * h_n - rho_s * h_s);
+                let mut b = -wedge;
+                if j == 0 {
+                    b += self.c_dc[i] * cond.p_dc;
+                }
+                if j + 1 == ny {
+                    b += self.c_case[i] * cond.p_case;
+                }
+                self.b0[k] = b;
+                let w = grid.reduction_weights(i, j);
+                for (q, wq) in w.iter().enumerate() {
+                    // -rho dh/dt dA with dh/dt = -sum e_dot_q w_q.
+                    self.b_squeeze[q][k] = if collapsed { 0.0 } else { props.rho[k] * wq * area };
+                }
+            }
+        }
+        self.conditions = Some(*cond);
+        self.factored_active = None;
+    }
+
+    /// Diagonal of the full operator at cell `k` = (i, j).
+    fn diagonal(&self, k: usize) -> f64 {
+        let (i, j) = (k % self.nx, k / self.nx);
+        let west = if i == 0 { k + self.nx - 1 } else { k - 1 };
+        let mut d = self.c_east[k] + self.c_east[west];
+        if j + 1 < self.ny {
+            d += self.c_north[k];
+        } else {
+            d += self.c_case[i];
+        }
+        if j > 0 {
+            d += self.c_north[k - self.nx];
+        } else {
+            d += self.c_dc[i];
+        }
+        d
+    }
+
+    /// `out = A p` with the full operator (no active set).
+    fn apply(&self, p: &[f64], out: &mut [f64]) {
+        let (nx, ny) = (self.nx, self.ny);
+        for k in 0..nx * ny {
+            out[k] = self.diagonal(k) * p[k];
+        }
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = j * nx + i;
+                let ke = j * nx + if i + 1 == nx { 0 } else { i + 1 };
+                out[k] -= self.c_east[k] * p[ke];
+                out[ke] -= self.c_east[k] * p[k];
+                if j + 1 < ny {
+                    out[k] -= self.c_north[k] * p[k + nx];
+                    out[k + nx] -= self.c_north[k] * p[k];
+                }
+            }
+        }
+    }
+
+    fn factorize(&mut self) -> Result<(), ModelError> {
+        let n = self.nx * self.ny;
+        self.values.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..n {
+            if self.active[k] {
+                self.values[self.pos_diag[k]] = 1.0;
+                continue;
+            }
+            self.values[self.pos_diag[k]] = self.diagonal(k);
+            let (i, j) = (k % self.nx, k / self.nx);
+            let ke = j * self.nx + if i + 1 == self.nx { 0 } else { i + 1 };
+            if !self.active[ke] {
+                self.values[self.pos_east[k]] = -self.c_east[k];
+            }
+            if j + 1 < self.ny && !self.active[k + self.nx] {
+                self.values[self.pos_north[k]] = -self.c_north[k];
+            }
+        }
+        self.spd.factorize(&self.values).map_err(ModelError::LinearSolver)?;
+        self.factored_active = Some(self.active.clone());
+        self.total_factorizations += 1;
+        Ok(())
+    }
+
+    /// The right-hand side for axis velocities `e_dot`.
+    fn rhs_for(&self, e_dot: &Vec4, out: &mut [f64]) {
+        out.copy_from_slice(&self.b0);
+        for q in 0..4 {
+            if e_dot[q] != 0.0 {
+                for (o, b) in out.iter_mut().zip(&self.b_squeeze[q]) {
+                    *o += e_dot[q] * b;
+                }
+            }
+        }
+    }
+
+    /// Solves for the pressure `p` (Pa, per cell) with axis velocities `e_dot` (m/s).
+    pub fn solve(&mut self, e_dot: &Vec4, p: &mut [f64]) -> Result<SolveStats, ModelError> {
+        let cond = self.conditions.expect("prepare before solve");
+        let n = self.nx * self.ny;
+        let mut b = std::mem::take(&mut self.rhs);
+        self.rhs_for(e_dot, &mut b);
+        let mut stats = SolveStats::default();
+        let mut lambda = vec![0.0; n];
+        if cond.p_cav.is_none() {
+            self.active.iter_mut().for_each(|a| *a = false);
+        }
+        let result = loop {
+            stats.iterations += 1;
+            if self.factored_active.as_deref() != Some(&self.active[..]) {
+                if let Err(e) = self.factorize() {
+                    break Err(e);
+                }
+                stats.factorizations += 1;
+            }
+            // Reduced right-hand side: active cells fixed at p_cav, their coupling moved over.
+            let p_cav = cond.p_cav.unwrap_or(0.0);
+            for k in 0..n {
+                p[k] = if self.active[k] { p_cav } else { b[k] };
+            }
+            if cond.p_cav.is_some() {
+                for k in 0..n {
+                    if self.active[k] {
+                        continue;
+                    }
+                    let (i, j) = (k % self.nx, k / self.nx);
+                    let west = if i == 0 { k + self.nx - 1 } else { k - 1 };
+                    let east = if i + 1 == self.nx { k + 1 - self.nx } else { k + 1 };
+                    let mut coupling = 0.0;
+                    if self.active[east] {
+                        coupling += self.c_east[k];
+                    }
+                    if self.active[west] {
+                        coupling += self.c_east[west];
+                    }
+                    if j + 1 < self.ny && self.active[k + self.nx] {
+                        coupling += self.c_north[k];
+                    }
+                    if j > 0 && self.active[k - self.nx] {
+                        coupling += self.c_north[k - self.nx];
+                    }
+                    p[k] += coupling * p_cav;
+                }
+            }
+            self.spd.solve_in_place(p);
+            self.total_solves += 1;
+            let Some(p_cav) = cond.p_cav else { break Ok(()) };
+            self.apply(p, &mut lambda);
+            let mut changed = false;
+            for k in 0..n {
+                let l = if self.active[k] { lambda[k] - b[k] } else { 0.0 };
+                let now = if self.active[k] { l > 0.0 } else { p[k] < p_cav };
+                changed |= now != self.active[k];
+                self.active[k] = now;
+            }
+            if !changed {
+                break Ok(());
+            }
+            if stats.iterations >= 200 {
+                break Err(ModelError::LinearSolver("cavitation active set did not settle in 200 iterations".into()));
+            }
+        };
+        self.rhs = b;
+        result?;
+        stats.cavitated = self.active.iter().filter(|a| **a).count();
+        if p.iter().any(|x| !x.is_finite()) {
+            return Err(ModelError::NonFinite("film pressure"));
+        }
+        Ok(stats)
+    }
+
+    /// Mass flows along +y through the DC-end and case-end faces of each column, kg/s, for
+    /// a pressure field `p` solved with the current operator.
+    pub fn end_mass_flows(&self, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let cond = self.conditions.expect("prepare before end_mass_flows");
+        let top = (self.ny - 1) * self.nx;
+        let dc = (0..self.nx).map(|i| self.c_dc[i] * (cond.p_dc - p[i]) + self.couette_dc[i]).collect();
+        let case = (0..self.nx).map(|i| self.c_case[i] * (p[top + i] - cond.p_case) + self.couette_case[i]).collect();
+        (dc, case)
+    }
+
+    /// Volume flows through the two ends (DC end entering, case end leaving), m³/s.
+    pub fn end_volume_flows(&self, p: &[f64]) -> (f64, f64) {
+        let (dc, case) = self.end_mass_flows(p);
+        let q_dc = dc.iter().zip(&self.rho_dc).map(|(m, r)| m / r).sum();
+        let q_case = case.iter().zip(&self.rho_case).map(|(m, r)| m / r).sum();
+        (q_dc, q_case)
+    }
+
+    /// Largest relative residual `|A p - b|` over the non-cavitated cells, scaled by the
+    /// largest `|b|` and `|A p|` terms (a check of the solve).
+    pub fn relative_residual(&self, e_dot: &Vec4, p: &[f64]) -> f64 {
+        let n = self.nx * self.ny;
+        let mut b = vec![0.0; n];
+        self.rhs_for(e_dot, &mut b);
+        let mut ap = vec![0.0; n];
+        self.apply(p, &mut ap);
+        let scale = (0..n).map(|k| self.diagonal(k) * p[k].abs()).fold(0.0, f64::max).max(b.iter().fold(0.0, |m, x| m.max(x.abs())));
+        let worst = (0..n).filter(|&k| !self.active[k]).map(|k| (ap[k] - b[k]).abs()).fold(0.0, f64::max);
+        if scale > 0.0 { worst / scale } else { worst }
+    }
+
+    /// Cells at the cavitation floor in the last solve.
+    pub fn active_set(&self) -> &[bool] {
+        &self.active
+    }
+}
