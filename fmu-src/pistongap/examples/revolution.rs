@@ -21,6 +21,10 @@ fn main() {
         let phi = m.state().phi;
         let r = m.do_step(dt, &Inputs { shaft_speed: omega, p_dc: valve_plate(phi), swash_angle: beta }).unwrap();
         let o = m.outputs();
+        if std::env::var("DEBUG").is_ok() && k % 30 == 29 {
+            let b = m.last_balance().unwrap();
+            println!("ext {:?}\nfluid {:?}\ncontact {:?} cells {}\ne_dot {:?}", b.loads.vector, b.gap.fluid_force, b.contact_force.as_slice(), b.contact_cells, b.e_dot.as_slice());
+        }
         if k % 10 == 9 {
             println!(
                 "{:6.1}° F={:8.2} N M={:8.4} Q={:8.4} l/min P={:7.1} W hmin={:6.2} um pmax={:6.1} bar e=({:5.2},{:5.2},{:5.2},{:5.2}) um corr={:.3} res={:.1e} unconv={}",

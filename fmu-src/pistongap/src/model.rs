@@ -132,6 +132,7 @@ pub struct PistonGapModel {
     contact: ContactLaw,
     solver: ReynoldsSolver,
     state: State,
+    last_balance: Option<Balance>,
     pub counters: Counters,
 }
 
@@ -169,7 +170,7 @@ impl PistonGapModel {
             e_loss: 0.0,
             outputs: Outputs::default(),
         };
-        Ok(Self { fluid: Fluid::new(params.fluid), params, contact, solver, state, counters: Counters::default() })
+        Ok(Self { fluid: Fluid::new(params.fluid), params, contact, solver, state, last_balance: None, counters: Counters::default() })
     }
 
     pub fn params(&self) -> &Parameters {
@@ -178,6 +179,11 @@ impl PistonGapModel {
 
     pub fn state(&self) -> &State {
         &self.state
+    }
+
+    /// The balance at the current state: loads, fluid and correction forces, velocities.
+    pub fn last_balance(&self) -> Option<&Balance> {
+        self.last_balance.as_ref()
     }
 
     pub fn outputs(&self) -> &Outputs {
@@ -289,6 +295,7 @@ impl PistonGapModel {
         }
         self.state.e_dot = result.e_dot.into();
         self.state.inputs = *inputs;
+        self.last_balance = Some(result.clone());
         Ok((result, inst))
     }
 
