@@ -62,12 +62,34 @@ struct Evaluation {
     contact_cells: usize,
 }
 
-fn evaluate(problem: &BalanceProblem, solver: &mut ReynoldsSolver, e_dot: &Vec4, p: &mut [f64]) -> Result<Evaluation, ModelError> {
+fn evaluate(
+    problem: &BalanceProblem,
+    solver: &mut ReynoldsSolver,
+    e_dot: &Vec4,
+    p: &mut [f64],
+) -> Result<Evaluation, ModelError> {
     solver.solve(e_dot, p)?;
-    let gap = gap::evaluate(problem.grid, problem.film, problem.props, problem.cond, problem.omega_k, solver, p);
+    let gap = gap::evaluate(
+        problem.grid,
+        problem.film,
+        problem.props,
+        problem.cond,
+        problem.omega_k,
+        solver,
+        p,
+    );
     let loads = (problem.loads)(gap.friction_force);
-    let (contact, contact_cells) = problem.contact.force(problem.grid, problem.film, e_dot, problem.dt);
-    Ok(Evaluation { residual: gap.fluid_force() + loads.vector() + contact, gap, loads, contact, contact_cells })
+    let (contact, contact_cells) =
+        problem
+            .contact
+            .force(problem.grid, problem.film, e_dot, problem.dt);
+    Ok(Evaluation {
+        residual: gap.fluid_force() + loads.vector() + contact,
+        gap,
+        loads,
+        contact,
+        contact_cells,
+    })
 }
 
 /// Solves the balance from the guess `e_dot`; `p` holds the pressure of the result.
@@ -76,7 +98,7 @@ pub fn solve(
     solver: &mut ReynoldsSolver,
     settings: &NewtonSettings,
     e_dot: Vec4,
-    p: &mut Vec<f64>,
+    p: &mut [f64],
 ) -> Result<Balance, ModelError> {
     let mut work = p.clone();
     let mut solves = 1;
@@ -96,7 +118,9 @@ pub fn solve(
             solves += 1;
             jac.set_column(q, &((ev.residual - cur.residual) / settings.delta_v));
         }
-        let Some(step) = jac.lu().solve(&(-cur.residual)) else { break };
+        let Some(step) = jac.lu().solve(&(-cur.residual)) else {
+            break;
+        };
         let mut t = 1.0;
         let accepted = loop {
             let xt = x + step * t;

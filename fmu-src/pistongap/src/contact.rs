@@ -20,7 +20,10 @@ pub struct ContactLaw {
 
 impl ContactLaw {
     pub fn new(h_min: f64, e_equivalent: f64, r_k: f64) -> Self {
-        Self { h_min, stiffness: 2.0 * e_equivalent / r_k }
+        Self {
+            h_min,
+            stiffness: 2.0 * e_equivalent / r_k,
+        }
     }
 
     /// Correction force 4-vector for the film `h + dt dh/dt`, with `dh/dt` the rigid squeeze

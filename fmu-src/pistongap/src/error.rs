@@ -13,13 +13,21 @@ pub struct ParamError {
 
 impl ParamError {
     pub fn new(name: &'static str, value: f64, reason: impl Into<String>) -> Self {
-        Self { name, value, reason: reason.into() }
+        Self {
+            name,
+            value,
+            reason: reason.into(),
+        }
     }
 }
 
 impl fmt::Display for ParamError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{} = {} is not allowed: {}", self.name, self.value, self.reason)
+        write!(
+            f,
+            "{} = {} is not allowed: {}",
+            self.name, self.value, self.reason
+        )
     }
 }
 

@@ -23,13 +23,20 @@ pub struct PistonAxis {
 
 impl PistonAxis {
     pub fn centred(zeta_a: f64, zeta_b: f64) -> Self {
-        Self { zeta_a, zeta_b, e: [0.0; 4] }
+        Self {
+            zeta_a,
+            zeta_b,
+            e: [0.0; 4],
+        }
     }
 
     /// Eccentricity `(ex, ey)` of the axis at bore position `zeta`, m.
     pub fn at(&self, zeta: f64) -> (f64, f64) {
         let s = (self.zeta_a - zeta) / (self.zeta_a - self.zeta_b);
-        (self.e[0] + s * (self.e[2] - self.e[0]), self.e[1] + s * (self.e[3] - self.e[1]))
+        (
+            self.e[0] + s * (self.e[2] - self.e[0]),
+            self.e[1] + s * (self.e[3] - self.e[1]),
+        )
     }
 
     /// The 4-vector of eccentricities at the gap ends `zeta_dc > zeta_case`.
@@ -45,7 +52,10 @@ impl PistonAxis {
         let ends = self.at_ends(zeta_dc, zeta_case) + e_dot * dt;
         let line = |za: f64| {
             let s = (zeta_dc - za) / (zeta_dc - zeta_case);
-            [ends[0] + s * (ends[2] - ends[0]), ends[1] + s * (ends[3] - ends[1])]
+            [
+                ends[0] + s * (ends[2] - ends[0]),
+                ends[1] + s * (ends[3] - ends[1]),
+            ]
         };
         let (a, b) = (line(self.zeta_a), line(self.zeta_b));
         self.e = [a[0], a[1], b[0], b[1]];
@@ -85,7 +95,11 @@ impl Film {
                 h_north[j * nx + i] = h(grid.theta(i), y);
             }
         }
-        Self { h: centre, h_east, h_north }
+        Self {
+            h: centre,
+            h_east,
+            h_north,
+        }
     }
 
     /// Rigid film of a piston with radial clearance `c` and axis eccentricities `e` at the
@@ -108,7 +122,11 @@ mod tests {
 
     #[test]
     fn advancing_a_fixed_line_keeps_it_fixed_whatever_the_gap_ends() {
-        let mut axis = PistonAxis { zeta_a: 34.6e-3, zeta_b: 0.5e-3, e: [1e-6, -2e-6, 3e-6, 0.5e-6] };
+        let mut axis = PistonAxis {
+            zeta_a: 34.6e-3,
+            zeta_b: 0.5e-3,
+            e: [1e-6, -2e-6, 3e-6, 0.5e-6],
+        };
         let before = axis;
         axis.advance(34.6e-3, 7.0e-3, &Vec4::zeros(), 1e-5);
         for k in 0..4 {

@@ -39,13 +39,22 @@ impl Fluid {
     pub fn state(&self, p: f64, t: f64) -> FluidState {
         let f = &self.params;
         match f.model {
-            FluidModel::Constant => FluidState { mu: f.mu_const, rho: f.rho_const, bulk_modulus: f.k_const },
+            FluidModel::Constant => FluidState {
+                mu: f.mu_const,
+                rho: f.rho_const,
+                bulk_modulus: f.k_const,
+            },
             FluidModel::RoelandsDowsonHigginson => {
                 let pg = (p - P_ATM).max(0.0);
-                let mu = roelands_viscosity(f.roelands_g0, f.roelands_s0, f.roelands_z, pg, t - 273.15);
+                let mu =
+                    roelands_viscosity(f.roelands_g0, f.roelands_s0, f.roelands_z, pg, t - 273.15);
                 let (ratio, dratio_dp) = dowson_higginson(pg);
                 let rho = f.rho0 * ratio + f.c_rho_t * (t - f.t_ref);
-                FluidState { mu, rho, bulk_modulus: rho / (f.rho0 * dratio_dp) }
+                FluidState {
+                    mu,
+                    rho,
+                    bulk_modulus: rho / (f.rho0 * dratio_dp),
+                }
             }
         }
     }
@@ -54,7 +63,8 @@ impl Fluid {
 /// Roelands (thesis 5.3): `log10(1000 mu) = G0 (1 + p/p0)^Z (1 + T/135)^(-S0) - 1.2`, with
 /// `p` gauge in Pa and `T` in °C; returns `mu` in Pa·s.
 pub fn roelands_viscosity(g0: f64, s0: f64, z: f64, p_gauge: f64, t_celsius: f64) -> f64 {
-    let exponent = g0 * (1.0 + p_gauge / ROELANDS_P0).powf(z) * (1.0 + t_celsius / 135.0).powf(-s0) - 1.2;
+    let exponent =
+        g0 * (1.0 + p_gauge / ROELANDS_P0).powf(z) * (1.0 + t_celsius / 135.0).powf(-s0) - 1.2;
     1e-3 * 10f64.powf(exponent)
 }
 
@@ -79,10 +89,20 @@ mod tests {
     fn roelands_matches_validation_table() {
         let t = 40.0;
         let g0 = roelands_g0_for(0.04, 1.2, t);
-        for (p_mpa, ratio) in [(10.0, 1.219), (50.0, 2.599), (100.0, 6.275), (200.0, 31.19), (500.0, 1779.0), (1000.0, 4.061e5)] {
+        for (p_mpa, ratio) in [
+            (10.0, 1.219),
+            (50.0, 2.599),
+            (100.0, 6.275),
+            (200.0, 31.19),
+            (500.0, 1779.0),
+            (1000.0, 4.061e5),
+        ] {
             let mu = roelands_viscosity(g0, 1.2, 0.60789, p_mpa * 1e6, t);
             let r = mu / 0.04;
-            assert!((r / ratio - 1.0).abs() < 2e-3, "p = {p_mpa} MPa: {r} vs {ratio}");
+            assert!(
+                (r / ratio - 1.0).abs() < 2e-3,
+                "p = {p_mpa} MPa: {r} vs {ratio}"
+            );
         }
     }
 
@@ -90,13 +110,28 @@ mod tests {
     fn reference_oil_is_iso_vg_32() {
         let nu40 = roelands_viscosity(3.6, 1.2, 0.6, 0.0, 40.0) / 870.0;
         let nu100 = roelands_viscosity(3.6, 1.2, 0.6, 0.0, 100.0) / 870.0;
-        assert!((nu40 * 1e6 - 32.0).abs() < 2.0, "nu40 = {} mm²/s", nu40 * 1e6);
-        assert!((nu100 * 1e6 - 5.4).abs() < 0.5, "nu100 = {} mm²/s", nu100 * 1e6);
+        assert!(
+            (nu40 * 1e6 - 32.0).abs() < 2.0,
+            "nu40 = {} mm²/s",
+            nu40 * 1e6
+        );
+        assert!(
+            (nu100 * 1e6 - 5.4).abs() < 0.5,
+            "nu100 = {} mm²/s",
+            nu100 * 1e6
+        );
     }
 
     #[test]
     fn dowson_higginson_matches_validation_table() {
-        for (p_mpa, ratio) in [(10.0, 1.00590), (50.0, 1.02765), (100.0, 1.05128), (200.0, 1.08955), (500.0, 1.16216), (1000.0, 1.22222)] {
+        for (p_mpa, ratio) in [
+            (10.0, 1.00590),
+            (50.0, 1.02765),
+            (100.0, 1.05128),
+            (200.0, 1.08955),
+            (500.0, 1.16216),
+            (1000.0, 1.22222),
+        ] {
             let (r, _) = dowson_higginson(p_mpa * 1e6);
             assert!((r - ratio).abs() < 1e-5, "p = {p_mpa} MPa: {r} vs {ratio}");
         }
@@ -104,7 +139,10 @@ mod tests {
 
     #[test]
     fn bulk_modulus_is_consistent_with_density() {
-        let fluid = Fluid::new(FluidParams { model: FluidModel::RoelandsDowsonHigginson, ..Default::default() });
+        let fluid = Fluid::new(FluidParams {
+            model: FluidModel::RoelandsDowsonHigginson,
+            ..Default::default()
+        });
         let (p, t, dp) = (30e6, 320.0, 1e3);
         let s = fluid.state(p, t);
         let drho = (fluid.state(p + dp, t).rho - fluid.state(p - dp, t).rho) / (2.0 * dp);

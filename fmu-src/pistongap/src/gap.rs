@@ -76,8 +76,20 @@ pub fn evaluate(
     let (dx, dy) = (grid.dx(), grid.dy());
     let area = dx * dy;
     // Face pressures: averages inside, the imposed values at the ends.
-    let p_south = |i: usize, j: usize| if j == 0 { cond.p_dc } else { 0.5 * (p[grid.index(i, j)] + p[grid.index(i, j - 1)]) };
-    let p_north = |i: usize, j: usize| if j + 1 == ny { cond.p_case } else { 0.5 * (p[grid.index(i, j)] + p[grid.index(i, j + 1)]) };
+    let p_south = |i: usize, j: usize| {
+        if j == 0 {
+            cond.p_dc
+        } else {
+            0.5 * (p[grid.index(i, j)] + p[grid.index(i, j - 1)])
+        }
+    };
+    let p_north = |i: usize, j: usize| {
+        if j + 1 == ny {
+            cond.p_case
+        } else {
+            0.5 * (p[grid.index(i, j)] + p[grid.index(i, j + 1)])
+        }
+    };
     let (mut f_y, mut f_x) = (0.0, 0.0);
     for j in 0..ny {
         for i in 0..nx {

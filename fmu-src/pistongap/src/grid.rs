@@ -23,8 +23,16 @@ pub struct GapGrid {
 
 impl GapGrid {
     pub fn new(n_circ: usize, n_axial: usize, radius: f64, length: f64) -> Self {
-        assert!(n_circ >= 4 && n_axial >= 2, "grid too small: {n_circ} x {n_axial}");
-        Self { n_circ, n_axial, radius, length }
+        assert!(
+            n_circ >= 4 && n_axial >= 2,
+            "grid too small: {n_circ} x {n_axial}"
+        );
+        Self {
+            n_circ,
+            n_axial,
+            radius,
+            length,
+        }
     }
 
     pub fn len(&self) -> usize {
@@ -99,7 +107,10 @@ pub struct Field {
 
 impl Field {
     pub fn filled(grid: &GapGrid, value: f64) -> Self {
-        Self { n_circ: grid.n_circ, values: vec![value; grid.len()] }
+        Self {
+            n_circ: grid.n_circ,
+            values: vec![value; grid.len()],
+        }
     }
 
     #[inline]
@@ -108,7 +119,10 @@ impl Field {
     }
 
     pub fn max(&self) -> f64 {
-        self.values.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+        self.values
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     pub fn min(&self) -> f64 {

@@ -91,7 +91,11 @@ mod tests {
             GapExtent::new(&g, m.stroke).length()
         };
         assert!((at(0.0) - 34.1e-3).abs() < 1e-12);
-        assert!((at(180.0) - 27.11e-3).abs() < 0.01e-3, "IDC gap {}", at(180.0));
+        assert!(
+            (at(180.0) - 27.11e-3).abs() < 0.01e-3,
+            "IDC gap {}",
+            at(180.0)
+        );
         // The case end of the gap surface enters the bushing near 109.5° and leaves near 250.5°.
         assert!((at(109.0) - 34.1e-3).abs() < 1e-12);
         assert!(at(110.0) < 34.1e-3);

@@ -30,8 +30,6 @@ pub use error::{ModelError, ParamError};
 pub use model::{Inputs, Outputs, PistonGapModel};
 pub use params::Parameters;
 
-
-
 /// Four generalised forces or velocities of the piston axis: x_K and y_K components at the
 /// DC end of the gap, then x_K and y_K at the case end (physics.md §2).
 pub type Vec4 = nalgebra::Vector4<f64>;

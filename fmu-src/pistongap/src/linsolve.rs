@@ -4,11 +4,9 @@
 //! calling thread (`Par::Seq`): an FMU instance must not spawn threads behind the host's back.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::sparse::linalg::cholesky::{
-    LltRef, SymbolicCholesky, factorize_symbolic_cholesky,
-};
-use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{LltRef, SymbolicCholesky, factorize_symbolic_cholesky};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 /// A symmetric matrix given by its lower triangle in compressed columns, with its Cholesky
@@ -26,7 +24,13 @@ pub struct SparseSpd {
 
 impl std::fmt::Debug for SparseSpd {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "SparseSpd {{ n: {}, nnz: {}, factor: {} }}", self.n, self.row_idx.len(), self.factor.len())
+        write!(
+            f,
+            "SparseSpd {{ n: {}, nnz: {}, factor: {} }}",
+            self.n,
+            self.row_idx.len(),
+            self.factor.len()
+        )
     }
 }
 
@@ -36,7 +40,10 @@ impl SparseSpd {
     pub fn new(n: usize, entries: &[(usize, usize)]) -> Result<Self, String> {
         let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
         for &(r, c) in entries {
-            assert!(r >= c && r < n, "entry ({r}, {c}) is not in the lower triangle of {n}×{n}");
+            assert!(
+                r >= c && r < n,
+                "entry ({r}, {c}) is not in the lower triangle of {n}×{n}"
+            );
             cols[c].push(r);
         }
         let mut col_ptr = Vec::with_capacity(n + 1);
@@ -50,12 +57,28 @@ impl SparseSpd {
             col_ptr.push(row_idx.len());
         }
         let pattern = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic = factorize_symbolic_cholesky(pattern, Side::Lower, Default::default(), Default::default())
-            .map_err(|e| format!("symbolic Cholesky: {e:?}"))?;
+        let symbolic = factorize_symbolic_cholesky(
+            pattern,
+            Side::Lower,
+            Default::default(),
+            Default::default(),
+        )
+        .map_err(|e| format!("symbolic Cholesky: {e:?}"))?;
         let factor = vec![0.0; symbolic.len_val()];
-        let factor_buffer = MemBuffer::new(symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()));
+        let factor_buffer = MemBuffer::new(
+            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+        );
         let solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
-        Ok(Self { n, col_ptr, row_idx, symbolic, factor, factor_buffer, solve_buffer, factorized: false })
+        Ok(Self {
+            n,
+            col_ptr,
+            row_idx,
+            symbolic,
+            factor,
+            factor_buffer,
+            solve_buffer,
+            factorized: false,
+        })
     }
 
     pub fn dim(&self) -> usize {
@@ -76,14 +99,23 @@ impl SparseSpd {
     pub fn position(&self, row: usize, col: usize) -> usize {
         let (r, c) = if row >= col { (row, col) } else { (col, row) };
         let rows = &self.row_idx[self.col_ptr[c]..self.col_ptr[c + 1]];
-        self.col_ptr[c] + rows.binary_search(&r).unwrap_or_else(|_| panic!("({r}, {c}) not in the pattern"))
+        self.col_ptr[c]
+            + rows
+                .binary_search(&r)
+                .unwrap_or_else(|_| panic!("({r}, {c}) not in the pattern"))
     }
 
     /// Factorises the matrix with these values (ordered like the pattern).
     pub fn factorize(&mut self, values: &[f64]) -> Result<(), String> {
         assert_eq!(values.len(), self.row_idx.len());
         self.factorized = false;
-        let pattern = SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.col_ptr, None, &self.row_idx);
+        let pattern = SymbolicSparseColMatRef::new_checked(
+            self.n,
+            self.n,
+            &self.col_ptr,
+            None,
+            &self.row_idx,
+        );
         let a = SparseColMatRef::new(pattern, values);
         self.symbolic
             .factorize_numeric_llt::<f64>(
@@ -106,7 +138,12 @@ impl SparseSpd {
         let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.factor);
         let n = self.n;
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
-        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut self.solve_buffer));
+        llt.solve_in_place_with_conj(
+            Conj::No,
+            rhs,
+            Par::Seq,
+            MemStack::new(&mut self.solve_buffer),
+        );
     }
 }
 
@@ -132,7 +169,9 @@ mod tests {
         }
         a.factorize(&values).unwrap();
         let x_true: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).sin()).collect();
-        let mut b: Vec<f64> = (0..n).map(|i| 3.0 * x_true[i] - x_true[(i + 1) % n] - x_true[(i + n - 1) % n]).collect();
+        let mut b: Vec<f64> = (0..n)
+            .map(|i| 3.0 * x_true[i] - x_true[(i + 1) % n] - x_true[(i + n - 1) % n])
+            .collect();
         a.solve_in_place(&mut b);
         for i in 0..n {
             assert!((b[i] - x_true[i]).abs() < 1e-12);

@@ -35,7 +35,11 @@ pub struct Inputs {
 
 impl Default for Inputs {
     fn default() -> Self {
-        Self { shaft_speed: 2500.0 * PI / 30.0, p_dc: 1e5, swash_angle: 14f64.to_radians() }
+        Self {
+            shaft_speed: 2500.0 * PI / 30.0,
+            p_dc: 1e5,
+            swash_angle: 14f64.to_radians(),
+        }
     }
 }
 
@@ -51,12 +55,21 @@ impl Inputs {
             if v.is_finite() && (lo..=hi).contains(&v) {
                 Ok(())
             } else {
-                Err(ParamError::new(name, v, format!("must be finite and in [{lo}, {hi}]")))
+                Err(ParamError::new(
+                    name,
+                    v,
+                    format!("must be finite and in [{lo}, {hi}]"),
+                ))
             }
         };
         check("shaft_speed", self.shaft_speed, 0.0, SHAFT_SPEED_MAX)?;
         check("p_DC", self.p_dc, params.p_cav, P_DC_MAX)?;
-        check("swash_angle", self.swash_angle, -params.beta_max, params.beta_max)?;
+        check(
+            "swash_angle",
+            self.swash_angle,
+            -params.beta_max,
+            params.beta_max,
+        )?;
         Ok(())
     }
 }
@@ -152,7 +165,12 @@ impl PistonGapModel {
         params.validate()?;
         let (l_short, _) = gap_length_range(&params.geometry, params.beta_max);
         if l_short < 2.0 * params.geometry.clearance() {
-            return Err(ParamError::new("beta_max", params.beta_max, format!("the gap would close: shortest gap {l_short} m")).into());
+            return Err(ParamError::new(
+                "beta_max",
+                params.beta_max,
+                format!("the gap would close: shortest gap {l_short} m"),
+            )
+            .into());
         }
         let g = &params.geometry;
         let n = &params.numerics;
@@ -170,7 +188,15 @@ impl PistonGapModel {
             e_loss: 0.0,
             outputs: Outputs::default(),
         };
-        Ok(Self { fluid: Fluid::new(params.fluid), params, contact, solver, state, last_balance: None, counters: Counters::default() })
+        Ok(Self {
+            fluid: Fluid::new(params.fluid),
+            params,
+            contact,
+            solver,
+            state,
+            last_balance: None,
+            counters: Counters::default(),
+        })
     }
 
     pub fn params(&self) -> &Parameters {
@@ -194,14 +220,19 @@ impl PistonGapModel {
     /// with the same parameters.
     pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
         if state.pressure.len() != self.params.numerics.n_circ * self.params.numerics.n_axial {
-            return Err(ModelError::LinearSolver("state does not fit the grid".into()));
+            return Err(ModelError::LinearSolver(
+                "state does not fit the grid".into(),
+            ));
         }
         self.state = state;
         Ok(())
     }
 
     /// Changes a tunable parameter between steps (case pressure, film temperature).
-    pub fn params_mut_tunable(&mut self, f: impl FnOnce(&mut Parameters)) -> Result<(), ParamError> {
+    pub fn params_mut_tunable(
+        &mut self,
+        f: impl FnOnce(&mut Parameters),
+    ) -> Result<(), ParamError> {
         let mut p = self.params;
         f(&mut p);
         p.validate()?;
@@ -213,12 +244,19 @@ impl PistonGapModel {
     /// Internal time step at shaft speed `omega`, s.
     pub fn internal_step(&self, omega: f64) -> f64 {
         let n = &self.params.numerics;
-        if omega > 0.0 { (n.angle_step / omega).min(n.time_step_max) } else { n.time_step_max }
+        if omega > 0.0 {
+            (n.angle_step / omega).min(n.time_step_max)
+        } else {
+            n.time_step_max
+        }
     }
 
     fn extent(&self, inputs: &Inputs) -> GapExtent {
         let g = &self.params.geometry;
-        GapExtent::new(g, piston_motion(g, self.state.phi, inputs.shaft_speed, inputs.swash_angle).stroke)
+        GapExtent::new(
+            g,
+            piston_motion(g, self.state.phi, inputs.shaft_speed, inputs.swash_angle).stroke,
+        )
     }
 
     fn instant(&self, inputs: &Inputs) -> Instant {
@@ -226,7 +264,12 @@ impl PistonGapModel {
         let g = &p.geometry;
         let motion = piston_motion(g, self.state.phi, inputs.shaft_speed, inputs.swash_angle);
         let extent = GapExtent::new(g, motion.stroke);
-        let grid = GapGrid::new(p.numerics.n_circ, p.numerics.n_axial, g.r_k(), extent.length());
+        let grid = GapGrid::new(
+            p.numerics.n_circ,
+            p.numerics.n_axial,
+            g.r_k(),
+            extent.length(),
+        );
         let e = self.state.axis.at_ends(extent.zeta_dc, extent.zeta_case);
         let film = Film::rigid(&grid, g.clearance(), &e);
         let props = if self.fluid.is_constant() {
@@ -234,8 +277,16 @@ impl PistonGapModel {
             CellProperties::uniform(&grid, s.mu, s.rho)
         } else {
             // Properties lag by one balance: evaluated at the previous pressure field.
-            let states: Vec<_> = self.state.pressure.iter().map(|&pk| self.fluid.state(pk, p.fluid.t_film)).collect();
-            CellProperties { mu: states.iter().map(|s| s.mu).collect(), rho: states.iter().map(|s| s.rho).collect() }
+            let states: Vec<_> = self
+                .state
+                .pressure
+                .iter()
+                .map(|&pk| self.fluid.state(pk, p.fluid.t_film))
+                .collect();
+            CellProperties {
+                mu: states.iter().map(|s| s.mu).collect(),
+                rho: states.iter().map(|s| s.rho).collect(),
+            }
         };
         let omega_k = g.speed_k * inputs.shaft_speed;
         let cond = FlowConditions {
@@ -263,13 +314,22 @@ impl PistonGapModel {
             extent,
             slipper_drag,
         };
-        Instant { grid, extent, film, props, cond, case, omega_k }
+        Instant {
+            grid,
+            extent,
+            film,
+            props,
+            cond,
+            case,
+            omega_k,
+        }
     }
 
     /// Solves the balance at the current state with `inputs`; stores velocities and outputs.
     fn balance(&mut self, inputs: &Inputs, dt: f64) -> Result<(Balance, Instant), ModelError> {
         let inst = self.instant(inputs);
-        self.solver.prepare(&inst.grid, &inst.film, &inst.props, &inst.cond);
+        self.solver
+            .prepare(&inst.grid, &inst.film, &inst.props, &inst.cond);
         let geometry = self.params.geometry;
         let case = inst.case;
         let loads = move |f_tk: f64| external_loads(&geometry, &case, f_tk);
@@ -284,9 +344,19 @@ impl PistonGapModel {
             loads: &loads,
         };
         let n = &self.params.numerics;
-        let settings = NewtonSettings { tol: n.newton_tol, max_iter: n.newton_max_iter, delta_v: n.delta_v };
+        let settings = NewtonSettings {
+            tol: n.newton_tol,
+            max_iter: n.newton_max_iter,
+            delta_v: n.delta_v,
+        };
         let guess = Vec4::from(self.state.e_dot);
-        let result = balance::solve(&problem, &mut self.solver, &settings, guess, &mut self.state.pressure)?;
+        let result = balance::solve(
+            &problem,
+            &mut self.solver,
+            &settings,
+            guess,
+            &mut self.state.pressure,
+        )?;
         self.counters.balances += 1;
         self.counters.newton_iterations += result.iterations;
         self.counters.pressure_solves += result.pressure_solves;
@@ -300,7 +370,10 @@ impl PistonGapModel {
     }
 
     fn set_outputs(&mut self, b: &Balance, inst: &Instant) {
-        let e = self.state.axis.at_ends(inst.extent.zeta_dc, inst.extent.zeta_case);
+        let e = self
+            .state
+            .axis
+            .at_ends(inst.extent.zeta_dc, inst.extent.zeta_case);
         let ext = b.loads.vector().norm();
         let o = &mut self.state.outputs;
         o.f_friction = b.gap.friction_force;
@@ -313,7 +386,11 @@ impl PistonGapModel {
         o.h_min_film = b.gap.h_min;
         o.p_max_film = b.gap.p_max;
         (o.e_dc_x, o.e_dc_y, o.e_case_x, o.e_case_y) = (e[0], e[1], e[2], e[3]);
-        o.f_correction_ratio = if ext > 0.0 { b.contact_force.norm() / ext } else { 0.0 };
+        o.f_correction_ratio = if ext > 0.0 {
+            b.contact_force.norm() / ext
+        } else {
+            0.0
+        };
         o.shaft_angle = self.state.phi;
         o.l_gap = inst.grid.length;
         o.f_side = (b.loads.radial[0].powi(2) + b.loads.radial[1].powi(2)).sqrt();
@@ -340,7 +417,9 @@ impl PistonGapModel {
     /// Advances by `h` seconds with `inputs` held constant. On error the state is unchanged.
     pub fn do_step(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
         if !(h.is_finite() && h > 0.0) {
-            return Err(ParamError::new("communicationStepSize", h, "must be finite and > 0").into());
+            return Err(
+                ParamError::new("communicationStepSize", h, "must be finite and > 0").into(),
+            );
         }
         inputs.validate(&self.params)?;
         let saved = self.state.clone();
@@ -361,13 +440,23 @@ impl PistonGapModel {
         let (mut int_q, mut int_p, mut int_f) = (0.0, 0.0, 0.0);
         let t_end = self.state.time + h;
         for k in 0..n_steps {
-            let dt = if k + 1 == n_steps { t_end - self.state.time } else { dt_nominal };
+            let dt = if k + 1 == n_steps {
+                t_end - self.state.time
+            } else {
+                dt_nominal
+            };
             let before = self.state.outputs;
             let extent = self.extent(inputs);
             let e_dot = Vec4::from(self.state.e_dot);
-            self.state.axis.advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);
+            self.state
+                .axis
+                .advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);
             self.state.phi += inputs.shaft_speed * dt;
-            self.state.time = if k + 1 == n_steps { t_end } else { self.state.time + dt };
+            self.state.time = if k + 1 == n_steps {
+                t_end
+            } else {
+                self.state.time + dt
+            };
             let (b, inst) = self.balance(inputs, dt_nominal)?;
             if !b.converged {
                 report.unconverged.push((self.state.time, b.residual));

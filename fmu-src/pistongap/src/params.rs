@@ -104,7 +104,12 @@ impl Materials {
 
 impl Default for Materials {
     fn default() -> Self {
-        Self { e_k: 210e9, nu_k: 0.27, e_b: 130e9, nu_b: 0.32 }
+        Self {
+            e_k: 210e9,
+            nu_k: 0.27,
+            e_b: 130e9,
+            nu_b: 0.32,
+        }
     }
 }
 
@@ -234,14 +239,22 @@ impl Default for Parameters {
 }
 
 fn positive(name: &'static str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() && v > 0.0 { Ok(()) } else { Err(ParamError::new(name, v, "must be finite and > 0")) }
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError::new(name, v, "must be finite and > 0"))
+    }
 }
 
 fn in_range(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err(ParamError::new(name, v, format!("must lie in [{lo}, {hi}]")))
+        Err(ParamError::new(
+            name,
+            v,
+            format!("must lie in [{lo}, {hi}]"),
+        ))
     }
 }
 
@@ -295,7 +308,12 @@ impl Parameters {
         in_range("p_cav", self.p_cav, 0.0, self.p_case)?;
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("phi0", self.phi0, -1e3, 1e3)?;
-        in_range("angle_step", self.numerics.angle_step, 1e-5, 5f64.to_radians())?;
+        in_range(
+            "angle_step",
+            self.numerics.angle_step,
+            1e-5,
+            5f64.to_radians(),
+        )?;
         in_range("roelands_G0", self.fluid.roelands_g0, 0.0, 20.0)?;
         in_range("c_rho_T", self.fluid.c_rho_t, -10.0, 10.0)?;
         in_range("T_ref", self.fluid.t_ref, 200.0, 500.0)?;
@@ -305,22 +323,42 @@ impl Parameters {
         in_range("n_axial", n.n_axial as f64, 4.0, 4096.0)?;
         in_range("newton_max_iter", n.newton_max_iter as f64, 1.0, 1000.0)?;
         if g.d_z <= g.d_k {
-            return Err(ParamError::new("d_Z", g.d_z, format!("must exceed d_K = {}", g.d_k)));
+            return Err(ParamError::new(
+                "d_Z",
+                g.d_z,
+                format!("must exceed d_K = {}", g.d_k),
+            ));
         }
         if g.d_in_g >= g.d_out_g {
-            return Err(ParamError::new("d_inG", g.d_in_g, "must be smaller than d_outG"));
+            return Err(ParamError::new(
+                "d_inG",
+                g.d_in_g,
+                "must be smaller than d_outG",
+            ));
         }
         if g.l_ch >= g.l_kg {
             return Err(ParamError::new("l_ch", g.l_ch, "must be shorter than l_KG"));
         }
         if g.l_kg > g.l_k {
-            return Err(ParamError::new("l_KG", g.l_kg, "must not exceed the piston length l_K"));
+            return Err(ParamError::new(
+                "l_KG",
+                g.l_kg,
+                "must not exceed the piston length l_K",
+            ));
         }
         if g.length_canal_b + g.l_z0 >= g.length_b {
-            return Err(ParamError::new("l_Z0", g.l_z0, "leaves no room for the piston in the block"));
+            return Err(ParamError::new(
+                "l_Z0",
+                g.l_z0,
+                "leaves no room for the piston in the block",
+            ));
         }
         if self.h_min >= g.clearance() {
-            return Err(ParamError::new("h_min", self.h_min, "must be smaller than the clearance"));
+            return Err(ParamError::new(
+                "h_min",
+                self.h_min,
+                "must be smaller than the clearance",
+            ));
         }
         Ok(())
     }

@@ -47,7 +47,10 @@ pub struct CellProperties {
 
 impl CellProperties {
     pub fn uniform(grid: &GapGrid, mu: f64, rho: f64) -> Self {
-        Self { mu: vec![mu; grid.len()], rho: vec![rho; grid.len()] }
+        Self {
+            mu: vec![mu; grid.len()],
+            rho: vec![rho; grid.len()],
+        }
     }
 }
 
@@ -183,8 +186,18 @@ impl ReynoldsSolver {
     }
 
     /// Assembles the operator and right-hand sides for a film, properties and conditions.
-    pub fn prepare(&mut self, grid: &GapGrid, film: &Film, props: &CellProperties, cond: &FlowConditions) {
-        assert_eq!((grid.n_circ, grid.n_axial), (self.nx, self.ny), "grid size changed");
+    pub fn prepare(
+        &mut self,
+        grid: &GapGrid,
+        film: &Film,
+        props: &CellProperties,
+        cond: &FlowConditions,
+    ) {
+        assert_eq!(
+            (grid.n_circ, grid.n_axial),
+            (self.nx, self.ny),
+            "grid size changed"
+        );
         let (nx, ny) = (self.nx, self.ny);
         let (dx, dy) = (grid.dx(), grid.dy());
         let h_min = cond.h_min;
@@ -198,7 +211,11 @@ impl ReynoldsSolver {
                 let k = grid.index(i, j);
                 let ke = grid.index(grid.east(i), j);
                 self.c_east[k] = harmonic(conductance(k), conductance(ke)) * dy / dx;
-                self.c_north[k] = if j + 1 < ny { harmonic(conductance(k), conductance(k + nx)) * dx / dy } else { 0.0 };
+                self.c_north[k] = if j + 1 < ny {
+                    harmonic(conductance(k), conductance(k + nx)) * dx / dy
+                } else {
+                    0.0
+                };
             }
         }
         for i in 0..nx {
@@ -208,7 +225,8 @@ impl ReynoldsSolver {
             self.rho_dc[i] = props.rho[k0];
             self.rho_case[i] = props.rho[k1];
             self.couette_dc[i] = props.rho[k0] * film.h_north[i].max(h_min) * 0.5 * cond.v * dx;
-            self.couette_case[i] = props.rho[k1] * film.h_north[ny * nx + i].max(h_min) * 0.5 * cond.v * dx;
+            self.couette_case[i] =
+                props.rho[k1] * film.h_north[ny * nx + i].max(h_min) * 0.5 * cond.v * dx;
         }
 
         // Right-hand side: b = boundary terms - (wedge + squeeze) integrated over the cell.
@@ -220,8 +238,16 @@ impl ReynoldsSolver {
                 let collapsed = film.h.values[k] < h_min;
                 let rho_e = 0.5 * (props.rho[k] + props.rho[ke]);
                 let rho_w = 0.5 * (props.rho[k] + props.rho[kw]);
-                let rho_n = if j + 1 < ny { 0.5 * (props.rho[k] + props.rho[k + nx]) } else { props.rho[k] };
-                let rho_s = if j > 0 { 0.5 * (props.rho[k] + props.rho[k - nx]) } else { props.rho[k] };
+                let rho_n = if j + 1 < ny {
+                    0.5 * (props.rho[k] + props.rho[k + nx])
+                } else {
+                    props.rho[k]
+                };
+                let rho_s = if j > 0 {
+                    0.5 * (props.rho[k] + props.rho[k - nx])
+                } else {
+                    props.rho[k]
+                };
                 let (h_e, h_w, h_n, h_s) = if collapsed {
                     let h = hc(k);
                     (h, h, h, h)
@@ -233,7 +259,8 @@ impl ReynoldsSolver {
                         film.h_north[j * nx + i].max(h_min),
                     )
                 };
-                let wedge = 0.5 * cond.u * dy * (rho_e * h_e - rho_w * h_w) + 0.5 * cond.v * dx * (rho_n * h_n - rho_s * h_s);
+                let wedge = 0.5 * cond.u * dy * (rho_e * h_e - rho_w * h_w)
+                    + 0.5 * cond.v * dx * (rho_n * h_n - rho_s * h_s);
                 let mut b = -wedge;
                 if j == 0 {
                     b += self.c_dc[i] * cond.p_dc;
@@ -245,7 +272,11 @@ impl ReynoldsSolver {
                 let w = grid.reduction_weights(i, j);
                 for (q, wq) in w.iter().enumerate() {
                     // -rho dh/dt dA with dh/dt = -sum e_dot_q w_q.
-                    self.b_squeeze[q][k] = if collapsed { 0.0 } else { props.rho[k] * wq * area };
+                    self.b_squeeze[q][k] = if collapsed {
+                        0.0
+                    } else {
+                        props.rho[k] * wq * area
+                    };
                 }
             }
         }
@@ -309,7 +340,9 @@ impl ReynoldsSolver {
                 self.values[self.pos_north[k]] = -self.c_north[k];
             }
         }
-        self.spd.factorize(&self.values).map_err(ModelError::LinearSolver)?;
+        self.spd
+            .factorize(&self.values)
+            .map_err(ModelError::LinearSolver)?;
         self.factored_active = Some(self.active.clone());
         self.total_factorizations += 1;
         Ok(())
@@ -352,13 +385,17 @@ impl ReynoldsSolver {
                 p[k] = if self.active[k] { p_cav } else { b[k] };
             }
             if cond.p_cav.is_some() {
-                for k in 0..n {
+                for (k, pk) in p.iter_mut().enumerate() {
                     if self.active[k] {
                         continue;
                     }
                     let (i, j) = (k % self.nx, k / self.nx);
                     let west = if i == 0 { k + self.nx - 1 } else { k - 1 };
-                    let east = if i + 1 == self.nx { k + 1 - self.nx } else { k + 1 };
+                    let east = if i + 1 == self.nx {
+                        k + 1 - self.nx
+                    } else {
+                        k + 1
+                    };
                     let mut coupling = 0.0;
                     if self.active[east] {
                         coupling += self.c_east[k];
@@ -372,17 +409,27 @@ impl ReynoldsSolver {
                     if j > 0 && self.active[k - self.nx] {
                         coupling += self.c_north[k - self.nx];
                     }
-                    p[k] += coupling * p_cav;
+                    *pk += coupling * p_cav;
                 }
             }
             self.spd.solve_in_place(p);
             self.total_solves += 1;
-            let Some(p_cav) = cond.p_cav else { break Ok(()) };
+            let Some(p_cav) = cond.p_cav else {
+                break Ok(());
+            };
             self.apply(p, &mut lambda);
             let mut changed = false;
             for k in 0..n {
-                let l = if self.active[k] { lambda[k] - b[k] } else { 0.0 };
-                let now = if self.active[k] { l > 0.0 } else { p[k] < p_cav };
+                let l = if self.active[k] {
+                    lambda[k] - b[k]
+                } else {
+                    0.0
+                };
+                let now = if self.active[k] {
+                    l > 0.0
+                } else {
+                    p[k] < p_cav
+                };
                 changed |= now != self.active[k];
                 self.active[k] = now;
             }
@@ -390,7 +437,9 @@ impl ReynoldsSolver {
                 break Ok(());
             }
             if stats.iterations >= 200 {
-                break Err(ModelError::LinearSolver("cavitation active set did not settle in 200 iterations".into()));
+                break Err(ModelError::LinearSolver(
+                    "cavitation active set did not settle in 200 iterations".into(),
+                ));
             }
         };
         self.rhs = b;
@@ -407,8 +456,12 @@ impl ReynoldsSolver {
     pub fn end_mass_flows(&self, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let cond = self.conditions.expect("prepare before end_mass_flows");
         let top = (self.ny - 1) * self.nx;
-        let dc = (0..self.nx).map(|i| self.c_dc[i] * (cond.p_dc - p[i]) + self.couette_dc[i]).collect();
-        let case = (0..self.nx).map(|i| self.c_case[i] * (p[top + i] - cond.p_case) + self.couette_case[i]).collect();
+        let dc = (0..self.nx)
+            .map(|i| self.c_dc[i] * (cond.p_dc - p[i]) + self.couette_dc[i])
+            .collect();
+        let case = (0..self.nx)
+            .map(|i| self.c_case[i] * (p[top + i] - cond.p_case) + self.couette_case[i])
+            .collect();
         (dc, case)
     }
 
@@ -428,8 +481,14 @@ impl ReynoldsSolver {
         self.rhs_for(e_dot, &mut b);
         let mut ap = vec![0.0; n];
         self.apply(p, &mut ap);
-        let scale = (0..n).map(|k| self.diagonal(k) * p[k].abs()).fold(0.0, f64::max).max(b.iter().fold(0.0, |m, x| m.max(x.abs())));
-        let worst = (0..n).filter(|&k| !self.active[k]).map(|k| (ap[k] - b[k]).abs()).fold(0.0, f64::max);
+        let scale = (0..n)
+            .map(|k| self.diagonal(k) * p[k].abs())
+            .fold(0.0, f64::max)
+            .max(b.iter().fold(0.0, |m, x| m.max(x.abs())));
+        let worst = (0..n)
+            .filter(|&k| !self.active[k])
+            .map(|k| (ap[k] - b[k]).abs())
+            .fold(0.0, f64::max);
         if scale > 0.0 { worst / scale } else { worst }
     }
 

@@ -55,19 +55,33 @@ fn solve(c: &Case) -> GapResult {
     let e = c.eps * c.clearance;
     let film = Film::rigid(&grid, c.clearance, &Vec4::new(e, 0.0, e, 0.0));
     let props = CellProperties::uniform(&grid, c.mu, 870.0);
-    let cond = FlowConditions { u: c.u, v: c.v, p_dc: c.p_dc, p_case: c.p_case, h_min: 1e-9, p_cav: c.p_cav };
+    let cond = FlowConditions {
+        u: c.u,
+        v: c.v,
+        p_dc: c.p_dc,
+        p_case: c.p_case,
+        h_min: 1e-9,
+        p_cav: c.p_cav,
+    };
     let mut solver = ReynoldsSolver::new(&grid).unwrap();
     solver.prepare(&grid, &film, &props, &cond);
     let mut p = vec![0.0; grid.len()];
     let e_dot = Vec4::new(c.e_dot_x, 0.0, c.e_dot_x, 0.0);
     solver.solve(&e_dot, &mut p).unwrap();
-    assert!(solver.relative_residual(&e_dot, &p) < 1e-10, "residual {}", solver.relative_residual(&e_dot, &p));
+    assert!(
+        solver.relative_residual(&e_dot, &p) < 1e-10,
+        "residual {}",
+        solver.relative_residual(&e_dot, &p)
+    );
     gap::evaluate(&grid, &film, &props, &cond, c.u / c.radius, &solver, &p)
 }
 
 /// Total radial fluid force (x, y) from the 4-vector.
 fn force(r: &GapResult) -> (f64, f64) {
-    (r.fluid_force[0] + r.fluid_force[2], r.fluid_force[1] + r.fluid_force[3])
+    (
+        r.fluid_force[0] + r.fluid_force[2],
+        r.fluid_force[1] + r.fluid_force[3],
+    )
 }
 
 fn rel(a: f64, b: f64) -> f64 {
@@ -78,12 +92,27 @@ fn rel(a: f64, b: f64) -> f64 {
 fn eccentric_annulus_leakage_follows_one_plus_one_and_a_half_eps_squared() {
     // validation.md: d = 20 mm, L = 30 mm, c = 10 µm, mu = 0.02, dp = 300 bar.
     for (eps, q_lpm) in [(0.0, 0.01571), (0.5, 0.0216), (0.9, 0.0)] {
-        let r = solve(&Case { eps, p_dc: 300e5, ..Default::default() });
+        let r = solve(&Case {
+            eps,
+            p_dc: 300e5,
+            ..Default::default()
+        });
         let exact = PI * 20e-3 * 1e-15 * 300e5 / (12.0 * 0.02 * 30e-3) * (1.0 + 1.5 * eps * eps);
-        assert!(rel(r.q_case, exact) < 1e-4, "eps {eps}: {} vs {exact}", r.q_case);
-        assert!(rel(r.q_dc, exact) < 1e-10, "storage-free: inflow equals outflow");
+        assert!(
+            rel(r.q_case, exact) < 1e-4,
+            "eps {eps}: {} vs {exact}",
+            r.q_case
+        );
+        assert!(
+            rel(r.q_dc, exact) < 1e-10,
+            "storage-free: inflow equals outflow"
+        );
         if q_lpm > 0.0 {
-            assert!((r.q_case * 6e4 - q_lpm).abs() < 1e-4, "{} l/min", r.q_case * 6e4);
+            assert!(
+                (r.q_case * 6e4 - q_lpm).abs() < 1e-4,
+                "{} l/min",
+                r.q_case * 6e4
+            );
         }
     }
 }
@@ -92,23 +121,46 @@ fn eccentric_annulus_leakage_follows_one_plus_one_and_a_half_eps_squared() {
 fn sliding_piston_adds_couette_flow_and_friction() {
     let (v, dp) = (1.5, 300e5);
     for eps in [0.0, 0.6] {
-        let r = solve(&Case { eps, v, p_dc: dp, ..Default::default() });
+        let r = solve(&Case {
+            eps,
+            v,
+            p_dc: dp,
+            ..Default::default()
+        });
         let poiseuille = PI * 20e-3 * 1e-15 * dp / (12.0 * 0.02 * 30e-3) * (1.0 + 1.5 * eps * eps);
         let couette = PI * 20e-3 * 10e-6 * v / 2.0;
         assert!(rel(r.q_case, poiseuille + couette) < 1e-4, "eps {eps}");
     }
     // Concentric: Couette drag plus the pressure-flow wall shear (validation.md).
-    let r = solve(&Case { v, p_dc: dp, ..Default::default() });
+    let r = solve(&Case {
+        v,
+        p_dc: dp,
+        ..Default::default()
+    });
     let exact = -0.02 * v * PI * 20e-3 * 30e-3 / 10e-6 + PI * 20e-3 * 10e-6 * dp / 2.0;
-    assert!(rel(r.friction_force, exact) < 1e-9, "{} vs {exact}", r.friction_force);
+    assert!(
+        rel(r.friction_force, exact) < 1e-9,
+        "{} vs {exact}",
+        r.friction_force
+    );
 }
 
 #[test]
 fn petroff_torque_of_a_concentric_spinning_piston() {
     // validation.md: mu = 0.02, N = 25 rev/s, R = 25 mm, L = 50 mm, c = 25 µm: 0.61685 N·m.
     let omega = 25.0 * 2.0 * PI;
-    let r = solve(&Case { radius: 25e-3, length: 50e-3, clearance: 25e-6, u: omega * 25e-3, ..Default::default() });
-    assert!((r.friction_torque + 0.61685).abs() < 1e-5, "{}", r.friction_torque);
+    let r = solve(&Case {
+        radius: 25e-3,
+        length: 50e-3,
+        clearance: 25e-6,
+        u: omega * 25e-3,
+        ..Default::default()
+    });
+    assert!(
+        (r.friction_torque + 0.61685).abs() < 1e-5,
+        "{}",
+        r.friction_torque
+    );
     assert!((r.p_loss_mech - 0.61685 * omega).abs() < 1e-3 * 0.61685 * omega);
 }
 
@@ -116,22 +168,42 @@ fn petroff_torque_of_a_concentric_spinning_piston() {
 fn short_bearing(eps: f64, n_circ: usize, n_axial: usize, l_over_d: f64) -> (f64, f64) {
     let (radius, c, u) = (10e-3, 10e-6, 5.0);
     let length = l_over_d * 2.0 * radius;
-    let r = solve(&Case { n_circ, n_axial, radius, length, clearance: c, eps, u, p_cav: Some(0.0), ..Default::default() });
+    let r = solve(&Case {
+        n_circ,
+        n_axial,
+        radius,
+        length,
+        clearance: c,
+        eps,
+        u,
+        p_cav: Some(0.0),
+        ..Default::default()
+    });
     let (fx, fy) = force(&r);
     let unit = 0.02 * u * length.powi(3) / (c * c);
     // The film is thinnest at +x; the fluid pushes back (-x) and sideways (+y, ahead).
     assert!(fx < 0.0 && fy > 0.0, "fx {fx}, fy {fy}");
-    ((fx * fx + fy * fy).sqrt() / unit, fy.atan2(-fx).to_degrees())
+    (
+        (fx * fx + fy * fy).sqrt() / unit,
+        fy.atan2(-fx).to_degrees(),
+    )
 }
 
 #[test]
 fn short_bearing_load_and_attitude_angle() {
-    for (eps, w_exact, phi_exact) in [(0.2, 0.172547, 75.431), (0.5, 0.750381, 53.680), (0.8, 5.731328, 30.500)] {
+    for (eps, w_exact, phi_exact) in [
+        (0.2, 0.172547, 75.431),
+        (0.5, 0.750381, 53.680),
+        (0.8, 5.731328, 30.500),
+    ] {
         let (w, phi) = short_bearing(eps, 256, 32, 1.0 / 16.0);
         // The short-bearing theory is the L/D -> 0 limit: at L/D = 1/16 it is met within 1.5 %
         // (the rest is the finite length: at eps 0.8 the load is 4.7 % low at L/D = 1/8).
         assert!(rel(w, w_exact) < 0.015, "eps {eps}: W {w} vs {w_exact}");
-        assert!((phi - phi_exact).abs() < 0.5, "eps {eps}: phi {phi} vs {phi_exact}");
+        assert!(
+            (phi - phi_exact).abs() < 0.5,
+            "eps {eps}: phi {phi} vs {phi_exact}"
+        );
     }
     // ... and the error shrinks as L/D does.
     let err = |ld: f64| rel(short_bearing(0.8, 256, 32, ld).0, 5.731328);
@@ -145,13 +217,29 @@ fn long_bearing_approaches_full_sommerfeld() {
     // L/D = 20, floor off: W in units mu U R² L / c², attitude 90°.
     for (eps, w_exact) in [(0.2, 3.77221), (0.5, 9.67360), (0.8, 19.03996)] {
         let (radius, c, u, length) = (10e-3, 10e-6, 5.0, 0.4);
-        let r = solve(&Case { n_circ: 128, n_axial: 200, radius, length, clearance: c, eps, u, ..Default::default() });
+        let r = solve(&Case {
+            n_circ: 128,
+            n_axial: 200,
+            radius,
+            length,
+            clearance: c,
+            eps,
+            u,
+            ..Default::default()
+        });
         let (fx, fy) = force(&r);
         let unit = 0.02 * u * radius * radius * length / (c * c);
         // End effects of a finite bearing lower the load by about D/L.
-        assert!(rel(fy / unit, w_exact) < 0.06, "eps {eps}: {} vs {w_exact}", fy / unit);
+        assert!(
+            rel(fy / unit, w_exact) < 0.06,
+            "eps {eps}: {} vs {w_exact}",
+            fy / unit
+        );
         assert!(fy / unit < w_exact);
-        assert!(fx.abs() < 1e-3 * fy, "full Sommerfeld has no force along the line of centres");
+        assert!(
+            fx.abs() < 1e-3 * fy,
+            "full Sommerfeld has no force along the line of centres"
+        );
     }
 }
 
@@ -161,22 +249,61 @@ fn radial_squeeze_film_long_and_short() {
     for eps in [0.0, 0.3, 0.6] {
         // Long: L/D = 20.
         let length = 0.4;
-        let r = solve(&Case { n_circ: 128, n_axial: 200, radius, length, clearance: c, eps, e_dot_x: e_dot, ..Default::default() });
-        let exact = 12.0 * PI * 0.02 * radius.powi(3) * length * e_dot / (c.powi(3) * (1.0 - eps * eps).powf(1.5));
+        let r = solve(&Case {
+            n_circ: 128,
+            n_axial: 200,
+            radius,
+            length,
+            clearance: c,
+            eps,
+            e_dot_x: e_dot,
+            ..Default::default()
+        });
+        let exact = 12.0 * PI * 0.02 * radius.powi(3) * length * e_dot
+            / (c.powi(3) * (1.0 - eps * eps).powf(1.5));
         let (fx, fy) = force(&r);
-        assert!(fx < 0.0 && fy.abs() < 1e-9 * fx.abs(), "squeeze resists the motion");
-        assert!(rel(-fx, exact) < 0.06 && -fx < exact, "long eps {eps}: {} vs {exact}", -fx);
+        assert!(
+            fx < 0.0 && fy.abs() < 1e-9 * fx.abs(),
+            "squeeze resists the motion"
+        );
+        assert!(
+            rel(-fx, exact) < 0.06 && -fx < exact,
+            "long eps {eps}: {} vs {exact}",
+            -fx
+        );
         // Short: L/D = 1/8.
         let length = 2.5e-3;
-        let r = solve(&Case { n_circ: 128, n_axial: 32, radius, length, clearance: c, eps, e_dot_x: e_dot, ..Default::default() });
-        let exact = PI * 0.02 * radius * length.powi(3) * e_dot * (1.0 + 2.0 * eps * eps) / (c.powi(3) * (1.0 - eps * eps).powf(2.5));
-        assert!(rel(-force(&r).0, exact) < 0.03, "short eps {eps}: {} vs {exact}", -force(&r).0);
+        let r = solve(&Case {
+            n_circ: 128,
+            n_axial: 32,
+            radius,
+            length,
+            clearance: c,
+            eps,
+            e_dot_x: e_dot,
+            ..Default::default()
+        });
+        let exact = PI * 0.02 * radius * length.powi(3) * e_dot * (1.0 + 2.0 * eps * eps)
+            / (c.powi(3) * (1.0 - eps * eps).powf(2.5));
+        assert!(
+            rel(-force(&r).0, exact) < 0.03,
+            "short eps {eps}: {} vs {exact}",
+            -force(&r).0
+        );
     }
 }
 
 /// Load of a full-film finite bearing (floor off) on an `n`-times refined grid.
 fn finite_bearing_load(n: usize) -> f64 {
-    let r = solve(&Case { n_circ: 32 * n, n_axial: 16 * n, radius: 10e-3, length: 20e-3, eps: 0.6, u: 5.0, ..Default::default() });
+    let r = solve(&Case {
+        n_circ: 32 * n,
+        n_axial: 16 * n,
+        radius: 10e-3,
+        length: 20e-3,
+        eps: 0.6,
+        u: 5.0,
+        ..Default::default()
+    });
     let (fx, fy) = force(&r);
     (fx * fx + fy * fy).sqrt()
 }
@@ -184,7 +311,11 @@ fn finite_bearing_load(n: usize) -> f64 {
 #[test]
 fn grid_convergence_is_second_order() {
     // Richardson on three grids refined by 2 in both directions: smooth full film, L/D = 1.
-    let (w1, w2, w4) = (finite_bearing_load(1), finite_bearing_load(2), finite_bearing_load(4));
+    let (w1, w2, w4) = (
+        finite_bearing_load(1),
+        finite_bearing_load(2),
+        finite_bearing_load(4),
+    );
     let order = ((w1 - w2) / (w2 - w4)).log2();
     eprintln!("full film eps 0.6, L/D 1: W = {w1:.6} {w2:.6} {w4:.6} N, observed order {order:.3}");
     assert!((1.8..2.2).contains(&order), "observed order {order}");
@@ -192,6 +323,8 @@ fn grid_convergence_is_second_order() {
     let w = |n: usize| short_bearing(0.6, 32 * n, 8 * n, 0.25).0;
     let (c1, c2, c4) = (w(1), w(2), w(4));
     let order = ((c1 - c2) / (c2 - c4)).abs().log2();
-    eprintln!("cavitating eps 0.6, L/D 1/4: W = {c1:.6} {c2:.6} {c4:.6}, observed order {order:.3}");
+    eprintln!(
+        "cavitating eps 0.6, L/D 1/4: W = {c1:.6} {c2:.6} {c4:.6}, observed order {order:.3}"
+    );
     assert!(order > 1.0, "observed order {order}");
 }

@@ -1,0 +1,675 @@
+//! The FMI 2.0 co-simulation functions exported by the shared library.
+//!
+//! Each function converts its C arguments, checks the phase of the call sequence (FMI 2.0,
+//! table of §4.2.4) and calls [`Instance`]. No panic crosses into the host: every body runs
+//! under `catch_unwind`, and a panic comes out as `fmi2Error` with a log message.
+
+#![allow(non_snake_case, clippy::missing_safety_doc)]
+
+use crate::instance::{CallError, CallResult, Instance, LogSink, Phase, Status};
+use crate::vars::{GUID, Kind};
+use fmi_sys::fmi2::*;
+use std::ffi::{CStr, CString, c_char};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+const OK: fmi2Status = fmi2Status_fmi2OK;
+const ERROR: fmi2Status = fmi2Status_fmi2Error;
+const DISCARD: fmi2Status = fmi2Status_fmi2Discard;
+
+const ANY: &[Phase] = &[
+    Phase::Instantiated,
+    Phase::InitializationMode,
+    Phase::StepComplete,
+    Phase::Terminated,
+    Phase::Error,
+];
+const READABLE: &[Phase] = &[
+    Phase::InitializationMode,
+    Phase::StepComplete,
+    Phase::Terminated,
+    Phase::Error,
+];
+const WRITABLE: &[Phase] = &[
+    Phase::Instantiated,
+    Phase::InitializationMode,
+    Phase::StepComplete,
+];
+
+fn status(s: Status) -> fmi2Status {
+    match s {
+        Status::Ok => fmi2Status_fmi2OK,
+        Status::Warning => fmi2Status_fmi2Warning,
+        Status::Discard => fmi2Status_fmi2Discard,
+        Status::Error => fmi2Status_fmi2Error,
+        Status::Fatal => fmi2Status_fmi2Fatal,
+    }
+}
+
+fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "unknown panic".into())
+}
+
+/// Runs `f` on the instance behind `c` if the call is allowed in its phase.
+unsafe fn call(
+    c: fmi2Component,
+    function: &str,
+    allowed: &[Phase],
+    f: impl FnOnce(&mut Instance) -> CallResult,
+) -> fmi2Status {
+    if c.is_null() {
+        return ERROR;
+    }
+    let inst = unsafe { &mut *(c as *mut Instance) };
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        inst.require(function, allowed)?;
+        f(&mut *inst)
+    }));
+    match outcome {
+        Ok(Ok(s)) => status(s),
+        Ok(Err(e)) => status(inst.report(function, e)),
+        Err(p) => status(inst.report(
+            function,
+            CallError::Failed(format!("internal error (panic): {}", panic_message(&*p))),
+        )),
+    }
+}
+
+unsafe fn slice<'a, T>(ptr: *const T, n: usize) -> Result<&'a [T], CallError> {
+    if n == 0 {
+        Ok(&[])
+    } else if ptr.is_null() {
+        Err(CallError::Refused("null array pointer".into()))
+    } else {
+        Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
+    }
+}
+
+unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize) -> Result<&'a mut [T], CallError> {
+    if n == 0 {
+        Ok(&mut [])
+    } else if ptr.is_null() {
+        Err(CallError::Refused("null array pointer".into()))
+    } else {
+        Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
+    }
+}
+
+unsafe fn string(s: fmi2String) -> String {
+    if s.is_null() {
+        String::new()
+    } else {
+        unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned()
+    }
+}
+
+#[unsafe(no_mangle)]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+#[unsafe(no_mangle)]
+pub extern "C" fn fmi2GetVersion() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+/// The host's logger as a sink for [`Instance::log`].
+fn sink(functions: &fmi2CallbackFunctions, name: &str) -> Option<LogSink> {
+    let logger = functions.logger?;
+    let env = functions.componentEnvironment as usize;
+    let name = CString::new(name.replace('\0', "")).unwrap_or_default();
+    Some(Box::new(move |s: Status, category: &str, msg: &str| {
+        // '#' introduces a variable reference in FMI log messages: escape it.
+        let msg = CString::new(msg.replace('\0', "").replace('#', "##")).unwrap_or_default();
+        let category = CString::new(category).unwrap_or_default();
+        unsafe {
+            logger(
+                env as fmi2ComponentEnvironment,
+                name.as_ptr(),
+                status(s),
+                category.as_ptr(),
+                c"%s".as_ptr(),
+                msg.as_ptr(),
+            )
+        };
+    }))
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Instantiate(
+    instanceName: fmi2String,
+    fmuType: fmi2Type,
+    fmuGUID: fmi2String,
+    _fmuResourceLocation: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    loggingOn: fmi2Boolean,
+) -> fmi2Component {
+    let result = catch_unwind(|| {
+        let name = unsafe { string(instanceName) };
+        let sink = if functions.is_null() {
+            None
+        } else {
+            sink(unsafe { &*functions }, &name)
+        };
+        let inst = Instance::new(&name, sink, loggingOn != 0);
+        let guid = unsafe { string(fmuGUID) };
+        if fmuType != fmi2Type_fmi2CoSimulation {
+            inst.log(
+                crate::instance::Category::Error,
+                Status::Error,
+                "fmi2Instantiate: PistonGap supports co-simulation only",
+            );
+            return std::ptr::null_mut();
+        }
+        if guid != GUID {
+            inst.log(
+                crate::instance::Category::Error,
+                Status::Error,
+                &format!("fmi2Instantiate: GUID {guid} does not match this FMU's {GUID}"),
+            );
+            return std::ptr::null_mut();
+        }
+        Box::into_raw(Box::new(inst)) as fmi2Component
+    });
+    result.unwrap_or(std::ptr::null_mut())
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    if !c.is_null() {
+        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Instance) }));
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    loggingOn: fmi2Boolean,
+    nCategories: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetDebugLogging", ANY, |inst| {
+            let cats: Vec<String> = slice(categories, nCategories)?
+                .iter()
+                .map(|&s| string(s))
+                .collect();
+            inst.set_debug_logging(loggingOn != 0, &cats)
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    _toleranceDefined: fmi2Boolean,
+    _tolerance: fmi2Real,
+    startTime: fmi2Real,
+    stopTimeDefined: fmi2Boolean,
+    stopTime: fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetupExperiment", &[Phase::Instantiated], |inst| {
+            inst.setup_experiment(startTime, (stopTimeDefined != 0).then_some(stopTime))
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            "fmi2EnterInitializationMode",
+            &[Phase::Instantiated],
+            Instance::enter_initialization_mode,
+        )
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            "fmi2ExitInitializationMode",
+            &[Phase::InitializationMode],
+            Instance::exit_initialization_mode,
+        )
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call(
+            c,
+            "fmi2Terminate",
+            &[Phase::StepComplete],
+            Instance::terminate,
+        )
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    unsafe { call(c, "fmi2Reset", ANY, Instance::reset) }
+}
+
+unsafe fn get<T>(
+    c: fmi2Component,
+    function: &str,
+    kinds: &[Kind],
+    vr: *const fmi2ValueReference,
+    n: usize,
+    out: *mut T,
+    conv: fn(f64) -> T,
+) -> fmi2Status {
+    unsafe {
+        call(c, function, READABLE, |inst| {
+            let vrs = slice(vr, n)?;
+            let out = slice_mut(out, n)?;
+            for (o, &r) in out.iter_mut().zip(vrs) {
+                *o = conv(inst.get(r, kinds)?);
+            }
+            Ok(Status::Ok)
+        })
+    }
+}
+
+unsafe fn set<T: Copy>(
+    c: fmi2Component,
+    function: &str,
+    kinds: &[Kind],
+    vr: *const fmi2ValueReference,
+    n: usize,
+    values: *const T,
+    conv: fn(T) -> f64,
+) -> fmi2Status {
+    unsafe {
+        call(c, function, WRITABLE, |inst| {
+            let vrs = slice(vr, n)?;
+            let values = slice(values, n)?;
+            for (&r, &v) in vrs.iter().zip(values) {
+                inst.set(r, kinds, conv(v))?;
+            }
+            Ok(Status::Ok)
+        })
+    }
+}
+
+const INTEGERS: &[Kind] = &[Kind::Integer, Kind::Enumeration];
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe { get(c, "fmi2GetReal", &[Kind::Real], vr, nvr, value, |x| x) }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Integer,
+) -> fmi2Status {
+    unsafe {
+        get(c, "fmi2GetInteger", INTEGERS, vr, nvr, value, |x| {
+            x as fmi2Integer
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        get(c, "fmi2GetBoolean", &[Kind::Boolean], vr, nvr, value, |x| {
+            fmi2Boolean::from(x != 0.0)
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *mut fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetString", READABLE, |_| {
+            if nvr == 0 {
+                Ok(Status::Ok)
+            } else {
+                Err(no_strings(vr))
+            }
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetReal(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Real,
+) -> fmi2Status {
+    unsafe { set(c, "fmi2SetReal", &[Kind::Real], vr, nvr, value, |x| x) }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetInteger(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Integer,
+) -> fmi2Status {
+    unsafe { set(c, "fmi2SetInteger", INTEGERS, vr, nvr, value, f64::from) }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    value: *const fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        set(c, "fmi2SetBoolean", &[Kind::Boolean], vr, nvr, value, |b| {
+            if b != 0 { 1.0 } else { 0.0 }
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    _value: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetString", WRITABLE, |_| {
+            if nvr == 0 {
+                Ok(Status::Ok)
+            } else {
+                Err(no_strings(vr))
+            }
+        })
+    }
+}
+
+fn no_strings(vr: *const fmi2ValueReference) -> CallError {
+    let first = if vr.is_null() {
+        None
+    } else {
+        Some(unsafe { *vr })
+    };
+    CallError::Refused(format!(
+        "PistonGap has no String variables (value reference {first:?})"
+    ))
+}
+
+fn unsupported(what: &str) -> CallResult {
+    Err(CallError::Refused(format!(
+        "{what} is not supported by this FMU (see its modelDescription.xml capability flags)"
+    )))
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, _s: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetFMUstate", ANY, |_| {
+            unsupported("fmi2GetFMUstate (canGetAndSetFMUstate=false)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, _s: fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetFMUstate", ANY, |_| {
+            unsupported("fmi2SetFMUstate (canGetAndSetFMUstate=false)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, _s: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2FreeFMUstate", ANY, |_| {
+            unsupported("fmi2FreeFMUstate (canGetAndSetFMUstate=false)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    _s: fmi2FMUstate,
+    _size: *mut usize,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SerializedFMUstateSize", ANY, |_| {
+            unsupported("fmi2SerializedFMUstateSize (canSerializeFMUstate=false)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    _s: fmi2FMUstate,
+    _bytes: *mut fmi2Byte,
+    _size: usize,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SerializeFMUstate", ANY, |_| {
+            unsupported("fmi2SerializeFMUstate (canSerializeFMUstate=false)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    _bytes: *const fmi2Byte,
+    _size: usize,
+    _s: *mut fmi2FMUstate,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2DeSerializeFMUstate", ANY, |_| {
+            unsupported("fmi2DeSerializeFMUstate (canSerializeFMUstate=false)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    _unknown: *const fmi2ValueReference,
+    _n_unknown: usize,
+    _known: *const fmi2ValueReference,
+    _n_known: usize,
+    _dv_known: *const fmi2Real,
+    _dv_unknown: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetDirectionalDerivative", ANY, |_| {
+            unsupported("fmi2GetDirectionalDerivative (providesDirectionalDerivative=false)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *const fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2SetRealInputDerivatives", ANY, |_| {
+            unsupported("fmi2SetRealInputDerivatives (canInterpolateInputs=false)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    _vr: *const fmi2ValueReference,
+    _nvr: usize,
+    _order: *const fmi2Integer,
+    _value: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetRealOutputDerivatives", ANY, |_| {
+            unsupported("fmi2GetRealOutputDerivatives (maxOutputDerivativeOrder=0)")
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2DoStep(
+    c: fmi2Component,
+    currentCommunicationPoint: fmi2Real,
+    communicationStepSize: fmi2Real,
+    _noSetFMUStatePriorToCurrentPoint: fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2DoStep", &[Phase::StepComplete], |inst| {
+            inst.do_step(currentCommunicationPoint, communicationStepSize)
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    // fmi2DoStep never returns fmi2Pending, so there is never a step to cancel.
+    unsafe { call(c, "fmi2CancelStep", &[], |_| Ok(Status::Ok)) }
+}
+
+const STATUS_PHASES: &[Phase] = &[Phase::StepComplete, Phase::Terminated];
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: fmi2Component,
+    _s: fmi2StatusKind,
+    _value: *mut fmi2Status,
+) -> fmi2Status {
+    // Only meaningful after fmi2Pending, which this FMU never returns.
+    let s = unsafe { call(c, "fmi2GetStatus", STATUS_PHASES, |_| Ok(Status::Discard)) };
+    if s == OK { DISCARD } else { s }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetRealStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetRealStatus", STATUS_PHASES, |inst| {
+            if s == fmi2StatusKind_fmi2LastSuccessfulTime && !value.is_null() {
+                *value = inst.time();
+                Ok(Status::Ok)
+            } else {
+                Ok(Status::Discard)
+            }
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetIntegerStatus(
+    c: fmi2Component,
+    _s: fmi2StatusKind,
+    _value: *mut fmi2Integer,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetIntegerStatus", STATUS_PHASES, |_| {
+            Ok(Status::Discard)
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetBooleanStatus(
+    c: fmi2Component,
+    s: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetBooleanStatus", STATUS_PHASES, |inst| {
+            if s == fmi2StatusKind_fmi2Terminated && !value.is_null() {
+                *value = fmi2Boolean::from(inst.phase() == Phase::Terminated);
+                Ok(Status::Ok)
+            } else {
+                Ok(Status::Discard)
+            }
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi2GetStringStatus(
+    c: fmi2Component,
+    _s: fmi2StatusKind,
+    _value: *mut fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call(c, "fmi2GetStringStatus", STATUS_PHASES, |_| {
+            Ok(Status::Discard)
+        })
+    }
+}
+
+// The exported signatures are the standard's (checked against fmi-sys' bindgen types).
+const _: fmi2GetTypesPlatformTYPE = Some(fmi2GetTypesPlatform);
+const _: fmi2GetVersionTYPE = Some(fmi2GetVersion);
+const _: fmi2SetDebugLoggingTYPE = Some(fmi2SetDebugLogging);
+const _: fmi2InstantiateTYPE = Some(fmi2Instantiate);
+const _: fmi2FreeInstanceTYPE = Some(fmi2FreeInstance);
+const _: fmi2SetupExperimentTYPE = Some(fmi2SetupExperiment);
+const _: fmi2EnterInitializationModeTYPE = Some(fmi2EnterInitializationMode);
+const _: fmi2ExitInitializationModeTYPE = Some(fmi2ExitInitializationMode);
+const _: fmi2TerminateTYPE = Some(fmi2Terminate);
+const _: fmi2ResetTYPE = Some(fmi2Reset);
+const _: fmi2GetRealTYPE = Some(fmi2GetReal);
+const _: fmi2GetIntegerTYPE = Some(fmi2GetInteger);
+const _: fmi2GetBooleanTYPE = Some(fmi2GetBoolean);
+const _: fmi2GetStringTYPE = Some(fmi2GetString);
+const _: fmi2SetRealTYPE = Some(fmi2SetReal);
+const _: fmi2SetIntegerTYPE = Some(fmi2SetInteger);
+const _: fmi2SetBooleanTYPE = Some(fmi2SetBoolean);
+const _: fmi2SetStringTYPE = Some(fmi2SetString);
+const _: fmi2GetFMUstateTYPE = Some(fmi2GetFMUstate);
+const _: fmi2SetFMUstateTYPE = Some(fmi2SetFMUstate);
+const _: fmi2FreeFMUstateTYPE = Some(fmi2FreeFMUstate);
+const _: fmi2SerializedFMUstateSizeTYPE = Some(fmi2SerializedFMUstateSize);
+const _: fmi2SerializeFMUstateTYPE = Some(fmi2SerializeFMUstate);
+const _: fmi2DeSerializeFMUstateTYPE = Some(fmi2DeSerializeFMUstate);
+const _: fmi2GetDirectionalDerivativeTYPE = Some(fmi2GetDirectionalDerivative);
+const _: fmi2SetRealInputDerivativesTYPE = Some(fmi2SetRealInputDerivatives);
+const _: fmi2GetRealOutputDerivativesTYPE = Some(fmi2GetRealOutputDerivatives);
+const _: fmi2DoStepTYPE = Some(fmi2DoStep);
+const _: fmi2CancelStepTYPE = Some(fmi2CancelStep);
+const _: fmi2GetStatusTYPE = Some(fmi2GetStatus);
+const _: fmi2GetRealStatusTYPE = Some(fmi2GetRealStatus);
+const _: fmi2GetIntegerStatusTYPE = Some(fmi2GetIntegerStatus);
+const _: fmi2GetBooleanStatusTYPE = Some(fmi2GetBooleanStatus);
+const _: fmi2GetStringStatusTYPE = Some(fmi2GetStringStatus);

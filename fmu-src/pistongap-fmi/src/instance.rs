@@ -1,0 +1,487 @@
+//! One FMU instance, independent of the FMI version: the call-sequence state machine, the
+//! mapping of variables onto the model's parameters, inputs and outputs, value checks, and
+//! stepping. The exported C functions (`fmi2.rs`) only convert arguments and call in here.
+
+use crate::vars::{Causality, Kind, LOG_CATEGORIES, Var, VarInfo, Variability, lookup};
+use pistongap::model::StepReport;
+use pistongap::params::FluidModel;
+use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
+
+/// Where the instance is in the FMI call sequence.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Instantiated,
+    InitializationMode,
+    StepComplete,
+    Terminated,
+    Error,
+}
+
+/// FMI's return status, in its order of severity.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Status {
+    Ok,
+    Warning,
+    Discard,
+    Error,
+    Fatal,
+}
+
+/// Log categories of modelDescription.xml, by index into [`LOG_CATEGORIES`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Category {
+    Error = 0,
+    Warning = 1,
+    Solver = 2,
+    Calls = 3,
+}
+
+/// Why a call failed. A refused call leaves the instance as it was; a failure puts it into
+/// the error phase (only reset, free and reading values remain).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CallError {
+    Refused(String),
+    Failed(String),
+}
+
+pub type CallResult<T = Status> = Result<T, CallError>;
+
+fn refuse<T>(msg: impl Into<String>) -> CallResult<T> {
+    Err(CallError::Refused(msg.into()))
+}
+
+/// The host's logger, called only for enabled categories.
+pub type LogSink = Box<dyn Fn(Status, &str, &str) + Send>;
+
+pub struct Instance {
+    pub name: String,
+    phase: Phase,
+    sink: Option<LogSink>,
+    enabled: [bool; LOG_CATEGORIES.len()],
+    params: Parameters,
+    inputs: Inputs,
+    model: Option<PistonGapModel>,
+    /// Parameters or inputs changed since the model was built in initialisation mode.
+    model_stale: bool,
+    start_time: f64,
+    stop_time: Option<f64>,
+    time: f64,
+}
+
+impl Instance {
+    pub fn new(name: &str, sink: Option<LogSink>, logging_on: bool) -> Self {
+        let mut enabled = [logging_on; LOG_CATEGORIES.len()];
+        // Errors and warnings are reported unless the host switches them off.
+        enabled[Category::Error as usize] = true;
+        enabled[Category::Warning as usize] = true;
+        Self {
+            name: name.to_string(),
+            phase: Phase::Instantiated,
+            sink,
+            enabled,
+            params: Parameters::default(),
+            inputs: Inputs::default(),
+            model: None,
+            model_stale: true,
+            start_time: 0.0,
+            stop_time: None,
+            time: 0.0,
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn log(&self, category: Category, status: Status, msg: &str) {
+        if self.enabled[category as usize]
+            && let Some(sink) = &self.sink {
+                sink(status, LOG_CATEGORIES[category as usize], msg);
+            }
+    }
+
+    /// Logs a failed call and moves to the error phase when it was a failure.
+    pub fn report(&mut self, function: &str, err: CallError) -> Status {
+        let msg = match &err {
+            CallError::Refused(m) | CallError::Failed(m) => format!("{function}: {m}"),
+        };
+        if let CallError::Failed(_) = err {
+            self.phase = Phase::Error;
+        }
+        self.log(Category::Error, Status::Error, &msg);
+        Status::Error
+    }
+
+    /// Refuses a call made in the wrong phase, naming the phase.
+    pub fn require(&self, function: &str, allowed: &[Phase]) -> CallResult<()> {
+        self.log(Category::Calls, Status::Ok, function);
+        if allowed.contains(&self.phase) {
+            Ok(())
+        } else {
+            refuse(format!(
+                "not allowed in phase {:?} (allowed: {allowed:?})",
+                self.phase
+            ))
+        }
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> CallResult {
+        if categories.is_empty() {
+            self.enabled = [on; LOG_CATEGORIES.len()];
+            return Ok(Status::Ok);
+        }
+        for c in categories {
+            let Some(i) = LOG_CATEGORIES.iter().position(|k| k == c) else {
+                return refuse(format!(
+                    "unknown log category '{c}' (known: {LOG_CATEGORIES:?})"
+                ));
+            };
+            self.enabled[i] = on;
+        }
+        Ok(Status::Ok)
+    }
+
+    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> CallResult {
+        if !start.is_finite() {
+            return refuse(format!("startTime = {start} is not finite"));
+        }
+        if let Some(stop) = stop
+            && !(stop.is_finite() && stop >= start) {
+                return refuse(format!(
+                    "stopTime = {stop} must be finite and >= startTime = {start}"
+                ));
+            }
+        self.start_time = start;
+        self.stop_time = stop;
+        self.time = start;
+        Ok(Status::Ok)
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> CallResult {
+        self.phase = Phase::InitializationMode;
+        Ok(Status::Ok)
+    }
+
+    /// Builds the model from the parameters and solves the balance at the start, so that
+    /// outputs are valid in initialisation mode and right after it.
+    fn ensure_model(&mut self) -> CallResult {
+        if self.model.is_some() && !self.model_stale {
+            return Ok(Status::Ok);
+        }
+        let mut model =
+            PistonGapModel::new(self.params).map_err(|e| CallError::Refused(e.to_string()))?;
+        let report = model
+            .initialize(&self.inputs)
+            .map_err(|e| CallError::Refused(e.to_string()))?;
+        self.model = Some(model);
+        self.model_stale = false;
+        Ok(self.step_status(&report))
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> CallResult {
+        let status = self.ensure_model()?;
+        self.phase = Phase::StepComplete;
+        Ok(status)
+    }
+
+    pub fn terminate(&mut self) -> CallResult {
+        self.phase = Phase::Terminated;
+        Ok(Status::Ok)
+    }
+
+    pub fn reset(&mut self) -> CallResult {
+        let sink = self.sink.take();
+        let enabled = self.enabled;
+        *self = Instance::new(&self.name, sink, false);
+        self.enabled = enabled;
+        Ok(Status::Ok)
+    }
+
+    fn step_status(&self, report: &StepReport) -> Status {
+        if report.unconverged.is_empty() {
+            return Status::Ok;
+        }
+        let (t, r) =
+            report.unconverged.iter().fold(
+                (0.0, 0.0),
+                |acc, &(t, r)| if r > acc.1 { (t, r) } else { acc },
+            );
+        self.log(
+            Category::Warning,
+            Status::Warning,
+            &format!(
+                "force balance not converged in {} of the internal steps (worst residual {r:.3e} at t = {t:.6e} s, tolerance {}); the step continued with the best velocities found",
+                report.unconverged.len(),
+                self.params.numerics.newton_tol
+            ),
+        );
+        Status::Warning
+    }
+
+    pub fn do_step(&mut self, current: f64, h: f64) -> CallResult {
+        let tol = 1e-9 * self.time.abs().max(h).max(1e-12);
+        if !(current.is_finite() && (current - self.time).abs() <= tol) {
+            return refuse(format!(
+                "currentCommunicationPoint = {current} does not match the FMU's time {}",
+                self.time
+            ));
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return refuse(format!(
+                "communicationStepSize = {h} must be finite and > 0"
+            ));
+        }
+        if let Some(stop) = self.stop_time
+            && current + h > stop + tol {
+                return refuse(format!(
+                    "the step to {} would pass stopTime = {stop}",
+                    current + h
+                ));
+            }
+        let model = self
+            .model
+            .as_mut()
+            .expect("model exists after initialisation");
+        let before = model.counters;
+        let report = match model.do_step(h, &self.inputs) {
+            Ok(r) => r,
+            Err(ModelError::Param(e)) => return refuse(e.to_string()),
+            Err(e) => {
+                return Err(CallError::Failed(format!(
+                    "step from t = {current} s failed: {e}"
+                )));
+            }
+        };
+        let c = model.counters;
+        self.time = current + h;
+        self.log(
+            Category::Solver,
+            Status::Ok,
+            &format!(
+                "t = {:.6e} s: {} internal steps, {} balances, {} Newton iterations, {} pressure solves",
+                self.time,
+                report.internal_steps,
+                c.balances - before.balances,
+                c.newton_iterations - before.newton_iterations,
+                c.pressure_solves - before.pressure_solves
+            ),
+        );
+        Ok(self.step_status(&report))
+    }
+
+    fn info(vr: u32, kinds: &[Kind]) -> CallResult<&'static VarInfo> {
+        match lookup(vr) {
+            Some(v) if kinds.contains(&v.kind) => Ok(v),
+            Some(v) => refuse(format!(
+                "value reference {vr} is {} of type {:?}, not {kinds:?}",
+                v.name, v.kind
+            )),
+            None => refuse(format!("unknown value reference {vr}")),
+        }
+    }
+
+    /// Reads a variable of any kind as `f64` (Integer, Boolean and Enumeration exactly).
+    pub fn get(&mut self, vr: u32, kinds: &[Kind]) -> CallResult<f64> {
+        let info = Self::info(vr, kinds)?;
+        if info.causality == Causality::Output {
+            if self.phase == Phase::InitializationMode {
+                self.ensure_model()?;
+            }
+            let Some(model) = &self.model else {
+                return refuse(format!("{} is not computed yet", info.name));
+            };
+            let o = model.outputs();
+            return Ok(match info.var {
+                Var::F_friction => o.f_friction,
+                Var::M_friction => o.m_friction,
+                Var::Q_leak => o.q_leak,
+                Var::Q_leak_DC => o.q_leak_dc,
+                Var::P_loss => o.p_loss,
+                Var::P_loss_mech => o.p_loss_mech,
+                Var::P_loss_vol => o.p_loss_vol,
+                Var::Q_leak_mean => o.q_leak_mean,
+                Var::P_loss_mean => o.p_loss_mean,
+                Var::F_friction_mean => o.f_friction_mean,
+                Var::V_leak => o.v_leak,
+                Var::E_loss => o.e_loss,
+                Var::h_min_film => o.h_min_film,
+                Var::p_max_film => o.p_max_film,
+                Var::e_DC_x => o.e_dc_x,
+                Var::e_DC_y => o.e_dc_y,
+                Var::e_case_x => o.e_case_x,
+                Var::e_case_y => o.e_case_y,
+                Var::F_correction_ratio => o.f_correction_ratio,
+                Var::shaft_angle => o.shaft_angle,
+                Var::l_gap => o.l_gap,
+                Var::F_side => o.f_side,
+                Var::balance_residual => o.balance_residual,
+                other => unreachable!("{other:?} is not an output"),
+            });
+        }
+        Ok(self.slot(info.var).map_err(CallError::Refused)?.value())
+    }
+
+    /// Writes a variable after checking phase, causality, finiteness and range.
+    pub fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult {
+        let info = Self::info(vr, kinds)?;
+        let allowed = match (self.phase, info.causality, info.variability) {
+            (_, Causality::Output, _) => false,
+            (Phase::Instantiated | Phase::InitializationMode, _, _) => true,
+            (Phase::StepComplete, Causality::Input, _)
+            | (Phase::StepComplete, _, Variability::Tunable) => true,
+            _ => false,
+        };
+        if !allowed {
+            return refuse(format!(
+                "{} ({:?}, {:?}) cannot be set in phase {:?}",
+                info.name, info.causality, info.variability, self.phase
+            ));
+        }
+        if !value.is_finite() {
+            return refuse(format!("{} = {value} is not a finite number", info.name));
+        }
+        if info.min.is_some_and(|m| value < m) || info.max.is_some_and(|m| value > m) {
+            return refuse(format!(
+                "{} = {value} is outside [{}, {}]",
+                info.name,
+                info.min.unwrap_or(f64::MIN),
+                info.max.unwrap_or(f64::MAX)
+            ));
+        }
+        if info.var == Var::swash_angle && value.abs() > self.params.beta_max {
+            return refuse(format!(
+                "swash_angle = {value} rad exceeds beta_max = {} rad",
+                self.params.beta_max
+            ));
+        }
+        if info.var == Var::p_DC && value < self.params.p_cav {
+            return refuse(format!(
+                "p_DC = {value} Pa is below p_cav = {} Pa",
+                self.params.p_cav
+            ));
+        }
+        let old = self.slot(info.var).map_err(CallError::Refused)?.value();
+        self.slot(info.var)
+            .map_err(CallError::Refused)?
+            .assign(value);
+        if self.phase == Phase::StepComplete && info.causality == Causality::Parameter {
+            // A tunable parameter during the run: the model validates and takes it.
+            let params = self.params;
+            let model = self
+                .model
+                .as_mut()
+                .expect("model exists after initialisation");
+            if let Err(e) = model.params_mut_tunable(|p| *p = params) {
+                self.slot(info.var).map_err(CallError::Refused)?.assign(old);
+                return refuse(e.to_string());
+            }
+        } else if info.causality == Causality::Parameter || self.phase != Phase::StepComplete {
+            self.model_stale = true;
+        }
+        Ok(Status::Ok)
+    }
+
+    /// The storage of a parameter or input.
+    fn slot(&mut self, var: Var) -> Result<Slot<'_>, String> {
+        let p = &mut self.params;
+        let g = &mut p.geometry;
+        let f = &mut p.fluid;
+        let m = &mut p.materials;
+        let n = &mut p.numerics;
+        let i = &mut self.inputs;
+        Ok(match var {
+            Var::shaft_speed => Slot::Real(&mut i.shaft_speed),
+            Var::p_DC => Slot::Real(&mut i.p_dc),
+            Var::swash_angle => Slot::Real(&mut i.swash_angle),
+            Var::p_case => Slot::Real(&mut p.p_case),
+            Var::p_cav => Slot::Real(&mut p.p_cav),
+            Var::cavitation => Slot::Bool(&mut p.cavitation),
+            Var::h_min => Slot::Real(&mut p.h_min),
+            Var::beta_max => Slot::Real(&mut p.beta_max),
+            Var::phi0 => Slot::Real(&mut p.phi0),
+            Var::slipper_friction => Slot::Bool(&mut p.slipper_friction),
+            Var::h_G => Slot::Real(&mut p.h_g),
+            Var::fluid_model => Slot::Fluid(&mut f.model),
+            Var::mu_const => Slot::Real(&mut f.mu_const),
+            Var::rho_const => Slot::Real(&mut f.rho_const),
+            Var::K_const => Slot::Real(&mut f.k_const),
+            Var::T_film => Slot::Real(&mut f.t_film),
+            Var::roelands_G0 => Slot::Real(&mut f.roelands_g0),
+            Var::roelands_S0 => Slot::Real(&mut f.roelands_s0),
+            Var::roelands_Z => Slot::Real(&mut f.roelands_z),
+            Var::rho0 => Slot::Real(&mut f.rho0),
+            Var::c_rho_T => Slot::Real(&mut f.c_rho_t),
+            Var::T_ref => Slot::Real(&mut f.t_ref),
+            Var::d_B => Slot::Real(&mut g.d_b),
+            Var::d_K => Slot::Real(&mut g.d_k),
+            Var::d_Z => Slot::Real(&mut g.d_z),
+            Var::l_K => Slot::Real(&mut g.l_k),
+            Var::l_KG => Slot::Real(&mut g.l_kg),
+            Var::l_ch => Slot::Real(&mut g.l_ch),
+            Var::l_F => Slot::Real(&mut g.l_f),
+            Var::l_e => Slot::Real(&mut g.l_e),
+            Var::l_Z0 => Slot::Real(&mut g.l_z0),
+            Var::length_B => Slot::Real(&mut g.length_b),
+            Var::length_canal_B => Slot::Real(&mut g.length_canal_b),
+            Var::l_SK => Slot::Real(&mut g.l_sk),
+            Var::m_K => Slot::Real(&mut g.m_k),
+            Var::l_G => Slot::Real(&mut g.l_g),
+            Var::d_outG => Slot::Real(&mut g.d_out_g),
+            Var::d_inG => Slot::Real(&mut g.d_in_g),
+            Var::speed_K => Slot::Real(&mut g.speed_k),
+            Var::E_K => Slot::Real(&mut m.e_k),
+            Var::nu_K => Slot::Real(&mut m.nu_k),
+            Var::E_B => Slot::Real(&mut m.e_b),
+            Var::nu_B => Slot::Real(&mut m.nu_b),
+            Var::n_circ => Slot::Count(&mut n.n_circ),
+            Var::n_axial => Slot::Count(&mut n.n_axial),
+            Var::angle_step => Slot::Real(&mut n.angle_step),
+            Var::time_step_max => Slot::Real(&mut n.time_step_max),
+            Var::newton_tol => Slot::Real(&mut n.newton_tol),
+            Var::newton_max_iter => Slot::Count(&mut n.newton_max_iter),
+            Var::delta_v => Slot::Real(&mut n.delta_v),
+            other => return Err(format!("{other:?} is an output")),
+        })
+    }
+}
+
+/// A mutable view of one parameter or input, whatever its Rust type.
+enum Slot<'a> {
+    Real(&'a mut f64),
+    Count(&'a mut usize),
+    Bool(&'a mut bool),
+    Fluid(&'a mut FluidModel),
+}
+
+impl Slot<'_> {
+    fn value(&self) -> f64 {
+        match self {
+            Slot::Real(x) => **x,
+            Slot::Count(n) => **n as f64,
+            Slot::Bool(b) => f64::from(u8::from(**b)),
+            Slot::Fluid(m) => match **m {
+                FluidModel::Constant => 1.0,
+                FluidModel::RoelandsDowsonHigginson => 2.0,
+            },
+        }
+    }
+
+    fn assign(self, v: f64) {
+        match self {
+            Slot::Real(x) => *x = v,
+            Slot::Count(n) => *n = v as usize,
+            Slot::Bool(b) => *b = v != 0.0,
+            Slot::Fluid(m) => {
+                *m = if v == 2.0 {
+                    FluidModel::RoelandsDowsonHigginson
+                } else {
+                    FluidModel::Constant
+                }
+            }
+        }
+    }
+}
