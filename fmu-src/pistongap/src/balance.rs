@@ -100,7 +100,7 @@ pub fn solve(
     e_dot: Vec4,
     p: &mut [f64],
 ) -> Result<Balance, ModelError> {
-    let mut work = p.clone();
+    let mut work = p.to_vec();
     let mut solves = 1;
     let mut x = e_dot;
     let mut cur = evaluate(problem, solver, &x, p)?;
