@@ -3,14 +3,10 @@ use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::f64::consts::PI;
 
 fn valve_plate(phi: f64) -> f64 {
+    // reference-pump.md: 1 bar suction, 320 bar displacement, 20° linear transitions.
     let d = phi.rem_euclid(2.0 * PI).to_degrees();
-    let (lp, hp, w) = (1e5, 320e5, 20.0);
-    let ramp = |x: f64| ((x + w / 2.0) / w).clamp(0.0, 1.0);
-    if d < 180.0 {
-        lp + (hp - lp) * ramp(d)
-    } else {
-        hp - (hp - lp) * ramp(d - 180.0)
-    }
+    let ramp = |x: f64| ((x + 10.0) / 20.0).clamp(0.0, 1.0);
+    1e5 + 319e5 * (ramp(d) - ramp(d - 180.0) + ramp(d - 360.0))
 }
 
 fn main() {

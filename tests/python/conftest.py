@@ -1,0 +1,16 @@
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "example-systems"))
+
+
+@pytest.fixture(scope="session")
+def fmu():
+    path = Path(os.environ.get("PISTONGAP_FMU", ROOT / "out" / "PistonGap.fmu"))
+    if not path.exists():
+        pytest.fail(f"{path} not found: run ./build-fmu first")
+    return str(path)

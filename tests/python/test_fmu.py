@@ -1,0 +1,137 @@
+"""The PistonGap FMU as an importer that nobody here wrote (fmpy) sees it."""
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu, extract
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+from pistongap_sim import OUTPUTS, reference_inputs, valve_plate_pressure
+
+# Reference pump (reference-pump.md) and the FMU's default oil.
+D_K, C, MU = 19.464e-3, 20e-6, 0.0185
+L_MAX, L_MIN = 34.1e-3, 27.1e-3
+R_B, OMEGA, BETA = 84.16e-3 / 2, 2500 * np.pi / 30, np.radians(14.0)
+DP = 319e5
+V_MAX = R_B * OMEGA * np.tan(BETA)  # largest stroke speed, 2.75 m/s
+
+
+def q_concentric(length, dp=DP):
+    """Pressure-driven leakage of the concentric annulus (validation.md)."""
+    return np.pi * D_K * C**3 * dp / (12 * MU * length)
+
+
+Q_COUETTE = np.pi * D_K * C * V_MAX / 2  # Couette flow of the sliding piston at V_MAX
+F_PRESSURE_SHEAR = np.pi * D_K * C * DP / 2  # pressure-flow wall shear, concentric
+F_COUETTE = MU * V_MAX * np.pi * D_K * L_MAX / C  # Couette drag, concentric, at V_MAX
+
+
+def test_fmpy_validate_finds_no_problem(fmu):
+    problems = validate_fmu(fmu)
+    assert problems == [], problems
+
+
+def test_model_description_declares_the_contract(fmu):
+    md = read_model_description(fmu)
+    assert md.fmiVersion == "2.0" and md.coSimulation.modelIdentifier == "PistonGap"
+    names = {v.name: v for v in md.modelVariables}
+    for name in ["shaft_speed", "p_DC", "swash_angle"]:
+        assert names[name].causality == "input"
+    for name in ["F_friction", "M_friction", "Q_leak", "P_loss", "P_loss_mech", "P_loss_vol", "Q_leak_mean",
+                 "P_loss_mean", "F_friction_mean", "V_leak", "E_loss", "h_min_film", "p_max_film", "e_DC_x",
+                 "e_DC_y", "e_case_x", "e_case_y", "F_correction_ratio", "shaft_angle"]:
+        assert names[name].causality == "output", name
+    assert names["p_DC"].declaredType.unit == "Pa" and names["p_DC"].declaredType.displayUnit == "bar"
+    assert names["shaft_speed"].declaredType.displayUnit == "rpm"
+    assert all(v.description for v in md.modelVariables)
+    assert float(md.defaultExperiment.stopTime) == pytest.approx(2 * np.pi / OMEGA)
+
+
+@pytest.fixture(scope="module")
+def revolution(fmu):
+    sig, t_end = reference_inputs(1.0)
+    return simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 360, input=sig, output=OUTPUTS)
+
+
+def test_one_revolution_gives_finite_outputs(revolution):
+    for name in OUTPUTS:
+        assert np.all(np.isfinite(revolution[name])), name
+    assert revolution["shaft_angle"][-1] == pytest.approx(2 * np.pi, rel=1e-9)
+
+
+def test_leakage_lies_within_the_closed_form_bounds(revolution):
+    deg = np.degrees(revolution["shaft_angle"])
+    q = revolution["Q_leak"]
+    # High-pressure stroke, after the start-up from the centred piston: between the concentric
+    # Poiseuille flow of the longest gap minus the Couette flow of the piston moving into the
+    # bore, and the fully eccentric flow (2.5x, 2.7x with the correction overlap) of the
+    # shortest gap plus the Couette flow.
+    hp = (deg > 30) & (deg < 150)
+    lo, hi = q_concentric(L_MAX) - Q_COUETTE, 2.7 * q_concentric(L_MIN) + Q_COUETTE
+    assert np.all((q[hp] > lo) & (q[hp] < hi)), (q[hp].min(), q[hp].max(), lo, hi)
+    # Suction stroke: no pressure difference; the piston moving out drags oil to the case.
+    lp = (deg > 200) & (deg < 340)
+    assert np.all((q[lp] > 0) & (q[lp] < 2 * Q_COUETTE)), (q[lp].min(), q[lp].max(), Q_COUETTE)
+    # Over the revolution the Couette flows in and out nearly cancel: the mean leakage is of
+    # the order of the half-revolution concentric Poiseuille flow.
+    mean = revolution["V_leak"][-1] / revolution["time"][-1]
+    ref = 0.5 * q_concentric(0.5 * (L_MAX + L_MIN))
+    assert 0.3 * ref < mean < 2.7 * ref, (mean, ref)
+
+
+def test_friction_lies_within_the_closed_form_bounds(revolution):
+    deg = np.degrees(revolution["shaft_angle"])
+    f = revolution["F_friction"]
+    # High pressure: the pressure-flow wall shear pushes the piston out of the bore, and so
+    # does the Couette drag of the piston moving in; eccentricity raises the drag, at most
+    # 1/sqrt(1 - eps^2) = 7 for eps = 0.99.
+    hp = (deg > 30) & (deg < 150)
+    assert np.all((f[hp] > 0.5 * F_PRESSURE_SHEAR) & (f[hp] < F_PRESSURE_SHEAR + 7 * F_COUETTE)), (f[hp].min(), f[hp].max())
+    # Suction: the piston moves out, the drag pulls it back in (negative), no pressure shear.
+    lp = (deg > 200) & (deg < 340)
+    assert np.all((f[lp] < 0) & (f[lp] > -7 * F_COUETTE)), (f[lp].min(), f[lp].max())
+    # The losses are dissipation: positive, and the energy grows.
+    assert np.all(revolution["P_loss"][1:] > 0)
+    assert np.all(np.diff(revolution["E_loss"]) > 0)
+
+
+def test_valve_plate_pressure_is_the_ideal_profile():
+    deg = np.array([0, 10, 90, 170, 175, 180, 190, 270, 350, 355, 360])
+    p = valve_plate_pressure(np.radians(deg)) / 1e5
+    np.testing.assert_allclose(p, [160.5, 320, 320, 320, 240.25, 160.5, 1, 1, 1, 80.75, 160.5])
+
+
+def test_nan_input_is_refused_with_an_error_status(fmu):
+    sig, t_end = reference_inputs(0.05)
+    sig["p_DC"][len(sig) // 2:] = np.nan
+    with pytest.raises(Exception, match="fmi2SetReal|Error|status"):
+        simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 18, input=sig, output=["Q_leak"])
+
+
+def test_two_instances_in_one_process_give_identical_results(fmu, tmp_path):
+    md = read_model_description(fmu)
+    unzipdir = extract(fmu, str(tmp_path / "unzip"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slaves = []
+    for name in ["piston1", "piston2"]:
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="PistonGap", instanceName=name)
+        s.instantiate()
+        s.setInteger([vr["n_circ"], vr["n_axial"]], [36, 20])
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        slaves.append(s)
+    omega = OMEGA
+    h = np.radians(5.0) / omega
+    outs = [vr[n] for n in ["Q_leak", "F_friction", "P_loss", "e_DC_x", "h_min_film"]]
+    for k in range(36):
+        p = float(valve_plate_pressure(omega * k * h))
+        results = []
+        for s in slaves:  # interleaved: one step of each
+            s.setReal([vr["p_DC"], vr["shaft_speed"]], [p, omega])
+            s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+            results.append(s.getReal(outs))
+        assert results[0] == results[1], (k, results)
+    for s in slaves:
+        s.terminate()
+        s.freeInstance()
