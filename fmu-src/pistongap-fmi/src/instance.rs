@@ -99,9 +99,10 @@ impl Instance {
 
     pub fn log(&self, category: Category, status: Status, msg: &str) {
         if self.enabled[category as usize]
-            && let Some(sink) = &self.sink {
-                sink(status, LOG_CATEGORIES[category as usize], msg);
-            }
+            && let Some(sink) = &self.sink
+        {
+            sink(status, LOG_CATEGORIES[category as usize], msg);
+        }
     }
 
     /// Logs a failed call and moves to the error phase when it was a failure.
@@ -150,11 +151,12 @@ impl Instance {
             return refuse(format!("startTime = {start} is not finite"));
         }
         if let Some(stop) = stop
-            && !(stop.is_finite() && stop >= start) {
-                return refuse(format!(
-                    "stopTime = {stop} must be finite and >= startTime = {start}"
-                ));
-            }
+            && !(stop.is_finite() && stop >= start)
+        {
+            return refuse(format!(
+                "stopTime = {stop} must be finite and >= startTime = {start}"
+            ));
+        }
         self.start_time = start;
         self.stop_time = stop;
         self.time = start;
@@ -236,12 +238,13 @@ impl Instance {
             ));
         }
         if let Some(stop) = self.stop_time
-            && current + h > stop + tol {
-                return refuse(format!(
-                    "the step to {} would pass stopTime = {stop}",
-                    current + h
-                ));
-            }
+            && current + h > stop + tol
+        {
+            return refuse(format!(
+                "the step to {} would pass stopTime = {stop}",
+                current + h
+            ));
+        }
         let model = self
             .model
             .as_mut()

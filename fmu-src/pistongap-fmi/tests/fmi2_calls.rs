@@ -10,14 +10,41 @@ static LOG: Mutex<Vec<String>> = Mutex::new(Vec::new());
 
 /// A logger with the variadic signature's first six arguments (the FMU always passes "%s"
 /// and the message), which is how the x86-64 System V ABI passes them to a variadic callee.
-unsafe extern "C" fn capture(_env: fmi2ComponentEnvironment, name: fmi2String, status: fmi2Status, category: fmi2String, _fmt: fmi2String, msg: *const c_char) {
-    let s = unsafe { format!("[{}:{}:{}] {}", CStr::from_ptr(name).to_string_lossy(), status, CStr::from_ptr(category).to_string_lossy(), CStr::from_ptr(msg).to_string_lossy()) };
+unsafe extern "C" fn capture(
+    _env: fmi2ComponentEnvironment,
+    name: fmi2String,
+    status: fmi2Status,
+    category: fmi2String,
+    _fmt: fmi2String,
+    msg: *const c_char,
+) {
+    let s = unsafe {
+        format!(
+            "[{}:{}:{}] {}",
+            CStr::from_ptr(name).to_string_lossy(),
+            status,
+            CStr::from_ptr(category).to_string_lossy(),
+            CStr::from_ptr(msg).to_string_lossy()
+        )
+    };
     LOG.lock().unwrap().push(s);
 }
 
 fn callbacks() -> fmi2CallbackFunctions {
     fmi2CallbackFunctions {
-        logger: Some(unsafe { std::mem::transmute::<*const (), unsafe extern "C" fn(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...)>(capture as *const ()) }),
+        logger: Some(unsafe {
+            std::mem::transmute::<
+                *const (),
+                unsafe extern "C" fn(
+                    fmi2ComponentEnvironment,
+                    fmi2String,
+                    fmi2Status,
+                    fmi2String,
+                    fmi2String,
+                    ...
+                ),
+            >(capture as *const ())
+        }),
         allocateMemory: None,
         freeMemory: None,
         stepFinished: None,
@@ -26,7 +53,11 @@ fn callbacks() -> fmi2CallbackFunctions {
 }
 
 fn vr(name: &str) -> u32 {
-    VARIABLES.iter().find(|v| v.name == name).unwrap_or_else(|| panic!("no variable {name}")).vr
+    VARIABLES
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name}"))
+        .vr
 }
 
 struct Fmu(fmi2Component);
@@ -35,7 +66,17 @@ impl Fmu {
     fn new(name: &str) -> Self {
         let cb = Box::leak(Box::new(callbacks()));
         let (n, g) = (CString::new(name).unwrap(), CString::new(GUID).unwrap());
-        let c = unsafe { fmi2Instantiate(n.as_ptr(), fmi2Type_fmi2CoSimulation, g.as_ptr(), c"".as_ptr(), cb, 0, 0) };
+        let c = unsafe {
+            fmi2Instantiate(
+                n.as_ptr(),
+                fmi2Type_fmi2CoSimulation,
+                g.as_ptr(),
+                c"".as_ptr(),
+                cb,
+                0,
+                0,
+            )
+        };
         assert!(!c.is_null());
         Fmu(c)
     }
@@ -47,7 +88,11 @@ impl Fmu {
     }
     fn get(&self, name: &str) -> f64 {
         let mut v = f64::NAN;
-        assert_eq!(unsafe { fmi2GetReal(self.0, &vr(name), 1, &mut v) }, fmi2Status_fmi2OK, "get {name}");
+        assert_eq!(
+            unsafe { fmi2GetReal(self.0, &vr(name), 1, &mut v) },
+            fmi2Status_fmi2OK,
+            "get {name}"
+        );
         v
     }
     /// Small grid and coarse step, so that tests stay fast.
@@ -58,7 +103,17 @@ impl Fmu {
     }
     fn init(&self, stop: Option<f64>) {
         unsafe {
-            assert_eq!(fmi2SetupExperiment(self.0, 0, 0.0, 0.0, i32::from(stop.is_some()), stop.unwrap_or(0.0)), 0);
+            assert_eq!(
+                fmi2SetupExperiment(
+                    self.0,
+                    0,
+                    0.0,
+                    0.0,
+                    i32::from(stop.is_some()),
+                    stop.unwrap_or(0.0)
+                ),
+                0
+            );
             assert_eq!(fmi2EnterInitializationMode(self.0), 0);
             assert_eq!(fmi2ExitInitializationMode(self.0), 0);
         }
@@ -80,11 +135,18 @@ fn logged(pattern: &str) -> bool {
 
 #[test]
 fn model_description_and_value_references_come_from_one_source() {
-    let source = pistongap_vars::ModelVariables::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../modelDescription/variables.toml")).unwrap();
+    let source = pistongap_vars::ModelVariables::load(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../modelDescription/variables.toml"),
+    )
+    .unwrap();
     assert_eq!(source.guid, GUID);
     assert_eq!(source.variables.len(), VARIABLES.len());
     for (s, v) in source.variables.iter().zip(VARIABLES) {
-        assert_eq!((s.name.as_str(), s.vr, s.start.map(|x| x.as_f64())), (v.name, v.vr, v.start));
+        assert_eq!(
+            (s.name.as_str(), s.vr, s.start.map(|x| x.as_f64())),
+            (v.name, v.vr, v.start)
+        );
         assert_eq!(vars::lookup(v.vr).unwrap().name, v.name);
     }
 }
@@ -95,7 +157,10 @@ fn start_values_of_the_model_description_are_the_model_defaults() {
     // modelDescription must agree, variable by variable.
     let f = Fmu::new("defaults");
     unsafe { assert_eq!(fmi2EnterInitializationMode(f.0), 0) };
-    for v in VARIABLES.iter().filter(|v| v.causality != Causality::Output) {
+    for v in VARIABLES
+        .iter()
+        .filter(|v| v.causality != Causality::Output)
+    {
         let got = match v.kind {
             Kind::Real => f.get(v.name),
             Kind::Integer | Kind::Enumeration => {
@@ -110,34 +175,83 @@ fn start_values_of_the_model_description_are_the_model_defaults() {
             }
         };
         let start = v.start.unwrap();
-        assert!((got - start).abs() <= 1e-12 * start.abs(), "{}: model default {got}, modelDescription start {start}", v.name);
+        assert!(
+            (got - start).abs() <= 1e-12 * start.abs(),
+            "{}: model default {got}, modelDescription start {start}",
+            v.name
+        );
     }
 }
 
 #[test]
 fn calls_out_of_sequence_are_refused_with_a_message() {
     let f = Fmu::new("sequence");
-    assert_eq!(f.step(0.0, 1e-4), fmi2Status_fmi2Error, "doStep before initialisation");
-    assert!(logged("[sequence:3:logStatusError] fmi2DoStep: not allowed in phase Instantiated"));
+    assert_eq!(
+        f.step(0.0, 1e-4),
+        fmi2Status_fmi2Error,
+        "doStep before initialisation"
+    );
+    assert!(logged(
+        "[sequence:3:logStatusError] fmi2DoStep: not allowed in phase Instantiated"
+    ));
     let mut v = 0.0;
-    assert_eq!(unsafe { fmi2GetReal(f.0, &vr("Q_leak"), 1, &mut v) }, fmi2Status_fmi2Error, "get before initialisation");
-    assert_eq!(unsafe { fmi2ExitInitializationMode(f.0) }, fmi2Status_fmi2Error);
+    assert_eq!(
+        unsafe { fmi2GetReal(f.0, &vr("Q_leak"), 1, &mut v) },
+        fmi2Status_fmi2Error,
+        "get before initialisation"
+    );
+    assert_eq!(
+        unsafe { fmi2ExitInitializationMode(f.0) },
+        fmi2Status_fmi2Error
+    );
     f.coarse();
     f.init(None);
-    assert_eq!(unsafe { fmi2EnterInitializationMode(f.0) }, fmi2Status_fmi2Error, "second initialisation");
-    assert_eq!(f.set_int("n_circ", 30), fmi2Status_fmi2Error, "fixed parameter after initialisation");
-    assert!(logged("n_circ (Parameter, Fixed) cannot be set in phase StepComplete"));
-    assert_eq!(f.set("p_case", 2e5), 0, "tunable parameter after initialisation");
-    assert_eq!(f.set("Q_leak", 1.0), fmi2Status_fmi2Error, "outputs cannot be set");
+    assert_eq!(
+        unsafe { fmi2EnterInitializationMode(f.0) },
+        fmi2Status_fmi2Error,
+        "second initialisation"
+    );
+    assert_eq!(
+        f.set_int("n_circ", 30),
+        fmi2Status_fmi2Error,
+        "fixed parameter after initialisation"
+    );
+    assert!(logged(
+        "n_circ (Parameter, Fixed) cannot be set in phase StepComplete"
+    ));
+    assert_eq!(
+        f.set("p_case", 2e5),
+        0,
+        "tunable parameter after initialisation"
+    );
+    assert_eq!(
+        f.set("Q_leak", 1.0),
+        fmi2Status_fmi2Error,
+        "outputs cannot be set"
+    );
     assert_eq!(f.step(0.0, 1e-4), 0);
-    assert_eq!(f.step(0.0, 1e-4), fmi2Status_fmi2Error, "wrong communication point");
-    assert!(logged("currentCommunicationPoint = 0 does not match the FMU's time 0.0001"));
+    assert_eq!(
+        f.step(0.0, 1e-4),
+        fmi2Status_fmi2Error,
+        "wrong communication point"
+    );
+    assert!(logged(
+        "currentCommunicationPoint = 0 does not match the FMU's time 0.0001"
+    ));
     assert_eq!(unsafe { fmi2Terminate(f.0) }, 0);
-    assert_eq!(f.step(1e-4, 1e-4), fmi2Status_fmi2Error, "doStep after terminate");
+    assert_eq!(
+        f.step(1e-4, 1e-4),
+        fmi2Status_fmi2Error,
+        "doStep after terminate"
+    );
     assert_eq!(unsafe { fmi2Reset(f.0) }, 0);
     f.coarse();
     f.init(Some(2e-4));
-    assert_eq!(f.step(0.0, 3e-4), fmi2Status_fmi2Error, "past the stop time");
+    assert_eq!(
+        f.step(0.0, 3e-4),
+        fmi2Status_fmi2Error,
+        "past the stop time"
+    );
     assert_eq!(f.step(0.0, 2e-4), 0);
 }
 
@@ -148,23 +262,42 @@ fn bad_inputs_are_refused_naming_variable_and_value() {
     f.init(None);
     let speed = f.get("shaft_speed");
     for (name, value, message) in [
-        ("shaft_speed", f64::NAN, "shaft_speed = NaN is not a finite number"),
-        ("shaft_speed", f64::INFINITY, "shaft_speed = inf is not a finite number"),
+        (
+            "shaft_speed",
+            f64::NAN,
+            "shaft_speed = NaN is not a finite number",
+        ),
+        (
+            "shaft_speed",
+            f64::INFINITY,
+            "shaft_speed = inf is not a finite number",
+        ),
         ("shaft_speed", -1.0, "shaft_speed = -1 is outside [0,"),
         ("swash_angle", 0.4, "swash_angle = 0.4 rad exceeds beta_max"),
         ("p_DC", -5.0, "p_DC = -5 is outside"),
         ("p_DC", f64::NAN, "p_DC = NaN is not a finite number"),
     ] {
         assert_eq!(f.set(name, value), fmi2Status_fmi2Error, "{name} = {value}");
-        assert!(logged(message), "no message '{message}' in {:?}", LOG.lock().unwrap());
+        assert!(
+            logged(message),
+            "no message '{message}' in {:?}",
+            LOG.lock().unwrap()
+        );
     }
     assert_eq!(f.get("shaft_speed"), speed, "a refused value is not taken");
     let bad = 9999;
     let mut v = 0.0;
-    assert_eq!(unsafe { fmi2GetReal(f.0, &bad, 1, &mut v) }, fmi2Status_fmi2Error);
+    assert_eq!(
+        unsafe { fmi2GetReal(f.0, &bad, 1, &mut v) },
+        fmi2Status_fmi2Error
+    );
     assert!(logged("unknown value reference 9999"));
     let mut i = 0;
-    assert_eq!(unsafe { fmi2GetInteger(f.0, &vr("Q_leak"), 1, &mut i) }, fmi2Status_fmi2Error, "wrong type");
+    assert_eq!(
+        unsafe { fmi2GetInteger(f.0, &vr("Q_leak"), 1, &mut i) },
+        fmi2Status_fmi2Error,
+        "wrong type"
+    );
     // The instance stays usable.
     assert_eq!(f.step(0.0, 1e-4), 0);
     assert!(f.get("Q_leak").is_finite());
@@ -173,11 +306,31 @@ fn bad_inputs_are_refused_naming_variable_and_value() {
 #[test]
 fn wrong_guid_or_model_exchange_gives_no_instance() {
     let cb = callbacks();
-    let c = unsafe { fmi2Instantiate(c"x".as_ptr(), fmi2Type_fmi2CoSimulation, c"{not-the-guid}".as_ptr(), c"".as_ptr(), &cb, 0, 0) };
+    let c = unsafe {
+        fmi2Instantiate(
+            c"x".as_ptr(),
+            fmi2Type_fmi2CoSimulation,
+            c"{not-the-guid}".as_ptr(),
+            c"".as_ptr(),
+            &cb,
+            0,
+            0,
+        )
+    };
     assert!(c.is_null());
     assert!(logged("GUID {not-the-guid} does not match"));
     let g = CString::new(GUID).unwrap();
-    let c = unsafe { fmi2Instantiate(c"x".as_ptr(), fmi2Type_fmi2ModelExchange, g.as_ptr(), c"".as_ptr(), &cb, 0, 0) };
+    let c = unsafe {
+        fmi2Instantiate(
+            c"x".as_ptr(),
+            fmi2Type_fmi2ModelExchange,
+            g.as_ptr(),
+            c"".as_ptr(),
+            &cb,
+            0,
+            0,
+        )
+    };
     assert!(c.is_null());
 }
 
@@ -204,7 +357,10 @@ fn standstill_and_zero_swash_angle_are_valid() {
     let q = f.get("Q_leak");
     let (d, c, l, mu): (f64, f64, f64, f64) = (19.464e-3, 20e-6, 34.1e-3, 0.0185);
     let q0 = std::f64::consts::PI * d * c.powi(3) * 199e5 / (12.0 * mu * l);
-    assert!(q > 0.9 * q0 && q < 2.6 * q0, "Q_leak {q} vs concentric {q0}");
+    assert!(
+        q > 0.9 * q0 && q < 2.6 * q0,
+        "Q_leak {q} vs concentric {q0}"
+    );
     assert!(f.get("P_loss").is_finite());
 }
 
@@ -249,6 +405,11 @@ fn log_categories_are_honoured() {
     assert_eq!(f.step(1e-4, 1e-4), 0);
     assert!(logged("[logging:0:logSolver] t = 2.000000e-4 s"));
     let unknown = c"logNothing";
-    unsafe { assert_eq!(fmi2SetDebugLogging(f.0, 1, 1, &unknown.as_ptr()), fmi2Status_fmi2Error) };
+    unsafe {
+        assert_eq!(
+            fmi2SetDebugLogging(f.0, 1, 1, &unknown.as_ptr()),
+            fmi2Status_fmi2Error
+        )
+    };
     assert!(logged("unknown log category 'logNothing'"));
 }

@@ -211,9 +211,10 @@ impl ModelVariables {
                         return err("Real needs a quantity");
                     }
                     if let Some(d) = &v.display
-                        && !u.display.iter().any(|x| &x.name == d) {
-                            return err(&format!("display unit {d} is not defined for {unit}"));
-                        }
+                        && !u.display.iter().any(|x| &x.name == d)
+                    {
+                        return err(&format!("display unit {d} is not defined for {unit}"));
+                    }
                 }
                 Type::Enumeration => {
                     let t = v.declared_type.as_deref().unwrap_or("");
@@ -236,9 +237,10 @@ impl ModelVariables {
             let key = v.type_name().unwrap();
             let val = (v.quantity.clone().unwrap(), v.unit.clone().unwrap());
             if let Some(prev) = types.insert(key.clone(), val.clone())
-                && prev != val {
-                    return Err(format!("type {key} is used with two units"));
-                }
+                && prev != val
+            {
+                return Err(format!("type {key} is used with two units"));
+            }
         }
         Ok(())
     }

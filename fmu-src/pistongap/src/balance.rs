@@ -4,7 +4,10 @@
 //!
 //! Newton's method with a finite-difference Jacobian (Pelosi; perturbation `delta_v`), and a
 //! backtracking line search on `|dF|` so that the kink where contact or cavitation begins
-//! does not throw it off. Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms).
+//! does not throw it off. The fluid force is piecewise linear in `e_dot` (linear for a fixed
+//! set of cavitated cells), so the Jacobian columns are taken with the cavitated cells of the
+//! current iterate held fixed: the exact derivative of the current piece (a semismooth
+//! Newton step), at one triangular solve per column instead of a new factorisation. Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms).
 //! Every evaluation is one exact pressure solve with the operator of the current film.
 
 use crate::Vec4;
@@ -62,13 +65,20 @@ struct Evaluation {
     contact_cells: usize,
 }
 
+/// One residual: a pressure solve (with the cavitation boundary found anew, or held fixed
+/// for a Jacobian column), the gap integrals, the loads and the contact.
 fn evaluate(
     problem: &BalanceProblem,
     solver: &mut ReynoldsSolver,
     e_dot: &Vec4,
     p: &mut [f64],
+    linearized: bool,
 ) -> Result<Evaluation, ModelError> {
-    solver.solve(e_dot, p)?;
+    if linearized {
+        solver.solve_linearized(e_dot, p)?;
+    } else {
+        solver.solve(e_dot, p)?;
+    }
     let gap = gap::evaluate(
         problem.grid,
         problem.film,
@@ -103,7 +113,7 @@ pub fn solve(
     let mut work = p.to_vec();
     let mut solves = 1;
     let mut x = e_dot;
-    let mut cur = evaluate(problem, solver, &x, p)?;
+    let mut cur = evaluate(problem, solver, &x, p, false)?;
     let scale = |ev: &Evaluation| ev.loads.vector().norm().max(1.0);
     let mut iterations = 0;
     let mut converged = cur.residual.norm() <= settings.tol * scale(&cur);
@@ -114,7 +124,7 @@ pub fn solve(
             let mut xq = x;
             xq[q] += settings.delta_v;
             work.copy_from_slice(p);
-            let ev = evaluate(problem, solver, &xq, &mut work)?;
+            let ev = evaluate(problem, solver, &xq, &mut work, true)?;
             solves += 1;
             jac.set_column(q, &((ev.residual - cur.residual) / settings.delta_v));
         }
@@ -125,7 +135,7 @@ pub fn solve(
         let accepted = loop {
             let xt = x + step * t;
             work.copy_from_slice(p);
-            let ev = evaluate(problem, solver, &xt, &mut work)?;
+            let ev = evaluate(problem, solver, &xt, &mut work, false)?;
             solves += 1;
             if ev.residual.norm() < (1.0 - 1e-4 * t) * cur.residual.norm() {
                 break Some((xt, ev));

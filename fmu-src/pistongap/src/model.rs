@@ -128,6 +128,8 @@ pub struct Counters {
     pub newton_iterations: usize,
     pub unconverged_balances: usize,
     pub pressure_solves: usize,
+    /// Numeric Cholesky factorisations (one per film and set of cavitated cells).
+    pub factorizations: usize,
 }
 
 /// What one communication step did.
@@ -360,6 +362,7 @@ impl PistonGapModel {
         self.counters.balances += 1;
         self.counters.newton_iterations += result.iterations;
         self.counters.pressure_solves += result.pressure_solves;
+        self.counters.factorizations = self.solver.total_factorizations;
         if !result.converged {
             self.counters.unconverged_balances += 1;
         }

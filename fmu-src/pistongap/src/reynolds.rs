@@ -362,6 +362,26 @@ impl ReynoldsSolver {
 
     /// Solves for the pressure `p` (Pa, per cell) with axis velocities `e_dot` (m/s).
     pub fn solve(&mut self, e_dot: &Vec4, p: &mut [f64]) -> Result<SolveStats, ModelError> {
+        self.solve_with(e_dot, p, true)
+    }
+
+    /// Solves with the cavitated cells of the last solve held fixed: the linear response of
+    /// the current piece of the (piecewise linear) complementarity solution. This is what
+    /// the force balance's Jacobian needs, at one triangular solve and no factorisation.
+    pub fn solve_linearized(
+        &mut self,
+        e_dot: &Vec4,
+        p: &mut [f64],
+    ) -> Result<SolveStats, ModelError> {
+        self.solve_with(e_dot, p, false)
+    }
+
+    fn solve_with(
+        &mut self,
+        e_dot: &Vec4,
+        p: &mut [f64],
+        update_active: bool,
+    ) -> Result<SolveStats, ModelError> {
         let cond = self.conditions.expect("prepare before solve");
         let n = self.nx * self.ny;
         let mut b = std::mem::take(&mut self.rhs);
@@ -414,21 +434,20 @@ impl ReynoldsSolver {
             }
             self.spd.solve_in_place(p);
             self.total_solves += 1;
-            let Some(p_cav) = cond.p_cav else {
+            let Some(p_cav) = cond.p_cav.filter(|_| update_active) else {
                 break Ok(());
             };
             self.apply(p, &mut lambda);
+            // Complementarity with a tolerance far below any physical pressure or flow, so
+            // that round-off cannot make a cell at the free boundary flip back and forth.
+            let tol_p = 1e-10 * cond.p_dc.abs().max(cond.p_case.abs()).max(1e5);
+            let tol_l = 1e-12 * b.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
             let mut changed = false;
             for k in 0..n {
-                let l = if self.active[k] {
-                    lambda[k] - b[k]
-                } else {
-                    0.0
-                };
                 let now = if self.active[k] {
-                    l > 0.0
+                    lambda[k] - b[k] > -tol_l
                 } else {
-                    p[k] < p_cav
+                    p[k] < p_cav - tol_p
                 };
                 changed |= now != self.active[k];
                 self.active[k] = now;

@@ -98,6 +98,10 @@ fn eccentric_annulus_leakage_follows_one_plus_one_and_a_half_eps_squared() {
             ..Default::default()
         });
         let exact = PI * 20e-3 * 1e-15 * 300e5 / (12.0 * 0.02 * 30e-3) * (1.0 + 1.5 * eps * eps);
+        eprintln!(
+            "annulus leakage eps {eps}: rel. error {:.2e}",
+            rel(r.q_case, exact)
+        );
         assert!(
             rel(r.q_case, exact) < 1e-4,
             "eps {eps}: {} vs {exact}",
@@ -138,6 +142,10 @@ fn sliding_piston_adds_couette_flow_and_friction() {
         ..Default::default()
     });
     let exact = -0.02 * v * PI * 20e-3 * 30e-3 / 10e-6 + PI * 20e-3 * 10e-6 * dp / 2.0;
+    eprintln!(
+        "sliding piston friction: rel. error {:.2e}",
+        rel(r.friction_force, exact)
+    );
     assert!(
         rel(r.friction_force, exact) < 1e-9,
         "{} vs {exact}",
@@ -156,6 +164,7 @@ fn petroff_torque_of_a_concentric_spinning_piston() {
         u: omega * 25e-3,
         ..Default::default()
     });
+    eprintln!("Petroff torque: {:.6} N·m (0.61685)", -r.friction_torque);
     assert!(
         (r.friction_torque + 0.61685).abs() < 1e-5,
         "{}",
@@ -197,6 +206,9 @@ fn short_bearing_load_and_attitude_angle() {
         (0.8, 5.731328, 30.500),
     ] {
         let (w, phi) = short_bearing(eps, 256, 32, 1.0 / 16.0);
+        eprintln!(
+            "short bearing eps {eps}, L/D 1/16: W {w:.5} ({w_exact}), phi {phi:.2}° ({phi_exact}°)"
+        );
         // The short-bearing theory is the L/D -> 0 limit: at L/D = 1/16 it is met within 1.5 %
         // (the rest is the finite length: at eps 0.8 the load is 4.7 % low at L/D = 1/8).
         assert!(rel(w, w_exact) < 0.015, "eps {eps}: W {w} vs {w_exact}");
@@ -230,6 +242,11 @@ fn long_bearing_approaches_full_sommerfeld() {
         let (fx, fy) = force(&r);
         let unit = 0.02 * u * radius * radius * length / (c * c);
         // End effects of a finite bearing lower the load by about D/L.
+        eprintln!(
+            "long bearing eps {eps}, L/D 20: W {:.4} ({w_exact}), attitude {:.3}°",
+            fy / unit,
+            fy.atan2(-fx).to_degrees()
+        );
         assert!(
             rel(fy / unit, w_exact) < 0.06,
             "eps {eps}: {} vs {w_exact}",
@@ -241,6 +258,29 @@ fn long_bearing_approaches_full_sommerfeld() {
             "full Sommerfeld has no force along the line of centres"
         );
     }
+    // The shortfall is the end effect: it halves when L/D doubles (about 1 D/L).
+    let shortfall = |ld: f64| {
+        let (radius, c, u) = (10e-3, 10e-6, 5.0);
+        let length = ld * 2.0 * radius;
+        let n_axial = (10.0 * ld) as usize;
+        let r = solve(&Case {
+            n_circ: 128,
+            n_axial,
+            radius,
+            length,
+            clearance: c,
+            eps: 0.5,
+            u,
+            ..Default::default()
+        });
+        1.0 - force(&r).1 / (0.02 * u * radius * radius * length / (c * c)) / 9.67360
+    };
+    let (s10, s20, s40) = (shortfall(10.0), shortfall(20.0), shortfall(40.0));
+    eprintln!("long bearing eps 0.5: shortfall {s10:.4} {s20:.4} {s40:.4} at L/D 10, 20, 40");
+    assert!(
+        (1.8..2.2).contains(&(s10 / s20)) && (1.8..2.2).contains(&(s20 / s40)),
+        "{s10} {s20} {s40}"
+    );
 }
 
 #[test]
@@ -262,6 +302,10 @@ fn radial_squeeze_film_long_and_short() {
         let exact = 12.0 * PI * 0.02 * radius.powi(3) * length * e_dot
             / (c.powi(3) * (1.0 - eps * eps).powf(1.5));
         let (fx, fy) = force(&r);
+        eprintln!(
+            "squeeze long eps {eps}, L/D 20: rel. error {:.4}",
+            rel(-fx, exact)
+        );
         assert!(
             fx < 0.0 && fy.abs() < 1e-9 * fx.abs(),
             "squeeze resists the motion"
@@ -285,6 +329,10 @@ fn radial_squeeze_film_long_and_short() {
         });
         let exact = PI * 0.02 * radius * length.powi(3) * e_dot * (1.0 + 2.0 * eps * eps)
             / (c.powi(3) * (1.0 - eps * eps).powf(2.5));
+        eprintln!(
+            "squeeze short eps {eps}, L/D 1/8: rel. error {:.4}",
+            rel(-force(&r).0, exact)
+        );
         assert!(
             rel(-force(&r).0, exact) < 0.03,
             "short eps {eps}: {} vs {exact}",
