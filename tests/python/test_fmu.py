@@ -135,3 +135,22 @@ def test_two_instances_in_one_process_give_identical_results(fmu, tmp_path):
     for s in slaves:
         s.terminate()
         s.freeInstance()
+
+
+def test_standstill_without_swash_angle_is_the_concentric_annulus(fmu):
+    """No speed, no swash angle: no side load, the piston stays centred, and the FMU must give
+    the closed forms of validation.md for the concentric annulus of the full bushing."""
+    t_end = 2e-3
+    sig = np.zeros(2, dtype=[("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float)])
+    sig["time"] = [0.0, t_end]
+    sig["p_DC"] = 301e5
+    res = simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 4, input=sig,
+                       output=["Q_leak", "Q_leak_DC", "F_friction", "M_friction", "P_loss_vol", "P_loss_mech", "e_DC_x", "shaft_angle"])
+    dp = 300e5
+    q = q_concentric(L_MAX, dp)
+    np.testing.assert_allclose(res["Q_leak"], q, rtol=1e-9)
+    np.testing.assert_allclose(res["Q_leak_DC"], q, rtol=1e-9)
+    np.testing.assert_allclose(res["F_friction"], np.pi * D_K * C * dp / 2, rtol=1e-9)
+    np.testing.assert_allclose(res["P_loss_vol"], q * dp, rtol=1e-9)
+    assert np.all(np.abs(res["M_friction"]) < 1e-12) and np.all(res["shaft_angle"] == 0)
+    assert np.all(np.abs(res["e_DC_x"]) < 1e-15)
