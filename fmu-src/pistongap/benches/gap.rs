@@ -117,21 +117,25 @@ fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64) {
 
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
-    println!("## Pressure solve at the reference state\n");
-    pressure_solves(quick);
-    println!("\n## One revolution of the reference pump (one core)\n");
+    println!("## One revolution of the reference pump (one core)\n");
     println!(
         "| grid | angle step | wall time | internal steps | Newton it./balance | solves/balance | factorisations/balance | unconverged | mean leakage | mean power loss |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     revolution(35, 25, 0.25);
     revolution(70, 50, 0.25);
+    let reference_peak = peak_rss_mib();
     if !quick {
         revolution(70, 50, 0.1);
         revolution(140, 100, 0.25);
     }
     println!(
-        "\npeak resident memory of this process: {:.1} MiB",
+        "\npeak resident memory of the process after the 70 x 50 revolution: {reference_peak:.1} MiB"
+    );
+    println!("\n## Pressure solve at the reference state\n");
+    pressure_solves(quick);
+    println!(
+        "\npeak resident memory of the process at the end: {:.1} MiB",
         peak_rss_mib()
     );
 }

@@ -17,7 +17,7 @@ use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
-use crate::params::Parameters;
+use crate::params::{Parameters, in_range};
 use crate::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -51,19 +51,8 @@ pub const SHAFT_SPEED_MAX: f64 = 20_000.0 * PI / 30.0;
 impl Inputs {
     /// Refuses NaN, infinities and values outside the contract, naming the variable.
     pub fn validate(&self, params: &Parameters) -> Result<(), ParamError> {
-        let check = |name: &'static str, v: f64, lo: f64, hi: f64| {
-            if v.is_finite() && (lo..=hi).contains(&v) {
-                Ok(())
-            } else {
-                Err(ParamError::new(
-                    name,
-                    v,
-                    format!("must be finite and in [{lo}, {hi}]"),
-                ))
-            }
-        };
-        check("shaft_speed", self.shaft_speed, 0.0, SHAFT_SPEED_MAX)?;
-        check("p_DC", self.p_dc, params.p_cav, P_DC_MAX)?;
+        in_range("shaft_speed", self.shaft_speed, 0.0, SHAFT_SPEED_MAX)?;
+        in_range("p_DC", self.p_dc, params.p_cav, P_DC_MAX)?;
         check(
             "swash_angle",
             self.swash_angle,

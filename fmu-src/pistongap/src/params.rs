@@ -246,7 +246,8 @@ fn positive(name: &'static str, v: f64) -> Result<(), ParamError> {
     }
 }
 
-fn in_range(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
+/// `Ok` if `v` is finite and in `[lo, hi]`, else an error naming the variable and the value.
+pub(crate) fn in_range(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
