@@ -53,7 +53,7 @@ impl Inputs {
     pub fn validate(&self, params: &Parameters) -> Result<(), ParamError> {
         in_range("shaft_speed", self.shaft_speed, 0.0, SHAFT_SPEED_MAX)?;
         in_range("p_DC", self.p_dc, params.p_cav, P_DC_MAX)?;
-        check(
+        in_range(
             "swash_angle",
             self.swash_angle,
             -params.beta_max,
