@@ -1,11 +1,15 @@
 //! Fluid properties (physics.md §5): constant, or Roelands viscosity with Dowson–Higginson
-//! density and a thermal term. Pressures are absolute in Pa (gauge `p - 1 bar` in the
-//! correlations, clamped at 0), temperatures in K.
+//! density and a thermal term. Pressures are absolute in Pa (gauge `p - 1 atm` in the
+//! correlations, clamped to `[0, 1 GPa]`, their range of validity), temperatures in K.
 
 use crate::params::{FluidModel, FluidParams};
 
 /// Atmospheric pressure, the zero of the gauge pressure in the correlations, Pa.
 pub const P_ATM: f64 = 1.01325e5;
+/// Upper end of the correlations' validity, Pa: above it properties are held at their
+/// values at this pressure (a rigid film can compute contact pressures of several GPa, where
+/// Roelands' viscosity would overflow).
+pub const P_MAX_CORRELATION: f64 = 1e9;
 /// Roelands' reference pressure, Pa.
 const ROELANDS_P0: f64 = 1.96133e8;
 
@@ -45,7 +49,7 @@ impl Fluid {
                 bulk_modulus: f.k_const,
             },
             FluidModel::RoelandsDowsonHigginson => {
-                let pg = (p - P_ATM).max(0.0);
+                let pg = (p - P_ATM).clamp(0.0, P_MAX_CORRELATION);
                 let mu =
                     roelands_viscosity(f.roelands_g0, f.roelands_s0, f.roelands_z, pg, t - 273.15);
                 let (ratio, dratio_dp) = dowson_higginson(pg);
