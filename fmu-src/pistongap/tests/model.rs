@@ -1,0 +1,99 @@
+//! The time-stepping model through its public interface.
+
+use pistongap::fluid::Fluid;
+use pistongap::params::FluidModel;
+use pistongap::{Inputs, Parameters, PistonGapModel};
+use std::f64::consts::PI;
+
+/// Piezoviscous oil in a concentric annulus (no speed, no swash angle, so no side load): the
+/// mass flow is `pi d c³ / (12 L) * integral of rho/mu dp` from case to chamber pressure.
+#[test]
+fn piezoviscous_concentric_leakage_matches_the_pressure_integral() {
+    let mut params = Parameters::default();
+    params.fluid.model = FluidModel::RoelandsDowsonHigginson;
+    params.numerics.n_circ = 16;
+    params.numerics.n_axial = 200;
+    let mut model = PistonGapModel::new(params).unwrap();
+    let inputs = Inputs { shaft_speed: 0.0, p_dc: 301e5, swash_angle: 0.0 };
+    model.initialize(&inputs).unwrap();
+    // The properties lag one balance behind the pressure: a few steps reach the fixed point.
+    for _ in 0..8 {
+        model.do_step(1e-4, &inputs).unwrap();
+    }
+    let fluid = Fluid::new(params.fluid);
+    let t = params.fluid.t_film;
+    let n = 20_000;
+    let dp = (inputs.p_dc - params.p_case) / n as f64;
+    let integral: f64 = (0..n)
+        .map(|k| {
+            let s = fluid.state(params.p_case + (k as f64 + 0.5) * dp, t);
+            s.rho / s.mu * dp
+        })
+        .sum();
+    let g = params.geometry;
+    let mass_flow = PI * g.d_k * g.clearance().powi(3) / (12.0 * g.l_f) * integral;
+    let q_exact = mass_flow / fluid.state(params.p_case, t).rho;
+    let q = model.outputs().q_leak;
+    assert!((q / q_exact - 1.0).abs() < 2e-3, "Q {q} vs {q_exact}");
+    // The viscosity rises with pressure, so the leakage is below the constant-viscosity one.
+    let mu0 = fluid.state(params.p_case, t).mu;
+    let q_const = PI * g.d_k * g.clearance().powi(3) * 300e5 / (12.0 * mu0 * g.l_f);
+    assert!(q < 0.85 * q_const, "{q} vs {q_const}");
+}
+
+#[test]
+fn communication_steps_of_any_size_land_on_the_communication_point() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 12;
+    let omega = 2500.0 * PI / 30.0;
+    let inputs = Inputs { shaft_speed: omega, p_dc: 200e5, swash_angle: 0.2 };
+    let mut a = PistonGapModel::new(params).unwrap();
+    a.initialize(&inputs).unwrap();
+    // 10° in one step of 40 internal steps (0.25°), or in steps that do not divide it.
+    let h = 10f64.to_radians() / omega;
+    let r = a.do_step(h, &inputs).unwrap();
+    assert_eq!(r.internal_steps, 40);
+    assert!((a.state().phi - 10f64.to_radians()).abs() < 1e-12);
+    let mut b = PistonGapModel::new(params).unwrap();
+    b.initialize(&inputs).unwrap();
+    let r = b.do_step(0.3 * h, &inputs).unwrap();
+    assert_eq!(r.internal_steps, 12, "3° = 12 internal steps");
+    let r = b.do_step(0.7 * h, &inputs).unwrap();
+    assert_eq!(r.internal_steps, 28);
+    assert!((b.state().time - a.state().time).abs() < 1e-15);
+    // Same internal steps, so the same state.
+    let (oa, ob) = (a.outputs(), b.outputs());
+    assert!((oa.q_leak - ob.q_leak).abs() < 1e-9 * oa.q_leak.abs(), "{} vs {}", oa.q_leak, ob.q_leak);
+    assert!((oa.v_leak - ob.v_leak).abs() < 1e-9 * oa.v_leak.abs());
+    // A step that is not a multiple of the angle step ends with a shortened internal step.
+    let r = b.do_step(0.1 * 0.25f64.to_radians() / omega + 2.0 * 0.25f64.to_radians() / omega, &inputs).unwrap();
+    assert_eq!(r.internal_steps, 3);
+}
+
+#[test]
+fn bad_inputs_leave_the_state_unchanged() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 12;
+    let mut m = PistonGapModel::new(params).unwrap();
+    let good = Inputs { shaft_speed: 100.0, p_dc: 100e5, swash_angle: 0.1 };
+    m.initialize(&good).unwrap();
+    let before = m.state().clone();
+    for (bad, name) in [
+        (Inputs { shaft_speed: f64::NAN, ..good }, "shaft_speed"),
+        (Inputs { shaft_speed: -1.0, ..good }, "shaft_speed"),
+        (Inputs { p_dc: f64::INFINITY, ..good }, "p_DC"),
+        (Inputs { swash_angle: 0.5, ..good }, "swash_angle"),
+    ] {
+        let err = m.do_step(1e-4, &bad).unwrap_err();
+        assert!(err.to_string().starts_with(name), "{err}");
+        assert_eq!(m.state(), &before);
+    }
+    let err = m.do_step(f64::NAN, &good).unwrap_err();
+    assert!(err.to_string().contains("communicationStepSize = NaN"), "{err}");
+    let mut p = params;
+    p.geometry.d_z = p.geometry.d_k;
+    let err = PistonGapModel::new(p).err().unwrap();
+    assert!(err.to_string().starts_with("d_Z = "), "{err}");
+}
