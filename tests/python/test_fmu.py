@@ -154,3 +154,62 @@ def test_standstill_without_swash_angle_is_the_concentric_annulus(fmu):
     np.testing.assert_allclose(res["P_loss_vol"], q * dp, rtol=1e-9)
     assert np.all(np.abs(res["M_friction"]) < 1e-12) and np.all(res["shaft_angle"] == 0)
     assert np.all(np.abs(res["e_DC_x"]) < 1e-15)
+
+
+STATE_SCRIPT = r"""
+import sys, json
+import numpy as np
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu_dir, guid, state_file, t0, h, n = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4]), float(sys.argv[5]), int(sys.argv[6])
+md = read_model_description(fmu_dir)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+s = FMU2Slave(guid=guid, unzipDirectory=fmu_dir, modelIdentifier="PistonGap", instanceName="other-process")
+s.instantiate()
+s.setupExperiment(startTime=0.0)
+s.enterInitializationMode()
+s.exitInitializationMode()
+state = s.deSerializeFMUstate(open(state_file, "rb").read())
+s.setFMUstate(state)
+out = []
+for k in range(n):
+    t = t0 + k * h
+    s.setReal([vr["p_DC"]], [320e5 if k % 4 < 2 else 1e5])
+    s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+    out.append(s.getReal([vr["Q_leak"], vr["F_friction"], vr["e_DC_x"], vr["V_leak"]]))
+print(json.dumps([[float(x).hex() for x in row] for row in out]))
+"""
+
+
+def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    md = read_model_description(fmu)
+    unzipdir = extract(fmu, str(tmp_path / "unzip"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="PistonGap", instanceName="this-process")
+    s.instantiate()
+    s.setInteger([vr["n_circ"], vr["n_axial"]], [36, 20])
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    h = np.radians(2.0) / OMEGA
+    for k in range(10):
+        s.setReal([vr["p_DC"]], [320e5])
+        s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+    state = s.getFMUstate()
+    (tmp_path / "state.bin").write_bytes(s.serializeFMUstate(state))
+    s.freeFMUstate(state)
+    here = []
+    for k in range(12):
+        s.setReal([vr["p_DC"]], [320e5 if k % 4 < 2 else 1e5])
+        s.doStep(currentCommunicationPoint=(10 + k) * h, communicationStepSize=h)
+        here.append([float(x).hex() for x in s.getReal([vr["Q_leak"], vr["F_friction"], vr["e_DC_x"], vr["V_leak"]])])
+    s.terminate()
+    s.freeInstance()
+    out = subprocess.run([sys.executable, "-c", STATE_SCRIPT, str(unzipdir), md.guid, str(tmp_path / "state.bin"), repr(float(10 * h)), repr(float(h)), "12"],
+                         capture_output=True, text=True, check=True)
+    there = json.loads(out.stdout.strip().splitlines()[-1])
+    assert there == here

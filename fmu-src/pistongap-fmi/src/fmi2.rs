@@ -6,7 +6,7 @@
 
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
-use crate::instance::{CallError, CallResult, Instance, LogSink, Phase, Status};
+use crate::instance::{CallError, CallResult, Instance, LogSink, Phase, Snapshot, Status};
 use crate::vars::{GUID, Kind};
 use fmi_sys::fmi2::*;
 use std::ffi::{CStr, CString, c_char};
@@ -428,29 +428,55 @@ fn unsupported(what: &str) -> CallResult {
     )))
 }
 
+/// An FMU state handed to the host: a boxed [`Snapshot`].
+fn snapshot_ref<'a>(s: fmi2FMUstate) -> Result<&'a Snapshot, CallError> {
+    if s.is_null() {
+        Err(CallError::Refused("the FMU state is null".into()))
+    } else {
+        Ok(unsafe { &*(s as *const Snapshot) })
+    }
+}
+
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, _s: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
-        call(c, "fmi2GetFMUstate", ANY, |_| {
-            unsupported("fmi2GetFMUstate (canGetAndSetFMUstate=false)")
+        call(c, "fmi2GetFMUstate", ANY, |inst| {
+            if state.is_null() {
+                return Err(CallError::Refused("FMUstate pointer is null".into()));
+            }
+            let snap = inst.snapshot();
+            if (*state).is_null() {
+                *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
+            } else {
+                // The host passes a state to overwrite.
+                *((*state) as *mut Snapshot) = snap;
+            }
+            Ok(Status::Ok)
         })
     }
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, _s: fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     unsafe {
-        call(c, "fmi2SetFMUstate", ANY, |_| {
-            unsupported("fmi2SetFMUstate (canGetAndSetFMUstate=false)")
+        call(c, "fmi2SetFMUstate", ANY, |inst| {
+            inst.restore(snapshot_ref(state)?)
         })
     }
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, _s: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    c: fmi2Component,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
     unsafe {
         call(c, "fmi2FreeFMUstate", ANY, |_| {
-            unsupported("fmi2FreeFMUstate (canGetAndSetFMUstate=false)")
+            if !state.is_null() && !(*state).is_null() {
+                drop(Box::from_raw((*state) as *mut Snapshot));
+                *state = std::ptr::null_mut();
+            }
+            Ok(Status::Ok)
         })
     }
 }
@@ -458,12 +484,13 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, _s: *mut fmi2FMUstat
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     c: fmi2Component,
-    _s: fmi2FMUstate,
-    _size: *mut usize,
+    state: fmi2FMUstate,
+    size: *mut usize,
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SerializedFMUstateSize", ANY, |_| {
-            unsupported("fmi2SerializedFMUstateSize (canSerializeFMUstate=false)")
+            *slice_mut(size, 1)?.first_mut().unwrap() = snapshot_ref(state)?.to_bytes().len();
+            Ok(Status::Ok)
         })
     }
 }
@@ -471,13 +498,23 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(
     c: fmi2Component,
-    _s: fmi2FMUstate,
-    _bytes: *mut fmi2Byte,
-    _size: usize,
+    state: fmi2FMUstate,
+    bytes: *mut fmi2Byte,
+    size: usize,
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SerializeFMUstate", ANY, |_| {
-            unsupported("fmi2SerializeFMUstate (canSerializeFMUstate=false)")
+            let data = snapshot_ref(state)?.to_bytes();
+            if data.len() != size {
+                return Err(CallError::Refused(format!(
+                    "size = {size} differs from the serialized size {}",
+                    data.len()
+                )));
+            }
+            for (o, b) in slice_mut(bytes, size)?.iter_mut().zip(data) {
+                *o = b as fmi2Byte;
+            }
+            Ok(Status::Ok)
         })
     }
 }
@@ -485,13 +522,23 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: fmi2Component,
-    _bytes: *const fmi2Byte,
-    _size: usize,
-    _s: *mut fmi2FMUstate,
+    bytes: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2DeSerializeFMUstate", ANY, |_| {
-            unsupported("fmi2DeSerializeFMUstate (canSerializeFMUstate=false)")
+            if state.is_null() {
+                return Err(CallError::Refused("FMUstate pointer is null".into()));
+            }
+            let data: Vec<u8> = slice(bytes, size)?.iter().map(|&b| b as u8).collect();
+            let snap = Snapshot::from_bytes(&data).map_err(CallError::Refused)?;
+            if (*state).is_null() {
+                *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
+            } else {
+                *((*state) as *mut Snapshot) = snap;
+            }
+            Ok(Status::Ok)
         })
     }
 }

@@ -3,12 +3,13 @@
 //! stepping. The exported C functions (`fmi2.rs`) only convert arguments and call in here.
 
 use crate::vars::{Causality, Kind, LOG_CATEGORIES, Var, VarInfo, Variability, lookup};
-use pistongap::model::StepReport;
+use pistongap::model::{State, StepReport};
 use pistongap::params::FluidModel;
 use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
+use serde::{Deserialize, Serialize};
 
 /// Where the instance is in the FMI call sequence.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Phase {
     Instantiated,
     InitializationMode,
@@ -48,6 +49,41 @@ pub type CallResult<T = Status> = Result<T, CallError>;
 
 fn refuse<T>(msg: impl Into<String>) -> CallResult<T> {
     Err(CallError::Refused(msg.into()))
+}
+
+/// All of an instance but its logger: what `fmi2GetFMUstate` saves and
+/// `fmi2SetFMUstate` restores, and what `fmi2SerializeFMUstate` writes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    phase: Phase,
+    params: Parameters,
+    inputs: Inputs,
+    model: Option<State>,
+    model_stale: bool,
+    start_time: f64,
+    stop_time: Option<f64>,
+    time: f64,
+}
+
+/// First bytes of a serialized state: a tag, then the GUID, so that a state is only ever
+/// read back by the FMU that wrote it.
+const STATE_TAG: &[u8] = b"PistonGap state 1\0";
+
+impl Snapshot {
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut bytes = STATE_TAG.to_vec();
+        bytes.extend_from_slice(crate::vars::GUID.as_bytes());
+        bytes.extend(postcard::to_allocvec(self).expect("a snapshot always serializes"));
+        bytes
+    }
+
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
+        let head = [STATE_TAG, crate::vars::GUID.as_bytes()].concat();
+        let body = bytes
+            .strip_prefix(&head[..])
+            .ok_or("the bytes are not a state of this FMU (tag or GUID differ)")?;
+        postcard::from_bytes(body).map_err(|e| format!("the serialized state does not parse: {e}"))
+    }
 }
 
 /// The host's logger, called only for enabled categories.
@@ -274,6 +310,49 @@ impl Instance {
             ),
         );
         Ok(self.step_status(&report))
+    }
+
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            phase: self.phase,
+            params: self.params,
+            inputs: self.inputs,
+            model: self.model.as_ref().map(|m| m.state().clone()),
+            model_stale: self.model_stale,
+            start_time: self.start_time,
+            stop_time: self.stop_time,
+            time: self.time,
+        }
+    }
+
+    /// Makes this instance what the snapshot saved (any instance of this FMU).
+    pub fn restore(&mut self, s: &Snapshot) -> CallResult {
+        if s.phase == Phase::Error {
+            return refuse("a state saved in the error phase cannot be restored");
+        }
+        let model = match &s.model {
+            None => None,
+            Some(state) => {
+                let mut model = match self.model.take() {
+                    Some(m) if *m.params() == s.params => m,
+                    _ => PistonGapModel::new(s.params)
+                        .map_err(|e| CallError::Refused(e.to_string()))?,
+                };
+                model
+                    .set_state(state.clone())
+                    .map_err(|e| CallError::Refused(e.to_string()))?;
+                Some(model)
+            }
+        };
+        self.model = model;
+        self.phase = s.phase;
+        self.params = s.params;
+        self.inputs = s.inputs;
+        self.model_stale = s.model_stale;
+        self.start_time = s.start_time;
+        self.stop_time = s.stop_time;
+        self.time = s.time;
+        Ok(Status::Ok)
     }
 
     fn info(vr: u32, kinds: &[Kind]) -> CallResult<&'static VarInfo> {

@@ -413,3 +413,95 @@ fn log_categories_are_honoured() {
     };
     assert!(logged("unknown log category 'logNothing'"));
 }
+
+const OUTPUTS: [&str; 6] = [
+    "F_friction",
+    "Q_leak",
+    "P_loss",
+    "e_DC_x",
+    "e_case_y",
+    "V_leak",
+];
+
+fn run(f: &Fmu, t0: f64, steps: usize, h: f64) -> Vec<u64> {
+    let mut out = Vec::new();
+    for k in 0..steps {
+        let t = t0 + k as f64 * h;
+        let p = if (t / h) as usize % 4 < 2 { 320e5 } else { 1e5 };
+        assert_eq!(f.set("p_DC", p), 0);
+        assert_eq!(f.step(t, h), 0);
+        out.extend(OUTPUTS.iter().map(|n| f.get(n).to_bits()));
+    }
+    out
+}
+
+#[test]
+fn a_restored_state_continues_bit_for_bit_also_in_a_fresh_instance() {
+    let f = Fmu::new("state");
+    f.coarse();
+    f.init(None);
+    let h = 2e-4;
+    run(&f, 0.0, 5, h);
+    let mut state: fmi2FMUstate = std::ptr::null_mut();
+    assert_eq!(unsafe { fmi2GetFMUstate(f.0, &mut state) }, 0);
+    let first = run(&f, 5.0 * h, 10, h);
+    assert_eq!(unsafe { fmi2SetFMUstate(f.0, state) }, 0);
+    assert_eq!(
+        run(&f, 5.0 * h, 10, h),
+        first,
+        "restored in the same instance"
+    );
+
+    // Serialized, and read back by another instance (with other parameters before).
+    let mut size = 0;
+    assert_eq!(
+        unsafe { fmi2SerializedFMUstateSize(f.0, state, &mut size) },
+        0
+    );
+    let mut bytes = vec![0 as fmi2Byte; size];
+    assert_eq!(
+        unsafe { fmi2SerializeFMUstate(f.0, state, bytes.as_mut_ptr(), size) },
+        0
+    );
+    assert_eq!(unsafe { fmi2FreeFMUstate(f.0, &mut state) }, 0);
+    assert!(state.is_null());
+    let g = Fmu::new("fresh");
+    g.init(None);
+    let mut restored: fmi2FMUstate = std::ptr::null_mut();
+    assert_eq!(
+        unsafe { fmi2DeSerializeFMUstate(g.0, bytes.as_ptr(), size, &mut restored) },
+        0
+    );
+    assert_eq!(unsafe { fmi2SetFMUstate(g.0, restored) }, 0);
+    assert_eq!(
+        run(&g, 5.0 * h, 10, h),
+        first,
+        "deserialized into a fresh instance"
+    );
+    assert_eq!(unsafe { fmi2FreeFMUstate(g.0, &mut restored) }, 0);
+    // Garbage is refused.
+    bytes[3] ^= 0x55;
+    let mut bad: fmi2FMUstate = std::ptr::null_mut();
+    assert_eq!(
+        unsafe { fmi2DeSerializeFMUstate(g.0, bytes.as_ptr(), size, &mut bad) },
+        fmi2Status_fmi2Error
+    );
+    assert!(logged("not a state of this FMU"));
+}
+
+#[test]
+fn serialized_state_size_at_the_reference_grid() {
+    let f = Fmu::new("size");
+    f.init(None);
+    assert_eq!(f.step(0.0, 1e-4), 0);
+    let mut state: fmi2FMUstate = std::ptr::null_mut();
+    let mut size = 0;
+    unsafe {
+        assert_eq!(fmi2GetFMUstate(f.0, &mut state), 0);
+        assert_eq!(fmi2SerializedFMUstateSize(f.0, state, &mut size), 0);
+        assert_eq!(fmi2FreeFMUstate(f.0, &mut state), 0);
+    }
+    eprintln!("serialized state at 70 x 50 cells: {size} bytes");
+    // 3500 pressures of 8 bytes, 3500 flags, and a few hundred bytes more.
+    assert!(size > 3500 * 9 && size < 3500 * 9 + 2000, "{size}");
+}

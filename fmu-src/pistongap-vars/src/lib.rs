@@ -293,8 +293,8 @@ impl ModelVariables {
                 ("canRunAsynchronuously", "false"),
                 ("canBeInstantiatedOnlyOncePerProcess", "false"),
                 ("canNotUseMemoryManagementFunctions", "true"),
-                ("canGetAndSetFMUstate", "false"),
-                ("canSerializeFMUstate", "false"),
+                ("canGetAndSetFMUstate", "true"),
+                ("canSerializeFMUstate", "true"),
                 ("providesDirectionalDerivative", "false"),
             ],
         );

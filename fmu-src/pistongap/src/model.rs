@@ -102,6 +102,9 @@ pub struct State {
     pub e_dot: [f64; 4],
     /// Film pressure of the last balance, Pa (warm start and lagged properties).
     pub pressure: Vec<f64>,
+    /// Cavitated cells of the last pressure solve (the warm start of the next one; part of
+    /// the state so that a restored state continues bit for bit).
+    pub cavitated: Vec<bool>,
     /// Inputs the current balance was solved with.
     pub inputs: Inputs,
     pub v_leak: f64,
@@ -174,6 +177,7 @@ impl PistonGapModel {
             axis: PistonAxis::centred(g.l_e + g.l_f, g.l_e),
             e_dot: [0.0; 4],
             pressure: vec![params.p_case; grid.len()],
+            cavitated: vec![false; grid.len()],
             inputs: Inputs::default(),
             v_leak: 0.0,
             e_loss: 0.0,
@@ -210,11 +214,13 @@ impl PistonGapModel {
     /// Replaces the state (a restored FMU state). The caller guarantees it came from a model
     /// with the same parameters.
     pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
-        if state.pressure.len() != self.params.numerics.n_circ * self.params.numerics.n_axial {
+        let n = self.params.numerics.n_circ * self.params.numerics.n_axial;
+        if state.pressure.len() != n || state.cavitated.len() != n {
             return Err(ModelError::LinearSolver(
                 "state does not fit the grid".into(),
             ));
         }
+        self.solver.set_active_set(&state.cavitated);
         self.state = state;
         Ok(())
     }
@@ -356,6 +362,9 @@ impl PistonGapModel {
             self.counters.unconverged_balances += 1;
         }
         self.state.e_dot = result.e_dot.into();
+        self.state
+            .cavitated
+            .copy_from_slice(self.solver.active_set());
         self.state.inputs = *inputs;
         self.last_balance = Some(result.clone());
         Ok((result, inst))
@@ -417,6 +426,7 @@ impl PistonGapModel {
         let saved = self.state.clone();
         let result = self.advance(h, inputs);
         if result.is_err() {
+            self.solver.set_active_set(&saved.cavitated);
             self.state = saved;
         }
         result

@@ -515,4 +515,9 @@ impl ReynoldsSolver {
     pub fn active_set(&self) -> &[bool] {
         &self.active
     }
+
+    /// Sets the cavitated cells the next solve starts from (a restored state).
+    pub fn set_active_set(&mut self, active: &[bool]) {
+        self.active.copy_from_slice(active);
+    }
 }

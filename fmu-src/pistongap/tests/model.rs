@@ -14,7 +14,11 @@ fn piezoviscous_concentric_leakage_matches_the_pressure_integral() {
     params.numerics.n_circ = 16;
     params.numerics.n_axial = 200;
     let mut model = PistonGapModel::new(params).unwrap();
-    let inputs = Inputs { shaft_speed: 0.0, p_dc: 301e5, swash_angle: 0.0 };
+    let inputs = Inputs {
+        shaft_speed: 0.0,
+        p_dc: 301e5,
+        swash_angle: 0.0,
+    };
     model.initialize(&inputs).unwrap();
     // The properties lag one balance behind the pressure: a few steps reach the fixed point.
     for _ in 0..8 {
@@ -47,7 +51,11 @@ fn communication_steps_of_any_size_land_on_the_communication_point() {
     params.numerics.n_circ = 24;
     params.numerics.n_axial = 12;
     let omega = 2500.0 * PI / 30.0;
-    let inputs = Inputs { shaft_speed: omega, p_dc: 200e5, swash_angle: 0.2 };
+    let inputs = Inputs {
+        shaft_speed: omega,
+        p_dc: 200e5,
+        swash_angle: 0.2,
+    };
     let mut a = PistonGapModel::new(params).unwrap();
     a.initialize(&inputs).unwrap();
     // 10° in one step of 40 internal steps (0.25°), or in steps that do not divide it.
@@ -64,10 +72,20 @@ fn communication_steps_of_any_size_land_on_the_communication_point() {
     assert!((b.state().time - a.state().time).abs() < 1e-15);
     // Same internal steps, so the same state.
     let (oa, ob) = (a.outputs(), b.outputs());
-    assert!((oa.q_leak - ob.q_leak).abs() < 1e-9 * oa.q_leak.abs(), "{} vs {}", oa.q_leak, ob.q_leak);
+    assert!(
+        (oa.q_leak - ob.q_leak).abs() < 1e-9 * oa.q_leak.abs(),
+        "{} vs {}",
+        oa.q_leak,
+        ob.q_leak
+    );
     assert!((oa.v_leak - ob.v_leak).abs() < 1e-9 * oa.v_leak.abs());
     // A step that is not a multiple of the angle step ends with a shortened internal step.
-    let r = b.do_step(0.1 * 0.25f64.to_radians() / omega + 2.0 * 0.25f64.to_radians() / omega, &inputs).unwrap();
+    let r = b
+        .do_step(
+            0.1 * 0.25f64.to_radians() / omega + 2.0 * 0.25f64.to_radians() / omega,
+            &inputs,
+        )
+        .unwrap();
     assert_eq!(r.internal_steps, 3);
 }
 
@@ -77,21 +95,52 @@ fn bad_inputs_leave_the_state_unchanged() {
     params.numerics.n_circ = 24;
     params.numerics.n_axial = 12;
     let mut m = PistonGapModel::new(params).unwrap();
-    let good = Inputs { shaft_speed: 100.0, p_dc: 100e5, swash_angle: 0.1 };
+    let good = Inputs {
+        shaft_speed: 100.0,
+        p_dc: 100e5,
+        swash_angle: 0.1,
+    };
     m.initialize(&good).unwrap();
     let before = m.state().clone();
     for (bad, name) in [
-        (Inputs { shaft_speed: f64::NAN, ..good }, "shaft_speed"),
-        (Inputs { shaft_speed: -1.0, ..good }, "shaft_speed"),
-        (Inputs { p_dc: f64::INFINITY, ..good }, "p_DC"),
-        (Inputs { swash_angle: 0.5, ..good }, "swash_angle"),
+        (
+            Inputs {
+                shaft_speed: f64::NAN,
+                ..good
+            },
+            "shaft_speed",
+        ),
+        (
+            Inputs {
+                shaft_speed: -1.0,
+                ..good
+            },
+            "shaft_speed",
+        ),
+        (
+            Inputs {
+                p_dc: f64::INFINITY,
+                ..good
+            },
+            "p_DC",
+        ),
+        (
+            Inputs {
+                swash_angle: 0.5,
+                ..good
+            },
+            "swash_angle",
+        ),
     ] {
         let err = m.do_step(1e-4, &bad).unwrap_err();
         assert!(err.to_string().starts_with(name), "{err}");
         assert_eq!(m.state(), &before);
     }
     let err = m.do_step(f64::NAN, &good).unwrap_err();
-    assert!(err.to_string().contains("communicationStepSize = NaN"), "{err}");
+    assert!(
+        err.to_string().contains("communicationStepSize = NaN"),
+        "{err}"
+    );
     let mut p = params;
     p.geometry.d_z = p.geometry.d_k;
     let err = PistonGapModel::new(p).err().unwrap();
