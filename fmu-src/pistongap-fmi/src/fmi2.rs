@@ -6,104 +6,15 @@
 
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
-use crate::instance::{CallError, CallResult, Instance, LogSink, Phase, Snapshot, Status};
+use crate::ffi::*;
+use crate::instance::{CallError, Instance, LogSink, Phase, Status};
 use crate::vars::{GUID, Kind};
 use fmi_sys::fmi2::*;
-use std::ffi::{CStr, CString, c_char};
-use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::ffi::{CString, c_char};
+use std::panic::catch_unwind;
 
 const OK: fmi2Status = fmi2Status_fmi2OK;
-const ERROR: fmi2Status = fmi2Status_fmi2Error;
 const DISCARD: fmi2Status = fmi2Status_fmi2Discard;
-
-const ANY: &[Phase] = &[
-    Phase::Instantiated,
-    Phase::InitializationMode,
-    Phase::StepComplete,
-    Phase::Terminated,
-    Phase::Error,
-];
-const READABLE: &[Phase] = &[
-    Phase::InitializationMode,
-    Phase::StepComplete,
-    Phase::Terminated,
-    Phase::Error,
-];
-const WRITABLE: &[Phase] = &[
-    Phase::Instantiated,
-    Phase::InitializationMode,
-    Phase::StepComplete,
-];
-
-fn status(s: Status) -> fmi2Status {
-    match s {
-        Status::Ok => fmi2Status_fmi2OK,
-        Status::Warning => fmi2Status_fmi2Warning,
-        Status::Discard => fmi2Status_fmi2Discard,
-        Status::Error => fmi2Status_fmi2Error,
-        Status::Fatal => fmi2Status_fmi2Fatal,
-    }
-}
-
-fn panic_message(p: &(dyn std::any::Any + Send)) -> String {
-    p.downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| p.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".into())
-}
-
-/// Runs `f` on the instance behind `c` if the call is allowed in its phase.
-unsafe fn call(
-    c: fmi2Component,
-    function: &str,
-    allowed: &[Phase],
-    f: impl FnOnce(&mut Instance) -> CallResult,
-) -> fmi2Status {
-    if c.is_null() {
-        return ERROR;
-    }
-    let inst = unsafe { &mut *(c as *mut Instance) };
-    let outcome = catch_unwind(AssertUnwindSafe(|| {
-        inst.require(function, allowed)?;
-        f(&mut *inst)
-    }));
-    match outcome {
-        Ok(Ok(s)) => status(s),
-        Ok(Err(e)) => status(inst.report(function, e)),
-        Err(p) => status(inst.report(
-            function,
-            CallError::Failed(format!("internal error (panic): {}", panic_message(&*p))),
-        )),
-    }
-}
-
-unsafe fn slice<'a, T>(ptr: *const T, n: usize) -> Result<&'a [T], CallError> {
-    if n == 0 {
-        Ok(&[])
-    } else if ptr.is_null() {
-        Err(CallError::Refused("null array pointer".into()))
-    } else {
-        Ok(unsafe { std::slice::from_raw_parts(ptr, n) })
-    }
-}
-
-unsafe fn slice_mut<'a, T>(ptr: *mut T, n: usize) -> Result<&'a mut [T], CallError> {
-    if n == 0 {
-        Ok(&mut [])
-    } else if ptr.is_null() {
-        Err(CallError::Refused("null array pointer".into()))
-    } else {
-        Ok(unsafe { std::slice::from_raw_parts_mut(ptr, n) })
-    }
-}
-
-unsafe fn string(s: fmi2String) -> String {
-    if s.is_null() {
-        String::new()
-    } else {
-        unsafe { CStr::from_ptr(s) }.to_string_lossy().into_owned()
-    }
-}
 
 #[unsafe(no_mangle)]
 pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
@@ -128,7 +39,7 @@ fn sink(functions: &fmi2CallbackFunctions, name: &str) -> Option<LogSink> {
             logger(
                 env as fmi2ComponentEnvironment,
                 name.as_ptr(),
-                status(s),
+                code(s),
                 category.as_ptr(),
                 c"%s".as_ptr(),
                 msg.as_ptr(),
@@ -422,36 +333,11 @@ fn no_strings(vr: *const fmi2ValueReference) -> CallError {
     ))
 }
 
-fn unsupported(what: &str) -> CallResult {
-    Err(CallError::Refused(format!(
-        "{what} is not supported by this FMU (see its modelDescription.xml capability flags)"
-    )))
-}
-
-/// An FMU state handed to the host: a boxed [`Snapshot`].
-fn snapshot_ref<'a>(s: fmi2FMUstate) -> Result<&'a Snapshot, CallError> {
-    if s.is_null() {
-        Err(CallError::Refused("the FMU state is null".into()))
-    } else {
-        Ok(unsafe { &*(s as *const Snapshot) })
-    }
-}
-
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
         call(c, "fmi2GetFMUstate", ANY, |inst| {
-            if state.is_null() {
-                return Err(CallError::Refused("FMUstate pointer is null".into()));
-            }
-            let snap = inst.snapshot();
-            if (*state).is_null() {
-                *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
-            } else {
-                // The host passes a state to overwrite.
-                *((*state) as *mut Snapshot) = snap;
-            }
-            Ok(Status::Ok)
+            put_snapshot(state, inst.snapshot())
         })
     }
 }
@@ -470,15 +356,7 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    unsafe {
-        call(c, "fmi2FreeFMUstate", ANY, |_| {
-            if !state.is_null() && !(*state).is_null() {
-                drop(Box::from_raw((*state) as *mut Snapshot));
-                *state = std::ptr::null_mut();
-            }
-            Ok(Status::Ok)
-        })
-    }
+    unsafe { call(c, "fmi2FreeFMUstate", ANY, |_| free_snapshot(state)) }
 }
 
 #[unsafe(no_mangle)]
@@ -489,7 +367,7 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SerializedFMUstateSize", ANY, |_| {
-            *slice_mut(size, 1)?.first_mut().unwrap() = snapshot_ref(state)?.to_bytes().len();
+            slice_mut(size, 1)?[0] = snapshot_ref(state)?.to_bytes().len();
             Ok(Status::Ok)
         })
     }
@@ -504,17 +382,7 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2SerializeFMUstate", ANY, |_| {
-            let data = snapshot_ref(state)?.to_bytes();
-            if data.len() != size {
-                return Err(CallError::Refused(format!(
-                    "size = {size} differs from the serialized size {}",
-                    data.len()
-                )));
-            }
-            for (o, b) in slice_mut(bytes, size)?.iter_mut().zip(data) {
-                *o = b as fmi2Byte;
-            }
-            Ok(Status::Ok)
+            serialize_into(state, bytes as *mut u8, size)
         })
     }
 }
@@ -528,17 +396,7 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 ) -> fmi2Status {
     unsafe {
         call(c, "fmi2DeSerializeFMUstate", ANY, |_| {
-            if state.is_null() {
-                return Err(CallError::Refused("FMUstate pointer is null".into()));
-            }
-            let data: Vec<u8> = slice(bytes, size)?.iter().map(|&b| b as u8).collect();
-            let snap = Snapshot::from_bytes(&data).map_err(CallError::Refused)?;
-            if (*state).is_null() {
-                *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
-            } else {
-                *((*state) as *mut Snapshot) = snap;
-            }
-            Ok(Status::Ok)
+            deserialize_into(bytes as *const u8, size, state)
         })
     }
 }

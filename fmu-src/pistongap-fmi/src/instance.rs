@@ -369,6 +369,9 @@ impl Instance {
     /// Reads a variable of any kind as `f64` (Integer, Boolean and Enumeration exactly).
     pub fn get(&mut self, vr: u32, kinds: &[Kind]) -> CallResult<f64> {
         let info = Self::info(vr, kinds)?;
+        if info.var == Var::time {
+            return Ok(self.time);
+        }
         if info.causality == Causality::Output {
             if self.phase == Phase::InitializationMode {
                 self.ensure_model()?;
@@ -411,7 +414,7 @@ impl Instance {
     pub fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult {
         let info = Self::info(vr, kinds)?;
         let allowed = match (self.phase, info.causality, info.variability) {
-            (_, Causality::Output, _) => false,
+            (_, Causality::Output | Causality::Independent, _) => false,
             (Phase::Instantiated | Phase::InitializationMode, _, _) => true,
             (Phase::StepComplete, Causality::Input, _)
             | (Phase::StepComplete, _, Variability::Tunable) => true,
@@ -526,7 +529,7 @@ impl Instance {
             Var::newton_tol => Slot::Real(&mut n.newton_tol),
             Var::newton_max_iter => Slot::Count(&mut n.newton_max_iter),
             Var::delta_v => Slot::Real(&mut n.delta_v),
-            other => return Err(format!("{other:?} is an output")),
+            other => return Err(format!("{other:?} is an output or the time")),
         })
     }
 }

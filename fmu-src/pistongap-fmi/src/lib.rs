@@ -6,6 +6,8 @@
 //! of modelDescription.xml too. There is no global mutable state: every instance owns its
 //! model, so many pistons run in one process.
 
+mod ffi;
 pub mod fmi2;
+pub mod fmi3;
 pub mod instance;
 pub mod vars;

@@ -11,6 +11,7 @@ pub enum Kind {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Causality {
+    Independent,
     Input,
     Output,
     Parameter,

@@ -159,7 +159,7 @@ fn start_values_of_the_model_description_are_the_model_defaults() {
     unsafe { assert_eq!(fmi2EnterInitializationMode(f.0), 0) };
     for v in VARIABLES
         .iter()
-        .filter(|v| v.causality != Causality::Output)
+        .filter(|v| !matches!(v.causality, Causality::Output | Causality::Independent))
     {
         let got = match v.kind {
             Kind::Real => f.get(v.name),

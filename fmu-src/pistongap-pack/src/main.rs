@@ -1,6 +1,8 @@
-//! `pistongap-pack <variables.toml> <library.so> <out.fmu>`: writes an FMI 2.0 FMU with
-//! `modelDescription.xml`, `binaries/linux64/<modelIdentifier>.so` and `documentation/`
-//! (the variable table). Paths inside the archive are relative, with forward slashes.
+//! `pistongap-pack <variables.toml> <library.so> <out.fmu> [fmi3]`: writes an FMI 2.0 FMU
+//! (`binaries/linux64/`) or, with `fmi3`, an FMI 3.0 FMU (`binaries/x86_64-linux/`), with
+//! `modelDescription.xml`, the library `<modelIdentifier>.so` and `documentation/` (the
+//! variable table). Paths inside the archive are relative, with forward slashes. The one
+//! library exports both the fmi2 and the fmi3 functions.
 
 use pistongap_vars::ModelVariables;
 use std::io::Write;
@@ -31,7 +33,14 @@ fn html_table(mv: &ModelVariables) -> String {
     )
 }
 
-fn run(vars: &Path, lib: &Path, out: &Path) -> Result<(), String> {
+/// FMI version of the FMU to write.
+#[derive(Clone, Copy, PartialEq)]
+enum Fmi {
+    V2,
+    V3,
+}
+
+fn run(vars: &Path, lib: &Path, out: &Path, version: Fmi) -> Result<(), String> {
     let mv = ModelVariables::load(vars)?;
     let library = std::fs::read(lib).map_err(|e| format!("{}: {e}", lib.display()))?;
     if let Some(dir) = out.parent() {
@@ -40,10 +49,14 @@ fn run(vars: &Path, lib: &Path, out: &Path) -> Result<(), String> {
     let file = std::fs::File::create(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let mut zip = zip::ZipWriter::new(file);
     let opts = SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let (xml, platform) = match version {
+        Fmi::V2 => (mv.to_fmi2_xml(), "linux64"),
+        Fmi::V3 => (mv.to_fmi3_xml(), "x86_64-linux"),
+    };
     let entries: [(String, Vec<u8>); 4] = [
-        ("modelDescription.xml".into(), mv.to_fmi2_xml().into_bytes()),
+        ("modelDescription.xml".into(), xml.into_bytes()),
         (
-            format!("binaries/linux64/{}.so", mv.model.model_identifier),
+            format!("binaries/{platform}/{}.so", mv.model.model_identifier),
             library,
         ),
         (
@@ -67,11 +80,15 @@ fn run(vars: &Path, lib: &Path, out: &Path) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let [vars, lib, out] = args.as_slice() else {
-        eprintln!("usage: pistongap-pack <variables.toml> <library.so> <out.fmu>");
-        return ExitCode::FAILURE;
+    let (vars, lib, out, version) = match args.as_slice() {
+        [vars, lib, out] => (vars, lib, out, Fmi::V2),
+        [vars, lib, out, v] if v == "fmi3" => (vars, lib, out, Fmi::V3),
+        _ => {
+            eprintln!("usage: pistongap-pack <variables.toml> <library.so> <out.fmu> [fmi3]");
+            return ExitCode::FAILURE;
+        }
     };
-    match run(Path::new(vars), Path::new(lib), Path::new(out)) {
+    match run(Path::new(vars), Path::new(lib), Path::new(out), version) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("pistongap-pack: {e}");

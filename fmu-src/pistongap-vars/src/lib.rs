@@ -191,12 +191,14 @@ impl ModelVariables {
             if v.description.trim().is_empty() {
                 return err("needs a description");
             }
-            if !["input", "output", "parameter"].contains(&v.causality.as_str()) {
-                return err("causality must be input, output or parameter");
+            if !["independent", "input", "output", "parameter"].contains(&v.causality.as_str()) {
+                return err("causality must be independent, input, output or parameter");
             }
             let has_start = v.start.is_some();
-            if (v.causality == "output") == has_start {
-                return err("inputs and parameters need a start value, outputs must not have one");
+            if matches!(v.causality.as_str(), "output" | "independent") == has_start {
+                return err(
+                    "inputs and parameters need a start value, outputs and the independent variable must not have one",
+                );
             }
             match v.kind {
                 Type::Real => {
@@ -261,8 +263,6 @@ impl ModelVariables {
         let mut x = Xml { w: &mut w };
         x.decl();
         let m = &self.model;
-        let n_outputs = self.output_indices().len();
-        let _ = n_outputs;
         x.start(
             "fmiModelDescription",
             &[
@@ -298,27 +298,7 @@ impl ModelVariables {
                 ("providesDirectionalDerivative", "false"),
             ],
         );
-        x.start("UnitDefinitions", &[]);
-        for (name, u) in &self.units {
-            x.start("Unit", &[("name", name)]);
-            let base: Vec<(String, String)> = u
-                .base
-                .iter()
-                .map(|(k, v)| (k.clone(), v.to_string()))
-                .collect();
-            let base: Vec<(&str, &str)> =
-                base.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
-            x.empty("BaseUnit", &base);
-            for d in &u.display {
-                let (f, o) = (fmt(d.factor), fmt(d.offset));
-                x.empty(
-                    "DisplayUnit",
-                    &[("name", &d.name), ("factor", &f), ("offset", &o)],
-                );
-            }
-            x.end("Unit");
-        }
-        x.end("UnitDefinitions");
+        self.write_units(&mut x);
         x.start("TypeDefinitions", &[]);
         let mut seen = HashSet::new();
         for v in self.variables.iter().filter(|v| v.kind == Type::Real) {
@@ -354,19 +334,7 @@ impl ModelVariables {
             x.end("SimpleType");
         }
         x.end("TypeDefinitions");
-        x.start("LogCategories", &[]);
-        for c in &self.log_categories {
-            x.empty(
-                "Category",
-                &[("name", &c.name), ("description", &c.description)],
-            );
-        }
-        x.end("LogCategories");
-        let (stop, step) = (fmt(m.default_stop_time), fmt(m.default_step_size));
-        x.empty(
-            "DefaultExperiment",
-            &[("startTime", "0"), ("stopTime", &stop), ("stepSize", &step)],
-        );
+        self.write_log_categories_and_experiment(&mut x);
         x.start("ModelVariables", &[]);
         for v in &self.variables {
             let vr = v.vr.to_string();
@@ -384,29 +352,7 @@ impl ModelVariables {
             if let Some(t) = v.type_name() {
                 attrs.push(("declaredType", t));
             }
-            if let Some(s) = v.start {
-                attrs.push((
-                    "start",
-                    match (v.kind, s) {
-                        (Type::Boolean, Start::Bool(b)) => b.to_string(),
-                        (Type::Real, _) => fmt(s.as_f64()),
-                        _ => (s.as_f64() as i64).to_string(),
-                    },
-                ));
-            }
-            let int_like = matches!(v.kind, Type::Integer | Type::Enumeration);
-            for (key, val) in [("min", v.min), ("max", v.max)] {
-                if let Some(val) = val {
-                    attrs.push((
-                        key,
-                        if int_like {
-                            (val as i64).to_string()
-                        } else {
-                            fmt(val)
-                        },
-                    ));
-                }
-            }
+            attrs.extend(self.value_attributes(v));
             let attrs: Vec<(&str, &str)> = attrs.iter().map(|(k, v)| (*k, v.as_str())).collect();
             let elem = match v.kind {
                 Type::Real => "Real",
@@ -431,6 +377,190 @@ impl ModelVariables {
         let mut s = String::from_utf8(w.into_inner()).expect("UTF-8");
         s.push('\n');
         s
+    }
+
+    /// The FMI 3.0 co-simulation modelDescription.xml (same variables, units and types).
+    pub fn to_fmi3_xml(&self) -> String {
+        let mut w = Writer::new_with_indent(Vec::new(), b' ', 2);
+        let mut x = Xml { w: &mut w };
+        x.decl();
+        let m = &self.model;
+        x.start(
+            "fmiModelDescription",
+            &[
+                ("fmiVersion", "3.0"),
+                ("modelName", &m.name),
+                ("instantiationToken", &self.guid),
+                ("description", &m.description),
+                ("author", &m.author),
+                ("version", &m.version),
+                ("copyright", &m.copyright),
+                ("license", &m.license),
+                (
+                    "generationTool",
+                    concat!("pistongap-vars ", env!("CARGO_PKG_VERSION")),
+                ),
+                ("variableNamingConvention", "flat"),
+            ],
+        );
+        x.empty(
+            "CoSimulation",
+            &[
+                ("modelIdentifier", &m.model_identifier),
+                ("needsExecutionTool", "false"),
+                ("canBeInstantiatedOnlyOncePerProcess", "false"),
+                ("canGetAndSetFMUState", "true"),
+                ("canSerializeFMUState", "true"),
+                ("providesDirectionalDerivatives", "false"),
+                ("providesAdjointDerivatives", "false"),
+                ("providesPerElementDependencies", "false"),
+                ("canHandleVariableCommunicationStepSize", "true"),
+                ("maxOutputDerivativeOrder", "0"),
+                ("providesIntermediateUpdate", "false"),
+                ("mightReturnEarlyFromDoStep", "false"),
+                ("canReturnEarlyAfterIntermediateUpdate", "false"),
+                ("hasEventMode", "false"),
+                ("providesEvaluateDiscreteStates", "false"),
+            ],
+        );
+        self.write_units(&mut x);
+        x.start("TypeDefinitions", &[]);
+        let mut seen = HashSet::new();
+        for v in self.variables.iter().filter(|v| v.kind == Type::Real) {
+            let name = v.type_name().unwrap();
+            if seen.insert(name.clone()) {
+                let mut attrs = vec![
+                    ("name", name.as_str()),
+                    ("quantity", v.quantity.as_deref().unwrap()),
+                    ("unit", v.unit.as_deref().unwrap()),
+                ];
+                if let Some(d) = &v.display {
+                    attrs.push(("displayUnit", d));
+                }
+                x.empty("Float64Type", &attrs);
+            }
+        }
+        for (name, e) in &self.enumerations {
+            x.start("EnumerationType", &[("name", name)]);
+            for it in &e.items {
+                let value = it.value.to_string();
+                x.empty(
+                    "Item",
+                    &[
+                        ("name", &it.name),
+                        ("value", &value),
+                        ("description", &it.description),
+                    ],
+                );
+            }
+            x.end("EnumerationType");
+        }
+        x.end("TypeDefinitions");
+        self.write_log_categories_and_experiment(&mut x);
+        x.start("ModelVariables", &[]);
+        for v in &self.variables {
+            let mut attrs: Vec<(&str, String)> = vec![
+                ("name", v.name.clone()),
+                ("valueReference", v.vr.to_string()),
+                ("description", v.description.clone()),
+                ("causality", v.causality.clone()),
+                ("variability", v.variability().to_string()),
+            ];
+            if let Some(t) = v.type_name() {
+                attrs.push(("declaredType", t));
+            }
+            attrs.extend(self.value_attributes(v));
+            let attrs: Vec<(&str, &str)> = attrs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+            let elem = match v.kind {
+                Type::Real => "Float64",
+                Type::Integer => "Int32",
+                Type::Boolean => "Boolean",
+                Type::Enumeration => "Enumeration",
+            };
+            x.empty(elem, &attrs);
+        }
+        x.end("ModelVariables");
+        x.start("ModelStructure", &[]);
+        for section in ["Output", "InitialUnknown"] {
+            for v in self.variables.iter().filter(|v| v.causality == "output") {
+                x.empty(section, &[("valueReference", &v.vr.to_string())]);
+            }
+        }
+        x.end("ModelStructure");
+        x.end("fmiModelDescription");
+        let mut s = String::from_utf8(w.into_inner()).expect("UTF-8");
+        s.push('\n');
+        s
+    }
+
+    /// `start`, `min` and `max` as FMI writes them for the variable's type.
+    fn value_attributes(&self, v: &Variable) -> Vec<(&'static str, String)> {
+        let mut attrs = Vec::new();
+        if let Some(s) = v.start {
+            let start = match (v.kind, s) {
+                (Type::Boolean, Start::Bool(b)) => b.to_string(),
+                (Type::Real, _) => fmt(s.as_f64()),
+                _ => (s.as_f64() as i64).to_string(),
+            };
+            attrs.push(("start", start));
+        }
+        let int_like = matches!(v.kind, Type::Integer | Type::Enumeration);
+        for (key, val) in [("min", v.min), ("max", v.max)] {
+            if let Some(val) = val {
+                attrs.push((
+                    key,
+                    if int_like {
+                        (val as i64).to_string()
+                    } else {
+                        fmt(val)
+                    },
+                ));
+            }
+        }
+        attrs
+    }
+
+    fn write_units(&self, x: &mut Xml) {
+        x.start("UnitDefinitions", &[]);
+        for (name, u) in &self.units {
+            x.start("Unit", &[("name", name)]);
+            let base: Vec<(String, String)> = u
+                .base
+                .iter()
+                .map(|(k, v)| (k.clone(), v.to_string()))
+                .collect();
+            let base: Vec<(&str, &str)> =
+                base.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+            x.empty("BaseUnit", &base);
+            for d in &u.display {
+                let (f, o) = (fmt(d.factor), fmt(d.offset));
+                x.empty(
+                    "DisplayUnit",
+                    &[("name", &d.name), ("factor", &f), ("offset", &o)],
+                );
+            }
+            x.end("Unit");
+        }
+        x.end("UnitDefinitions");
+    }
+
+    fn write_log_categories_and_experiment(&self, x: &mut Xml) {
+        x.start("LogCategories", &[]);
+        for c in &self.log_categories {
+            x.empty(
+                "Category",
+                &[("name", &c.name), ("description", &c.description)],
+            );
+        }
+        x.end("LogCategories");
+        let (stop, step) = (
+            fmt(self.model.default_stop_time),
+            fmt(self.model.default_step_size),
+        );
+        x.empty(
+            "DefaultExperiment",
+            &[("startTime", "0"), ("stopTime", &stop), ("stepSize", &step)],
+        );
     }
 
     /// Rust source for the FMU crate: GUID, the `Var` enum and the variable table.
@@ -468,6 +598,7 @@ impl ModelVariables {
         };
         for v in &self.variables {
             let causality = match v.causality.as_str() {
+                "independent" => "Independent",
                 "input" => "Input",
                 "output" => "Output",
                 _ => "Parameter",

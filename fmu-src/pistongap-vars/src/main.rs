@@ -1,4 +1,5 @@
-//! `pistongap-vars xml <variables.toml> <out.xml> [fmi2]`: writes modelDescription.xml.
+//! `pistongap-vars xml <variables.toml> <out.xml> [fmi3]`: writes modelDescription.xml
+//! (FMI 2.0, or FMI 3.0 with `fmi3`).
 //! `pistongap-vars table <variables.toml>`: prints the Markdown variable table.
 //! `pistongap-vars readme <variables.toml> <README.md>`: replaces the table in the README.
 
@@ -8,6 +9,9 @@ use std::process::ExitCode;
 fn run(args: &[String]) -> Result<(), String> {
     let load = |p: &str| ModelVariables::load(std::path::Path::new(p));
     match args {
+        [cmd, toml, out, v] if cmd == "xml" && v == "fmi3" => {
+            std::fs::write(out, load(toml)?.to_fmi3_xml()).map_err(|e| format!("{out}: {e}"))
+        }
         [cmd, toml, out] if cmd == "xml" => {
             std::fs::write(out, load(toml)?.to_fmi2_xml()).map_err(|e| format!("{out}: {e}"))
         }
