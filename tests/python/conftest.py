@@ -14,3 +14,11 @@ def fmu():
     if not path.exists():
         pytest.fail(f"{path} not found: run ./build-fmu first")
     return str(path)
+
+
+@pytest.fixture(scope="session")
+def fmu3():
+    path = Path(os.environ.get("PISTONGAP_FMU3", ROOT / "out" / "PistonGap-fmi3.fmu"))
+    if not path.exists():
+        pytest.fail(f"{path} not found: run ./build-fmu first")
+    return str(path)
