@@ -1,0 +1,1 @@
+//! Tests only: see tests/import.rs.

@@ -1,0 +1,121 @@
+//! The FMUs that `./build-fmu` wrote, loaded and stepped by the `fmi` crate (version 0.8).
+//! `./run-tests` builds them first; set `PISTONGAP_FMU_DIR` to test FMUs elsewhere.
+
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::{CoSimulation as _, Common as Common2};
+use fmi::fmi3::import::Fmi3Import;
+use fmi::fmi3::{CoSimulation as _, Common as Common3, Fmi3Model as _, GetSet as _};
+use fmi::traits::FmiImport;
+use std::path::PathBuf;
+
+fn fmu(name: &str) -> PathBuf {
+    let dir = std::env::var("PISTONGAP_FMU_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../out"));
+    let path = dir.join(name);
+    assert!(
+        path.exists(),
+        "{} not found: run ./build-fmu first",
+        path.display()
+    );
+    path
+}
+
+#[test]
+fn fmi2_fmu_loads_and_steps_in_the_fmi_crate() {
+    let import: Fmi2Import = fmi::import::from_path(fmu("PistonGap.fmu")).unwrap();
+    let md = import.model_description();
+    assert_eq!(md.fmi_version, "2.0");
+    let find = |n: &str| {
+        md.model_variables
+            .variables
+            .iter()
+            .find(|v| v.name == n)
+            .unwrap()
+            .value_reference
+    };
+    let (q, p_dc, n_circ, n_axial) = (
+        find("Q_leak"),
+        find("p_DC"),
+        find("n_circ"),
+        find("n_axial"),
+    );
+    let mut cs = import.instantiate_cs("fmi-crate", false, true).unwrap();
+    cs.set_integer(&[n_circ, n_axial], &[24, 12]).unwrap();
+    cs.set_real(&[p_dc], &[300e5]).unwrap();
+    cs.setup_experiment(None, 0.0, None).unwrap();
+    Common2::enter_initialization_mode(&mut cs).unwrap();
+    Common2::exit_initialization_mode(&mut cs).unwrap();
+    let h = 1e-4;
+    let mut leak = [0.0];
+    for k in 0..10 {
+        cs.do_step(k as f64 * h, h, true).unwrap();
+        cs.get_real(&[q], &mut leak).unwrap();
+        assert!(leak[0].is_finite() && leak[0] > 0.0, "Q_leak {}", leak[0]);
+    }
+    // A NaN input is refused.
+    assert!(cs.set_real(&[p_dc], &[f64::NAN]).is_err());
+    Common2::terminate(&mut cs).unwrap();
+}
+
+/// fmi-schema 0.8 reads the base-unit exponents of kelvin and ampere as `k` and `a`, while
+/// FMI 3.0 (§2.4.3, like 2.0) spells them `K` and `A`, so it refuses the correct
+/// modelDescription of PistonGap (which has kelvin). This copy differs from the built FMU only
+/// in that spelling, so that the rest of the import can be tested.
+fn with_lowercase_kelvin(path: &std::path::Path) -> PathBuf {
+    use std::io::{Read, Write};
+    let mut archive = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+    let out = std::env::temp_dir().join(format!("pistongap-fmi3-{}.fmu", std::process::id()));
+    let mut writer = zip::ZipWriter::new(std::fs::File::create(&out).unwrap());
+    for i in 0..archive.len() {
+        let mut file = archive.by_index(i).unwrap();
+        let name = file.name().unwrap().to_string();
+        let mut bytes = Vec::new();
+        file.read_to_end(&mut bytes).unwrap();
+        if name == "modelDescription.xml" {
+            bytes = String::from_utf8(bytes)
+                .unwrap()
+                .replace(" K=\"", " k=\"")
+                .into_bytes();
+        }
+        writer
+            .start_file(name, zip::write::SimpleFileOptions::default())
+            .unwrap();
+        writer.write_all(&bytes).unwrap();
+    }
+    writer.finish().unwrap();
+    out
+}
+
+#[test]
+fn fmi3_fmu_loads_and_steps_in_the_fmi_crate() {
+    let import: Fmi3Import =
+        fmi::import::from_path(with_lowercase_kelvin(&fmu("PistonGap-fmi3.fmu"))).unwrap();
+    let md = import.model_description();
+    assert_eq!(md.fmi_version, "3.0");
+    let mut cs = import
+        .instantiate_cs("fmi-crate-3", false, true, false, false, &[])
+        .unwrap();
+    Common3::enter_initialization_mode(&mut cs, None, 0.0, None).unwrap();
+    Common3::exit_initialization_mode(&mut cs).unwrap();
+    let h = 1e-4;
+    let (mut event, mut terminate, mut early, mut last) = (false, false, false, 0.0);
+    for k in 0..3 {
+        cs.do_step(
+            k as f64 * h,
+            h,
+            true,
+            &mut event,
+            &mut terminate,
+            &mut early,
+            &mut last,
+        )
+        .unwrap();
+        assert!(!event && !terminate && !early);
+        assert!((last - (k + 1) as f64 * h).abs() < 1e-15);
+    }
+    let mut leak = [0.0f64];
+    cs.get_float64(&[102], &mut leak).unwrap();
+    assert!(leak[0].is_finite() && leak[0] > 0.0);
+    Common3::terminate(&mut cs).unwrap();
+}
