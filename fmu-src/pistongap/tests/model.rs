@@ -146,3 +146,57 @@ fn bad_inputs_leave_the_state_unchanged() {
     let err = PistonGapModel::new(p).err().unwrap();
     assert!(err.to_string().starts_with("d_Z = "), "{err}");
 }
+
+/// Runs one revolution of the valve-plate load with the inputs held over communication steps
+/// of `step_deg`; returns the mean leakage and power loss and the cumulative outputs.
+fn revolution_with_steps(step_deg: f64) -> (f64, f64, f64, f64) {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 12;
+    let omega = 2500.0 * PI / 30.0;
+    let valve_plate = |phi: f64| {
+        let d = phi.rem_euclid(2.0 * PI).to_degrees();
+        let ramp = |x: f64| ((x + 10.0) / 20.0).clamp(0.0, 1.0);
+        1e5 + 319e5 * (ramp(d) - ramp(d - 180.0) + ramp(d - 360.0))
+    };
+    let mut m = PistonGapModel::new(params).unwrap();
+    let inputs = |phi: f64| Inputs { shaft_speed: omega, p_dc: valve_plate(phi), swash_angle: 14f64.to_radians() };
+    m.initialize(&inputs(0.0)).unwrap();
+    let n = (360.0 / step_deg).round() as usize;
+    let h = step_deg.to_radians() / omega;
+    let (mut v, mut e) = (0.0, 0.0);
+    for k in 0..n {
+        // Zero-order hold of the input at the middle of the step, as a master with long
+        // steps would sample it.
+        let before = m.outputs().v_leak;
+        m.do_step(h, &inputs((k as f64 + 0.5) * step_deg.to_radians())).unwrap();
+        let o = m.outputs();
+        // The step mean is the cumulative output's change over the step.
+        assert!((o.q_leak_mean * h - (o.v_leak - before)).abs() <= 1e-12 * o.v_leak.abs());
+        v += o.q_leak_mean * h;
+        e += o.p_loss_mean * h;
+    }
+    let t = n as f64 * h;
+    (v / t, e / t, m.outputs().v_leak, m.outputs().e_loss)
+}
+
+#[test]
+fn communication_steps_from_a_tenth_of_a_degree_to_ninety_converge() {
+    let reference = revolution_with_steps(0.1);
+    let mut errors = Vec::new();
+    for step in [90.0, 30.0, 10.0, 1.0] {
+        let (q, p, v, e) = revolution_with_steps(step);
+        // Cumulative outputs are the integrals of the means, whatever the step.
+        assert!((v - q * 2.0 * PI / (2500.0 * PI / 30.0)).abs() < 1e-9 * v);
+        assert!((e - p * 2.0 * PI / (2500.0 * PI / 30.0)).abs() < 1e-9 * e);
+        errors.push(((q / reference.0 - 1.0).abs(), (p / reference.1 - 1.0).abs()));
+    }
+    eprintln!("mean leakage / power loss vs 0.1° steps, at 90°, 30°, 10°, 1°: {errors:.4?}");
+    // 90° and 30° steps both sample the valve plate as a square wave (the same input), finer
+    // steps resolve its ramps: the error falls to the internal-step level (0.25° vs 0.1°).
+    for w in errors.windows(2) {
+        assert!(w[1].0 <= w[0].0 + 1e-3 && w[1].1 <= w[0].1 + 1e-3, "{errors:?}");
+    }
+    assert!(errors[3].0 < 0.2 * errors[0].0 && errors[3].1 < 0.2 * errors[0].1, "{errors:?}");
+    assert!(errors[3].0 < 0.002 && errors[3].1 < 0.002, "{errors:?}");
+}
