@@ -281,6 +281,10 @@ impl Instance {
                 current + h
             ));
         }
+        #[cfg(feature = "fault-injection")]
+        if self.name.starts_with("panic-in-do-step") {
+            panic!("injected panic in the core");
+        }
         let model = self
             .model
             .as_mut()

@@ -160,7 +160,11 @@ fn revolution_with_steps(step_deg: f64) -> (f64, f64, f64, f64) {
         1e5 + 319e5 * (ramp(d) - ramp(d - 180.0) + ramp(d - 360.0))
     };
     let mut m = PistonGapModel::new(params).unwrap();
-    let inputs = |phi: f64| Inputs { shaft_speed: omega, p_dc: valve_plate(phi), swash_angle: 14f64.to_radians() };
+    let inputs = |phi: f64| Inputs {
+        shaft_speed: omega,
+        p_dc: valve_plate(phi),
+        swash_angle: 14f64.to_radians(),
+    };
     m.initialize(&inputs(0.0)).unwrap();
     let n = (360.0 / step_deg).round() as usize;
     let h = step_deg.to_radians() / omega;
@@ -169,7 +173,8 @@ fn revolution_with_steps(step_deg: f64) -> (f64, f64, f64, f64) {
         // Zero-order hold of the input at the middle of the step, as a master with long
         // steps would sample it.
         let before = m.outputs().v_leak;
-        m.do_step(h, &inputs((k as f64 + 0.5) * step_deg.to_radians())).unwrap();
+        m.do_step(h, &inputs((k as f64 + 0.5) * step_deg.to_radians()))
+            .unwrap();
         let o = m.outputs();
         // The step mean is the cumulative output's change over the step.
         assert!((o.q_leak_mean * h - (o.v_leak - before)).abs() <= 1e-12 * o.v_leak.abs());
@@ -195,8 +200,14 @@ fn communication_steps_from_a_tenth_of_a_degree_to_ninety_converge() {
     // 90° and 30° steps both sample the valve plate as a square wave (the same input), finer
     // steps resolve its ramps: the error falls to the internal-step level (0.25° vs 0.1°).
     for w in errors.windows(2) {
-        assert!(w[1].0 <= w[0].0 + 1e-3 && w[1].1 <= w[0].1 + 1e-3, "{errors:?}");
+        assert!(
+            w[1].0 <= w[0].0 + 1e-3 && w[1].1 <= w[0].1 + 1e-3,
+            "{errors:?}"
+        );
     }
-    assert!(errors[3].0 < 0.2 * errors[0].0 && errors[3].1 < 0.2 * errors[0].1, "{errors:?}");
+    assert!(
+        errors[3].0 < 0.2 * errors[0].0 && errors[3].1 < 0.2 * errors[0].1,
+        "{errors:?}"
+    );
     assert!(errors[3].0 < 0.002 && errors[3].1 < 0.002, "{errors:?}");
 }
