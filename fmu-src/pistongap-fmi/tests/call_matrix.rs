@@ -43,11 +43,13 @@ unsafe extern "C" fn log3(
     LOG.lock().unwrap().push(line);
 }
 
+/// Whether `name` (an instance) logged a refusal naming its phase: the call was not allowed
+/// there, or the variable cannot be set there (a fixed parameter after initialisation).
 fn refused_for_phase(name: &str) -> bool {
-    LOG.lock()
-        .unwrap()
-        .iter()
-        .any(|l| l.starts_with(&format!("{name}: ")) && l.contains("not allowed in phase"))
+    LOG.lock().unwrap().iter().any(|l| {
+        l.starts_with(&format!("{name}: "))
+            && (l.contains("not allowed in phase") || l.contains("cannot be set in phase"))
+    })
 }
 
 const PHASES: [Phase; 5] = [
@@ -234,6 +236,73 @@ fn fmi2_calls() -> Vec<(&'static str, Call2, &'static [Phase])> {
             any,
         ),
         (
+            "fmi2SetInteger",
+            |c| unsafe { fmi2SetInteger(c, &605, 1, &20) },
+            &[Instantiated, InitializationMode],
+        ),
+        (
+            "fmi2SetBoolean",
+            |c| unsafe { fmi2SetBoolean(c, &206, 1, &1) },
+            &[Instantiated, InitializationMode],
+        ),
+        (
+            "fmi2GetString",
+            |c| unsafe { fmi2GetString(c, std::ptr::null(), 0, std::ptr::null_mut()) },
+            readable,
+        ),
+        (
+            "fmi2SetString",
+            |c| unsafe { fmi2SetString(c, std::ptr::null(), 0, std::ptr::null()) },
+            &[Instantiated, InitializationMode, StepComplete],
+        ),
+        (
+            "fmi2SerializedFMUstateSize",
+            |c| unsafe {
+                let mut s: fmi2FMUstate = std::ptr::null_mut();
+                fmi2GetFMUstate(c, &mut s);
+                let mut n = 0;
+                let r = fmi2SerializedFMUstateSize(c, s, &mut n);
+                fmi2FreeFMUstate(c, &mut s);
+                r
+            },
+            any,
+        ),
+        (
+            "fmi2SetFMUstate",
+            |c| unsafe {
+                let mut s: fmi2FMUstate = std::ptr::null_mut();
+                fmi2GetFMUstate(c, &mut s);
+                let r = fmi2SetFMUstate(c, s);
+                fmi2FreeFMUstate(c, &mut s);
+                r
+            },
+            any,
+        ),
+        (
+            "fmi2GetStatus",
+            |c| unsafe {
+                let mut v = 0;
+                fmi2GetStatus(c, fmi2StatusKind_fmi2DoStepStatus, &mut v)
+            },
+            &[StepComplete, Terminated],
+        ),
+        (
+            "fmi2GetBooleanStatus",
+            |c| unsafe {
+                let mut v = 0;
+                fmi2GetBooleanStatus(c, fmi2StatusKind_fmi2Terminated, &mut v)
+            },
+            &[StepComplete, Terminated],
+        ),
+        (
+            "fmi2GetIntegerStatus",
+            |c| unsafe {
+                let mut v = 0;
+                fmi2GetIntegerStatus(c, fmi2StatusKind_fmi2DoStepStatus, &mut v)
+            },
+            &[StepComplete, Terminated],
+        ),
+        (
             "fmi2Terminate",
             |c| unsafe { fmi2Terminate(c) },
             &[StepComplete],
@@ -274,7 +343,7 @@ fn fmi2_call_matrix() {
         }
     }
     eprintln!("FMI 2.0 call matrix: {checked} (function, phase) pairs");
-    assert!(checked >= 14 * 4);
+    assert!(checked >= 24 * 4);
 }
 
 static NEXT3: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(1);
@@ -417,6 +486,43 @@ fn fmi3_calls() -> Vec<(&'static str, Call3, &'static [Phase])> {
             any,
         ),
         (
+            "fmi3SetInt32",
+            |c| unsafe { fmi3SetInt32(c, &605, 1, &20, 1) },
+            &[Instantiated, InitializationMode],
+        ),
+        (
+            "fmi3GetInt32",
+            |c| unsafe {
+                let mut v = 0;
+                fmi3GetInt32(c, &600, 1, &mut v, 1)
+            },
+            readable,
+        ),
+        (
+            "fmi3GetBoolean",
+            |c| unsafe {
+                let mut v = false;
+                fmi3GetBoolean(c, &202, 1, &mut v, 1)
+            },
+            readable,
+        ),
+        (
+            "fmi3SetBoolean",
+            |c| unsafe { fmi3SetBoolean(c, &206, 1, &true, 1) },
+            &[Instantiated, InitializationMode],
+        ),
+        (
+            "fmi3SetFMUState",
+            |c| unsafe {
+                let mut s: fmi3FMUState = std::ptr::null_mut();
+                fmi3GetFMUState(c, &mut s);
+                let r = fmi3SetFMUState(c, s);
+                fmi3FreeFMUState(c, &mut s);
+                r
+            },
+            any,
+        ),
+        (
             "fmi3Terminate",
             |c| unsafe { fmi3Terminate(c) },
             &[StepComplete],
@@ -451,7 +557,55 @@ fn fmi3_call_matrix() {
         }
     }
     eprintln!("FMI 3.0 call matrix: {checked} (function, phase) pairs");
-    assert!(checked >= 10 * 4);
+    assert!(checked >= 15 * 4);
+}
+
+#[test]
+fn fmi3_bad_values_are_refused_naming_variable_and_value() {
+    let (c, tag) = new3("values");
+    unsafe {
+        assert_eq!(
+            fmi3EnterInitializationMode(c, false, 0.0, 0.0, false, 0.0),
+            0
+        );
+        assert_eq!(fmi3ExitInitializationMode(c), 0);
+        for (vr, v, msg) in [
+            (1u32, f64::NAN, "shaft_speed = NaN is not a finite number"),
+            (1, -2.0, "shaft_speed = -2 is outside"),
+            (2, f64::INFINITY, "p_DC = inf is not a finite number"),
+            (3, 1.0, "swash_angle = 1 is outside"),
+        ] {
+            assert_eq!(fmi3SetFloat64(c, &vr, 1, &v, 1), fmi3Status_fmi3Error);
+            assert!(
+                LOG.lock()
+                    .unwrap()
+                    .iter()
+                    .any(|l| l.starts_with(&format!("{tag}: ")) && l.contains(msg)),
+                "{msg}"
+            );
+        }
+        let mut x = 0.0;
+        assert_eq!(fmi3GetFloat64(c, &4242, 1, &mut x, 1), fmi3Status_fmi3Error);
+        let mut i = 0i32;
+        assert_eq!(
+            fmi3GetInt32(c, &102, 1, &mut i, 1),
+            fmi3Status_fmi3Error,
+            "Q_leak is no Int32"
+        );
+        assert!(
+            LOG.lock()
+                .unwrap()
+                .iter()
+                .any(|l| l.contains("unknown value reference 4242"))
+        );
+        let (mut a, mut b, mut e, mut t) = (false, false, false, 0.0);
+        assert_eq!(
+            fmi3DoStep(c, 0.0, 1e-4, true, &mut a, &mut b, &mut e, &mut t),
+            0,
+            "still usable"
+        );
+        fmi3FreeInstance(c);
+    }
 }
 
 #[test]
