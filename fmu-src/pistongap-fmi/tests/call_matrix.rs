@@ -343,7 +343,16 @@ fn fmi2_call_matrix() {
         }
     }
     eprintln!("FMI 2.0 call matrix: {checked} (function, phase) pairs");
-    assert!(checked >= 24 * 4);
+    let phases = if cfg!(feature = "fault-injection") {
+        5
+    } else {
+        4
+    };
+    assert_eq!(
+        checked,
+        fmi2_calls().len() * phases,
+        "every function in every reachable phase"
+    );
 }
 
 static NEXT3: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(1);
@@ -557,7 +566,16 @@ fn fmi3_call_matrix() {
         }
     }
     eprintln!("FMI 3.0 call matrix: {checked} (function, phase) pairs");
-    assert!(checked >= 15 * 4);
+    let phases = if cfg!(feature = "fault-injection") {
+        5
+    } else {
+        4
+    };
+    assert_eq!(
+        checked,
+        fmi3_calls().len() * phases,
+        "every function in every reachable phase"
+    );
 }
 
 #[test]
