@@ -30,11 +30,12 @@ impl ContactLaw {
     /// of axis velocities `e_dot`. Also returns the number of cells in contact.
     pub fn force(&self, grid: &GapGrid, film: &Film, e_dot: &Vec4, dt: f64) -> (Vec4, usize) {
         let area = grid.cell_area();
+        let trig = grid.column_trig();
         let mut f = Vec4::zeros();
         let mut cells = 0;
         for j in 0..grid.n_axial {
             for i in 0..grid.n_circ {
-                let w = grid.reduction_weights(i, j);
+                let w = grid.weights(trig[i], j);
                 let dhdt = -(0..4).map(|q| e_dot[q] * w[q]).sum::<f64>();
                 let h = film.h.values[grid.index(i, j)] + dt * dhdt;
                 if h < self.h_min {

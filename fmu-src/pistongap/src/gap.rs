@@ -48,11 +48,13 @@ impl GapResult {
 pub fn reduce_pressure(grid: &GapGrid, p: &[f64]) -> Vec4 {
     let area = grid.cell_area();
     let mut f = Vec4::zeros();
+    let trig = grid.column_trig();
+
     for j in 0..grid.n_axial {
         for i in 0..grid.n_circ {
             let pk = p[grid.index(i, j)];
             if pk != 0.0 {
-                let w = grid.reduction_weights(i, j);
+                let w = grid.weights(trig[i], j);
                 for q in 0..4 {
                     f[q] -= pk * w[q] * area;
                 }

@@ -92,8 +92,18 @@ impl GapGrid {
     /// Weights that reduce a radial surface load at row `j` to the four generalised
     /// coordinates (physics.md §2): `(1 - y/l) cos, (1 - y/l) sin, (y/l) cos, (y/l) sin`.
     pub fn reduction_weights(&self, i: usize, j: usize) -> [f64; 4] {
+        self.weights(self.theta(i).sin_cos(), j)
+    }
+
+    /// `(sin, cos)` of every column's centre angle, for loops that need many weights.
+    pub fn column_trig(&self) -> Vec<(f64, f64)> {
+        (0..self.n_circ).map(|i| self.theta(i).sin_cos()).collect()
+    }
+
+    /// [`Self::reduction_weights`] from a column's `(sin, cos)`.
+    #[inline]
+    pub fn weights(&self, (sin, cos): (f64, f64), j: usize) -> [f64; 4] {
         let s = self.y(j) / self.length;
-        let (sin, cos) = self.theta(i).sin_cos();
         [(1.0 - s) * cos, (1.0 - s) * sin, s * cos, s * sin]
     }
 }

@@ -230,6 +230,7 @@ impl ReynoldsSolver {
         }
 
         // Right-hand side: b = boundary terms - (wedge + squeeze) integrated over the cell.
+        let trig = grid.column_trig();
         for j in 0..ny {
             for i in 0..nx {
                 let k = grid.index(i, j);
@@ -269,7 +270,7 @@ impl ReynoldsSolver {
                     b += self.c_case[i] * cond.p_case;
                 }
                 self.b0[k] = b;
-                let w = grid.reduction_weights(i, j);
+                let w = grid.weights(trig[i], j);
                 for (q, wq) in w.iter().enumerate() {
                     // -rho dh/dt dA with dh/dt = -sum e_dot_q w_q.
                     self.b_squeeze[q][k] = if collapsed {
