@@ -110,6 +110,8 @@ pub struct State {
     pub v_leak: f64,
     pub e_loss: f64,
     pub outputs: Outputs,
+    /// A tunable parameter changed: the balance is solved again before the next step.
+    pub needs_balance: bool,
 }
 
 /// Work counters, for benchmarks and the log.
@@ -182,6 +184,7 @@ impl PistonGapModel {
             v_leak: 0.0,
             e_loss: 0.0,
             outputs: Outputs::default(),
+            needs_balance: false,
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
@@ -235,6 +238,7 @@ impl PistonGapModel {
         p.validate()?;
         self.params = p;
         self.fluid = Fluid::new(p.fluid);
+        self.state.needs_balance = true;
         Ok(())
     }
 
@@ -435,8 +439,14 @@ impl PistonGapModel {
     fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
         let mut report = StepReport::default();
         let dt_nominal = self.internal_step(inputs.shaft_speed);
-        if self.state.inputs != *inputs {
-            self.balance(inputs, dt_nominal)?;
+        // The values at the start of the step, for the trapezoidal integrals: with new inputs
+        // (or a changed tunable parameter) the balance there is solved again.
+        let o = self.state.outputs;
+        let mut before = (o.q_leak, o.p_loss, o.f_friction);
+        if self.state.inputs != *inputs || self.state.needs_balance {
+            let (b, _) = self.balance(inputs, dt_nominal)?;
+            before = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
+            self.state.needs_balance = false;
         }
         let n_steps = ((h / dt_nominal) - 1e-9).ceil().max(1.0) as usize;
         let (mut int_q, mut int_p, mut int_f) = (0.0, 0.0, 0.0);
@@ -447,7 +457,6 @@ impl PistonGapModel {
             } else {
                 dt_nominal
             };
-            let before = self.state.outputs;
             let extent = self.extent(inputs);
             let e_dot = Vec4::from(self.state.e_dot);
             self.state
@@ -464,11 +473,13 @@ impl PistonGapModel {
                 report.unconverged.push((self.state.time, b.residual));
             }
             // Trapezoidal integrals over the internal step.
-            let q = 0.5 * (before.q_leak + b.gap.q_case) * dt;
-            let e = 0.5 * (before.p_loss + b.gap.p_loss()) * dt;
+            let now = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
+            let q = 0.5 * (before.0 + now.0) * dt;
+            let e = 0.5 * (before.1 + now.1) * dt;
             int_q += q;
             int_p += e;
-            int_f += 0.5 * (before.f_friction + b.gap.friction_force) * dt;
+            int_f += 0.5 * (before.2 + now.2) * dt;
+            before = now;
             self.state.v_leak += q;
             self.state.e_loss += e;
             self.set_outputs(&b, &inst);
