@@ -230,7 +230,7 @@ impl Default for Parameters {
             p_cav: 0.2e5,
             cavitation: true,
             h_min: 0.1e-6,
-            beta_max: 20f64.to_radians(),
+            beta_max: 14f64.to_radians(),
             phi0: 0.0,
             slipper_friction: true,
             h_g: 10e-6,
@@ -352,6 +352,17 @@ impl Parameters {
                 "l_Z0",
                 g.l_z0,
                 "leaves no room for the piston in the block",
+            ));
+        }
+        let full_stroke = 2.0 * g.r_b() * self.beta_max.tan();
+        if full_stroke >= g.l_z0 {
+            return Err(ParamError::new(
+                "beta_max",
+                self.beta_max,
+                format!(
+                    "the full stroke 2 R_B tan(beta_max) = {full_stroke} m would drive the piston into the chamber bottom (l_Z0 = {} m)",
+                    g.l_z0
+                ),
             ));
         }
         if self.h_min >= g.clearance() {

@@ -141,6 +141,14 @@ fn bad_inputs_leave_the_state_unchanged() {
         err.to_string().contains("communicationStepSize = NaN"),
         "{err}"
     );
+    // A swash angle whose full stroke would drive the piston into the chamber bottom.
+    let mut p = params;
+    p.beta_max = 15f64.to_radians();
+    let err = PistonGapModel::new(p).err().unwrap();
+    assert!(
+        err.to_string().starts_with("beta_max = ") && err.to_string().contains("chamber bottom"),
+        "{err}"
+    );
     let mut p = params;
     p.geometry.d_z = p.geometry.d_k;
     let err = PistonGapModel::new(p).err().unwrap();
