@@ -505,3 +505,23 @@ fn serialized_state_size_at_the_reference_grid() {
     // 3500 pressures of 8 bytes, 3500 flags, and a few hundred bytes more.
     assert!(size > 3500 * 9 && size < 3500 * 9 + 2000, "{size}");
 }
+
+#[test]
+fn an_unconverged_force_balance_is_reported_as_a_warning() {
+    let f = Fmu::new("unconverged");
+    f.coarse();
+    // A tolerance no balance reaches in one iteration.
+    assert_eq!(f.set("newton_tol", 1e-12), 0);
+    assert_eq!(f.set_int("newton_max_iter", 1), 0);
+    assert_eq!(f.set("p_DC", 300e5), 0);
+    unsafe {
+        assert_eq!(fmi2SetupExperiment(f.0, 0, 0.0, 0.0, 0, 0.0), 0);
+        assert_eq!(fmi2EnterInitializationMode(f.0), 0);
+        fmi2ExitInitializationMode(f.0);
+    }
+    assert_eq!(f.step(0.0, 1e-3), fmi2Status_fmi2Warning);
+    assert!(logged(
+        "[unconverged:1:logStatusWarning] force balance not converged"
+    ));
+    assert!(f.get("Q_leak").is_finite());
+}
