@@ -529,6 +529,8 @@ impl Instance {
             Var::n_circ => Slot::Count(&mut n.n_circ),
             Var::n_axial => Slot::Count(&mut n.n_axial),
             Var::angle_step => Slot::Real(&mut n.angle_step),
+            Var::angle_step_dead_centre => Slot::Real(&mut n.angle_step_dead_centre),
+            Var::dead_centre_zone => Slot::Real(&mut n.dead_centre_zone),
             Var::time_step_max => Slot::Real(&mut n.time_step_max),
             Var::newton_tol => Slot::Real(&mut n.newton_tol),
             Var::newton_max_iter => Slot::Count(&mut n.newton_max_iter),

@@ -1,8 +1,9 @@
 //! One piston in its bore over time: the model the FMU wraps.
 //!
 //! Time stepping (physics.md §10, thesis §2.1.4): internal steps of a fixed shaft angle
-//! (`angle_step / omega`, at most `time_step_max`; `time_step_max` at standstill), the last
-//! one shortened to land on the communication point. The balance at the current state gives
+//! (`angle_step / omega`, `angle_step_dead_centre / omega` within `dead_centre_zone` of ODC
+//! and IDC, at most `time_step_max`; `time_step_max` at standstill), the last one shortened
+//! to land on the communication point. The balance at the current state gives
 //! the axis velocities; the axis moves by explicit Euler; then the balance is solved at the
 //! new state, which gives the outputs there and the velocities of the next step. Inputs are
 //! held constant over a communication step; when they change, the balance at the current
@@ -242,14 +243,23 @@ impl PistonGapModel {
         Ok(())
     }
 
-    /// Internal time step at shaft speed `omega`, s.
+    /// Internal time step at shaft speed `omega` from the current shaft angle, s.
     pub fn internal_step(&self, omega: f64) -> f64 {
         let n = &self.params.numerics;
-        if omega > 0.0 {
-            (n.angle_step / omega).min(n.time_step_max)
-        } else {
-            n.time_step_max
+        if omega <= 0.0 {
+            return n.time_step_max;
         }
+        // Distance to the nearer dead centre (0 or 180°).
+        let to_dead_centre = {
+            let a = self.state.phi.rem_euclid(PI);
+            a.min(PI - a)
+        };
+        let angle = if to_dead_centre < n.dead_centre_zone {
+            n.angle_step_dead_centre
+        } else {
+            n.angle_step
+        };
+        (angle / omega).min(n.time_step_max)
     }
 
     fn extent(&self, inputs: &Inputs) -> GapExtent {
@@ -438,37 +448,34 @@ impl PistonGapModel {
 
     fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
         let mut report = StepReport::default();
-        let dt_nominal = self.internal_step(inputs.shaft_speed);
         // The values at the start of the step, for the trapezoidal integrals: with new inputs
         // (or a changed tunable parameter) the balance there is solved again.
         let o = self.state.outputs;
         let mut before = (o.q_leak, o.p_loss, o.f_friction);
         if self.state.inputs != *inputs || self.state.needs_balance {
-            let (b, _) = self.balance(inputs, dt_nominal)?;
+            let dt = self.internal_step(inputs.shaft_speed);
+            let (b, _) = self.balance(inputs, dt)?;
             before = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
             self.state.needs_balance = false;
         }
-        let n_steps = ((h / dt_nominal) - 1e-9).ceil().max(1.0) as usize;
         let (mut int_q, mut int_p, mut int_f) = (0.0, 0.0, 0.0);
         let t_end = self.state.time + h;
-        for k in 0..n_steps {
-            let dt = if k + 1 == n_steps {
-                t_end - self.state.time
-            } else {
-                dt_nominal
-            };
+        let mut n_steps = 0;
+        loop {
+            let remaining = t_end - self.state.time;
+            let dt_nominal = self.internal_step(inputs.shaft_speed);
+            // The last step is shortened (or stretched by round-off) to land on t_end.
+            let last = remaining <= dt_nominal * (1.0 + 1e-9);
+            let dt = if last { remaining } else { dt_nominal };
             let extent = self.extent(inputs);
             let e_dot = Vec4::from(self.state.e_dot);
             self.state
                 .axis
                 .advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);
             self.state.phi += inputs.shaft_speed * dt;
-            self.state.time = if k + 1 == n_steps {
-                t_end
-            } else {
-                self.state.time + dt
-            };
-            let (b, inst) = self.balance(inputs, dt_nominal)?;
+            self.state.time = if last { t_end } else { self.state.time + dt };
+            let dt_next = self.internal_step(inputs.shaft_speed);
+            let (b, inst) = self.balance(inputs, dt_next)?;
             if !b.converged {
                 report.unconverged.push((self.state.time, b.residual));
             }
@@ -484,6 +491,10 @@ impl PistonGapModel {
             self.state.e_loss += e;
             self.set_outputs(&b, &inst);
             self.counters.steps += 1;
+            n_steps += 1;
+            if last {
+                break;
+            }
         }
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (int_q / h, int_p / h, int_f / h);

@@ -171,6 +171,11 @@ pub struct Numerics {
     pub n_axial: usize,
     /// Internal shaft-angle step, rad.
     pub angle_step: f64,
+    /// Internal shaft-angle step near the dead centres, rad (reference-pump.md: 0.1°), where
+    /// the chamber pressure switches and the piston reverses.
+    pub angle_step_dead_centre: f64,
+    /// Half-width of the zones around ODC and IDC with the finer step, rad.
+    pub dead_centre_zone: f64,
     /// Largest internal time step, s (the step at standstill and at low speed).
     pub time_step_max: f64,
     /// Force-balance tolerance, relative to the external load.
@@ -186,6 +191,8 @@ impl Default for Numerics {
             n_circ: 70,
             n_axial: 50,
             angle_step: 0.25_f64.to_radians(),
+            angle_step_dead_centre: 0.1_f64.to_radians(),
+            dead_centre_zone: 10_f64.to_radians(),
             time_step_max: 1e-4,
             newton_tol: 0.01,
             newton_max_iter: 20,
@@ -314,6 +321,18 @@ impl Parameters {
             self.numerics.angle_step,
             1e-5,
             5f64.to_radians(),
+        )?;
+        in_range(
+            "angle_step_dead_centre",
+            self.numerics.angle_step_dead_centre,
+            1e-5,
+            self.numerics.angle_step,
+        )?;
+        in_range(
+            "dead_centre_zone",
+            self.numerics.dead_centre_zone,
+            0.0,
+            90f64.to_radians(),
         )?;
         in_range("roelands_G0", self.fluid.roelands_g0, 0.0, 20.0)?;
         in_range("c_rho_T", self.fluid.c_rho_t, -10.0, 10.0)?;

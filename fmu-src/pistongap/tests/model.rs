@@ -50,6 +50,8 @@ fn communication_steps_of_any_size_land_on_the_communication_point() {
     let mut params = Parameters::default();
     params.numerics.n_circ = 24;
     params.numerics.n_axial = 12;
+    // Uniform 0.25° steps here (no refinement at the dead centres), to count them.
+    params.numerics.dead_centre_zone = 0.0;
     let omega = 2500.0 * PI / 30.0;
     let inputs = Inputs {
         shaft_speed: omega,
@@ -87,6 +89,29 @@ fn communication_steps_of_any_size_land_on_the_communication_point() {
         )
         .unwrap();
     assert_eq!(r.internal_steps, 3);
+}
+
+#[test]
+fn the_step_is_finer_near_the_dead_centres() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 12;
+    let omega = 2500.0 * PI / 30.0;
+    let inputs = Inputs {
+        shaft_speed: omega,
+        p_dc: 1e5,
+        swash_angle: 0.2,
+    };
+    let mut m = PistonGapModel::new(params).unwrap();
+    m.initialize(&inputs).unwrap();
+    // 0° .. 20°: 10° at 0.1° (100 steps), then 10° at 0.25° (40 steps).
+    let r = m.do_step(20f64.to_radians() / omega, &inputs).unwrap();
+    assert_eq!(r.internal_steps, 140);
+    // To 90°, then 90° .. 175°: 80° at 0.25° (320 steps), and 170° .. 175° in IDC's zone at
+    // 0.1° (50 steps).
+    m.do_step(70f64.to_radians() / omega, &inputs).unwrap();
+    let r = m.do_step(85f64.to_radians() / omega, &inputs).unwrap();
+    assert_eq!(r.internal_steps, 320 + 50);
 }
 
 #[test]
