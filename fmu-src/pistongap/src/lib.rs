@@ -22,6 +22,7 @@ pub mod grid;
 pub mod kinematics;
 pub mod linsolve;
 pub mod loads;
+pub mod mass_conserving;
 pub mod model;
 pub mod params;
 pub mod reynolds;

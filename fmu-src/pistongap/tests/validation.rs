@@ -376,3 +376,113 @@ fn grid_convergence_is_second_order() {
     );
     assert!(order > 1.0, "observed order {order}");
 }
+
+/// Spinning eccentric piston (eps 0.6, L/D 1, ends at 1 bar, cavitation at 0.2 bar absolute):
+/// the film ruptures on the diverging side and reforms on the converging one.
+#[test]
+fn mass_conserving_cavitation_closes_the_mass_balance() {
+    use pistongap::mass_conserving;
+    let (radius, length, c, u, rho) = (10e-3, 20e-3, 10e-6, 5.0, 870.0);
+    let grid = GapGrid::new(128, 32, radius, length);
+    let e = 0.6 * c;
+    let film = Film::rigid(&grid, c, &Vec4::new(e, 0.0, e, 0.0));
+    let props = CellProperties::uniform(&grid, 0.02, rho);
+    let cond = FlowConditions {
+        u,
+        v: 0.0,
+        p_dc: 1e5,
+        p_case: 1e5,
+        h_min: 1e-9,
+        p_cav: Some(0.2e5),
+    };
+    let jfo = mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
+    // Reference flow: the circumferential Couette flow through an axial section.
+    let couette = rho * u * c * length / 2.0;
+    let imbalance = (jfo.mass_in_dc - jfo.mass_out_case).abs() / couette;
+    // The floor model on the same film: its cavitated cells drop their equations.
+    let mut floor = ReynoldsSolver::new(&grid).unwrap();
+    floor.prepare(&grid, &film, &props, &cond);
+    let mut p = vec![0.0; grid.len()];
+    floor.solve(&Vec4::zeros(), &mut p).unwrap();
+    let (dc, case) = floor.end_mass_flows(&p);
+    let floor_imbalance = (dc.iter().sum::<f64>() - case.iter().sum::<f64>()).abs() / couette;
+    // Where the mid-plane film is cavitated (angles from the thinnest film, in the spin direction).
+    let mid = grid.n_axial / 2;
+    let cav: Vec<f64> = (0..grid.n_circ)
+        .filter(|&i| jfo.void[grid.index(i, mid)] > 0.0)
+        .map(|i| grid.theta(i).to_degrees())
+        .collect();
+    let load = |q: &[f64]| {
+        let f =
+            pistongap::gap::reduce_pressure(&grid, &q.iter().map(|x| x - 1e5).collect::<Vec<_>>());
+        ((f[0] + f[2]).powi(2) + (f[1] + f[3]).powi(2)).sqrt()
+    };
+    let (w_jfo, w_floor) = (load(&jfo.p), load(&p));
+    eprintln!(
+        "JFO: {} active-set iterations, mass imbalance {imbalance:.1e} of the Couette flow (floor model: {floor_imbalance:.2e}); \
+         mid-plane film cavitated from {:.1}° to {:.1}° (rupture after the thinnest film at 0°, reformation before it); \
+         load {w_jfo:.2} N vs {w_floor:.2} N with the floor ({:+.2} %)",
+        jfo.iterations,
+        cav.first().unwrap(),
+        cav.last().unwrap(),
+        100.0 * (w_jfo / w_floor - 1.0)
+    );
+    assert!(imbalance < 1e-3, "imbalance {imbalance}");
+    assert!(!cav.is_empty() && jfo.void.iter().all(|&r| (0.0..1.0).contains(&r)));
+    // The film is full where the floor model has positive pressure.
+    assert!(cav.iter().all(|&t| t > 0.0 && t < 360.0));
+    // Oil comes in only through the ends: at 1 bar the mass-conserving film is starved (it
+    // reforms late, at about 311°) and carries far less than the floor model, which assumes the
+    // film reforms where the gap converges. The better the supply, the closer the two.
+    let ratio = |p_end: f64| {
+        let cond = FlowConditions {
+            p_dc: p_end,
+            p_case: p_end,
+            ..cond
+        };
+        let jfo = mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
+        let mut floor = ReynoldsSolver::new(&grid).unwrap();
+        floor.prepare(&grid, &film, &props, &cond);
+        let mut p = vec![0.0; grid.len()];
+        floor.solve(&Vec4::zeros(), &mut p).unwrap();
+        let load = |q: &[f64]| {
+            let f = pistongap::gap::reduce_pressure(
+                &grid,
+                &q.iter().map(|x| x - p_end).collect::<Vec<_>>(),
+            );
+            ((f[0] + f[2]).powi(2) + (f[1] + f[3]).powi(2)).sqrt()
+        };
+        load(&jfo.p) / load(&p)
+    };
+    let (r1, r5, r20) = (w_jfo / w_floor, ratio(5e5), ratio(20e5));
+    eprintln!("JFO / floor load at end pressures 1, 5, 20 bar: {r1:.3}, {r5:.3}, {r20:.3}");
+    assert!(
+        r1 < r5 && r5 < r20 && (r20 - 1.0).abs() < 0.05,
+        "{r1} {r5} {r20}"
+    );
+}
+
+#[test]
+fn mass_conserving_and_floor_models_agree_in_a_full_film() {
+    use pistongap::mass_conserving;
+    let grid = GapGrid::new(64, 16, 10e-3, 20e-3);
+    let film = Film::rigid(&grid, 10e-6, &Vec4::new(2e-6, 0.0, 1e-6, 1e-6));
+    let props = CellProperties::uniform(&grid, 0.02, 870.0);
+    let cond = FlowConditions {
+        u: 2.0,
+        v: -1.0,
+        p_dc: 100e5,
+        p_case: 50e5,
+        h_min: 1e-9,
+        p_cav: Some(0.2e5),
+    };
+    let jfo = mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
+    let mut floor = ReynoldsSolver::new(&grid).unwrap();
+    floor.prepare(&grid, &film, &props, &cond);
+    let mut p = vec![0.0; grid.len()];
+    floor.solve(&Vec4::zeros(), &mut p).unwrap();
+    assert!(jfo.void.iter().all(|&r| r == 0.0));
+    for (a, b) in jfo.p.iter().zip(&p) {
+        assert!((a - b).abs() < 1e-9 * 100e5, "{a} vs {b}");
+    }
+}
