@@ -1,6 +1,9 @@
 //! The FMU's variables, generated at build time from `modelDescription/variables.toml` (the
 //! same source as modelDescription.xml, so the two cannot drift).
 
+// Start values like 1.5707963267948966 (90°) are data, not approximations of a constant.
+#![allow(clippy::approx_constant)]
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
     Real,

@@ -34,8 +34,8 @@ impl ContactLaw {
         let mut f = Vec4::zeros();
         let mut cells = 0;
         for j in 0..grid.n_axial {
-            for i in 0..grid.n_circ {
-                let w = grid.weights(trig[i], j);
+            for (i, &column) in trig.iter().enumerate() {
+                let w = grid.weights(column, j);
                 let dhdt = -(0..4).map(|q| e_dot[q] * w[q]).sum::<f64>();
                 let h = film.h.values[grid.index(i, j)] + dt * dhdt;
                 if h < self.h_min {

@@ -132,10 +132,10 @@ pub fn solve_steady(
                 }
                 // Couette part: constant, and the upwind void fraction if it is cavitated.
                 rhs[eq] -= sign * f.couette;
-                if let Some(u) = up {
-                    if cavitated[u] {
-                        triplets.push(Triplet::new(eq, u, -sign * f.couette));
-                    }
+                if let Some(u) = up
+                    && cavitated[u]
+                {
+                    triplets.push(Triplet::new(eq, u, -sign * f.couette));
                 }
             }
         }

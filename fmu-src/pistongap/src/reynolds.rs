@@ -232,7 +232,7 @@ impl ReynoldsSolver {
         // Right-hand side: b = boundary terms - (wedge + squeeze) integrated over the cell.
         let trig = grid.column_trig();
         for j in 0..ny {
-            for i in 0..nx {
+            for (i, &column) in trig.iter().enumerate() {
                 let k = grid.index(i, j);
                 let kw = grid.index(if i == 0 { nx - 1 } else { i - 1 }, j);
                 let ke = grid.index(grid.east(i), j);
@@ -270,7 +270,7 @@ impl ReynoldsSolver {
                     b += self.c_case[i] * cond.p_case;
                 }
                 self.b0[k] = b;
-                let w = grid.weights(trig[i], j);
+                let w = grid.weights(column, j);
                 for (q, wq) in w.iter().enumerate() {
                     // -rho dh/dt dA with dh/dt = -sum e_dot_q w_q.
                     self.b_squeeze[q][k] = if collapsed {
