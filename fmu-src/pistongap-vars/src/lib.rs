@@ -263,25 +263,10 @@ impl ModelVariables {
         let mut x = Xml { w: &mut w };
         x.decl();
         let m = &self.model;
-        x.start(
-            "fmiModelDescription",
-            &[
-                ("fmiVersion", "2.0"),
-                ("modelName", &m.name),
-                ("guid", &self.guid),
-                ("description", &m.description),
-                ("author", &m.author),
-                ("version", &m.version),
-                ("copyright", &m.copyright),
-                ("license", &m.license),
-                (
-                    "generationTool",
-                    concat!("pistongap-vars ", env!("CARGO_PKG_VERSION")),
-                ),
-                ("variableNamingConvention", "flat"),
-                ("numberOfEventIndicators", "0"),
-            ],
-        );
+        let mut root = vec![("fmiVersion", "2.0"), ("guid", self.guid.as_str())];
+        root.extend(self.root_attributes());
+        root.push(("numberOfEventIndicators", "0"));
+        x.start("fmiModelDescription", &root);
         x.empty(
             "CoSimulation",
             &[
@@ -385,24 +370,12 @@ impl ModelVariables {
         let mut x = Xml { w: &mut w };
         x.decl();
         let m = &self.model;
-        x.start(
-            "fmiModelDescription",
-            &[
-                ("fmiVersion", "3.0"),
-                ("modelName", &m.name),
-                ("instantiationToken", &self.guid),
-                ("description", &m.description),
-                ("author", &m.author),
-                ("version", &m.version),
-                ("copyright", &m.copyright),
-                ("license", &m.license),
-                (
-                    "generationTool",
-                    concat!("pistongap-vars ", env!("CARGO_PKG_VERSION")),
-                ),
-                ("variableNamingConvention", "flat"),
-            ],
-        );
+        let mut root = vec![
+            ("fmiVersion", "3.0"),
+            ("instantiationToken", self.guid.as_str()),
+        ];
+        root.extend(self.root_attributes());
+        x.start("fmiModelDescription", &root);
         x.empty(
             "CoSimulation",
             &[
@@ -491,6 +464,24 @@ impl ModelVariables {
         let mut s = String::from_utf8(w.into_inner()).expect("UTF-8");
         s.push('\n');
         s
+    }
+
+    /// The attributes of `fmiModelDescription` that FMI 2.0 and 3.0 share.
+    fn root_attributes(&self) -> Vec<(&'static str, &str)> {
+        let m = &self.model;
+        vec![
+            ("modelName", m.name.as_str()),
+            ("description", m.description.as_str()),
+            ("author", m.author.as_str()),
+            ("version", m.version.as_str()),
+            ("copyright", m.copyright.as_str()),
+            ("license", m.license.as_str()),
+            (
+                "generationTool",
+                concat!("pistongap-vars ", env!("CARGO_PKG_VERSION")),
+            ),
+            ("variableNamingConvention", "flat"),
+        ]
     }
 
     /// `start`, `min` and `max` as FMI writes them for the variable's type.
