@@ -304,17 +304,7 @@ impl ModelVariables {
         for (name, e) in &self.enumerations {
             x.start("SimpleType", &[("name", name)]);
             x.start("Enumeration", &[]);
-            for it in &e.items {
-                let value = it.value.to_string();
-                x.empty(
-                    "Item",
-                    &[
-                        ("name", &it.name),
-                        ("value", &value),
-                        ("description", &it.description),
-                    ],
-                );
-            }
+            write_enum_items(&mut x, e);
             x.end("Enumeration");
             x.end("SimpleType");
         }
@@ -415,17 +405,7 @@ impl ModelVariables {
         }
         for (name, e) in &self.enumerations {
             x.start("EnumerationType", &[("name", name)]);
-            for it in &e.items {
-                let value = it.value.to_string();
-                x.empty(
-                    "Item",
-                    &[
-                        ("name", &it.name),
-                        ("value", &value),
-                        ("description", &it.description),
-                    ],
-                );
-            }
+            write_enum_items(&mut x, e);
             x.end("EnumerationType");
         }
         x.end("TypeDefinitions");
@@ -651,6 +631,20 @@ impl ModelVariables {
             ));
         }
         s
+    }
+}
+
+fn write_enum_items(x: &mut Xml, e: &Enumeration) {
+    for it in &e.items {
+        let value = it.value.to_string();
+        x.empty(
+            "Item",
+            &[
+                ("name", &it.name),
+                ("value", &value),
+                ("description", &it.description),
+            ],
+        );
     }
 }
 

@@ -11,15 +11,14 @@
 use pistongap::Vec4;
 use pistongap::film::Film;
 use pistongap::grid::GapGrid;
+use pistongap::kinematics::ideal_valve_plate;
 use pistongap::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::f64::consts::PI;
 use std::time::Instant;
 
 fn valve_plate(phi: f64) -> f64 {
-    let d = phi.rem_euclid(2.0 * PI).to_degrees();
-    let ramp = |x: f64| ((x + 10.0) / 20.0).clamp(0.0, 1.0);
-    1e5 + 319e5 * (ramp(d) - ramp(d - 180.0) + ramp(d - 360.0))
+    ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians())
 }
 
 fn peak_rss_mib() -> f64 {

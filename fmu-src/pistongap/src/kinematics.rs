@@ -78,6 +78,17 @@ pub fn gap_length_range(geometry: &Geometry, beta_max: f64) -> (f64, f64) {
     (a.min(b), a.max(b))
 }
 
+/// The ideal valve plate of reference-pump.md: chamber pressure `p_lp` over the suction stroke
+/// (180..360°), `p_hp` over the displacement stroke (0..180°), with linear transitions of
+/// `transition` (rad) centred at ODC and IDC. `phi` in rad, any range. (The examples' Python
+/// twin is `example-systems/pistongap_sim.py`.)
+pub fn ideal_valve_plate(phi: f64, p_lp: f64, p_hp: f64, transition: f64) -> f64 {
+    let d = phi.rem_euclid(std::f64::consts::TAU);
+    let ramp = |x: f64| ((x + 0.5 * transition) / transition).clamp(0.0, 1.0);
+    let pi = std::f64::consts::PI;
+    p_lp + (p_hp - p_lp) * (ramp(d) - ramp(d - pi) + ramp(d - 2.0 * pi))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,5 +125,24 @@ mod tests {
         let v = |p| piston_motion(&g, p, omega, beta).velocity;
         let a_num = (v(phi + dphi) - v(phi - dphi)) / (2.0 * dphi) * omega;
         assert!((m.acceleration - a_num).abs() < 1e-5 * m.acceleration.abs());
+    }
+
+    #[test]
+    fn valve_plate_ramps_around_the_dead_centres() {
+        let p =
+            |deg: f64| ideal_valve_plate(deg.to_radians(), 1e5, 320e5, 20f64.to_radians()) / 1e5;
+        for (deg, bar) in [
+            (0.0, 160.5),
+            (10.0, 320.0),
+            (90.0, 320.0),
+            (175.0, 240.25),
+            (180.0, 160.5),
+            (190.0, 1.0),
+            (270.0, 1.0),
+            (355.0, 80.75),
+            (720.0, 160.5),
+        ] {
+            assert!((p(deg) - bar).abs() < 1e-9, "{deg}°: {} bar", p(deg));
+        }
     }
 }

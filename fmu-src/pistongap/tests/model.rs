@@ -1,6 +1,7 @@
 //! The time-stepping model through its public interface.
 
 use pistongap::fluid::Fluid;
+use pistongap::kinematics::ideal_valve_plate;
 use pistongap::params::FluidModel;
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::f64::consts::PI;
@@ -187,11 +188,7 @@ fn revolution_with_steps(step_deg: f64) -> (f64, f64, f64, f64) {
     params.numerics.n_circ = 24;
     params.numerics.n_axial = 12;
     let omega = 2500.0 * PI / 30.0;
-    let valve_plate = |phi: f64| {
-        let d = phi.rem_euclid(2.0 * PI).to_degrees();
-        let ramp = |x: f64| ((x + 10.0) / 20.0).clamp(0.0, 1.0);
-        1e5 + 319e5 * (ramp(d) - ramp(d - 180.0) + ramp(d - 360.0))
-    };
+    let valve_plate = |phi: f64| ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians());
     let mut m = PistonGapModel::new(params).unwrap();
     let inputs = |phi: f64| Inputs {
         shaft_speed: omega,
