@@ -4,7 +4,7 @@
 
 use crate::vars::{Causality, Kind, LOG_CATEGORIES, Var, VarInfo, Variability, lookup};
 use pistongap::model::{State, StepReport};
-use pistongap::params::FluidModel;
+use pistongap::params::{FluidModel, PressureSolverKind};
 use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
 
@@ -535,6 +535,8 @@ impl Instance {
             Var::newton_tol => Slot::Real(&mut n.newton_tol),
             Var::newton_max_iter => Slot::Count(&mut n.newton_max_iter),
             Var::delta_v => Slot::Real(&mut n.delta_v),
+            Var::pressure_solver => Slot::Solver(&mut n.pressure_solver),
+            Var::pressure_tol => Slot::Real(&mut n.pressure_tol),
             other => return Err(format!("{other:?} is an output or the time")),
         })
     }
@@ -546,6 +548,7 @@ enum Slot<'a> {
     Count(&'a mut usize),
     Bool(&'a mut bool),
     Fluid(&'a mut FluidModel),
+    Solver(&'a mut PressureSolverKind),
 }
 
 impl Slot<'_> {
@@ -557,6 +560,10 @@ impl Slot<'_> {
             Slot::Fluid(m) => match **m {
                 FluidModel::Constant => 1.0,
                 FluidModel::RoelandsDowsonHigginson => 2.0,
+            },
+            Slot::Solver(m) => match **m {
+                PressureSolverKind::Direct => 1.0,
+                PressureSolverKind::Multigrid => 2.0,
             },
         }
     }
@@ -571,6 +578,13 @@ impl Slot<'_> {
                     FluidModel::RoelandsDowsonHigginson
                 } else {
                     FluidModel::Constant
+                }
+            }
+            Slot::Solver(m) => {
+                *m = if v == 1.0 {
+                    PressureSolverKind::Direct
+                } else {
+                    PressureSolverKind::Multigrid
                 }
             }
         }

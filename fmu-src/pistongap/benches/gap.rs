@@ -8,11 +8,18 @@
 //! 2. One revolution of the reference pump (2500 rpm, 320/1 bar, 14°, ideal valve plate):
 //!    wall time on one core, work counters, peak memory of the process.
 
+use faer::Mat;
+use faer::prelude::Solve;
+use faer::sparse::{SparseColMat, Triplet};
 use pistongap::Vec4;
 use pistongap::film::Film;
 use pistongap::grid::GapGrid;
 use pistongap::kinematics::ideal_valve_plate;
-use pistongap::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
+use pistongap::multigrid::{FivePoint, MgStats, Multigrid};
+use pistongap::params::PressureSolverKind;
+use pistongap::reynolds::{
+    CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, SolveStats,
+};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::f64::consts::PI;
 use std::time::Instant;
@@ -32,53 +39,147 @@ fn peak_rss_mib() -> f64 {
         .map_or(f64::NAN, |kib| kib / 1024.0)
 }
 
+/// The benchmark's reference state: eccentric, tilted, spinning and sliding piston at
+/// 320 bar, cavitating on the unloaded side.
+fn reference_state(
+    nx: usize,
+    ny: usize,
+    shift: f64,
+) -> (GapGrid, Film, CellProperties, FlowConditions) {
+    let grid = GapGrid::new(nx, ny, 9.732e-3, 34.1e-3);
+    let e = Vec4::new(-6e-6, 17e-6, 4e-6, -18e-6) * (1.0 + shift);
+    let film = Film::rigid(&grid, 20e-6, &e);
+    let props = CellProperties::uniform(&grid, 0.0185, 871.0);
+    let cond = FlowConditions {
+        u: 2.55,
+        v: -2.0,
+        p_dc: 321e5,
+        p_case: 1e5,
+        h_min: 1e-7,
+        p_cav: Some(0.2e5),
+    };
+    (grid, film, props, cond)
+}
+
+/// Seconds per call of `f`, over enough repetitions for about `budget` seconds.
+fn time_per_call(budget: f64, mut f: impl FnMut()) -> f64 {
+    let t = Instant::now();
+    f();
+    let once = t.elapsed().as_secs_f64().max(1e-7);
+    let reps = ((budget / once) as usize).clamp(1, 1000);
+    let t = Instant::now();
+    for _ in 0..reps {
+        f();
+    }
+    t.elapsed().as_secs_f64() / reps as f64
+}
+
+fn to_faer(a: &FivePoint) -> SparseColMat<usize, f64> {
+    let t: Vec<_> = a
+        .triplets()
+        .into_iter()
+        .map(|(r, c, v)| Triplet::new(r, c, v))
+        .collect();
+    SparseColMat::try_new_from_triplets(a.len(), a.len(), &t).unwrap()
+}
+
+/// Pressure solves at the reference state: the linear system of the final cavitated set by
+/// faer's sparse LU, faer's sparse Cholesky and multigrid side by side at the same grid; and
+/// the whole complementarity solve (cavitation boundary found anew) cold and warm.
 fn pressure_solves(quick: bool) {
     println!(
-        "| grid | cells | nnz(L) | cavitated | solve (assembly + factorisation + active set) | per cell |"
+        "| grid | cells | cavitated | sparse LU | Cholesky (numeric + solve) | multigrid (set-up + cycles) | MG cycles | MG work units | MG residual | LU / MG | MG ns per cell | complementarity solve: Cholesky | MG cold | MG warm (cycles, WU) |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let grids: &[(usize, usize)] = if quick {
-        &[(35, 25), (70, 50)]
+        &[(35, 25), (70, 50), (140, 100)]
     } else {
-        &[(35, 25), (70, 50), (140, 100), (280, 200)]
+        &[(35, 25), (70, 50), (140, 100), (280, 200), (560, 400)]
     };
+    let e_dot = Vec4::zeros();
+    let tol = 1e-10;
     for &(nx, ny) in grids {
-        let grid = GapGrid::new(nx, ny, 9.732e-3, 34.1e-3);
-        let film = Film::rigid(&grid, 20e-6, &Vec4::new(-6e-6, 17e-6, 4e-6, -18e-6));
-        let props = CellProperties::uniform(&grid, 0.0185, 871.0);
-        let cond = FlowConditions {
-            u: 2.55,
-            v: -2.0,
-            p_dc: 321e5,
-            p_case: 1e5,
-            h_min: 1e-7,
-            p_cav: Some(0.2e5),
-        };
-        let mut solver = ReynoldsSolver::new(&grid).unwrap();
-        let mut p = vec![1e5; grid.len()];
-        // A cold solve first (finds the active set), then timed warm ones on a new operator each.
-        solver.prepare(&grid, &film, &props, &cond);
-        let stats = solver.solve(&Vec4::zeros(), &mut p).unwrap();
-        let reps = (200_000 / grid.len()).clamp(3, 200);
-        let t = Instant::now();
-        for _ in 0..reps {
-            solver.prepare(&grid, &film, &props, &cond);
-            solver.solve(&Vec4::zeros(), &mut p).unwrap();
-        }
-        let dt = t.elapsed().as_secs_f64() / reps as f64;
+        let (grid, film, props, cond) = reference_state(nx, ny, 0.0);
+        let n = grid.len();
+        let mut direct = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+        let mut p = vec![1e5; n];
+        direct.prepare(&grid, &film, &props, &cond);
+        let stats = direct.solve(&e_dot, &mut p).unwrap();
+        let (a, b) = direct.reduced_system(&e_dot);
+        let budget = if quick { 0.3 } else { 1.5 };
+
+        // 1. One linear system, three solvers.
+        let a_faer = to_faer(&a);
+        let rhs = Mat::from_fn(n, 1, |r, _| b[r]);
+        let t_lu = time_per_call(budget, || {
+            let lu = a_faer.sp_lu().unwrap();
+            std::hint::black_box(lu.solve(&rhs));
+        });
+        let t_chol = time_per_call(budget, || {
+            direct.prepare(&grid, &film, &props, &cond);
+            direct.solve_linearized(&e_dot, &mut p).unwrap();
+        });
+        let mut mg_stats = MgStats::default();
+        let mut x = vec![0.0; n];
+        let t_mg = time_per_call(budget, || {
+            let mut mg = Multigrid::new(a.clone()).unwrap();
+            x.iter_mut().for_each(|v| *v = 0.0);
+            mg_stats = mg.solve(&b, &mut x, tol, 100);
+        });
+
+        // 2. The complementarity solve with multigrid, cold (uniform start, no cavitated
+        //    cells) and warm (from the solution at a piston 0.5 % less eccentric).
+        let mut mg = ReynoldsSolver::new(&grid, PressureSolver::Multigrid { tol }).unwrap();
+        let mut cold = SolveStats::default();
+        let t_cold = time_per_call(budget, || {
+            let mut q = vec![1e5; n];
+            mg.set_active_set(&vec![false; n]);
+            mg.prepare(&grid, &film, &props, &cond);
+            cold = mg.solve(&e_dot, &mut q).unwrap();
+        });
+        let (g2, f2, p2, c2) = reference_state(nx, ny, -0.005);
+        let mut q0 = vec![1e5; n];
+        mg.prepare(&g2, &f2, &p2, &c2);
+        mg.solve(&e_dot, &mut q0).unwrap();
+        let start = mg.active_set().to_vec();
+        let mut warm = SolveStats::default();
+        let t_warm = time_per_call(budget, || {
+            let mut q = q0.clone();
+            mg.set_active_set(&start);
+            mg.prepare(&grid, &film, &props, &cond);
+            warm = mg.solve(&e_dot, &mut q).unwrap();
+        });
+        let t_chol_full = time_per_call(budget, || {
+            let mut q = vec![1e5; n];
+            direct.set_active_set(&vec![false; n]);
+            direct.prepare(&grid, &film, &props, &cond);
+            direct.solve(&e_dot, &mut q).unwrap();
+        });
+        let ms = |t: f64| format!("{:.3} ms", t * 1e3);
         println!(
-            "| {nx} x {ny} | {} | {} | {} | {:.3} ms | {:.0} ns |",
-            grid.len(),
-            solver.nnz().1,
+            "| {nx} x {ny} | {n} | {} | {} | {} | {} | {} | {:.1} | {:.1e} | {:.1} | {:.0} | {} | {} ({} PDAS it.) | {} ({}, {:.1}) |",
             stats.cavitated,
-            dt * 1e3,
-            dt * 1e9 / grid.len() as f64
+            ms(t_lu),
+            ms(t_chol),
+            ms(t_mg),
+            mg_stats.iterations,
+            mg_stats.work_units,
+            mg_stats.relative_residual,
+            t_lu / t_mg,
+            t_mg * 1e9 / n as f64,
+            ms(t_chol_full),
+            ms(t_cold),
+            cold.iterations,
+            ms(t_warm),
+            warm.cycles,
+            warm.work_units,
         );
     }
 }
 
-fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64) {
+fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64, solver: PressureSolverKind) {
     let mut params = Parameters::default();
+    params.numerics.pressure_solver = solver;
     params.numerics.n_circ = n_circ;
     params.numerics.n_axial = n_axial;
     params.numerics.angle_step = angle_step_deg.to_radians();
@@ -103,11 +204,14 @@ fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64) {
     let wall = t.elapsed().as_secs_f64();
     let c = model.counters;
     println!(
-        "| {n_circ} x {n_axial} | {angle_step_deg}° | {wall:.2} s | {} | {:.2} | {:.1} | {:.2} | {} | {:.4} l/min | {:.1} W |",
+        "| {n_circ} x {n_axial} | {solver:?} | {angle_step_deg}° | {wall:.2} s | {} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {} | {} | {:.4} l/min | {:.1} W |",
         c.steps,
         c.newton_iterations as f64 / c.balances as f64,
         c.pressure_solves as f64 / c.balances as f64,
         c.factorizations as f64 / c.balances as f64,
+        c.cycles as f64 / c.pressure_solves as f64,
+        c.work_units / c.pressure_solves as f64,
+        c.fallbacks,
         c.unconverged_balances,
         q * 6e4,
         p
@@ -121,12 +225,19 @@ fn main() {
         "| grid | angle step | wall time | internal steps | Newton it./balance | solves/balance | factorisations/balance | unconverged | mean leakage | mean power loss |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    revolution(35, 25, 0.25);
-    revolution(70, 50, 0.25);
+    use PressureSolverKind::{Direct, Multigrid};
+    revolution(35, 25, 0.25, Direct);
+    revolution(35, 25, 0.25, Multigrid);
+    if std::env::args().any(|a| a == "--solves-only") {
+        pressure_solves(quick);
+        return;
+    }
+    revolution(70, 50, 0.25, Direct);
+    revolution(70, 50, 0.25, Multigrid);
     let reference_peak = peak_rss_mib();
     if !quick {
-        revolution(70, 50, 0.1);
-        revolution(140, 100, 0.25);
+        revolution(70, 50, 0.1, Multigrid);
+        revolution(140, 100, 0.25, Multigrid);
     }
     println!(
         "\npeak resident memory of the process after the 70 x 50 revolution: {reference_peak:.1} MiB"

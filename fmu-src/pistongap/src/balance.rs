@@ -65,20 +65,25 @@ struct Evaluation {
     contact_cells: usize,
 }
 
-/// One residual: a pressure solve (with the cavitation boundary found anew, or held fixed
-/// for a Jacobian column), the gap integrals, the loads and the contact.
+/// One residual: a pressure solve (the cavitation boundary found anew), the gap integrals,
+/// the loads and the contact.
 fn evaluate(
     problem: &BalanceProblem,
     solver: &mut ReynoldsSolver,
     e_dot: &Vec4,
     p: &mut [f64],
-    linearized: bool,
 ) -> Result<Evaluation, ModelError> {
-    if linearized {
-        solver.solve_linearized(e_dot, p)?;
-    } else {
-        solver.solve(e_dot, p)?;
-    }
+    solver.solve(e_dot, p)?;
+    evaluate_at(problem, solver, e_dot, p)
+}
+
+/// The residual for a given pressure field.
+fn evaluate_at(
+    problem: &BalanceProblem,
+    solver: &ReynoldsSolver,
+    e_dot: &Vec4,
+    p: &[f64],
+) -> Result<Evaluation, ModelError> {
     let gap = gap::evaluate(
         problem.grid,
         problem.film,
@@ -113,7 +118,8 @@ pub fn solve(
     let mut work = p.to_vec();
     let mut solves = 1;
     let mut x = e_dot;
-    let mut cur = evaluate(problem, solver, &x, p, false)?;
+    let mut cur = evaluate(problem, solver, &x, p)?;
+    let mut response = vec![0.0; p.len()];
     let scale = |ev: &Evaluation| ev.loads.vector().norm().max(1.0);
     let mut iterations = 0;
     let mut converged = cur.residual.norm() <= settings.tol * scale(&cur);
@@ -123,8 +129,11 @@ pub fn solve(
         for q in 0..4 {
             let mut xq = x;
             xq[q] += settings.delta_v;
-            work.copy_from_slice(p);
-            let ev = evaluate(problem, solver, &xq, &mut work, true)?;
+            solver.squeeze_response(q, &mut response)?;
+            for ((w, pk), rk) in work.iter_mut().zip(p.iter()).zip(&response) {
+                *w = pk + settings.delta_v * rk;
+            }
+            let ev = evaluate_at(problem, solver, &xq, &work)?;
             solves += 1;
             jac.set_column(q, &((ev.residual - cur.residual) / settings.delta_v));
         }
@@ -135,7 +144,7 @@ pub fn solve(
         let accepted = loop {
             let xt = x + step * t;
             work.copy_from_slice(p);
-            let ev = evaluate(problem, solver, &xt, &mut work, false)?;
+            let ev = evaluate(problem, solver, &xt, &mut work)?;
             solves += 1;
             if ev.residual.norm() < (1.0 - 1e-4 * t) * cur.residual.norm() {
                 break Some((xt, ev));

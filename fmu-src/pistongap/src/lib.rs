@@ -24,6 +24,7 @@ pub mod linsolve;
 pub mod loads;
 pub mod mass_conserving;
 pub mod model;
+pub mod multigrid;
 pub mod params;
 pub mod reynolds;
 

@@ -18,8 +18,9 @@ use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
+use crate::params::PressureSolverKind;
 use crate::params::{Parameters, in_range};
-use crate::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
+use crate::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -123,8 +124,13 @@ pub struct Counters {
     pub newton_iterations: usize,
     pub unconverged_balances: usize,
     pub pressure_solves: usize,
-    /// Numeric Cholesky factorisations (one per film and set of cavitated cells).
+    /// Numeric Cholesky factorisations or multigrid set-ups (one per film and set of
+    /// cavitated cells).
     pub factorizations: usize,
+    /// Multigrid cycles, work units (fine-grid sweeps) and fallbacks to the direct solver.
+    pub cycles: usize,
+    pub work_units: f64,
+    pub fallbacks: usize,
 }
 
 /// What one communication step did.
@@ -172,7 +178,13 @@ impl PistonGapModel {
         let g = &params.geometry;
         let n = &params.numerics;
         let grid = GapGrid::new(n.n_circ, n.n_axial, g.r_k(), g.l_f);
-        let solver = ReynoldsSolver::new(&grid)?;
+        let method = match n.pressure_solver {
+            PressureSolverKind::Direct => PressureSolver::Direct,
+            PressureSolverKind::Multigrid => PressureSolver::Multigrid {
+                tol: n.pressure_tol,
+            },
+        };
+        let solver = ReynoldsSolver::new(&grid, method)?;
         let contact = ContactLaw::new(params.h_min, params.materials.e_equivalent(), g.r_k());
         let state = State {
             time: 0.0,
@@ -372,6 +384,9 @@ impl PistonGapModel {
         self.counters.newton_iterations += result.iterations;
         self.counters.pressure_solves += result.pressure_solves;
         self.counters.factorizations = self.solver.total_factorizations;
+        self.counters.cycles = self.solver.total_cycles;
+        self.counters.work_units = self.solver.total_work_units;
+        self.counters.fallbacks = self.solver.total_fallbacks;
         if !result.converged {
             self.counters.unconverged_balances += 1;
         }

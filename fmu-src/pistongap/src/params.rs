@@ -164,6 +164,15 @@ impl Default for FluidParams {
     }
 }
 
+/// How the linear systems of the pressure equation are solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PressureSolverKind {
+    /// Sparse Cholesky factorisation: exact to round-off, cost growing like N^1.5.
+    Direct,
+    /// Multigrid-preconditioned conjugate gradients to `pressure_tol`, cost growing like N.
+    Multigrid,
+}
+
 /// Numerics of the gap solution.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Numerics {
@@ -183,6 +192,9 @@ pub struct Numerics {
     pub newton_max_iter: usize,
     /// Velocity perturbation of the finite-difference Jacobian, m/s.
     pub delta_v: f64,
+    pub pressure_solver: PressureSolverKind,
+    /// Relative residual of the multigrid pressure solves.
+    pub pressure_tol: f64,
 }
 
 impl Default for Numerics {
@@ -197,6 +209,8 @@ impl Default for Numerics {
             newton_tol: 0.01,
             newton_max_iter: 20,
             delta_v: 1e-6,
+            pressure_solver: PressureSolverKind::Multigrid,
+            pressure_tol: 1e-6,
         }
     }
 }
@@ -315,6 +329,7 @@ impl Parameters {
         in_range("p_case", self.p_case, 0.0, 1e9)?;
         in_range("p_cav", self.p_cav, 0.0, self.p_case)?;
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
+        in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
         in_range("phi0", self.phi0, -1e3, 1e3)?;
         in_range(
             "angle_step",

@@ -35,6 +35,17 @@ use crate::error::ModelError;
 use crate::film::Film;
 use crate::grid::GapGrid;
 use crate::linsolve::SparseSpd;
+use crate::multigrid::{FivePoint, Multigrid};
+
+/// How the linear systems of a pressure solve are solved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PressureSolver {
+    /// Sparse Cholesky factorisation (`faer`): exact to round-off; the reference.
+    Direct,
+    /// Multigrid-preconditioned conjugate gradients ([`crate::multigrid`]) to a relative
+    /// residual `tol`, warm-started from the pressure passed in.
+    Multigrid { tol: f64 },
+}
 
 /// Fluid properties per cell, held constant during one pressure solve.
 #[derive(Debug, Clone, PartialEq)]
@@ -80,6 +91,11 @@ pub struct SolveStats {
     pub factorizations: usize,
     /// Cells at the cavitation floor.
     pub cavitated: usize,
+    /// Multigrid cycles and work units (fine-grid relaxation sweeps), over all iterations.
+    pub cycles: usize,
+    pub work_units: f64,
+    /// Largest relative residual of the linear solves (0 for the direct solver's exact ones).
+    pub relative_residual: f64,
 }
 
 /// Finite-volume Reynolds solver on one grid size. It keeps the assembled operator of the
@@ -88,7 +104,11 @@ pub struct SolveStats {
 pub struct ReynoldsSolver {
     nx: usize,
     ny: usize,
+    method: PressureSolver,
+    /// Cell aspect `dx / dy` of the prepared grid (chooses the multigrid's line direction).
+    aspect: f64,
     spd: SparseSpd,
+    mg: Option<Multigrid>,
     /// Positions in the value array: diagonal, east neighbour, north neighbour (usize::MAX if
     /// none), per cell.
     pos_diag: Vec<usize>,
@@ -115,15 +135,24 @@ pub struct ReynoldsSolver {
     factored_active: Option<Vec<bool>>,
     values: Vec<f64>,
     rhs: Vec<f64>,
-    /// Work counters since construction.
+    reduced_rhs: Vec<f64>,
+    /// Work counters since construction. With multigrid, a "factorisation" is the set-up of
+    /// the hierarchy (Galerkin products) for a new operator or active set.
     pub total_factorizations: usize,
     pub total_solves: usize,
+    pub total_cycles: usize,
+    pub total_work_units: f64,
+    /// Multigrid solves that did not reach the tolerance and were redone by the direct solver.
+    pub total_fallbacks: usize,
 }
 
 const NONE: usize = usize::MAX;
 
+/// Cycles after which a multigrid solve gives up and the direct solver takes over.
+const MAX_CYCLES: usize = 60;
+
 impl ReynoldsSolver {
-    pub fn new(grid: &GapGrid) -> Result<Self, ModelError> {
+    pub fn new(grid: &GapGrid, method: PressureSolver) -> Result<Self, ModelError> {
         let (nx, ny) = (grid.n_circ, grid.n_axial);
         let n = nx * ny;
         let mut entries = Vec::with_capacity(3 * n);
@@ -156,7 +185,10 @@ impl ReynoldsSolver {
         Ok(Self {
             nx,
             ny,
+            method,
+            aspect: grid.dx() / grid.dy(),
             spd,
+            mg: None,
             pos_diag,
             pos_east,
             pos_north,
@@ -175,8 +207,12 @@ impl ReynoldsSolver {
             factored_active: None,
             values,
             rhs: vec![0.0; n],
+            reduced_rhs: vec![0.0; n],
             total_factorizations: 0,
             total_solves: 0,
+            total_cycles: 0,
+            total_work_units: 0.0,
+            total_fallbacks: 0,
         })
     }
 
@@ -282,6 +318,7 @@ impl ReynoldsSolver {
             }
         }
         self.conditions = Some(*cond);
+        self.aspect = dx / dy;
         self.factored_active = None;
     }
 
@@ -324,6 +361,65 @@ impl ReynoldsSolver {
     }
 
     fn factorize(&mut self) -> Result<(), ModelError> {
+        match self.method {
+            PressureSolver::Direct => self.factorize_direct()?,
+            PressureSolver::Multigrid { .. } => {
+                let mg =
+                    Multigrid::new(self.reduced_operator()).map_err(ModelError::LinearSolver)?;
+                self.mg = Some(mg);
+            }
+        }
+        self.factored_active = Some(self.active.clone());
+        self.total_factorizations += 1;
+        Ok(())
+    }
+
+    /// The operator with the active cells taken out (identity rows; their couplings move to
+    /// the neighbours' diagonal, as the floor value moves to their right-hand side).
+    fn reduced_operator(&self) -> FivePoint {
+        let (nx, ny) = (self.nx, self.ny);
+        let n = nx * ny;
+        let mut a = FivePoint {
+            nx,
+            ny,
+            aspect: self.aspect,
+            east: vec![0.0; n],
+            north: vec![0.0; n],
+            boundary: vec![0.0; n],
+            fixed: self.active.clone(),
+        };
+        for k in 0..n {
+            let (i, j) = (k % nx, k / nx);
+            if j == 0 {
+                a.boundary[k] += self.c_dc[i];
+            }
+            if j + 1 == ny {
+                a.boundary[k] += self.c_case[i];
+            }
+            let east = if i + 1 == nx { k + 1 - nx } else { k + 1 };
+            let face = |other: usize, c: f64, slot: &mut f64, boundary: &mut Vec<f64>| match (
+                self.active[k],
+                self.active[other],
+            ) {
+                (false, false) => *slot = c,
+                (false, true) => boundary[k] += c,
+                (true, false) => boundary[other] += c,
+                (true, true) => {}
+            };
+            face(east, self.c_east[k], &mut a.east[k], &mut a.boundary);
+            if j + 1 < ny {
+                face(k + nx, self.c_north[k], &mut a.north[k], &mut a.boundary);
+            }
+        }
+        for k in 0..n {
+            if self.active[k] {
+                a.boundary[k] = 0.0;
+            }
+        }
+        a
+    }
+
+    fn factorize_direct(&mut self) -> Result<(), ModelError> {
         let n = self.nx * self.ny;
         self.values.iter_mut().for_each(|v| *v = 0.0);
         for k in 0..n {
@@ -343,10 +439,7 @@ impl ReynoldsSolver {
         }
         self.spd
             .factorize(&self.values)
-            .map_err(ModelError::LinearSolver)?;
-        self.factored_active = Some(self.active.clone());
-        self.total_factorizations += 1;
-        Ok(())
+            .map_err(ModelError::LinearSolver)
     }
 
     /// The right-hand side for axis velocities `e_dot`.
@@ -377,6 +470,39 @@ impl ReynoldsSolver {
         self.solve_with(e_dot, p, false)
     }
 
+    /// The pressure response to a unit axis velocity `e_dot_q`, m/s, with the cavitated
+    /// cells of the last solve held: `p(e_dot + t e_q) = p(e_dot) + t * response` on the
+    /// current piece of the complementarity solution. The force balance's Jacobian is built
+    /// from these four responses; solving for them directly (rather than differencing two
+    /// pressure fields) keeps them accurate with an iterative solver, whose error would
+    /// otherwise swamp a small perturbation.
+    pub fn squeeze_response(
+        &mut self,
+        q: usize,
+        out: &mut [f64],
+    ) -> Result<SolveStats, ModelError> {
+        let mut stats = SolveStats::default();
+        if self.factored_active.as_deref() != Some(&self.active[..]) {
+            self.factorize()?;
+            stats.factorizations += 1;
+        }
+        let mut rb = std::mem::take(&mut self.reduced_rhs);
+        for (k, r) in rb.iter_mut().enumerate() {
+            *r = if self.active[k] {
+                0.0
+            } else {
+                self.b_squeeze[q][k]
+            };
+        }
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let solved = self.linear_solve(&rb, out, &mut stats);
+        self.reduced_rhs = rb;
+        solved?;
+        self.total_solves += 1;
+        stats.iterations = 1;
+        Ok(stats)
+    }
+
     fn solve_with(
         &mut self,
         e_dot: &Vec4,
@@ -402,38 +528,13 @@ impl ReynoldsSolver {
             }
             // Reduced right-hand side: active cells fixed at p_cav, their coupling moved over.
             let p_cav = cond.p_cav.unwrap_or(0.0);
-            for k in 0..n {
-                p[k] = if self.active[k] { p_cav } else { b[k] };
+            let mut rb = std::mem::take(&mut self.reduced_rhs);
+            self.reduced_rhs_into(&b, p_cav, cond.p_cav.is_some(), &mut rb);
+            let solved = self.linear_solve(&rb, p, &mut stats);
+            self.reduced_rhs = rb;
+            if let Err(e) = solved {
+                break Err(e);
             }
-            if cond.p_cav.is_some() {
-                for (k, pk) in p.iter_mut().enumerate() {
-                    if self.active[k] {
-                        continue;
-                    }
-                    let (i, j) = (k % self.nx, k / self.nx);
-                    let west = if i == 0 { k + self.nx - 1 } else { k - 1 };
-                    let east = if i + 1 == self.nx {
-                        k + 1 - self.nx
-                    } else {
-                        k + 1
-                    };
-                    let mut coupling = 0.0;
-                    if self.active[east] {
-                        coupling += self.c_east[k];
-                    }
-                    if self.active[west] {
-                        coupling += self.c_east[west];
-                    }
-                    if j + 1 < self.ny && self.active[k + self.nx] {
-                        coupling += self.c_north[k];
-                    }
-                    if j > 0 && self.active[k - self.nx] {
-                        coupling += self.c_north[k - self.nx];
-                    }
-                    *pk += coupling * p_cav;
-                }
-            }
-            self.spd.solve_in_place(p);
             self.total_solves += 1;
             let Some(p_cav) = cond.p_cav.filter(|_| update_active) else {
                 break Ok(());
@@ -471,6 +572,72 @@ impl ReynoldsSolver {
         Ok(stats)
     }
 
+    /// The right-hand side of the system with the active cells held at `p_cav`.
+    fn reduced_rhs_into(&self, b: &[f64], p_cav: f64, floor: bool, out: &mut [f64]) {
+        let (nx, ny) = (self.nx, self.ny);
+        for (k, o) in out.iter_mut().enumerate() {
+            if self.active[k] {
+                *o = p_cav;
+                continue;
+            }
+            *o = b[k];
+            if !floor {
+                continue;
+            }
+            let (i, j) = (k % nx, k / nx);
+            let west = if i == 0 { k + nx - 1 } else { k - 1 };
+            let east = if i + 1 == nx { k + 1 - nx } else { k + 1 };
+            let mut coupling = 0.0;
+            if self.active[east] {
+                coupling += self.c_east[k];
+            }
+            if self.active[west] {
+                coupling += self.c_east[west];
+            }
+            if j + 1 < ny && self.active[k + nx] {
+                coupling += self.c_north[k];
+            }
+            if j > 0 && self.active[k - nx] {
+                coupling += self.c_north[k - nx];
+            }
+            *o += coupling * p_cav;
+        }
+    }
+
+    /// One linear solve of the reduced system (active cells fixed) into `p`, which holds the
+    /// warm start on entry.
+    fn linear_solve(
+        &mut self,
+        rb: &[f64],
+        p: &mut [f64],
+        stats: &mut SolveStats,
+    ) -> Result<(), ModelError> {
+        if let (PressureSolver::Multigrid { tol }, Some(mg)) = (self.method, self.mg.as_mut()) {
+            for (k, pk) in p.iter_mut().enumerate() {
+                if self.active[k] || !pk.is_finite() {
+                    *pk = rb[k];
+                }
+            }
+            let mg_stats = mg.solve(rb, p, tol, MAX_CYCLES);
+            stats.cycles += mg_stats.iterations;
+            stats.work_units += mg_stats.work_units;
+            self.total_cycles += mg_stats.iterations;
+            self.total_work_units += mg_stats.work_units;
+            if mg_stats.relative_residual <= tol {
+                stats.relative_residual = stats.relative_residual.max(mg_stats.relative_residual);
+                return Ok(());
+            }
+            // Not converged (a film far outside what the smoother was designed for): the
+            // exact solve instead, counted.
+            self.total_fallbacks += 1;
+            self.factorize_direct()?;
+            stats.factorizations += 1;
+        }
+        p.copy_from_slice(rb);
+        self.spd.solve_in_place(p);
+        Ok(())
+    }
+
     /// Mass flows along +y through the DC-end and case-end faces of each column, kg/s, for
     /// a pressure field `p` solved with the current operator.
     pub fn end_mass_flows(&self, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
@@ -493,23 +660,32 @@ impl ReynoldsSolver {
         (q_dc, q_case)
     }
 
-    /// Largest relative residual `|A p - b|` over the non-cavitated cells, scaled by the
-    /// largest `|b|` and `|A p|` terms (a check of the solve).
+    /// Relative residual of `p` over the non-cavitated cells
+    /// ([`crate::multigrid::scaled_residual`]: each row scaled by its diagonal).
     pub fn relative_residual(&self, e_dot: &Vec4, p: &[f64]) -> f64 {
         let n = self.nx * self.ny;
         let mut b = vec![0.0; n];
         self.rhs_for(e_dot, &mut b);
-        let mut ap = vec![0.0; n];
-        self.apply(p, &mut ap);
-        let scale = (0..n)
-            .map(|k| self.diagonal(k) * p[k].abs())
-            .fold(0.0, f64::max)
-            .max(b.iter().fold(0.0, |m, x| m.max(x.abs())));
-        let worst = (0..n)
-            .filter(|&k| !self.active[k])
-            .map(|k| (ap[k] - b[k]).abs())
-            .fold(0.0, f64::max);
-        if scale > 0.0 { worst / scale } else { worst }
+        let mut r = vec![0.0; n];
+        self.apply(p, &mut r);
+        let diag: Vec<f64> = (0..n).map(|k| self.diagonal(k)).collect();
+        for k in 0..n {
+            r[k] = if self.active[k] { 0.0 } else { b[k] - r[k] };
+        }
+        crate::multigrid::scaled_residual(&diag, &b, &r, p)
+    }
+
+    /// The linear system of the last active set for axis velocities `e_dot`: the operator with
+    /// the cavitated cells as identity rows, and its right-hand side (benchmarks and tests
+    /// of other linear solvers).
+    pub fn reduced_system(&self, e_dot: &Vec4) -> (FivePoint, Vec<f64>) {
+        let cond = self.conditions.expect("prepare before reduced_system");
+        let n = self.nx * self.ny;
+        let mut b = vec![0.0; n];
+        self.rhs_for(e_dot, &mut b);
+        let mut rb = vec![0.0; n];
+        self.reduced_rhs_into(&b, cond.p_cav.unwrap_or(0.0), cond.p_cav.is_some(), &mut rb);
+        (self.reduced_operator(), rb)
     }
 
     /// Cells at the cavitation floor in the last solve.

@@ -9,7 +9,7 @@ use pistongap::Vec4;
 use pistongap::film::Film;
 use pistongap::gap::{self, GapResult};
 use pistongap::grid::GapGrid;
-use pistongap::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
+use pistongap::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
 use std::f64::consts::PI;
 
 struct Case {
@@ -63,7 +63,7 @@ fn solve(c: &Case) -> GapResult {
         h_min: 1e-9,
         p_cav: c.p_cav,
     };
-    let mut solver = ReynoldsSolver::new(&grid).unwrap();
+    let mut solver = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
     solver.prepare(&grid, &film, &props, &cond);
     let mut p = vec![0.0; grid.len()];
     let e_dot = Vec4::new(c.e_dot_x, 0.0, c.e_dot_x, 0.0);
@@ -400,7 +400,7 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
     let couette = rho * u * c * length / 2.0;
     let imbalance = (jfo.mass_in_dc - jfo.mass_out_case).abs() / couette;
     // The floor model on the same film: its cavitated cells drop their equations.
-    let mut floor = ReynoldsSolver::new(&grid).unwrap();
+    let mut floor = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
     floor.prepare(&grid, &film, &props, &cond);
     let mut p = vec![0.0; grid.len()];
     floor.solve(&Vec4::zeros(), &mut p).unwrap();
@@ -441,7 +441,7 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
             ..cond
         };
         let jfo = mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
-        let mut floor = ReynoldsSolver::new(&grid).unwrap();
+        let mut floor = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
         floor.prepare(&grid, &film, &props, &cond);
         let mut p = vec![0.0; grid.len()];
         floor.solve(&Vec4::zeros(), &mut p).unwrap();
@@ -477,7 +477,7 @@ fn mass_conserving_and_floor_models_agree_in_a_full_film() {
         p_cav: Some(0.2e5),
     };
     let jfo = mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
-    let mut floor = ReynoldsSolver::new(&grid).unwrap();
+    let mut floor = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
     floor.prepare(&grid, &film, &props, &cond);
     let mut p = vec![0.0; grid.len()];
     floor.solve(&Vec4::zeros(), &mut p).unwrap();

@@ -1,0 +1,793 @@
+//! Geometric multigrid for the cell-centred Reynolds operator on the unwrapped gap.
+//!
+//! The operator ([`FivePoint`]) is the symmetric positive definite five-point matrix of
+//! [`crate::reynolds`] with the cavitated cells taken out (fixed cells, identity rows). Its
+//! conductances `rho h³/(12 mu)` vary by eight orders of magnitude between the contact
+//! region (`h = h_min`) and the open side of an eccentric piston, and the cells are wider
+//! around the circumference than tall along the axis, so the axial coupling is the strong
+//! one. The parts:
+//!
+//! - **Grids**: aggregates of 2 × 2 cells (2 × 1 or 1 × 2 where one direction is already
+//!   coarse; a last single row or column where a count is odd), periodic around the
+//!   circumference, down to a few dozen cells, where a dense Cholesky factorisation solves
+//!   exactly.
+//! - **Coarse operators**: Galerkin products `Pᵀ A P` with the piecewise-constant
+//!   prolongation of the aggregates. They are again five-point operators whose face
+//!   conductances are the sums of the fine ones across the coarse face, so they see every
+//!   conductance jump exactly, cost one pass over the fine faces to build, and need no
+//!   interpolation weights that a jump of `h³` would make wrong. A coarse cell whose fine
+//!   cells are all fixed is fixed; fixed fine cells get no coarse correction. Since the
+//!   piecewise-constant prolongation is only first order, the coarse correction is
+//!   over-relaxed by [`OVER_CORRECTION`] (Braess' remedy for aggregation multigrid).
+//! - **Smoother**: line Gauss–Seidel, one tridiagonal solve per line with its factorisation
+//!   kept from the set-up; lines along the axis when the level's cells are wider than tall
+//!   (the strong coupling is then axial), around the circumference otherwise (periodic: a
+//!   cyclic tridiagonal solve by Sherman–Morrison). Forward before and backward after the
+//!   coarse correction, so the V-cycle is symmetric.
+//! - **Krylov acceleration**: the V-cycle preconditions conjugate gradients, which removes
+//!   the few error components the aggregates represent badly and keeps the iteration count
+//!   nearly independent of the grid.
+//!
+//! One work unit is one relaxation sweep over the fine grid; a V(1,1) cycle costs about 2.7.
+//! The cavitation floor is not handled here: [`crate::reynolds`] fixes the cavitated cells
+//! (its primal–dual active-set loop) and asks for one linear solve per active set.
+
+use nalgebra::DMatrix;
+
+/// Scaling of the coarse-grid correction (between 1 and 2; 2 would lose definiteness).
+pub const OVER_CORRECTION: f64 = 1.8;
+
+/// A symmetric five-point operator on an `nx × ny` cell grid, periodic in `i` (index
+/// `j * nx + i`): `(A x)_k = diag_k x_k - sum over faces c_f x_neighbour`, with
+/// `diag_k = boundary_k + sum of the face conductances of k`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FivePoint {
+    pub nx: usize,
+    pub ny: usize,
+    /// Cell width over cell height (`dx / dy`): chooses the direction of the line smoother.
+    pub aspect: f64,
+    /// Conductance of the face between cell `k` and its east neighbour (periodic).
+    pub east: Vec<f64>,
+    /// Conductance of the face between cell `k` and the cell above (`0` in the top row).
+    pub north: Vec<f64>,
+    /// Diagonal part beyond the faces: the Dirichlet ends and couplings to fixed cells.
+    pub boundary: Vec<f64>,
+    /// Fixed cells: identity rows, no faces.
+    pub fixed: Vec<bool>,
+}
+
+impl FivePoint {
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn west(&self, k: usize) -> usize {
+        if k.is_multiple_of(self.nx) {
+            k + self.nx - 1
+        } else {
+            k - 1
+        }
+    }
+
+    fn east_of(&self, k: usize) -> usize {
+        if k % self.nx + 1 == self.nx {
+            k + 1 - self.nx
+        } else {
+            k + 1
+        }
+    }
+
+    pub fn diagonal(&self, k: usize) -> f64 {
+        if self.fixed[k] {
+            return 1.0;
+        }
+        let mut d = self.boundary[k] + self.east[k] + self.east[self.west(k)] + self.north[k];
+        if k >= self.nx {
+            d += self.north[k - self.nx];
+        }
+        d
+    }
+
+    /// `y = A x`.
+    pub fn apply(&self, x: &[f64], y: &mut [f64]) {
+        let diag: Vec<f64> = (0..self.len()).map(|k| self.diagonal(k)).collect();
+        self.apply_with(&diag, x, y);
+    }
+
+    /// `y = A x` with the diagonal given (row by row, gathering the neighbours).
+    fn apply_with(&self, diag: &[f64], x: &[f64], y: &mut [f64]) {
+        let (nx, ny) = (self.nx, self.ny);
+        for j in 0..ny {
+            let row = j * nx;
+            for i in 0..nx {
+                let k = row + i;
+                let e = if i + 1 == nx { row } else { k + 1 };
+                let w = if i == 0 { row + nx - 1 } else { k - 1 };
+                let mut v = diag[k] * x[k] - self.east[k] * x[e] - self.east[w] * x[w];
+                if j > 0 {
+                    v -= self.north[k - nx] * x[k - nx];
+                }
+                if j + 1 < ny {
+                    v -= self.north[k] * x[k + nx];
+                }
+                y[k] = v;
+            }
+        }
+    }
+
+    /// `r = b - A x`.
+    pub fn residual(&self, x: &[f64], b: &[f64], r: &mut [f64]) {
+        self.apply(x, r);
+        for (rk, bk) in r.iter_mut().zip(b) {
+            *rk = bk - *rk;
+        }
+    }
+
+    fn residual_with(&self, diag: &[f64], x: &[f64], b: &[f64], r: &mut [f64]) {
+        self.apply_with(diag, x, r);
+        for (rk, bk) in r.iter_mut().zip(b) {
+            *rk = bk - *rk;
+        }
+    }
+
+    /// The entries `(row, column, value)` of the matrix (for other solvers).
+    pub fn triplets(&self) -> Vec<(usize, usize, f64)> {
+        let mut t = Vec::with_capacity(5 * self.len());
+        for k in 0..self.len() {
+            t.push((k, k, self.diagonal(k)));
+            let e = self.east_of(k);
+            if self.east[k] != 0.0 {
+                t.push((k, e, -self.east[k]));
+                t.push((e, k, -self.east[k]));
+            }
+            if self.north[k] != 0.0 {
+                t.push((k, k + self.nx, -self.north[k]));
+                t.push((k + self.nx, k, -self.north[k]));
+            }
+        }
+        t
+    }
+
+    /// Checks the invariants (fixed cells have no faces; all coefficients finite, >= 0).
+    fn check(&self) -> Result<(), String> {
+        let n = self.len();
+        if [
+            self.east.len(),
+            self.north.len(),
+            self.boundary.len(),
+            self.fixed.len(),
+        ]
+        .iter()
+        .any(|&l| l != n)
+        {
+            return Err("five-point operator: array lengths differ from the grid".into());
+        }
+        for k in 0..n {
+            let faces = [self.east[k], self.north[k], self.boundary[k]];
+            if faces.iter().any(|c| !c.is_finite() || *c < 0.0) {
+                return Err(format!("five-point operator: bad coefficient at cell {k}"));
+            }
+            let touches_fixed = self.fixed[k] || self.fixed[self.east_of(k)];
+            if touches_fixed && self.east[k] != 0.0 {
+                return Err(format!("five-point operator: face of fixed cell {k}"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Direction of the relaxation lines on one level.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Lines {
+    /// Along the axis: one line per column `i`, non-periodic.
+    Axial,
+    /// Around the circumference: one line per row `j`, periodic.
+    Circumferential,
+}
+
+#[derive(Debug)]
+struct Level {
+    a: FivePoint,
+    diag: Vec<f64>,
+    lines: Lines,
+    /// Thomas factorisation of every line: `1 / pivot` and the eliminated upper coefficient,
+    /// per cell. For periodic lines, `sm` holds the Sherman–Morrison vector `T'⁻¹ u` and
+    /// `sm_ratio`, `sm_denominator` its scalars, per line.
+    inv_pivot: Vec<f64>,
+    upper: Vec<f64>,
+    sm: Vec<f64>,
+    sm_ratio: Vec<f64>,
+    sm_denominator: Vec<f64>,
+    /// Aggregation onto the next coarser level: coarse index of each cell.
+    parent: Vec<usize>,
+    x: Vec<f64>,
+    b: Vec<f64>,
+    res: Vec<f64>,
+    line: Vec<f64>,
+}
+
+impl Level {
+    fn new(a: FivePoint) -> Self {
+        let lines = if a.aspect >= 1.0 {
+            Lines::Axial
+        } else {
+            Lines::Circumferential
+        };
+        let n = a.len();
+        let diag: Vec<f64> = (0..n).map(|k| a.diagonal(k)).collect();
+        let mut level = Self {
+            diag,
+            lines,
+            inv_pivot: vec![0.0; n],
+            upper: vec![0.0; n],
+            sm: Vec::new(),
+            sm_ratio: Vec::new(),
+            sm_denominator: Vec::new(),
+            parent: Vec::new(),
+            x: vec![0.0; n],
+            b: vec![0.0; n],
+            res: vec![0.0; n],
+            line: vec![0.0; a.nx.max(a.ny)],
+            a,
+        };
+        level.factor_lines();
+        level
+    }
+
+    fn len(&self) -> usize {
+        self.a.len()
+    }
+
+    /// Number of lines and their length.
+    fn shape(&self) -> (usize, usize) {
+        match self.lines {
+            Lines::Axial => (self.a.nx, self.a.ny),
+            Lines::Circumferential => (self.a.ny, self.a.nx),
+        }
+    }
+
+    /// Cell index of position `s` on line `l`.
+    fn cell(&self, l: usize, s: usize) -> usize {
+        match self.lines {
+            Lines::Axial => s * self.a.nx + l,
+            Lines::Circumferential => l * self.a.nx + s,
+        }
+    }
+
+    /// Coupling between positions `s` and `s + 1` of line `l` (the negated off-diagonal).
+    fn link(&self, l: usize, s: usize) -> f64 {
+        let k = self.cell(l, s);
+        match self.lines {
+            Lines::Axial => self.a.north[k],
+            Lines::Circumferential => self.a.east[k],
+        }
+    }
+
+    /// Factorises the tridiagonal part of every line once per operator. A periodic line's
+    /// corner coupling `c` (last ↔ first) is split off as `T = T' + u vᵀ` with
+    /// `u = (gamma, 0, …, 0, -c)`, `v = (1, 0, …, 0, -c / gamma)`, `gamma = -diag_first`.
+    fn factor_lines(&mut self) {
+        let (n_lines, len) = self.shape();
+        let periodic = self.lines == Lines::Circumferential && len > 2;
+        if periodic {
+            self.sm = vec![0.0; self.len()];
+            self.sm_ratio = vec![0.0; n_lines];
+            self.sm_denominator = vec![0.0; n_lines];
+        }
+        for l in 0..n_lines {
+            let corner = if periodic { self.link(l, len - 1) } else { 0.0 };
+            let gamma = -self.diag[self.cell(l, 0)];
+            let mut prev_upper = 0.0;
+            for s in 0..len {
+                let k = self.cell(l, s);
+                let lower = if s > 0 { -self.link(l, s - 1) } else { 0.0 };
+                let up = if s + 1 < len { -self.link(l, s) } else { 0.0 };
+                let mut d = self.diag[k];
+                if periodic && s == 0 {
+                    d -= gamma;
+                }
+                if periodic && s + 1 == len {
+                    d -= corner * corner / gamma;
+                }
+                let pivot = d - lower * prev_upper;
+                self.inv_pivot[k] = 1.0 / pivot;
+                self.upper[k] = up / pivot;
+                prev_upper = self.upper[k];
+            }
+            if periodic {
+                let mut u = vec![0.0; len];
+                u[0] = gamma;
+                u[len - 1] = -corner;
+                self.solve_line(l, &mut u);
+                let ratio = -corner / gamma;
+                for (s, us) in u.iter().enumerate() {
+                    let k = self.cell(l, s);
+                    self.sm[k] = *us;
+                }
+                self.sm_ratio[l] = ratio;
+                self.sm_denominator[l] = 1.0 + u[0] + ratio * u[len - 1];
+            }
+        }
+    }
+
+    /// Solves `T' y = rhs` for line `l` in place with the stored factorisation.
+    fn solve_line(&self, l: usize, y: &mut [f64]) {
+        let len = y.len();
+        let mut prev = 0.0;
+        for (s, ys) in y.iter_mut().enumerate() {
+            let lower = if s > 0 { -self.link(l, s - 1) } else { 0.0 };
+            let k = self.cell(l, s);
+            *ys = (*ys - lower * prev) * self.inv_pivot[k];
+            prev = *ys;
+        }
+        for s in (0..len.saturating_sub(1)).rev() {
+            y[s] -= self.upper[self.cell(l, s)] * y[s + 1];
+        }
+    }
+
+    /// One line Gauss–Seidel sweep: the lines in increasing or decreasing order.
+    fn smooth(&mut self, forward: bool) {
+        match self.lines {
+            Lines::Axial => {
+                let colours = if forward { [0, 1] } else { [1, 0] };
+                for colour in colours {
+                    self.smooth_axial(colour);
+                }
+            }
+            Lines::Circumferential => self.smooth_circumferential(forward),
+        }
+    }
+
+    /// Relaxes all axial lines (columns) of one colour at once, row by row (zebra order:
+    /// even columns, then odd ones, so that a column's neighbours are of the other colour;
+    /// with an odd count the first and last column are both even and see each other's old
+    /// values).
+    fn smooth_axial(&mut self, colour: usize) {
+        let (nx, ny) = (self.a.nx, self.a.ny);
+        let a = &self.a;
+        let (x, y) = (&mut self.x, &mut self.res);
+        for j in 0..ny {
+            let row = j * nx;
+            for i in (colour..nx).step_by(2) {
+                let k = row + i;
+                let e = if i + 1 == nx { row } else { k + 1 };
+                let w = if i == 0 { row + nx - 1 } else { k - 1 };
+                let rhs = self.b[k] + a.east[k] * x[e] + a.east[w] * x[w];
+                let below = if j > 0 {
+                    a.north[k - nx] * y[k - nx]
+                } else {
+                    0.0
+                };
+                y[k] = (rhs + below) * self.inv_pivot[k];
+            }
+        }
+        for j in (0..ny.saturating_sub(1)).rev() {
+            let row = j * nx;
+            for i in (colour..nx).step_by(2) {
+                let k = row + i;
+                y[k] -= self.upper[k] * y[k + nx];
+            }
+        }
+        for j in 0..ny {
+            let row = j * nx;
+            for i in (colour..nx).step_by(2) {
+                x[row + i] = y[row + i];
+            }
+        }
+    }
+
+    fn smooth_circumferential(&mut self, forward: bool) {
+        let (n_lines, len) = self.shape();
+        let mut y = std::mem::take(&mut self.line);
+        for step in 0..n_lines {
+            let l = if forward { step } else { n_lines - 1 - step };
+            let a = &self.a;
+            for (s, ys) in y.iter_mut().enumerate().take(len) {
+                let k = self.cell(l, s);
+                let mut c = self.b[k];
+                if k + a.nx < a.len() {
+                    c += a.north[k] * self.x[k + a.nx];
+                }
+                if k >= a.nx {
+                    c += a.north[k - a.nx] * self.x[k - a.nx];
+                }
+                *ys = c;
+            }
+            let y = &mut y[..len];
+            self.solve_line(l, y);
+            if !self.sm.is_empty() {
+                let factor = (y[0] + self.sm_ratio[l] * y[len - 1]) / self.sm_denominator[l];
+                for (s, ys) in y.iter_mut().enumerate() {
+                    *ys -= factor * self.sm[self.cell(l, s)];
+                }
+            }
+            for (s, ys) in y.iter().enumerate() {
+                let k = self.cell(l, s);
+                self.x[k] = *ys;
+            }
+        }
+        self.line = y;
+    }
+}
+
+/// The aggregation of a level: the coarse grid (coarsened in a direction only while it has
+/// enough cells) and the coarse index of every fine cell.
+fn aggregate(nx: usize, ny: usize) -> Option<(usize, usize, Vec<usize>)> {
+    let (cx, cy) = (nx >= 6, ny >= 4);
+    if nx * ny <= 48 || !(cx || cy) {
+        return None;
+    }
+    let nxc = if cx { nx.div_ceil(2) } else { nx };
+    let nyc = if cy { ny.div_ceil(2) } else { ny };
+    let parent = (0..nx * ny)
+        .map(|k| {
+            let (i, j) = (k % nx, k / nx);
+            let ic = if cx { i / 2 } else { i };
+            let jc = if cy { j / 2 } else { j };
+            jc * nxc + ic
+        })
+        .collect();
+    Some((nxc, nyc, parent))
+}
+
+/// The Galerkin operator `Pᵀ A P` of the piecewise-constant prolongation: faces inside an
+/// aggregate vanish, faces between aggregates add up, and the Dirichlet parts add up.
+fn coarsen(a: &FivePoint, nxc: usize, nyc: usize, parent: &[usize]) -> FivePoint {
+    let n = nxc * nyc;
+    let mut c = FivePoint {
+        nx: nxc,
+        ny: nyc,
+        aspect: a.aspect * (a.nx as f64 / nxc as f64) / (a.ny as f64 / nyc as f64),
+        east: vec![0.0; n],
+        north: vec![0.0; n],
+        boundary: vec![0.0; n],
+        fixed: vec![true; n],
+    };
+    for k in 0..a.len() {
+        if a.fixed[k] {
+            continue;
+        }
+        let pk = parent[k];
+        c.fixed[pk] = false;
+        c.boundary[pk] += a.boundary[k];
+        let pe = parent[a.east_of(k)];
+        if pe != pk {
+            // The east neighbour's aggregate is pk's east neighbour (periodic).
+            c.east[pk] += a.east[k];
+        }
+        if k + a.nx < a.len() {
+            let pn = parent[k + a.nx];
+            if pn != pk {
+                c.north[pk] += a.north[k];
+            }
+        }
+    }
+    c
+}
+
+/// Counters of one multigrid solve.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct MgStats {
+    /// Conjugate-gradient iterations (one V-cycle each).
+    pub iterations: usize,
+    /// Relaxation sweeps over all levels, in fine-grid sweeps.
+    pub work_units: f64,
+    /// Final relative residual, see [`scaled_residual`].
+    pub relative_residual: f64,
+}
+
+/// The hierarchy of one operator: build it with [`Multigrid::new`], solve as often as
+/// needed with [`Multigrid::solve`].
+#[derive(Debug)]
+pub struct Multigrid {
+    levels: Vec<Level>,
+    coarse: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    /// Smoothing sweeps before and after the coarse correction.
+    pub sweeps: usize,
+    work_units: f64,
+    r: Vec<f64>,
+    z: Vec<f64>,
+    d: Vec<f64>,
+    q: Vec<f64>,
+}
+
+impl Multigrid {
+    /// Builds the hierarchy of `a`.
+    pub fn new(a: FivePoint) -> Result<Self, String> {
+        a.check()?;
+        let n = a.len();
+        let mut levels = vec![Level::new(a)];
+        loop {
+            let fine = levels.last_mut().expect("one level");
+            let Some((nxc, nyc, parent)) = aggregate(fine.a.nx, fine.a.ny) else {
+                break;
+            };
+            let coarse = coarsen(&fine.a, nxc, nyc, &parent);
+            fine.parent = parent;
+            levels.push(Level::new(coarse));
+        }
+        let last = levels.last().expect("one level");
+        let nc = last.len();
+        let mut dense = DMatrix::<f64>::zeros(nc, nc);
+        let a = &last.a;
+        for k in 0..nc {
+            dense[(k, k)] = last.diag[k];
+            let e = a.east_of(k);
+            if e != k {
+                dense[(k, e)] -= a.east[k];
+                dense[(e, k)] -= a.east[k];
+            }
+            if k + a.nx < nc {
+                dense[(k, k + a.nx)] -= a.north[k];
+                dense[(k + a.nx, k)] -= a.north[k];
+            }
+        }
+        let coarse = dense
+            .cholesky()
+            .ok_or_else(|| "coarsest multigrid operator is not positive definite".to_string())?;
+        Ok(Self {
+            levels,
+            coarse,
+            sweeps: 1,
+            work_units: 0.0,
+            r: vec![0.0; n],
+            z: vec![0.0; n],
+            d: vec![0.0; n],
+            q: vec![0.0; n],
+        })
+    }
+
+    /// The grids, finest first.
+    pub fn grids(&self) -> Vec<(usize, usize)> {
+        self.levels.iter().map(|l| (l.a.nx, l.a.ny)).collect()
+    }
+
+    /// One V-cycle on level `l` from `x = 0` for the right-hand side in `levels[l].b`.
+    fn v_cycle(&mut self, l: usize) {
+        let n_fine = self.levels[0].len() as f64;
+        if l + 1 == self.levels.len() {
+            let lv = &mut self.levels[l];
+            let sol = self
+                .coarse
+                .solve(&nalgebra::DVector::from_column_slice(&lv.b));
+            lv.x.copy_from_slice(sol.as_slice());
+            return;
+        }
+        let sweeps = self.sweeps;
+        {
+            let lv = &mut self.levels[l];
+            lv.x.iter_mut().for_each(|v| *v = 0.0);
+            for _ in 0..sweeps {
+                lv.smooth(true);
+            }
+            self.work_units += sweeps as f64 * lv.len() as f64 / n_fine;
+            lv.a.residual_with(&lv.diag, &lv.x, &lv.b, &mut lv.res);
+        }
+        let (fine, coarse) = self.levels.split_at_mut(l + 1);
+        let (lv, cv) = (&mut fine[l], &mut coarse[0]);
+        cv.b.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..lv.len() {
+            if !lv.a.fixed[k] {
+                cv.b[lv.parent[k]] += lv.res[k];
+            }
+        }
+        self.v_cycle(l + 1);
+        let (fine, coarse) = self.levels.split_at_mut(l + 1);
+        let (lv, cv) = (&mut fine[l], &coarse[0]);
+        for k in 0..lv.len() {
+            if !lv.a.fixed[k] {
+                lv.x[k] += OVER_CORRECTION * cv.x[lv.parent[k]];
+            }
+        }
+        for _ in 0..sweeps {
+            lv.smooth(false);
+        }
+        self.work_units += sweeps as f64 * lv.len() as f64 / n_fine;
+    }
+
+    /// Solves `A x = b` from the guess in `x` by conjugate gradients preconditioned with
+    /// V-cycles, until the relative residual ([`scaled_residual`]) is at most `tol` (or
+    /// `max_iter` cycles).
+    pub fn solve(&mut self, b: &[f64], x: &mut [f64], tol: f64, max_iter: usize) -> MgStats {
+        let n = b.len();
+        self.work_units = 0.0;
+        let (mut r, mut z, mut d, mut q) = (
+            std::mem::take(&mut self.r),
+            std::mem::take(&mut self.z),
+            std::mem::take(&mut self.d),
+            std::mem::take(&mut self.q),
+        );
+        let diag = self.levels[0].diag.clone();
+        let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
+        self.levels[0].a.residual_with(&diag, x, b, &mut r);
+        let rel_of = |r: &[f64], x: &[f64]| scaled_residual_inv(&inv_diag, b, r, x);
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let mut stats = MgStats::default();
+        let mut rel = rel_of(&r, x);
+        if rel > tol {
+            self.precondition(&r, &mut z);
+            d.copy_from_slice(&z);
+            let mut rz = dot(&r, &z);
+            while stats.iterations < max_iter {
+                stats.iterations += 1;
+                self.levels[0].a.apply_with(&diag, &d, &mut q);
+                let dq = dot(&d, &q);
+                if dq <= 0.0 || !dq.is_finite() {
+                    break;
+                }
+                let alpha = rz / dq;
+                for k in 0..n {
+                    x[k] += alpha * d[k];
+                    r[k] -= alpha * q[k];
+                }
+                rel = rel_of(&r, x);
+                if rel <= tol {
+                    break;
+                }
+                self.precondition(&r, &mut z);
+                let rz_new = dot(&r, &z);
+                let beta = rz_new / rz;
+                rz = rz_new;
+                for k in 0..n {
+                    d[k] = z[k] + beta * d[k];
+                }
+            }
+            // The recursively updated residual drifts from the true one by round-off; report
+            // the true one.
+            self.levels[0].a.residual_with(&diag, x, b, &mut r);
+            rel = rel_of(&r, x);
+        }
+        stats.relative_residual = rel;
+        stats.work_units = self.work_units;
+        (self.r, self.z, self.d, self.q) = (r, z, d, q);
+        stats
+    }
+
+    /// Applies the V-cycle preconditioner: `z ≈ A⁻¹ r`.
+    fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
+        self.levels[0].b.copy_from_slice(r);
+        self.v_cycle(0);
+        z.copy_from_slice(&self.levels[0].x);
+    }
+}
+
+/// The relative residual used throughout: `max_k |r_k / a_kk| / max_k max(|x_k|, |b_k / a_kk|)`,
+/// the largest correction a Jacobi step would make relative to the largest value. Scaling
+/// each row by its diagonal matters here: the film conductance `h³` spans eight orders of
+/// magnitude, and an unscaled residual would hide large pressure errors in the contact
+/// cells, whose rows are tiny.
+pub fn scaled_residual(diag: &[f64], b: &[f64], r: &[f64], x: &[f64]) -> f64 {
+    let inv: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
+    scaled_residual_inv(&inv, b, r, x)
+}
+
+fn scaled_residual_inv(inv_diag: &[f64], b: &[f64], r: &[f64], x: &[f64]) -> f64 {
+    let mut worst = 0.0f64;
+    let mut scale = f64::MIN_POSITIVE;
+    for k in 0..inv_diag.len() {
+        worst = worst.max((r[k] * inv_diag[k]).abs());
+        scale = scale.max(x[k].abs()).max((b[k] * inv_diag[k]).abs());
+    }
+    worst / scale
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Periodic-in-x operator with Dirichlet ends in y and cell conductance `cond`.
+    fn operator(
+        nx: usize,
+        ny: usize,
+        aspect: f64,
+        cond: impl Fn(usize, usize) -> f64,
+    ) -> FivePoint {
+        let face = |a: f64, b: f64| 2.0 * a * b / (a + b);
+        let n = nx * ny;
+        let mut a = FivePoint {
+            nx,
+            ny,
+            aspect,
+            east: vec![0.0; n],
+            north: vec![0.0; n],
+            boundary: vec![0.0; n],
+            fixed: vec![false; n],
+        };
+        for k in 0..n {
+            let (i, j) = (k % nx, k / nx);
+            let c = cond(i, j);
+            a.east[k] = face(c, cond((i + 1) % nx, j)) / aspect;
+            if j + 1 < ny {
+                a.north[k] = face(c, cond(i, j + 1)) * aspect;
+            }
+            if j == 0 || j + 1 == ny {
+                a.boundary[k] = 2.0 * c * aspect;
+            }
+        }
+        a
+    }
+
+    fn check(a: FivePoint) -> MgStats {
+        let n = a.len();
+        let x_true: Vec<f64> = (0..n)
+            .map(|k| ((k % a.nx) as f64 * 0.37).sin() + (k / a.nx) as f64 * 0.01)
+            .collect();
+        let mut b = vec![0.0; n];
+        a.apply(&x_true, &mut b);
+        let mut mg = Multigrid::new(a).unwrap();
+        let mut x = vec![0.0; n];
+        let stats = mg.solve(&b, &mut x, 1e-12, 100);
+        assert!(stats.relative_residual <= 1e-12, "{stats:?}");
+        let err = x
+            .iter()
+            .zip(&x_true)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-8, "error {err}");
+        stats
+    }
+
+    #[test]
+    fn solves_poisson_in_a_nearly_grid_independent_number_of_cycles() {
+        let its: Vec<usize> = [(35, 25), (70, 50), (140, 100), (280, 200)]
+            .iter()
+            .map(|&(nx, ny)| check(operator(nx, ny, 1.3, |_, _| 1.0)).iterations)
+            .collect();
+        eprintln!("Poisson: cycles {its:?}");
+        assert!(its.iter().all(|&i| i <= 25), "{its:?}");
+        assert!(its[3] <= its[0] + 6, "{its:?}");
+    }
+
+    #[test]
+    fn copes_with_cubic_film_jumps_both_line_directions_and_fixed_cells() {
+        // Conductance h³ of an eccentric journal (eps 0.995): ratio 6e7 around the circumference.
+        let (nx, ny) = (140, 100);
+        let journal = |i: usize, _| {
+            let th = (i as f64 + 0.5) * std::f64::consts::TAU / nx as f64;
+            (1.0 + 0.995 * th.cos()).powi(3)
+        };
+        for aspect in [1.3, 0.3] {
+            let stats = check(operator(nx, ny, aspect, journal));
+            eprintln!("journal, aspect {aspect}: {stats:?}");
+            assert!(stats.iterations <= 30, "aspect {aspect}: {stats:?}");
+        }
+        // A block of fixed cells (a cavitated zone): identity rows, faces moved to the
+        // neighbours' boundary part.
+        let mut a = operator(nx, ny, 1.3, journal);
+        for k in 0..a.len() {
+            let (i, j) = (k % nx, k / nx);
+            if (60..90).contains(&i) && (20..70).contains(&j) {
+                a.fixed[k] = true;
+            }
+        }
+        for k in 0..a.len() {
+            let e = a.east_of(k);
+            if a.fixed[k] != a.fixed[e] {
+                let free = if a.fixed[k] { e } else { k };
+                a.boundary[free] += a.east[k];
+            }
+            if a.fixed[k] || a.fixed[e] {
+                a.east[k] = 0.0;
+            }
+            if k + nx < a.len() {
+                if a.fixed[k] != a.fixed[k + nx] {
+                    let free = if a.fixed[k] { k + nx } else { k };
+                    a.boundary[free] += a.north[k];
+                }
+                if a.fixed[k] || a.fixed[k + nx] {
+                    a.north[k] = 0.0;
+                }
+            }
+            if a.fixed[k] {
+                a.boundary[k] = 0.0;
+            }
+        }
+        let stats = check(a);
+        eprintln!("journal with a fixed block: {stats:?}");
+        assert!(stats.iterations <= 30, "{stats:?}");
+    }
+}

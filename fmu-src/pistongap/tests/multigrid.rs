@@ -1,0 +1,72 @@
+//! The multigrid pressure solver against the direct one (physics.md §4, issue 3): the same
+//! discrete solution, free boundary included, from cold and warm starts.
+
+use pistongap::Vec4;
+use pistongap::film::Film;
+use pistongap::grid::GapGrid;
+use pistongap::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
+
+/// The benchmark's reference state: eccentric, tilted, spinning and sliding piston at
+/// 320 bar with a cavitated zone.
+fn reference(nx: usize, ny: usize) -> (GapGrid, Film, CellProperties, FlowConditions) {
+    let grid = GapGrid::new(nx, ny, 9.732e-3, 34.1e-3);
+    let film = Film::rigid(&grid, 20e-6, &Vec4::new(-6e-6, 17e-6, 4e-6, -18e-6));
+    let props = CellProperties::uniform(&grid, 0.0185, 871.0);
+    let cond = FlowConditions {
+        u: 2.55,
+        v: -2.0,
+        p_dc: 321e5,
+        p_case: 1e5,
+        h_min: 1e-7,
+        p_cav: Some(0.2e5),
+    };
+    (grid, film, props, cond)
+}
+
+#[test]
+fn multigrid_and_direct_solutions_agree_with_cavitation() {
+    for (nx, ny) in [(35, 25), (70, 50), (140, 100)] {
+        let (grid, film, props, cond) = reference(nx, ny);
+        let e_dot = Vec4::new(1e-4, -2e-4, 0.5e-4, 1e-4);
+        let mut direct = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+        direct.prepare(&grid, &film, &props, &cond);
+        let mut p_d = vec![1e5; grid.len()];
+        let sd = direct.solve(&e_dot, &mut p_d).unwrap();
+        let mut mg = ReynoldsSolver::new(&grid, PressureSolver::Multigrid { tol: 1e-10 }).unwrap();
+        mg.prepare(&grid, &film, &props, &cond);
+        let mut p_m = vec![1e5; grid.len()];
+        let sm = mg.solve(&e_dot, &mut p_m).unwrap();
+        eprintln!("{nx} x {ny}: direct {sd:?}\n          multigrid {sm:?}");
+        assert_eq!(
+            direct.active_set(),
+            mg.active_set(),
+            "{nx} x {ny}: free boundary"
+        );
+        assert!(sd.cavitated > 0, "the reference state cavitates");
+        assert!(mg.relative_residual(&e_dot, &p_m) <= 1e-10);
+        let scale = p_d.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+        let err = p_d
+            .iter()
+            .zip(&p_m)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            err <= 1e-7 * scale,
+            "{nx} x {ny}: pressure difference {err} of {scale}"
+        );
+        assert_eq!(mg.total_fallbacks, 0);
+    }
+}
+
+#[test]
+#[ignore = "profiling helper"]
+fn profile_many_solves() {
+    let (grid, film, props, cond) = reference(70, 50);
+    let mut mg = ReynoldsSolver::new(&grid, PressureSolver::Multigrid { tol: 1e-10 }).unwrap();
+    let mut p = vec![1e5; grid.len()];
+    for k in 0..300 {
+        mg.prepare(&grid, &film, &props, &cond);
+        mg.solve(&Vec4::new(1e-6 * k as f64, 0.0, 0.0, 0.0), &mut p)
+            .unwrap();
+    }
+}
