@@ -564,6 +564,7 @@ impl Slot<'_> {
             Slot::Solver(m) => match **m {
                 PressureSolverKind::Direct => 1.0,
                 PressureSolverKind::Multigrid => 2.0,
+                PressureSolverKind::Auto => 3.0,
             },
         }
     }
@@ -581,10 +582,10 @@ impl Slot<'_> {
                 }
             }
             Slot::Solver(m) => {
-                *m = if v == 1.0 {
-                    PressureSolverKind::Direct
-                } else {
-                    PressureSolverKind::Multigrid
+                *m = match v as u8 {
+                    1 => PressureSolverKind::Direct,
+                    2 => PressureSolverKind::Multigrid,
+                    _ => PressureSolverKind::Auto,
                 }
             }
         }

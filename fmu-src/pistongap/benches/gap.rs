@@ -204,13 +204,14 @@ fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64, solver: Pressu
     let wall = t.elapsed().as_secs_f64();
     let c = model.counters;
     println!(
-        "| {n_circ} x {n_axial} | {solver:?} | {angle_step_deg}° | {wall:.2} s | {} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {} | {} | {:.4} l/min | {:.1} W |",
+        "| {n_circ} x {n_axial} | {solver:?} | {angle_step_deg}° | {wall:.2} s | {} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {} | {:.5} l/min | {:.2} W |",
         c.steps,
         c.newton_iterations as f64 / c.balances as f64,
         c.pressure_solves as f64 / c.balances as f64,
         c.factorizations as f64 / c.balances as f64,
         c.cycles as f64 / c.pressure_solves as f64,
         c.work_units / c.pressure_solves as f64,
+        c.warm_work_units / c.balances as f64,
         c.fallbacks,
         c.unconverged_balances,
         q * 6e4,
@@ -219,31 +220,40 @@ fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64, solver: Pressu
 }
 
 fn main() {
-    let quick = std::env::args().any(|a| a == "--quick");
-    println!("## One revolution of the reference pump (one core)\n");
-    println!(
-        "| grid | angle step | wall time | internal steps | Newton it./balance | solves/balance | factorisations/balance | unconverged | mean leakage | mean power loss |"
-    );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let args: Vec<String> = std::env::args().collect();
+    let has = |flag: &str| args.iter().any(|a| a == flag);
+    let quick = has("--quick");
     use PressureSolverKind::{Direct, Multigrid};
-    revolution(35, 25, 0.25, Direct);
-    revolution(35, 25, 0.25, Multigrid);
-    if std::env::args().any(|a| a == "--solves-only") {
-        pressure_solves(quick);
+    if has("--fine-revolutions") {
+        revolution(70, 50, 0.25, Multigrid);
+        revolution(140, 100, 0.25, Direct);
+        revolution(140, 100, 0.25, Multigrid);
         return;
     }
-    revolution(70, 50, 0.25, Direct);
-    revolution(70, 50, 0.25, Multigrid);
-    let reference_peak = peak_rss_mib();
-    if !quick {
-        revolution(70, 50, 0.1, Multigrid);
-        revolution(140, 100, 0.25, Multigrid);
+    if !has("--solves-only") {
+        println!("## One revolution of the reference pump (one core)\n");
+        println!(
+            "| grid | pressure solver | angle step | wall time | internal steps | Newton it./balance | solves/balance | set-ups/balance | MG cycles/solve | MG work units/solve | MG work units of the warm first solve | fallbacks | unconverged | mean leakage | mean power loss |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        revolution(35, 25, 0.25, Direct);
+        revolution(35, 25, 0.25, Multigrid);
+        revolution(70, 50, 0.25, Direct);
+        revolution(70, 50, 0.25, Multigrid);
+        let reference_peak = peak_rss_mib();
+        if !quick {
+            revolution(70, 50, 0.1, Multigrid);
+            revolution(140, 100, 0.25, Direct);
+            revolution(140, 100, 0.25, Multigrid);
+        }
+        println!(
+            "\npeak resident memory of the process after the 70 x 50 revolutions: {reference_peak:.1} MiB"
+        );
     }
-    println!(
-        "\npeak resident memory of the process after the 70 x 50 revolution: {reference_peak:.1} MiB"
-    );
-    println!("\n## Pressure solve at the reference state\n");
-    pressure_solves(quick);
+    if !has("--revolutions-only") {
+        println!("\n## Pressure solve at the reference state\n");
+        pressure_solves(quick);
+    }
     println!(
         "\npeak resident memory of the process at the end: {:.1} MiB",
         peak_rss_mib()

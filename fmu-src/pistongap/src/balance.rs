@@ -17,7 +17,7 @@ use crate::film::Film;
 use crate::gap::{self, GapResult};
 use crate::grid::GapGrid;
 use crate::loads::ExternalLoads;
-use crate::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
+use crate::reynolds::{CellProperties, FlowConditions, ReynoldsSolver, SolveStats};
 
 /// One instant's balance problem. The external loads depend on the gap friction (through
 /// the swash-plate reaction), so they are a function of it.
@@ -55,9 +55,13 @@ pub struct Balance {
     pub converged: bool,
     pub iterations: usize,
     pub pressure_solves: usize,
+    /// The first pressure solve, warm-started from the previous balance.
+    pub first_solve: SolveStats,
 }
 
 struct Evaluation {
+    /// The pressure solve behind it (default when the pressure was given).
+    solve: SolveStats,
     residual: Vec4,
     gap: GapResult,
     loads: ExternalLoads,
@@ -73,8 +77,10 @@ fn evaluate(
     e_dot: &Vec4,
     p: &mut [f64],
 ) -> Result<Evaluation, ModelError> {
-    solver.solve(e_dot, p)?;
-    evaluate_at(problem, solver, e_dot, p)
+    let stats = solver.solve(e_dot, p)?;
+    let mut ev = evaluate_at(problem, solver, e_dot, p)?;
+    ev.solve = stats;
+    Ok(ev)
 }
 
 /// The residual for a given pressure field.
@@ -99,6 +105,7 @@ fn evaluate_at(
             .contact
             .force(problem.grid, problem.film, e_dot, problem.dt);
     Ok(Evaluation {
+        solve: SolveStats::default(),
         residual: gap.fluid_force() + loads.vector() + contact,
         gap,
         loads,
@@ -119,6 +126,7 @@ pub fn solve(
     let mut solves = 1;
     let mut x = e_dot;
     let mut cur = evaluate(problem, solver, &x, p)?;
+    let first_solve = cur.solve;
     let mut response = vec![0.0; p.len()];
     let scale = |ev: &Evaluation| ev.loads.vector().norm().max(1.0);
     let mut iterations = 0;
@@ -174,5 +182,6 @@ pub fn solve(
         converged,
         iterations,
         pressure_solves: solves,
+        first_solve,
     })
 }

@@ -18,7 +18,7 @@ use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
-use crate::params::PressureSolverKind;
+use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind};
 use crate::params::{Parameters, in_range};
 use crate::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
 use serde::{Deserialize, Serialize};
@@ -131,6 +131,9 @@ pub struct Counters {
     pub cycles: usize,
     pub work_units: f64,
     pub fallbacks: usize,
+    /// Work units of the first pressure solve of each balance (warm-started from the
+    /// previous one), summed.
+    pub warm_work_units: f64,
 }
 
 /// What one communication step did.
@@ -178,11 +181,14 @@ impl PistonGapModel {
         let g = &params.geometry;
         let n = &params.numerics;
         let grid = GapGrid::new(n.n_circ, n.n_axial, g.r_k(), g.l_f);
+        let multigrid = PressureSolver::Multigrid {
+            tol: n.pressure_tol,
+        };
         let method = match n.pressure_solver {
             PressureSolverKind::Direct => PressureSolver::Direct,
-            PressureSolverKind::Multigrid => PressureSolver::Multigrid {
-                tol: n.pressure_tol,
-            },
+            PressureSolverKind::Multigrid => multigrid,
+            PressureSolverKind::Auto if grid.len() >= AUTO_MULTIGRID_CELLS => multigrid,
+            PressureSolverKind::Auto => PressureSolver::Direct,
         };
         let solver = ReynoldsSolver::new(&grid, method)?;
         let contact = ContactLaw::new(params.h_min, params.materials.e_equivalent(), g.r_k());
@@ -387,6 +393,7 @@ impl PistonGapModel {
         self.counters.cycles = self.solver.total_cycles;
         self.counters.work_units = self.solver.total_work_units;
         self.counters.fallbacks = self.solver.total_fallbacks;
+        self.counters.warm_work_units += result.first_solve.work_units;
         if !result.converged {
             self.counters.unconverged_balances += 1;
         }

@@ -164,9 +164,17 @@ impl Default for FluidParams {
     }
 }
 
+/// Grid size from which `PressureSolverKind::Auto` uses multigrid: one revolution of the
+/// reference pump takes about as long with both solvers at 70 × 50 = 3500 cells, and half as
+/// long with multigrid at 140 × 100.
+pub const AUTO_MULTIGRID_CELLS: usize = 5000;
+
 /// How the linear systems of the pressure equation are solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum PressureSolverKind {
+    /// Direct below [`AUTO_MULTIGRID_CELLS`] cells, multigrid from there on (the measured
+    /// crossover of one revolution of the reference pump).
+    Auto,
     /// Sparse Cholesky factorisation: exact to round-off, cost growing like N^1.5.
     Direct,
     /// Multigrid-preconditioned conjugate gradients to `pressure_tol`, cost growing like N.
@@ -209,7 +217,7 @@ impl Default for Numerics {
             newton_tol: 0.01,
             newton_max_iter: 20,
             delta_v: 1e-6,
-            pressure_solver: PressureSolverKind::Multigrid,
+            pressure_solver: PressureSolverKind::Auto,
             pressure_tol: 1e-6,
         }
     }

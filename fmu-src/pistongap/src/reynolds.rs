@@ -151,6 +151,9 @@ const NONE: usize = usize::MAX;
 /// Cycles after which a multigrid solve gives up and the direct solver takes over.
 const MAX_CYCLES: usize = 60;
 
+/// Tolerance of the multigrid solves while the cavitation boundary is still moving.
+const PDAS_LOOSE_TOL: f64 = 1e-4;
+
 impl ReynoldsSolver {
     pub fn new(grid: &GapGrid, method: PressureSolver) -> Result<Self, ModelError> {
         let (nx, ny) = (grid.n_circ, grid.n_axial);
@@ -495,7 +498,11 @@ impl ReynoldsSolver {
             };
         }
         out.iter_mut().for_each(|v| *v = 0.0);
-        let solved = self.linear_solve(&rb, out, &mut stats);
+        let tol = match self.method {
+            PressureSolver::Direct => 0.0,
+            PressureSolver::Multigrid { tol } => tol,
+        };
+        let solved = self.linear_solve(&rb, out, &mut stats, tol);
         self.reduced_rhs = rb;
         solved?;
         self.total_solves += 1;
@@ -518,6 +525,17 @@ impl ReynoldsSolver {
         if cond.p_cav.is_none() {
             self.active.iter_mut().for_each(|a| *a = false);
         }
+        // With multigrid, the active-set iterations before the free boundary settles are
+        // solved only to a loose tolerance (inexact semismooth Newton), the last one fully.
+        let final_tol = match self.method {
+            PressureSolver::Direct => 0.0,
+            PressureSolver::Multigrid { tol } => tol,
+        };
+        let mut inner_tol = if update_active && cond.p_cav.is_some() {
+            final_tol.max(PDAS_LOOSE_TOL)
+        } else {
+            final_tol
+        };
         let result = loop {
             stats.iterations += 1;
             if self.factored_active.as_deref() != Some(&self.active[..]) {
@@ -530,7 +548,7 @@ impl ReynoldsSolver {
             let p_cav = cond.p_cav.unwrap_or(0.0);
             let mut rb = std::mem::take(&mut self.reduced_rhs);
             self.reduced_rhs_into(&b, p_cav, cond.p_cav.is_some(), &mut rb);
-            let solved = self.linear_solve(&rb, p, &mut stats);
+            let solved = self.linear_solve(&rb, p, &mut stats, inner_tol);
             self.reduced_rhs = rb;
             if let Err(e) = solved {
                 break Err(e);
@@ -540,14 +558,22 @@ impl ReynoldsSolver {
                 break Ok(());
             };
             self.apply(p, &mut lambda);
-            // Complementarity with a tolerance far below any physical pressure or flow, so
-            // that round-off cannot make a cell at the free boundary flip back and forth.
-            let tol_p = 1e-10 * cond.p_dc.abs().max(cond.p_case.abs()).max(1e5);
+            // Complementarity with a tolerance far below any physical pressure or flow but
+            // above the linear solver's error, so that neither round-off nor an iterative
+            // solve's residual can make a cell at the free boundary flip back and forth.
+            let p_scale = cond.p_dc.abs().max(cond.p_case.abs()).max(1e5);
+            let accuracy = 10.0 * inner_tol.max(1e-11);
+            let tol_p = accuracy * p_scale;
             let tol_l = 1e-12 * b.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
             let mut changed = false;
             for k in 0..n {
                 let now = if self.active[k] {
-                    lambda[k] - b[k] > -tol_l
+                    let tol_k = if final_tol > 0.0 {
+                        tol_l.max(accuracy * p_scale * self.diagonal(k))
+                    } else {
+                        tol_l
+                    };
+                    lambda[k] - b[k] > -tol_k
                 } else {
                     p[k] < p_cav - tol_p
                 };
@@ -555,6 +581,11 @@ impl ReynoldsSolver {
                 self.active[k] = now;
             }
             if !changed {
+                if inner_tol > final_tol {
+                    // The free boundary has settled with loose solves: converge on it.
+                    inner_tol = final_tol;
+                    continue;
+                }
                 break Ok(());
             }
             if stats.iterations >= 200 {
@@ -611,8 +642,9 @@ impl ReynoldsSolver {
         rb: &[f64],
         p: &mut [f64],
         stats: &mut SolveStats,
+        tol: f64,
     ) -> Result<(), ModelError> {
-        if let (PressureSolver::Multigrid { tol }, Some(mg)) = (self.method, self.mg.as_mut()) {
+        if let (PressureSolver::Multigrid { .. }, Some(mg)) = (self.method, self.mg.as_mut()) {
             for (k, pk) in p.iter_mut().enumerate() {
                 if self.active[k] || !pk.is_finite() {
                     *pk = rb[k];

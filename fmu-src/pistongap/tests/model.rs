@@ -2,7 +2,7 @@
 
 use pistongap::fluid::Fluid;
 use pistongap::kinematics::ideal_valve_plate;
-use pistongap::params::FluidModel;
+use pistongap::params::{FluidModel, PressureSolverKind};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::f64::consts::PI;
 
@@ -240,4 +240,48 @@ fn communication_steps_from_a_tenth_of_a_degree_to_ninety_converge() {
         "{errors:?}"
     );
     assert!(errors[3].0 < 0.002 && errors[3].1 < 0.002, "{errors:?}");
+}
+
+/// The multigrid pressure solver (to its default tolerance) and the direct one give the same
+/// revolution of the reference pump: the solver is numerics, not physics.
+#[test]
+fn multigrid_and_direct_pressure_solvers_give_the_same_revolution() {
+    let run = |solver: PressureSolverKind| {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 35;
+        params.numerics.n_axial = 25;
+        params.numerics.pressure_solver = solver;
+        let mut m = PistonGapModel::new(params).unwrap();
+        let omega = 2500.0 * PI / 30.0;
+        let inputs = |phi: f64| Inputs {
+            shaft_speed: omega,
+            p_dc: ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians()),
+            swash_angle: 14f64.to_radians(),
+        };
+        m.initialize(&inputs(0.0)).unwrap();
+        let h = 5f64.to_radians() / omega;
+        let mut h_min = f64::INFINITY;
+        for k in 0..72 {
+            m.do_step(h, &inputs((k as f64 + 0.5) * 5f64.to_radians()))
+                .unwrap();
+            h_min = h_min.min(m.outputs().h_min_film);
+        }
+        let o = m.outputs();
+        (o.v_leak, o.e_loss, h_min, m.counters)
+    };
+    let (v_d, e_d, h_d, _) = run(PressureSolverKind::Direct);
+    let (v_m, e_m, h_m, c) = run(PressureSolverKind::Multigrid);
+    eprintln!(
+        "direct vs multigrid: leaked volume {v_d:.6e} / {v_m:.6e}, energy {e_d:.6e} / {e_m:.6e}, \
+         smallest film {h_d:.4e} / {h_m:.4e}; {:.1} cycles per solve, {} fallbacks",
+        c.cycles as f64 / c.pressure_solves as f64,
+        c.fallbacks
+    );
+    assert!(c.cycles > 0, "the multigrid run used multigrid");
+    assert!((v_m / v_d - 1.0).abs() < 1e-4, "{v_d} {v_m}");
+    assert!((e_m / e_d - 1.0).abs() < 1e-4, "{e_d} {e_m}");
+    assert!(
+        (h_m - h_d).abs() < 1e-3 * h_d.abs().max(1e-7),
+        "{h_d} {h_m}"
+    );
 }
