@@ -57,16 +57,3 @@ fn multigrid_and_direct_solutions_agree_with_cavitation() {
         assert_eq!(mg.total_fallbacks, 0);
     }
 }
-
-#[test]
-#[ignore = "profiling helper"]
-fn profile_many_solves() {
-    let (grid, film, props, cond) = reference(70, 50);
-    let mut mg = ReynoldsSolver::new(&grid, PressureSolver::Multigrid { tol: 1e-10 }).unwrap();
-    let mut p = vec![1e5; grid.len()];
-    for k in 0..300 {
-        mg.prepare(&grid, &film, &props, &cond);
-        mg.solve(&Vec4::new(1e-6 * k as f64, 0.0, 0.0, 0.0), &mut p)
-            .unwrap();
-    }
-}
