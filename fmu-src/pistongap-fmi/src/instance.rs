@@ -489,6 +489,7 @@ impl Instance {
             Var::p_case => Slot::Real(&mut p.p_case),
             Var::p_cav => Slot::Real(&mut p.p_cav),
             Var::cavitation => Slot::Bool(&mut p.cavitation),
+            Var::compressibility => Slot::Bool(&mut p.terms.compressibility),
             Var::h_min => Slot::Real(&mut p.h_min),
             Var::beta_max => Slot::Real(&mut p.beta_max),
             Var::phi0 => Slot::Real(&mut p.phi0),

@@ -71,6 +71,14 @@ pub struct Film {
     pub h_east: Vec<f64>,
     /// At the axial faces: row `j` is the face below cell row `j`; `n_axial + 1` rows.
     pub h_north: Vec<f64>,
+    /// `h_K`, the part of `h` fixed to the piston's material (surface profile and thermal
+    /// deformation of the piston, physics.md §3), sampled like `h`; it slides past the grid
+    /// with the piston surface (translational squeeze). `None`: nothing moves with the piston
+    /// (the rigid film is defined at points fixed to the bore).
+    pub moving: Option<Box<Film>>,
+    /// Rate of elastic deformation of both bodies per cell, m/s (the EHD squeeze); `None`
+    /// without a deformation model.
+    pub rate: Option<Vec<f64>>,
 }
 
 impl Film {
@@ -99,6 +107,8 @@ impl Film {
             h: centre,
             h_east,
             h_north,
+            moving: None,
+            rate: None,
         }
     }
 

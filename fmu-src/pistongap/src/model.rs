@@ -20,7 +20,7 @@ use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind};
 use crate::params::{Parameters, in_range};
-use crate::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
+use crate::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, Transient};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -151,6 +151,8 @@ pub struct PistonGapModel {
     contact: ContactLaw,
     solver: ReynoldsSolver,
     state: State,
+    /// Scratch copy of the pressure at the start of an internal step.
+    p_prev: Vec<f64>,
     last_balance: Option<Balance>,
     pub counters: Counters,
 }
@@ -211,6 +213,7 @@ impl PistonGapModel {
             contact,
             solver,
             state,
+            p_prev: Vec::new(),
             last_balance: None,
             counters: Counters::default(),
         })
@@ -303,7 +306,7 @@ impl PistonGapModel {
         let film = Film::rigid(&grid, g.clearance(), &e);
         let props = if self.fluid.is_constant() {
             let s = self.fluid.state(p.p_case, p.fluid.t_film);
-            CellProperties::uniform(&grid, s.mu, s.rho)
+            CellProperties::uniform_compressible(&grid, s.mu, s.rho, s.bulk_modulus)
         } else {
             // Properties lag by one balance: evaluated at the previous pressure field.
             let states: Vec<_> = self
@@ -315,6 +318,7 @@ impl PistonGapModel {
             CellProperties {
                 mu: states.iter().map(|s| s.mu).collect(),
                 rho: states.iter().map(|s| s.rho).collect(),
+                drho_dp: states.iter().map(|s| s.rho / s.bulk_modulus).collect(),
             }
         };
         let omega_k = g.speed_k * inputs.shaft_speed;
@@ -355,10 +359,33 @@ impl PistonGapModel {
     }
 
     /// Solves the balance at the current state with `inputs`; stores velocities and outputs.
-    fn balance(&mut self, inputs: &Inputs, dt: f64) -> Result<(Balance, Instant), ModelError> {
+    /// `dt` is the step over which the contact film is predicted; `dt_back`, if given, the
+    /// step that led to this instant (the compressibility term's backward difference from
+    /// the pressure of the last balance). Without it (the first balance, or new inputs at
+    /// the same instant) the pressure is that of the steady equation.
+    fn balance(
+        &mut self,
+        inputs: &Inputs,
+        dt: f64,
+        dt_back: Option<f64>,
+    ) -> Result<(Balance, Instant), ModelError> {
         let inst = self.instant(inputs);
-        self.solver
-            .prepare(&inst.grid, &inst.film, &inst.props, &inst.cond);
+        let mut p_prev = std::mem::take(&mut self.p_prev);
+        p_prev.clear();
+        p_prev.extend_from_slice(&self.state.pressure);
+        let transient = dt_back.map(|dt| Transient {
+            dt,
+            p_prev: &p_prev,
+        });
+        self.solver.prepare_with(
+            &inst.grid,
+            &inst.film,
+            &inst.props,
+            &inst.cond,
+            &self.params.terms,
+            transient,
+        );
+        self.p_prev = p_prev;
         let geometry = self.params.geometry;
         let case = inst.case;
         let loads = move |f_tk: f64| external_loads(&geometry, &case, f_tk);
@@ -440,7 +467,7 @@ impl PistonGapModel {
     pub fn initialize(&mut self, inputs: &Inputs) -> Result<StepReport, ModelError> {
         inputs.validate(&self.params)?;
         let dt = self.internal_step(inputs.shaft_speed);
-        let (b, inst) = self.balance(inputs, dt)?;
+        let (b, inst) = self.balance(inputs, dt, None)?;
         self.set_outputs(&b, &inst);
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
@@ -476,7 +503,7 @@ impl PistonGapModel {
         let mut before = (o.q_leak, o.p_loss, o.f_friction);
         if self.state.inputs != *inputs || self.state.needs_balance {
             let dt = self.internal_step(inputs.shaft_speed);
-            let (b, _) = self.balance(inputs, dt)?;
+            let (b, _) = self.balance(inputs, dt, None)?;
             before = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
             self.state.needs_balance = false;
         }
@@ -497,7 +524,7 @@ impl PistonGapModel {
             self.state.phi += inputs.shaft_speed * dt;
             self.state.time = if last { t_end } else { self.state.time + dt };
             let dt_next = self.internal_step(inputs.shaft_speed);
-            let (b, inst) = self.balance(inputs, dt_next)?;
+            let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
             if !b.converged {
                 report.unconverged.push((self.state.time, b.residual));
             }

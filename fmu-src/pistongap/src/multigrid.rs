@@ -102,19 +102,29 @@ impl FivePoint {
     fn apply_with(&self, diag: &[f64], x: &[f64], y: &mut [f64]) {
         let (nx, ny) = (self.nx, self.ny);
         for j in 0..ny {
-            let row = j * nx;
-            for i in 0..nx {
-                let k = row + i;
-                let e = if i + 1 == nx { row } else { k + 1 };
-                let w = if i == 0 { row + nx - 1 } else { k - 1 };
-                let mut v = diag[k] * x[k] - self.east[k] * x[e] - self.east[w] * x[w];
-                if j > 0 {
-                    v -= self.north[k - nx] * x[k - nx];
+            let row = j * nx..(j + 1) * nx;
+            let (xr, er, dr) = (&x[row.clone()], &self.east[row.clone()], &diag[row.clone()]);
+            let yr = &mut y[row.clone()];
+            // Along the row (periodic).
+            yr[0] = dr[0] * xr[0] - er[0] * xr[1] - er[nx - 1] * xr[nx - 1];
+            for i in 1..nx - 1 {
+                yr[i] = dr[i] * xr[i] - er[i] * xr[i + 1] - er[i - 1] * xr[i - 1];
+            }
+            yr[nx - 1] = dr[nx - 1] * xr[nx - 1] - er[nx - 1] * xr[0] - er[nx - 2] * xr[nx - 2];
+            // Across the rows.
+            if j > 0 {
+                let below = (j - 1) * nx..j * nx;
+                let (xb, nb) = (&x[below.clone()], &self.north[below]);
+                for i in 0..nx {
+                    yr[i] -= nb[i] * xb[i];
                 }
-                if j + 1 < ny {
-                    v -= self.north[k] * x[k + nx];
+            }
+            if j + 1 < ny {
+                let above = &x[(j + 1) * nx..(j + 2) * nx];
+                let nr = &self.north[row];
+                for i in 0..nx {
+                    yr[i] -= nr[i] * above[i];
                 }
-                y[k] = v;
             }
         }
     }
@@ -350,32 +360,43 @@ impl Level {
         let (nx, ny) = (self.a.nx, self.a.ny);
         let a = &self.a;
         let (x, y) = (&mut self.x, &mut self.res);
+        // Forward elimination of all lines of this colour, row by row.
         for j in 0..ny {
-            let row = j * nx;
-            for i in (colour..nx).step_by(2) {
-                let k = row + i;
-                let e = if i + 1 == nx { row } else { k + 1 };
-                let w = if i == 0 { row + nx - 1 } else { k - 1 };
-                let rhs = self.b[k] + a.east[k] * x[e] + a.east[w] * x[w];
-                let below = if j > 0 {
-                    a.north[k - nx] * y[k - nx]
-                } else {
-                    0.0
-                };
-                y[k] = (rhs + below) * self.inv_pivot[k];
+            let row = j * nx..(j + 1) * nx;
+            let (xr, er, br) = (&x[row.clone()], &a.east[row.clone()], &self.b[row.clone()]);
+            let pr = &self.inv_pivot[row.clone()];
+            let (done, rest) = y.split_at_mut(j * nx);
+            let yr = &mut rest[..nx];
+            let coupling = |i: usize| {
+                let (w, e) = (
+                    if i == 0 { nx - 1 } else { i - 1 },
+                    if i + 1 == nx { 0 } else { i + 1 },
+                );
+                br[i] + er[i] * xr[e] + er[w] * xr[w]
+            };
+            if j == 0 {
+                for i in (colour..nx).step_by(2) {
+                    yr[i] = coupling(i) * pr[i];
+                }
+            } else {
+                let yb = &done[(j - 1) * nx..];
+                let nb = &a.north[(j - 1) * nx..j * nx];
+                for i in (colour..nx).step_by(2) {
+                    yr[i] = (coupling(i) + nb[i] * yb[i]) * pr[i];
+                }
             }
+        }
+        // Back substitution, written straight into x.
+        let top = (ny - 1) * nx;
+        for i in (colour..nx).step_by(2) {
+            x[top + i] = y[top + i];
         }
         for j in (0..ny.saturating_sub(1)).rev() {
-            let row = j * nx;
+            let (lower, upper) = x.split_at_mut((j + 1) * nx);
+            let (xr, xa) = (&mut lower[j * nx..], &upper[..nx]);
+            let (yr, ur) = (&y[j * nx..(j + 1) * nx], &self.upper[j * nx..(j + 1) * nx]);
             for i in (colour..nx).step_by(2) {
-                let k = row + i;
-                y[k] -= self.upper[k] * y[k + nx];
-            }
-        }
-        for j in 0..ny {
-            let row = j * nx;
-            for i in (colour..nx).step_by(2) {
-                x[row + i] = y[row + i];
+                xr[i] = yr[i] - ur[i] * xa[i];
             }
         }
     }
@@ -605,6 +626,10 @@ impl Multigrid {
         let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
         self.levels[0].a.residual_with(&diag, x, b, &mut r);
         let rel_of = |r: &[f64], x: &[f64]| scaled_residual_inv(&inv_diag, b, r, x);
+        let b_scale = b
+            .iter()
+            .zip(&inv_diag)
+            .fold(f64::MIN_POSITIVE, |m, (b, d)| m.max((b * d).abs()));
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         let mut stats = MgStats::default();
         let mut rel = rel_of(&r, x);
@@ -620,11 +645,14 @@ impl Multigrid {
                     break;
                 }
                 let alpha = rz / dq;
+                let (mut worst, mut x_max) = (0.0f64, 0.0f64);
                 for k in 0..n {
                     x[k] += alpha * d[k];
                     r[k] -= alpha * q[k];
+                    worst = worst.max((r[k] * inv_diag[k]).abs());
+                    x_max = x_max.max(x[k].abs());
                 }
-                rel = rel_of(&r, x);
+                rel = worst / x_max.max(b_scale);
                 if rel <= tol {
                     break;
                 }
@@ -789,5 +817,44 @@ mod tests {
         let stats = check(a);
         eprintln!("journal with a fixed block: {stats:?}");
         assert!(stats.iterations <= 30, "{stats:?}");
+    }
+}
+
+#[cfg(test)]
+mod profile {
+    use super::*;
+
+    #[test]
+    #[ignore = "profiling helper: cargo test --profile profiling -- --ignored profile_cycles"]
+    fn profile_cycles() {
+        let (nx, ny) = (280, 200);
+        let n = nx * ny;
+        let th = |i: usize| (i as f64 + 0.5) * std::f64::consts::TAU / nx as f64;
+        let mut a = FivePoint {
+            nx,
+            ny,
+            aspect: 1.3,
+            east: vec![0.0; n],
+            north: vec![0.0; n],
+            boundary: vec![0.0; n],
+            fixed: vec![false; n],
+        };
+        for k in 0..n {
+            let (i, j) = (k % nx, k / nx);
+            let c = (1.0 + 0.9 * th(i).cos()).powi(3);
+            a.east[k] = c / 1.3;
+            if j + 1 < ny {
+                a.north[k] = c * 1.3;
+            }
+            if j == 0 || j + 1 == ny {
+                a.boundary[k] = 2.0 * c * 1.3;
+            }
+        }
+        let b = vec![1.0; n];
+        for _ in 0..20 {
+            let mut mg = Multigrid::new(a.clone()).unwrap();
+            let mut x = vec![0.0; n];
+            mg.solve(&b, &mut x, 1e-10, 100);
+        }
     }
 }

@@ -164,6 +164,29 @@ impl Default for FluidParams {
     }
 }
 
+/// Terms of the Reynolds equation beyond the rigid-film form, each behind a switch so that
+/// the thesis' model variants (incompressible, no EHD squeeze, ...) are settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ReynoldsTerms {
+    /// `h drho/dt`, by a backward difference of the pressure over the internal step (off: the
+    /// incompressible variant).
+    pub compressibility: bool,
+    /// `-U · grad(h_K)` of features fixed to the piston surface (needs `Film::moving`).
+    pub translational_squeeze: bool,
+    /// `rho dh/dt` of the elastic deformation (needs `Film::rate`).
+    pub ehd_squeeze: bool,
+}
+
+impl Default for ReynoldsTerms {
+    fn default() -> Self {
+        Self {
+            compressibility: true,
+            translational_squeeze: true,
+            ehd_squeeze: true,
+        }
+    }
+}
+
 /// Grid size from which `PressureSolverKind::Auto` uses multigrid: one revolution of the
 /// reference pump takes about as long with both solvers at 70 × 50 = 3500 cells, and half as
 /// long with multigrid at 140 × 100.
@@ -226,6 +249,7 @@ impl Default for Numerics {
 /// Everything that defines one piston–bore pair and how it is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
+    pub terms: ReynoldsTerms,
     pub geometry: Geometry,
     pub materials: Materials,
     pub fluid: FluidParams,
@@ -251,6 +275,7 @@ pub struct Parameters {
 impl Default for Parameters {
     fn default() -> Self {
         Self {
+            terms: ReynoldsTerms::default(),
             geometry: Geometry::default(),
             materials: Materials::default(),
             fluid: FluidParams::default(),

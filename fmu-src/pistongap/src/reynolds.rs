@@ -26,9 +26,17 @@
 //! the system with the active cells fixed, so the free boundary is found exactly, not by a
 //! clamp after the fact. The active set of the previous solve is the start of the next.
 //!
-//! Not yet here (issue 3): the compressibility term `h drho/dt`, density as an unknown inside
-//! the flux terms, mass-conserving cavitation, translational squeeze of surface features,
-//! multigrid.
+//! Beyond the rigid squeeze, each behind a switch of [`ReynoldsTerms`]: the compressibility
+//! term `h drho/dt` (backward difference of the pressure over the step, [`Transient`]), the
+//! translational squeeze `-rho U · grad h_K` of features fixed to the piston
+//! ([`Film::moving`]), and the EHD squeeze `rho dh_el/dt` ([`Film::rate`]). The density inside
+//! the flux and wedge terms is that of the properties given (lagged by the model).
+//!
+//! Each linear system is solved by the sparse Cholesky factorisation or by multigrid
+//! ([`PressureSolver`]).
+//!
+//! Not yet here (issue 3): mass-conserving cavitation in the time stepping (a steady JFO
+//! solver is in [`crate::mass_conserving`]), Shang's form (6.1).
 
 use crate::Vec4;
 use crate::error::ModelError;
@@ -36,6 +44,7 @@ use crate::film::Film;
 use crate::grid::GapGrid;
 use crate::linsolve::SparseSpd;
 use crate::multigrid::{FivePoint, Multigrid};
+pub use crate::params::ReynoldsTerms;
 
 /// How the linear systems of a pressure solve are solved.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -54,15 +63,36 @@ pub struct CellProperties {
     pub mu: Vec<f64>,
     /// Density, kg/m³.
     pub rho: Vec<f64>,
+    /// Compressibility `drho/dp = rho / K`, kg/(m³ Pa) (0: incompressible).
+    pub drho_dp: Vec<f64>,
 }
 
 impl CellProperties {
+    /// Incompressible fluid of uniform properties.
     pub fn uniform(grid: &GapGrid, mu: f64, rho: f64) -> Self {
+        Self::uniform_compressible(grid, mu, rho, f64::INFINITY)
+    }
+
+    /// Uniform properties with bulk modulus `k`, Pa.
+    pub fn uniform_compressible(grid: &GapGrid, mu: f64, rho: f64, k: f64) -> Self {
         Self {
             mu: vec![mu; grid.len()],
             rho: vec![rho; grid.len()],
+            drho_dp: vec![rho / k; grid.len()],
         }
     }
+}
+
+/// The time derivative of the density, by a backward difference over the step that led to
+/// this instant: `h drho/dt = h (drho/dp) (p - p_prev) / dt`. Implicit in `p`, it adds
+/// `h (drho/dp) / dt` per unit area to the diagonal (the operator stays symmetric positive
+/// definite) and `h (drho/dp) p_prev / dt` to the right-hand side.
+#[derive(Debug, Clone, Copy)]
+pub struct Transient<'a> {
+    /// The step, s.
+    pub dt: f64,
+    /// The pressure at the start of the step, Pa, per cell.
+    pub p_prev: &'a [f64],
 }
 
 /// What the pressure equation needs besides the film.
@@ -120,6 +150,8 @@ pub struct ReynoldsSolver {
     c_north: Vec<f64>,
     c_dc: Vec<f64>,
     c_case: Vec<f64>,
+    /// Storage `h (drho/dp) dA / dt` of each cell (compressibility), kg/(s Pa).
+    c_storage: Vec<f64>,
     /// Couette mass flows through the end faces along +y, kg/s.
     couette_dc: Vec<f64>,
     couette_case: Vec<f64>,
@@ -199,6 +231,7 @@ impl ReynoldsSolver {
             c_north: vec![0.0; n],
             c_dc: vec![0.0; nx],
             c_case: vec![0.0; nx],
+            c_storage: vec![0.0; n],
             couette_dc: vec![0.0; nx],
             couette_case: vec![0.0; nx],
             rho_dc: vec![0.0; nx],
@@ -224,13 +257,28 @@ impl ReynoldsSolver {
         (self.spd.nnz(), self.spd.factor_nnz())
     }
 
-    /// Assembles the operator and right-hand sides for a film, properties and conditions.
+    /// Assembles the operator and right-hand sides for a film, properties and conditions:
+    /// the steady equation with every term the film carries (see [`Self::prepare_with`]).
     pub fn prepare(
         &mut self,
         grid: &GapGrid,
         film: &Film,
         props: &CellProperties,
         cond: &FlowConditions,
+    ) {
+        self.prepare_with(grid, film, props, cond, &ReynoldsTerms::default(), None);
+    }
+
+    /// Assembles the operator and right-hand sides with the `terms` switched on, and the
+    /// compressibility term if `transient` gives the previous pressure and the step.
+    pub fn prepare_with(
+        &mut self,
+        grid: &GapGrid,
+        film: &Film,
+        props: &CellProperties,
+        cond: &FlowConditions,
+        terms: &ReynoldsTerms,
+        transient: Option<Transient>,
     ) {
         assert_eq!(
             (grid.n_circ, grid.n_axial),
@@ -302,6 +350,26 @@ impl ReynoldsSolver {
                 let wedge = 0.5 * cond.u * dy * (rho_e * h_e - rho_w * h_w)
                     + 0.5 * cond.v * dx * (rho_n * h_n - rho_s * h_s);
                 let mut b = -wedge;
+                if !collapsed {
+                    // Film changes at a grid point other than the axis motion: features fixed
+                    // to the piston sliding past (rho dh/dt = -rho U · grad h_K) and the
+                    // elastic deformation rate.
+                    if let (true, Some(m)) = (terms.translational_squeeze, &film.moving) {
+                        let dhk_x = m.h_east[k] - m.h_east[kw];
+                        let dhk_y = m.h_north[(j + 1) * nx + i] - m.h_north[j * nx + i];
+                        b += props.rho[k] * (cond.u * dy * dhk_x + cond.v * dx * dhk_y);
+                    }
+                    if let (true, Some(rate)) = (terms.ehd_squeeze, &film.rate) {
+                        b -= props.rho[k] * rate[k] * area;
+                    }
+                }
+                self.c_storage[k] = match transient {
+                    Some(t) if terms.compressibility => hc(k) * props.drho_dp[k] * area / t.dt,
+                    _ => 0.0,
+                };
+                if let Some(t) = transient {
+                    b += self.c_storage[k] * t.p_prev[k];
+                }
                 if j == 0 {
                     b += self.c_dc[i] * cond.p_dc;
                 }
@@ -329,7 +397,7 @@ impl ReynoldsSolver {
     fn diagonal(&self, k: usize) -> f64 {
         let (i, j) = (k % self.nx, k / self.nx);
         let west = if i == 0 { k + self.nx - 1 } else { k - 1 };
-        let mut d = self.c_east[k] + self.c_east[west];
+        let mut d = self.c_storage[k] + self.c_east[k] + self.c_east[west];
         if j + 1 < self.ny {
             d += self.c_north[k];
         } else {
@@ -393,6 +461,7 @@ impl ReynoldsSolver {
         };
         for k in 0..n {
             let (i, j) = (k % nx, k / nx);
+            a.boundary[k] += self.c_storage[k];
             if j == 0 {
                 a.boundary[k] += self.c_dc[i];
             }

@@ -486,3 +486,136 @@ fn mass_conserving_and_floor_models_agree_in_a_full_film() {
         assert!((a - b).abs() < 1e-9 * 100e5, "{a} vs {b}");
     }
 }
+
+/// Compressibility: a uniform film between two plates filled at `p0`, both ends dropped to 0
+/// at t = 0. With `h drho/dt = h (rho / K) dp/dt` the pressure obeys the diffusion equation
+/// `dp/dt = D d²p/dy²`, `D = K h² / (12 mu)`, whose mid-plane solution is the Fourier series
+/// `p / p0 = sum over odd n of 4/(n pi) sin(n pi / 2) exp(-D n² pi² t / L²)`.
+#[test]
+fn compressible_film_relaxes_like_the_diffusion_equation() {
+    use pistongap::reynolds::{ReynoldsTerms, Transient};
+    let (length, h, mu, rho, k) = (30e-3, 20e-6, 0.0185, 870.0, 1.6e9);
+    let grid = GapGrid::new(8, 120, 10e-3, length);
+    let film = Film::rigid(&grid, h, &Vec4::zeros());
+    let props = CellProperties::uniform_compressible(&grid, mu, rho, k);
+    let cond = FlowConditions {
+        u: 0.0,
+        v: 0.0,
+        p_dc: 0.0,
+        p_case: 0.0,
+        h_min: 1e-9,
+        p_cav: None,
+    };
+    let d = k * h * h / (12.0 * mu);
+    let tau = length * length / (d * PI * PI);
+    let p0 = 100e5;
+    let mut p = vec![p0; grid.len()];
+    let mut solver = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+    let steps = 400;
+    let dt = 0.5 * tau / steps as f64;
+    let mid = |p: &[f64]| 0.5 * (p[grid.index(0, 59)] + p[grid.index(0, 60)]);
+    let exact = |t: f64| -> f64 {
+        (0..200)
+            .map(|m| {
+                let n = (2 * m + 1) as f64;
+                4.0 / (n * PI) * (n * PI / 2.0).sin() * (-n * n * t / tau).exp()
+            })
+            .sum()
+    };
+    let mut errors = Vec::new();
+    for step in 1..=steps {
+        let prev = p.clone();
+        let transient = Transient { dt, p_prev: &prev };
+        solver.prepare_with(
+            &grid,
+            &film,
+            &props,
+            &cond,
+            &ReynoldsTerms::default(),
+            Some(transient),
+        );
+        solver.solve(&Vec4::zeros(), &mut p).unwrap();
+        if step % 100 == 0 {
+            let t = step as f64 * dt;
+            errors.push((mid(&p) / p0 - exact(t)).abs() / exact(t));
+        }
+    }
+    eprintln!("compressible relaxation, mid-plane error at t/tau = 0.125 .. 0.5: {errors:?}");
+    assert!(errors.iter().all(|e| *e < 5e-3), "{errors:?}");
+    // Switched off (the incompressible variant), the pressure drops at once.
+    let prev = vec![p0; grid.len()];
+    let terms = ReynoldsTerms {
+        compressibility: false,
+        ..ReynoldsTerms::default()
+    };
+    solver.prepare_with(
+        &grid,
+        &film,
+        &props,
+        &cond,
+        &terms,
+        Some(Transient { dt, p_prev: &prev }),
+    );
+    solver.solve(&Vec4::zeros(), &mut p).unwrap();
+    assert!(mid(&p).abs() < 1e-6 * p0);
+}
+
+/// Translational squeeze: a film shape fixed to the spinning piston (a three-lobe feature)
+/// changes at every grid point as it slides past. In the piston's frame the same film is
+/// steady with the bore sliding the other way, so the bore-frame solution with the
+/// translational term must equal the steady solution with the surface velocity reversed.
+#[test]
+fn translational_squeeze_equals_the_steady_problem_in_the_piston_frame() {
+    use pistongap::reynolds::ReynoldsTerms;
+    let grid = GapGrid::new(96, 24, 10e-3, 20e-3);
+    let (c, a) = (20e-6, 8e-6);
+    let lobes = |theta: f64, y: f64| a * (3.0 * theta).cos() * (1.0 + 0.3 * y / 20e-3);
+    let mut film = Film::from_fn(&grid, |t, y| c + lobes(t, y));
+    film.moving = Some(Box::new(Film::from_fn(&grid, lobes)));
+    let props = CellProperties::uniform(&grid, 0.02, 870.0);
+    let cond = |u: f64| FlowConditions {
+        u,
+        v: 0.0,
+        p_dc: 50e5,
+        p_case: 1e5,
+        h_min: 1e-9,
+        p_cav: None,
+    };
+    let solve = |film: &Film, u: f64, terms: &ReynoldsTerms| {
+        let mut s = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+        s.prepare_with(&grid, film, &props, &cond(u), terms, None);
+        let mut p = vec![0.0; grid.len()];
+        s.solve(&Vec4::zeros(), &mut p).unwrap();
+        p
+    };
+    let u = 3.0;
+    let bore_frame = solve(&film, u, &ReynoldsTerms::default());
+    let mut fixed = film.clone();
+    fixed.moving = None;
+    let piston_frame = solve(&fixed, -u, &ReynoldsTerms::default());
+    let without = solve(
+        &film,
+        u,
+        &ReynoldsTerms {
+            translational_squeeze: false,
+            ..ReynoldsTerms::default()
+        },
+    );
+    let diff = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let scale = piston_frame.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    eprintln!(
+        "translational squeeze: bore vs piston frame {:.2e}, without the term {:.2e} (of {scale:.3e} Pa)",
+        diff(&bore_frame, &piston_frame),
+        diff(&without, &piston_frame)
+    );
+    assert!(diff(&bore_frame, &piston_frame) < 1e-9 * scale);
+    assert!(
+        diff(&without, &piston_frame) > 1e-2 * scale,
+        "the term matters here"
+    );
+}
