@@ -561,6 +561,7 @@ impl Slot<'_> {
             Slot::Fluid(m) => match **m {
                 FluidModel::Constant => 1.0,
                 FluidModel::RoelandsDowsonHigginson => 2.0,
+                FluidModel::Tabulated => 3.0,
             },
             Slot::Solver(m) => match **m {
                 PressureSolverKind::Direct => 1.0,
@@ -576,10 +577,10 @@ impl Slot<'_> {
             Slot::Count(n) => *n = v as usize,
             Slot::Bool(b) => *b = v != 0.0,
             Slot::Fluid(m) => {
-                *m = if v == 2.0 {
-                    FluidModel::RoelandsDowsonHigginson
-                } else {
-                    FluidModel::Constant
+                *m = match v as u8 {
+                    2 => FluidModel::RoelandsDowsonHigginson,
+                    3 => FluidModel::Tabulated,
+                    _ => FluidModel::Constant,
                 }
             }
             Slot::Solver(m) => {

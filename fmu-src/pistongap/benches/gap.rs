@@ -178,7 +178,18 @@ fn pressure_solves(quick: bool) {
 }
 
 fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64, solver: PressureSolverKind) {
+    revolution_with(n_circ, n_axial, angle_step_deg, solver, true);
+}
+
+fn revolution_with(
+    n_circ: usize,
+    n_axial: usize,
+    angle_step_deg: f64,
+    solver: PressureSolverKind,
+    compressibility: bool,
+) {
     let mut params = Parameters::default();
+    params.terms.compressibility = compressibility;
     params.numerics.pressure_solver = solver;
     params.numerics.n_circ = n_circ;
     params.numerics.n_axial = n_axial;
@@ -204,7 +215,12 @@ fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64, solver: Pressu
     let wall = t.elapsed().as_secs_f64();
     let c = model.counters;
     println!(
-        "| {n_circ} x {n_axial} | {solver:?} | {angle_step_deg}° | {wall:.2} s | {} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {} | {:.5} l/min | {:.2} W |",
+        "| {n_circ} x {n_axial} | {solver:?}{} | {angle_step_deg}° | {wall:.2} s | {} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {} | {:.5} l/min | {:.2} W |",
+        if compressibility {
+            ""
+        } else {
+            ", incompressible"
+        },
         c.steps,
         c.newton_iterations as f64 / c.balances as f64,
         c.pressure_solves as f64 / c.balances as f64,
@@ -224,6 +240,11 @@ fn main() {
     let has = |flag: &str| args.iter().any(|a| a == flag);
     let quick = has("--quick");
     use PressureSolverKind::{Direct, Multigrid};
+    if has("--compressibility") {
+        revolution_with(70, 50, 0.25, Direct, false);
+        revolution_with(70, 50, 0.25, Direct, true);
+        return;
+    }
     if has("--fine-revolutions") {
         revolution(70, 50, 0.25, Multigrid);
         revolution(140, 100, 0.25, Direct);

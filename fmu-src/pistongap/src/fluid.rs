@@ -1,6 +1,9 @@
-//! Fluid properties (physics.md §5): constant, or Roelands viscosity with Dowson–Higginson
-//! density and a thermal term. Pressures are absolute in Pa (gauge `p - 1 atm` in the
-//! correlations, clamped to `[0, 1 GPa]`, their range of validity), temperatures in K.
+//! Fluid properties (physics.md §5): constant; Roelands viscosity with Dowson–Higginson
+//! density and a thermal term; or a (p, T) table ([`OilTable`]) that blends smoothly into
+//! Roelands and Dowson–Higginson above its highest pressure (the thesis' empirical fit to
+//! measured data up to 137.8 MPa, valid to 1 GPa through the blend). Pressures are absolute
+//! in Pa (gauge `p - 1 atm` in the correlations, clamped to `[0, 1 GPa]`, their range of
+//! validity), temperatures in K.
 
 use crate::params::{FluidModel, FluidParams};
 
@@ -25,14 +28,24 @@ pub struct FluidState {
 }
 
 /// Evaluates the selected fluid model.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Fluid {
     params: FluidParams,
+    table: OilTable,
 }
 
 impl Fluid {
+    /// The model of `params`; the tabulated model uses [`OilTable::reference_oil`].
     pub fn new(params: FluidParams) -> Self {
-        Self { params }
+        Self {
+            table: OilTable::reference_oil(&params),
+            params,
+        }
+    }
+
+    /// The tabulated model with a table of one's own (measured data).
+    pub fn with_table(params: FluidParams, table: OilTable) -> Self {
+        Self { params, table }
     }
 
     pub fn is_constant(&self) -> bool {
@@ -48,20 +61,219 @@ impl Fluid {
                 rho: f.rho_const,
                 bulk_modulus: f.k_const,
             },
-            FluidModel::RoelandsDowsonHigginson => {
-                let pg = (p - P_ATM).clamp(0.0, P_MAX_CORRELATION);
-                let mu =
-                    roelands_viscosity(f.roelands_g0, f.roelands_s0, f.roelands_z, pg, t - 273.15);
-                let (ratio, dratio_dp) = dowson_higginson(pg);
-                let rho = f.rho0 * ratio + f.c_rho_t * (t - f.t_ref);
-                FluidState {
-                    mu,
-                    rho,
-                    bulk_modulus: rho / (f.rho0 * dratio_dp),
-                }
-            }
+            FluidModel::RoelandsDowsonHigginson => correlations(f, p, t),
+            FluidModel::Tabulated => self.table.state(f, p, t),
         }
     }
+}
+
+/// Roelands and Dowson–Higginson at absolute `p` (Pa), `t` (K).
+fn correlations(f: &FluidParams, p: f64, t: f64) -> FluidState {
+    let pg = (p - P_ATM).clamp(0.0, P_MAX_CORRELATION);
+    let mu = roelands_viscosity(f.roelands_g0, f.roelands_s0, f.roelands_z, pg, t - 273.15);
+    let (ratio, dratio_dp) = dowson_higginson(pg);
+    let rho = f.rho0 * ratio + f.c_rho_t * (t - f.t_ref);
+    // Outside the range the slope at the clamp is reported, so that the bulk modulus stays
+    // finite and continuous.
+    FluidState {
+        mu,
+        rho,
+        bulk_modulus: rho / (f.rho0 * dratio_dp),
+    }
+}
+
+/// Oil properties on a (p, T) grid: `ln mu` and `rho` by monotone cubic Hermite
+/// interpolation in `p` (Fritsch–Carlson slopes, so the bulk modulus `rho / (drho/dp)` is
+/// continuous) and linear interpolation in `T`; held at the edge values outside the table's
+/// temperatures and below its lowest pressure. Above `blend_start` the values turn smoothly
+/// (a C¹ smoothstep in `p` up to the table's highest pressure) into Roelands and
+/// Dowson–Higginson scaled to match the table there, which carry them to 1 GPa.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OilTable {
+    /// Absolute pressures, Pa, increasing.
+    pub p: Vec<f64>,
+    /// Temperatures, K, increasing.
+    pub t: Vec<f64>,
+    /// Viscosity, Pa·s, and density, kg/m³, at `(p[i], t[j])`, index `i * t.len() + j`.
+    pub mu: Vec<f64>,
+    pub rho: Vec<f64>,
+    /// Where the blend into the correlations begins, Pa (below the highest table pressure).
+    pub blend_start: f64,
+}
+
+/// Highest pressure of the thesis' measured oil data, Pa (absolute).
+pub const TABLE_P_MAX: f64 = 137.8e6 + P_ATM;
+
+impl OilTable {
+    /// Checks and builds a table.
+    pub fn new(
+        p: Vec<f64>,
+        t: Vec<f64>,
+        mu: Vec<f64>,
+        rho: Vec<f64>,
+        blend_start: f64,
+    ) -> Result<Self, String> {
+        let n = p.len() * t.len();
+        if p.len() < 3 || t.is_empty() || mu.len() != n || rho.len() != n {
+            return Err(format!(
+                "oil table: {} pressures (at least 3), {} temperatures, {} viscosities and {} densities (need {n})",
+                p.len(),
+                t.len(),
+                mu.len(),
+                rho.len()
+            ));
+        }
+        let increasing = |v: &[f64]| v.windows(2).all(|w| w[1] > w[0]);
+        if !increasing(&p) || !increasing(&t) {
+            return Err("oil table: pressures and temperatures must increase".into());
+        }
+        if let Some(bad) = mu
+            .iter()
+            .chain(&rho)
+            .find(|v| !(v.is_finite() && **v > 0.0))
+        {
+            return Err(format!(
+                "oil table: property {bad} is not finite and positive"
+            ));
+        }
+        let p_max = *p.last().expect("checked");
+        if !(blend_start > p[0] && blend_start < p_max) {
+            return Err(format!(
+                "oil table: blend_start = {blend_start} Pa must lie inside ({}, {p_max}) Pa",
+                p[0]
+            ));
+        }
+        Ok(Self {
+            p,
+            t,
+            mu,
+            rho,
+            blend_start,
+        })
+    }
+
+    /// The default table: the reference oil's correlations sampled at 0 … 137.8 MPa (gauge)
+    /// and 0 … 150 °C. There are no measured data in this repository; a table of measured data
+    /// goes in through [`Fluid::with_table`].
+    pub fn reference_oil(f: &FluidParams) -> Self {
+        let p: Vec<f64> = (0..=26)
+            .map(|i| P_ATM + (TABLE_P_MAX - P_ATM) * i as f64 / 26.0)
+            .collect();
+        let t: Vec<f64> = (0..=15).map(|j| 273.15 + 10.0 * j as f64).collect();
+        let mut mu = Vec::with_capacity(p.len() * t.len());
+        let mut rho = Vec::with_capacity(p.len() * t.len());
+        for &pi in &p {
+            for &tj in &t {
+                let s = correlations(f, pi, tj);
+                mu.push(s.mu);
+                rho.push(s.rho);
+            }
+        }
+        let blend_start = TABLE_P_MAX - 0.2 * (TABLE_P_MAX - P_ATM);
+        Self::new(p, t, mu, rho, blend_start).expect("the reference table is valid")
+    }
+
+    /// `(ln mu, rho, drho/dp)` from the table at `p` within its pressures, `t` anywhere.
+    fn interpolate(&self, p: f64, t: f64) -> (f64, f64, f64) {
+        let nt = self.t.len();
+        let tc = t.clamp(self.t[0], *self.t.last().expect("non-empty"));
+        let j = self.t.partition_point(|&x| x <= tc).clamp(1, nt.max(2) - 1) - 1;
+        let (j1, wt) = if nt == 1 {
+            (0, 0.0)
+        } else {
+            (j + 1, (tc - self.t[j]) / (self.t[j + 1] - self.t[j]))
+        };
+        let at = |field: &[f64], log: bool| {
+            let column = |jj: usize| {
+                move |i: usize| {
+                    let v = field[i * nt + jj];
+                    if log { v.ln() } else { v }
+                }
+            };
+            let (v0, d0) = hermite(&self.p, column(j), p);
+            let (v1, d1) = hermite(&self.p, column(j1), p);
+            (v0 + wt * (v1 - v0), d0 + wt * (d1 - d0))
+        };
+        let (ln_mu, _) = at(&self.mu, true);
+        let (rho, drho) = at(&self.rho, false);
+        (ln_mu, rho, drho)
+    }
+
+    fn state(&self, f: &FluidParams, p: f64, t: f64) -> FluidState {
+        let (p_lo, p_hi) = (self.p[0], *self.p.last().expect("non-empty"));
+        let pc = p.max(p_lo);
+        // The correlations scaled to the table's values at its highest pressure.
+        let scaled = |pp: f64| {
+            let (ln_mu_top, rho_top, _) = self.interpolate(p_hi, t);
+            let (top, here) = (correlations(f, p_hi, t), correlations(f, pp, t));
+            let ln_mu = ln_mu_top + here.mu.ln() - top.mu.ln();
+            let k = rho_top / top.rho;
+            (ln_mu, k * here.rho, k * here.rho / here.bulk_modulus)
+        };
+        let (ln_mu, rho, drho) = if pc >= p_hi {
+            scaled(pc)
+        } else if pc > self.blend_start {
+            let (a, b) = (self.interpolate(pc, t), scaled(pc));
+            let width = p_hi - self.blend_start;
+            let s = (pc - self.blend_start) / width;
+            let (w, dw) = (s * s * (3.0 - 2.0 * s), 6.0 * s * (1.0 - s) / width);
+            (
+                a.0 + w * (b.0 - a.0),
+                a.1 + w * (b.1 - a.1),
+                a.2 + w * (b.2 - a.2) + dw * (b.1 - a.1),
+            )
+        } else {
+            self.interpolate(pc, t)
+        };
+        let drho = if p < p_lo {
+            self.interpolate(p_lo, t).2
+        } else {
+            drho
+        };
+        FluidState {
+            mu: ln_mu.exp(),
+            rho,
+            bulk_modulus: rho / drho,
+        }
+    }
+}
+
+/// Monotone piecewise cubic Hermite interpolation of `(x[k], y(k))` at `x0` (inside the
+/// range): value and derivative.
+fn hermite(x: &[f64], y: impl Fn(usize) -> f64, x0: f64) -> (f64, f64) {
+    let n = x.len();
+    let i = x.partition_point(|&v| v <= x0).clamp(1, n - 1) - 1;
+    let h = |k: usize| x[k + 1] - x[k];
+    let delta = |k: usize| (y(k + 1) - y(k)) / h(k);
+    let slope = |k: usize| {
+        if k == 0 {
+            delta(0)
+        } else if k == n - 1 {
+            delta(n - 2)
+        } else {
+            let (d0, d1) = (delta(k - 1), delta(k));
+            if d0 * d1 <= 0.0 {
+                0.0
+            } else {
+                let (w1, w2) = (2.0 * h(k) + h(k - 1), h(k) + 2.0 * h(k - 1));
+                (w1 + w2) / (w1 / d0 + w2 / d1)
+            }
+        }
+    };
+    let (hi, s) = (h(i), (x0 - x[i]) / h(i));
+    let (m0, m1) = (slope(i) * hi, slope(i + 1) * hi);
+    let (s2, s3) = (s * s, s * s * s);
+    let (y0, y1) = (y(i), y(i + 1));
+    let value = (2.0 * s3 - 3.0 * s2 + 1.0) * y0
+        + (s3 - 2.0 * s2 + s) * m0
+        + (-2.0 * s3 + 3.0 * s2) * y1
+        + (s3 - s2) * m1;
+    let deriv = ((6.0 * s2 - 6.0 * s) * y0
+        + (3.0 * s2 - 4.0 * s + 1.0) * m0
+        + (-6.0 * s2 + 6.0 * s) * y1
+        + (3.0 * s2 - 2.0 * s) * m1)
+        / hi;
+    (value, deriv)
 }
 
 /// Roelands (thesis 5.3): `log10(1000 mu) = G0 (1 + p/p0)^Z (1 + T/135)^(-S0) - 1.2`, with
@@ -151,5 +363,102 @@ mod tests {
         let s = fluid.state(p, t);
         let drho = (fluid.state(p + dp, t).rho - fluid.state(p - dp, t).rho) / (2.0 * dp);
         assert!((s.bulk_modulus - s.rho / drho).abs() < 1e-6 * s.bulk_modulus);
+    }
+
+    /// A table of a function that is not the correlation: Barus viscosity with an Arrhenius
+    /// temperature factor, and a linear-compressibility density.
+    fn barus_mu(p: f64, t: f64) -> f64 {
+        0.03 * (2e-8 * (p - P_ATM)).exp() * (1800.0 * (1.0 / t - 1.0 / 323.15)).exp()
+    }
+
+    fn linear_rho(p: f64, t: f64) -> f64 {
+        870.0 * (1.0 + (p - P_ATM) / 1.8e9) - 0.6 * (t - 288.15)
+    }
+
+    fn barus_table() -> OilTable {
+        let p: Vec<f64> = (0..=40)
+            .map(|i| P_ATM + 137.8e6 * i as f64 / 40.0)
+            .collect();
+        let t: Vec<f64> = (0..=10).map(|j| 283.15 + 10.0 * j as f64).collect();
+        let (mut mu, mut rho) = (Vec::new(), Vec::new());
+        for &pi in &p {
+            for &tj in &t {
+                mu.push(barus_mu(pi, tj));
+                rho.push(linear_rho(pi, tj));
+            }
+        }
+        OilTable::new(p, t, mu, rho, 110e6).unwrap()
+    }
+
+    #[test]
+    fn table_interpolates_between_its_nodes() {
+        let f = FluidParams::default();
+        let table = barus_table();
+        let mut worst: f64 = 0.0;
+        for (pi, tj) in [
+            (7.3e6, 300.0),
+            (55.5e6, 333.3),
+            (101.0e6, 351.7),
+            (33e6, 290.2),
+        ] {
+            let s = table.state(&f, pi, tj);
+            // Linear in T between nodes 10 K apart: ln mu errs by up to (1800 / T²) (dT)² / 8.
+            worst = worst.max((s.mu / barus_mu(pi, tj) - 1.0).abs());
+            assert!(
+                (s.rho / linear_rho(pi, tj) - 1.0).abs() < 1e-9,
+                "rho at {pi} {tj}"
+            );
+            let k = linear_rho(pi, tj) * 1.8e9 / 870.0;
+            assert!((s.bulk_modulus / k - 1.0).abs() < 1e-6, "K at {pi} {tj}");
+        }
+        assert!(worst < 4e-3, "viscosity error {worst}");
+    }
+
+    /// Above the table the properties blend smoothly into Roelands and Dowson–Higginson:
+    /// continuous value and slope (the Barus table's slopes differ from the correlations'),
+    /// the correlations' growth to 1 GPa, and a bulk modulus consistent with the density.
+    #[test]
+    fn table_blends_smoothly_into_the_correlations_to_1_gpa() {
+        let f = FluidParams {
+            model: FluidModel::Tabulated,
+            ..FluidParams::default()
+        };
+        let table = barus_table();
+        let fluid = Fluid::with_table(f, table.clone());
+        let t = 323.15;
+        let ln_mu = |p: f64| fluid.state(p, t).mu.ln();
+        let rho = |p: f64| fluid.state(p, t).rho;
+        let p_top = *table.p.last().unwrap();
+        for p0 in [table.blend_start, p_top, 0.5 * (table.blend_start + p_top)] {
+            let d = 1e3;
+            let fields: [&dyn Fn(f64) -> f64; 2] = [&ln_mu, &rho];
+            for g in fields {
+                let (left, right) = ((g(p0) - g(p0 - d)) / d, (g(p0 + d) - g(p0)) / d);
+                assert!(
+                    (left - right).abs() < 1e-3 * left.abs(),
+                    "slope jump at {p0}: {left} {right}"
+                );
+            }
+        }
+        // The two sides differ enough for the blend to matter.
+        let corr = |p: f64| correlations(&f, p, t);
+        let slope_corr = (corr(p_top + 1e3).mu.ln() - corr(p_top).mu.ln()) / 1e3;
+        assert!((slope_corr / 2e-8 - 1.0).abs() > 0.1);
+        // Above the table: the correlations' growth.
+        let top = fluid.state(p_top, t);
+        let gpa = fluid.state(1e9 + P_ATM, t);
+        let expected = corr(1e9 + P_ATM).mu / corr(p_top).mu;
+        assert!((gpa.mu / top.mu / expected - 1.0).abs() < 1e-9);
+        assert!(gpa.mu.is_finite() && gpa.rho > top.rho);
+        // Bulk modulus = rho / (drho/dp) by central differences, across the whole range.
+        for p in [5e6, 60e6, 112e6, 125e6, 137e6, 300e6, 900e6] {
+            let d = 1e3;
+            let k_fd = rho(p) / ((rho(p + d) - rho(p - d)) / (2.0 * d));
+            let k = fluid.state(p, t).bulk_modulus;
+            assert!((k / k_fd - 1.0).abs() < 1e-4, "K at {p}: {k} vs {k_fd}");
+        }
+        // The default table is the reference oil: it matches the correlations inside.
+        let reference = Fluid::new(f);
+        assert!((reference.state(50e6, t).mu / corr(50e6).mu - 1.0).abs() < 1e-3);
     }
 }

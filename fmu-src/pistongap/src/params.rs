@@ -120,6 +120,8 @@ pub enum FluidModel {
     Constant,
     /// Roelands viscosity and Dowson–Higginson density with a thermal term.
     RoelandsDowsonHigginson,
+    /// A (p, T) table to 137.8 MPa blending into Roelands / Dowson–Higginson above it.
+    Tabulated,
 }
 
 /// Oil properties.
