@@ -86,19 +86,19 @@ fn to_faer(a: &FivePoint) -> SparseColMat<usize, f64> {
 /// Pressure solves at the reference state: the linear system of the final cavitated set by
 /// faer's sparse LU, faer's sparse Cholesky and multigrid side by side at the same grid; and
 /// the whole complementarity solve (cavitation boundary found anew) cold and warm.
-fn pressure_solves(quick: bool) {
+fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
     println!(
         "| grid | cells | cavitated | sparse LU | Cholesky (numeric + solve) | multigrid (set-up + cycles) | MG cycles | MG work units | MG residual | LU / MG | MG ns per cell | complementarity solve: Cholesky | MG cold | MG warm (cycles, WU) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    let grids: &[(usize, usize)] = if quick {
-        &[(35, 25), (70, 50), (140, 100)]
-    } else {
-        &[(35, 25), (70, 50), (140, 100), (280, 200), (560, 400)]
+    let grids: Vec<(usize, usize)> = match (only, quick) {
+        (Some(g), _) => vec![g],
+        (None, true) => vec![(35, 25), (70, 50), (140, 100)],
+        (None, false) => vec![(35, 25), (70, 50), (140, 100), (280, 200), (560, 400)],
     };
     let e_dot = Vec4::zeros();
     let tol = 1e-10;
-    for &(nx, ny) in grids {
+    for (nx, ny) in grids {
         let (grid, film, props, cond) = reference_state(nx, ny, 0.0);
         let n = grid.len();
         let mut direct = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
@@ -121,8 +121,10 @@ fn pressure_solves(quick: bool) {
         });
         let mut mg_stats = MgStats::default();
         let mut x = vec![0.0; n];
+        let mut mg = Multigrid::new(a.clone()).unwrap();
         let t_mg = time_per_call(budget, || {
-            let mut mg = Multigrid::new(a.clone()).unwrap();
+            // The set-up for new operator values, as in a time step (storage reused).
+            mg.rebuild(a.clone()).unwrap();
             x.iter_mut().for_each(|v| *v = 0.0);
             mg_stats = mg.solve(&b, &mut x, tol, 100);
         });
@@ -273,7 +275,13 @@ fn main() {
     }
     if !has("--revolutions-only") {
         println!("\n## Pressure solve at the reference state\n");
-        pressure_solves(quick);
+        let only = args
+            .iter()
+            .position(|a| a == "--grid")
+            .and_then(|i| args.get(i + 1))
+            .and_then(|g| g.split_once('x'))
+            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
+        pressure_solves(quick, only);
     }
     println!(
         "\npeak resident memory of the process at the end: {:.1} MiB",

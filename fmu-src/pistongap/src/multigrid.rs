@@ -23,12 +23,15 @@
 //!   kept from the set-up; lines along the axis when the level's cells are wider than tall
 //!   (the strong coupling is then axial), around the circumference otherwise (periodic: a
 //!   cyclic tridiagonal solve by Sherman–Morrison). Forward before and backward after the
-//!   coarse correction, so the V-cycle is symmetric.
-//! - **Krylov acceleration**: the V-cycle preconditions conjugate gradients, which removes
+//!   coarse correction, so the cycle is symmetric.
+//! - **Cycle**: W(1,1) (each coarser level visited twice; V-cycles take half again as many
+//!   iterations for the same work, and every iteration costs Krylov vector operations on top).
+//! - **Krylov acceleration**: the cycle preconditions conjugate gradients, which removes
 //!   the few error components the aggregates represent badly and keeps the iteration count
 //!   nearly independent of the grid.
 //!
-//! One work unit is one relaxation sweep over the fine grid; a V(1,1) cycle costs about 2.7.
+//! One work unit is one relaxation sweep over the fine grid; a W(1,1) cycle costs about 4
+//! (a V(1,1) cycle about 2.7).
 //! The cavitation floor is not handled here: [`crate::reynolds`] fixes the cavitated cells
 //! (its primal–dual active-set loop) and asks for one linear solve per active set.
 
@@ -221,6 +224,15 @@ struct Level {
 }
 
 impl Level {
+    /// Recomputes everything that depends on the operator's values (same grid), reusing
+    /// the storage.
+    fn refresh(&mut self) {
+        let n = self.a.len();
+        self.diag.clear();
+        self.diag.extend((0..n).map(|k| self.a.diagonal(k)));
+        self.factor_lines();
+    }
+
     fn new(a: FivePoint) -> Self {
         let lines = if a.aspect >= 1.0 {
             Lines::Axial
@@ -458,16 +470,29 @@ fn aggregate(nx: usize, ny: usize) -> Option<(usize, usize, Vec<usize>)> {
 /// The Galerkin operator `Pᵀ A P` of the piecewise-constant prolongation: faces inside an
 /// aggregate vanish, faces between aggregates add up, and the Dirichlet parts add up.
 fn coarsen(a: &FivePoint, nxc: usize, nyc: usize, parent: &[usize]) -> FivePoint {
-    let n = nxc * nyc;
     let mut c = FivePoint {
         nx: nxc,
         ny: nyc,
-        aspect: a.aspect * (a.nx as f64 / nxc as f64) / (a.ny as f64 / nyc as f64),
-        east: vec![0.0; n],
-        north: vec![0.0; n],
-        boundary: vec![0.0; n],
-        fixed: vec![true; n],
+        aspect: 0.0,
+        east: Vec::new(),
+        north: Vec::new(),
+        boundary: Vec::new(),
+        fixed: Vec::new(),
     };
+    coarsen_into(a, parent, &mut c);
+    c
+}
+
+/// [`coarsen`] into an operator of the coarse size, reusing its storage.
+fn coarsen_into(a: &FivePoint, parent: &[usize], c: &mut FivePoint) {
+    let n = c.nx * c.ny;
+    c.aspect = a.aspect * (a.nx as f64 / c.nx as f64) / (a.ny as f64 / c.ny as f64);
+    for v in [&mut c.east, &mut c.north, &mut c.boundary] {
+        v.clear();
+        v.resize(n, 0.0);
+    }
+    c.fixed.clear();
+    c.fixed.resize(n, true);
     for k in 0..a.len() {
         if a.fixed[k] {
             continue;
@@ -487,13 +512,34 @@ fn coarsen(a: &FivePoint, nxc: usize, nyc: usize, parent: &[usize]) -> FivePoint
             }
         }
     }
-    c
+}
+
+/// Dense Cholesky factorisation of the coarsest level.
+fn coarsest_factor(last: &Level) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, String> {
+    let nc = last.len();
+    let mut dense = DMatrix::<f64>::zeros(nc, nc);
+    let a = &last.a;
+    for k in 0..nc {
+        dense[(k, k)] = last.diag[k];
+        let e = a.east_of(k);
+        if e != k {
+            dense[(k, e)] -= a.east[k];
+            dense[(e, k)] -= a.east[k];
+        }
+        if k + a.nx < nc {
+            dense[(k, k + a.nx)] -= a.north[k];
+            dense[(k + a.nx, k)] -= a.north[k];
+        }
+    }
+    dense
+        .cholesky()
+        .ok_or_else(|| "coarsest multigrid operator is not positive definite".to_string())
 }
 
 /// Counters of one multigrid solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct MgStats {
-    /// Conjugate-gradient iterations (one V-cycle each).
+    /// Conjugate-gradient iterations (one cycle each).
     pub iterations: usize,
     /// Relaxation sweeps over all levels, in fine-grid sweeps.
     pub work_units: f64,
@@ -509,11 +555,15 @@ pub struct Multigrid {
     coarse: nalgebra::Cholesky<f64, nalgebra::Dyn>,
     /// Smoothing sweeps before and after the coarse correction.
     pub sweeps: usize,
+    /// Visits of each coarser level per cycle (1: V-cycle, 2: W-cycle).
+    pub gamma: usize,
     work_units: f64,
     r: Vec<f64>,
     z: Vec<f64>,
     d: Vec<f64>,
     q: Vec<f64>,
+    /// Inverse diagonal of the fine operator (the residual measure).
+    inv_diag: Vec<f64>,
 }
 
 impl Multigrid {
@@ -531,35 +581,46 @@ impl Multigrid {
             fine.parent = parent;
             levels.push(Level::new(coarse));
         }
-        let last = levels.last().expect("one level");
-        let nc = last.len();
-        let mut dense = DMatrix::<f64>::zeros(nc, nc);
-        let a = &last.a;
-        for k in 0..nc {
-            dense[(k, k)] = last.diag[k];
-            let e = a.east_of(k);
-            if e != k {
-                dense[(k, e)] -= a.east[k];
-                dense[(e, k)] -= a.east[k];
-            }
-            if k + a.nx < nc {
-                dense[(k, k + a.nx)] -= a.north[k];
-                dense[(k + a.nx, k)] -= a.north[k];
-            }
-        }
-        let coarse = dense
-            .cholesky()
-            .ok_or_else(|| "coarsest multigrid operator is not positive definite".to_string())?;
+        let coarse = coarsest_factor(levels.last().expect("one level"))?;
         Ok(Self {
-            levels,
             coarse,
             sweeps: 1,
+            gamma: 2,
             work_units: 0.0,
             r: vec![0.0; n],
             z: vec![0.0; n],
             d: vec![0.0; n],
             q: vec![0.0; n],
+            inv_diag: levels[0].diag.iter().map(|d| 1.0 / d).collect(),
+            levels,
         })
+    }
+
+    /// Rebuilds the hierarchy for new operator values on the same grid (a new film or a new
+    /// set of fixed cells), reusing all storage: one pass over each level's faces.
+    pub fn rebuild(&mut self, a: FivePoint) -> Result<(), String> {
+        let same = {
+            let f = &self.levels[0].a;
+            (f.nx, f.ny) == (a.nx, a.ny) && (f.aspect >= 1.0) == (a.aspect >= 1.0)
+        };
+        if !same {
+            *self = Self::new(a)?;
+            return Ok(());
+        }
+        a.check()?;
+        self.levels[0].a = a;
+        self.levels[0].refresh();
+        for l in 1..self.levels.len() {
+            let (fine, coarse) = self.levels.split_at_mut(l);
+            let f = &fine[l - 1];
+            coarsen_into(&f.a, &f.parent, &mut coarse[0].a);
+            coarse[0].refresh();
+        }
+        self.coarse = coarsest_factor(self.levels.last().expect("one level"))?;
+        self.inv_diag.clear();
+        let fine = &self.levels[0];
+        self.inv_diag.extend(fine.diag.iter().map(|d| 1.0 / d));
+        Ok(())
     }
 
     /// The grids, finest first.
@@ -567,8 +628,9 @@ impl Multigrid {
         self.levels.iter().map(|l| (l.a.nx, l.a.ny)).collect()
     }
 
-    /// One V-cycle on level `l` from `x = 0` for the right-hand side in `levels[l].b`.
-    fn v_cycle(&mut self, l: usize) {
+    /// One cycle on level `l` for the right-hand side in `levels[l].b`, from `x = 0` or from
+    /// the current `x`; the coarser levels are visited `gamma` times (1: V-cycle, 2: W-cycle).
+    fn cycle(&mut self, l: usize, zero_start: bool) {
         let n_fine = self.levels[0].len() as f64;
         if l + 1 == self.levels.len() {
             let lv = &mut self.levels[l];
@@ -581,7 +643,9 @@ impl Multigrid {
         let sweeps = self.sweeps;
         {
             let lv = &mut self.levels[l];
-            lv.x.iter_mut().for_each(|v| *v = 0.0);
+            if zero_start {
+                lv.x.iter_mut().for_each(|v| *v = 0.0);
+            }
             for _ in 0..sweeps {
                 lv.smooth(true);
             }
@@ -596,7 +660,14 @@ impl Multigrid {
                 cv.b[lv.parent[k]] += lv.res[k];
             }
         }
-        self.v_cycle(l + 1);
+        let gamma = if l + 2 == self.levels.len() {
+            1
+        } else {
+            self.gamma
+        };
+        for c in 0..gamma {
+            self.cycle(l + 1, c == 0);
+        }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
         let (lv, cv) = (&mut fine[l], &coarse[0]);
         for k in 0..lv.len() {
@@ -611,7 +682,7 @@ impl Multigrid {
     }
 
     /// Solves `A x = b` from the guess in `x` by conjugate gradients preconditioned with
-    /// V-cycles, until the relative residual ([`scaled_residual`]) is at most `tol` (or
+    /// cycles, until the relative residual ([`scaled_residual`]) is at most `tol` (or
     /// `max_iter` cycles).
     pub fn solve(&mut self, b: &[f64], x: &mut [f64], tol: f64, max_iter: usize) -> MgStats {
         let n = b.len();
@@ -622,9 +693,8 @@ impl Multigrid {
             std::mem::take(&mut self.d),
             std::mem::take(&mut self.q),
         );
-        let diag = self.levels[0].diag.clone();
-        let inv_diag: Vec<f64> = diag.iter().map(|d| 1.0 / d).collect();
-        self.levels[0].a.residual_with(&diag, x, b, &mut r);
+        let inv_diag = std::mem::take(&mut self.inv_diag);
+        self.fine_residual(x, b, &mut r);
         let rel_of = |r: &[f64], x: &[f64]| scaled_residual_inv(&inv_diag, b, r, x);
         let b_scale = b
             .iter()
@@ -639,7 +709,7 @@ impl Multigrid {
             let mut rz = dot(&r, &z);
             while stats.iterations < max_iter {
                 stats.iterations += 1;
-                self.levels[0].a.apply_with(&diag, &d, &mut q);
+                self.fine_apply(&d, &mut q);
                 let dq = dot(&d, &q);
                 if dq <= 0.0 || !dq.is_finite() {
                     break;
@@ -666,19 +736,30 @@ impl Multigrid {
             }
             // The recursively updated residual drifts from the true one by round-off; report
             // the true one.
-            self.levels[0].a.residual_with(&diag, x, b, &mut r);
+            self.fine_residual(x, b, &mut r);
             rel = rel_of(&r, x);
         }
         stats.relative_residual = rel;
         stats.work_units = self.work_units;
         (self.r, self.z, self.d, self.q) = (r, z, d, q);
+        self.inv_diag = inv_diag;
         stats
     }
 
-    /// Applies the V-cycle preconditioner: `z ≈ A⁻¹ r`.
+    fn fine_apply(&self, x: &[f64], y: &mut [f64]) {
+        let fine = &self.levels[0];
+        fine.a.apply_with(&fine.diag, x, y);
+    }
+
+    fn fine_residual(&self, x: &[f64], b: &[f64], r: &mut [f64]) {
+        let fine = &self.levels[0];
+        fine.a.residual_with(&fine.diag, x, b, r);
+    }
+
+    /// Applies the cycle as preconditioner: `z ≈ A⁻¹ r`.
     fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
         self.levels[0].b.copy_from_slice(r);
-        self.v_cycle(0);
+        self.cycle(0, true);
         z.copy_from_slice(&self.levels[0].x);
     }
 }

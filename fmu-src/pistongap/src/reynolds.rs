@@ -435,9 +435,12 @@ impl ReynoldsSolver {
         match self.method {
             PressureSolver::Direct => self.factorize_direct()?,
             PressureSolver::Multigrid { .. } => {
-                let mg =
-                    Multigrid::new(self.reduced_operator()).map_err(ModelError::LinearSolver)?;
-                self.mg = Some(mg);
+                let a = self.reduced_operator();
+                match self.mg.as_mut() {
+                    Some(mg) => mg.rebuild(a),
+                    None => Multigrid::new(a).map(|mg| self.mg = Some(mg)),
+                }
+                .map_err(ModelError::LinearSolver)?;
             }
         }
         self.factored_active = Some(self.active.clone());
