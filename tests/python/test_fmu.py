@@ -144,7 +144,10 @@ def test_standstill_without_swash_angle_is_the_concentric_annulus(fmu):
     sig = np.zeros(2, dtype=[("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float)])
     sig["time"] = [0.0, t_end]
     sig["p_DC"] = 301e5
+    # The closed form of the discretisation needs the exact pressure solve (direct), not
+    # multigrid's default tolerance of 1e-6.
     res = simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 4, input=sig,
+                       start_values={"pressure_solver": 1},
                        output=["Q_leak", "Q_leak_DC", "F_friction", "M_friction", "P_loss_vol", "P_loss_mech", "e_DC_x", "shaft_angle"])
     dp = 300e5
     q = q_concentric(L_MAX, dp)

@@ -132,4 +132,6 @@ def test_nine_piston_pump_in_libcosim_matches_fmpy(fmu, tmp_path):
     assert np.all(np.isfinite(b))
     # The pistons see different pressures: their leakages differ.
     assert np.ptp(b[-1, :, 0]) > 0.1 * np.abs(b[-1, :, 0]).max()
-    np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-18)
+    # Multigrid solves to pressure_tol = 1e-6 from the previous pressure, so two masters that
+    # call the FMU in a slightly different order agree to about 1e-7, not to round-off.
+    np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-18)

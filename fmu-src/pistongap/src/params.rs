@@ -190,9 +190,9 @@ impl Default for ReynoldsTerms {
 }
 
 /// Grid size from which `PressureSolverKind::Auto` uses multigrid: one revolution of the
-/// reference pump takes about as long with both solvers at 70 × 50 = 3500 cells, and half as
-/// long with multigrid at 140 × 100.
-pub const AUTO_MULTIGRID_CELLS: usize = 5000;
+/// reference pump takes as long with both solvers at 35 × 25 = 875 cells, half as long with
+/// multigrid at 70 × 50 and a quarter at 140 × 100.
+pub const AUTO_MULTIGRID_CELLS: usize = 1000;
 
 /// How the linear systems of the pressure equation are solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -243,7 +243,7 @@ impl Default for Numerics {
             newton_max_iter: 20,
             delta_v: 1e-6,
             pressure_solver: PressureSolverKind::Auto,
-            pressure_tol: 1e-6,
+            pressure_tol: 1e-9,
         }
     }
 }

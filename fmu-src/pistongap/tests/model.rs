@@ -21,8 +21,10 @@ fn piezoviscous_concentric_leakage_matches_the_pressure_integral() {
         swash_angle: 0.0,
     };
     model.initialize(&inputs).unwrap();
-    // The properties lag one balance behind the pressure: a few steps reach the fixed point.
-    for _ in 0..8 {
+    // The properties lag one balance behind the pressure, and with compressibility the film
+    // relaxes towards each new steady state with a time constant L² 12 mu / (pi² K h²) of
+    // about 0.1 ms: 40 steps of 0.1 ms reach the steady fixed point.
+    for _ in 0..40 {
         model.do_step(1e-4, &inputs).unwrap();
     }
     let fluid = Fluid::new(params.fluid);
