@@ -248,9 +248,10 @@ fn main() {
         return;
     }
     if has("--fine-revolutions") {
-        revolution(70, 50, 0.25, Multigrid);
-        revolution(140, 100, 0.25, Direct);
         revolution(140, 100, 0.25, Multigrid);
+        if !quick {
+            revolution(140, 100, 0.25, Direct);
+        }
         return;
     }
     if !has("--solves-only") {
