@@ -15,6 +15,7 @@
 pub mod balance;
 pub mod contact;
 pub mod error;
+pub mod fe;
 pub mod film;
 pub mod fluid;
 pub mod gap;

@@ -1,0 +1,532 @@
+//! Linear elasticity by finite elements (physics.md §7; issue 5, first piece).
+//!
+//! **Element: the quadratic 10-node tetrahedron** (isoparametric, Gmsh's node order). Linear
+//! tetrahedra lock in bending — a bushing wall or a hollow piston bending under a one-sided
+//! gap pressure would come out far too stiff — while quadratic ones represent linear strain
+//! exactly and converge at second order in the displacement. Tetrahedra rather than
+//! hexahedra because the same element must take a user's Gmsh mesh, which tetrahedra mesh
+//! any geometry; the parametric bodies below are structured meshes of tetrahedra.
+//!
+//! Stiffness by the 4-point (degree 2) rule; pressure loads on 6-node triangle faces by the
+//! 6-point (degree 4) Dunavant rule, with the face normal of the curved face. Assembly into
+//! the sparse lower triangle, one `faer` Cholesky factorisation per body ([`SparseSpd`]),
+//! as many right-hand sides as needed per factorisation.
+//!
+//! Supports (removing the rigid-body modes) are fixed displacement components at nodes, by
+//! elimination: the row and column become the identity and the right-hand side zero.
+
+use crate::linsolve::SparseSpd;
+use std::collections::HashMap;
+
+/// Isotropic linear-elastic material.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Material {
+    /// Young's modulus, Pa.
+    pub e: f64,
+    /// Poisson's ratio.
+    pub nu: f64,
+}
+
+impl Material {
+    /// The 6 × 6 elasticity matrix (Voigt order xx, yy, zz, yz, xz, xy; engineering shear).
+    fn d_matrix(&self) -> [[f64; 6]; 6] {
+        let (e, nu) = (self.e, self.nu);
+        let lambda = e * nu / ((1.0 + nu) * (1.0 - 2.0 * nu));
+        let mu = e / (2.0 * (1.0 + nu));
+        let mut d = [[0.0; 6]; 6];
+        for i in 0..3 {
+            for j in 0..3 {
+                d[i][j] = lambda;
+            }
+            d[i][i] = lambda + 2.0 * mu;
+            d[i + 3][i + 3] = mu;
+        }
+        d
+    }
+}
+
+/// A mesh of 10-node tetrahedra with tagged 6-node boundary triangles (Gmsh's physical
+/// groups play the tags' role).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    pub nodes: Vec<[f64; 3]>,
+    /// Vertices 0–3, then the mid-edge nodes of edges 01, 12, 20, 30, 32, 31.
+    pub tets: Vec<[usize; 10]>,
+    /// Vertices 0–2, then the mid-edge nodes of edges 01, 12, 20; with a tag.
+    pub faces: Vec<([usize; 6], u32)>,
+}
+
+/// Edges of the 10-node tetrahedron (Gmsh order), as vertex pairs.
+const TET_EDGES: [(usize, usize); 6] = [(0, 1), (1, 2), (2, 0), (3, 0), (3, 2), (3, 1)];
+
+/// Shape-function derivatives of the 10-node tetrahedron with respect to the barycentric
+/// parameters `(xi, eta, zeta) = (L1, L2, L3)` at one point.
+fn tet10_gradients(l: [f64; 4]) -> [[f64; 3]; 10] {
+    let dl: [[f64; 3]; 4] = [
+        [-1.0, -1.0, -1.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let mut g = [[0.0; 3]; 10];
+    for i in 0..4 {
+        for c in 0..3 {
+            g[i][c] = (4.0 * l[i] - 1.0) * dl[i][c];
+        }
+    }
+    for (e, &(a, b)) in TET_EDGES.iter().enumerate() {
+        for c in 0..3 {
+            g[4 + e][c] = 4.0 * (l[b] * dl[a][c] + l[a] * dl[b][c]);
+        }
+    }
+    g
+}
+
+/// Shape functions of the 6-node triangle at `(s, t)`, and their derivatives.
+fn tri6(s: f64, t: f64) -> ([f64; 6], [[f64; 2]; 6]) {
+    let l = [1.0 - s - t, s, t];
+    let dl = [[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]];
+    let edges = [(0, 1), (1, 2), (2, 0)];
+    let mut n = [0.0; 6];
+    let mut d = [[0.0; 2]; 6];
+    for i in 0..3 {
+        n[i] = l[i] * (2.0 * l[i] - 1.0);
+        for c in 0..2 {
+            d[i][c] = (4.0 * l[i] - 1.0) * dl[i][c];
+        }
+    }
+    for (e, &(a, b)) in edges.iter().enumerate() {
+        n[3 + e] = 4.0 * l[a] * l[b];
+        for c in 0..2 {
+            d[3 + e][c] = 4.0 * (l[b] * dl[a][c] + l[a] * dl[b][c]);
+        }
+    }
+    (n, d)
+}
+
+/// 4-point rule on the reference tetrahedron (volume 1/6): barycentric points, weights.
+fn tet_rule() -> [([f64; 4], f64); 4] {
+    let (a, b) = (0.585_410_196_624_968_5, 0.138_196_601_125_010_5);
+    let w = 1.0 / 24.0;
+    [
+        ([a, b, b, b], w),
+        ([b, a, b, b], w),
+        ([b, b, a, b], w),
+        ([b, b, b, a], w),
+    ]
+}
+
+/// Dunavant's 6-point rule (degree 4) on the reference triangle (area 1/2): `(s, t)`, weight.
+fn tri_rule() -> [(f64, f64, f64); 6] {
+    let (a1, b1, w1) = (0.445_948_490_915_965, 0.108_103_018_168_070, 0.223_381_589_678_011);
+    let (a2, b2, w2) = (0.091_576_213_509_771, 0.816_847_572_980_459, 0.109_951_743_655_322);
+    [
+        (a1, a1, w1 / 2.0),
+        (b1, a1, w1 / 2.0),
+        (a1, b1, w1 / 2.0),
+        (a2, a2, w2 / 2.0),
+        (b2, a2, w2 / 2.0),
+        (a2, b2, w2 / 2.0),
+    ]
+}
+
+fn det3(m: &[[f64; 3]; 3]) -> f64 {
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+        + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+}
+
+/// Stiffness matrix of one element (30 × 30, DOF `3 * node + component`).
+fn element_stiffness(x: &[[f64; 3]; 10], d: &[[f64; 6]; 6]) -> Result<[[f64; 30]; 30], String> {
+    let mut k = [[0.0; 30]; 30];
+    for (l, w) in tet_rule() {
+        let g = tet10_gradients(l);
+        // Jacobian J[c][r] = d x_c / d xi_r.
+        let mut j = [[0.0; 3]; 3];
+        for (n, gn) in g.iter().enumerate() {
+            for c in 0..3 {
+                for r in 0..3 {
+                    j[c][r] += x[n][c] * gn[r];
+                }
+            }
+        }
+        let det = det3(&j);
+        if !(det > 0.0) {
+            return Err(format!("element with non-positive Jacobian {det:e}"));
+        }
+        // Inverse transpose: physical gradients dN/dx = J^-T dN/dxi.
+        let inv = inverse3(&j, det);
+        let mut dn = [[0.0; 3]; 10];
+        for n in 0..10 {
+            for c in 0..3 {
+                dn[n][c] = (0..3).map(|r| inv[r][c] * g[n][r]).sum();
+            }
+        }
+        // B (6 × 30).
+        let mut b = [[0.0; 30]; 6];
+        for n in 0..10 {
+            let (gx, gy, gz) = (dn[n][0], dn[n][1], dn[n][2]);
+            let c = 3 * n;
+            b[0][c] = gx;
+            b[1][c + 1] = gy;
+            b[2][c + 2] = gz;
+            b[3][c + 1] = gz;
+            b[3][c + 2] = gy;
+            b[4][c] = gz;
+            b[4][c + 2] = gx;
+            b[5][c] = gy;
+            b[5][c + 1] = gx;
+        }
+        let mut db = [[0.0; 30]; 6];
+        for r in 0..6 {
+            for c in 0..30 {
+                db[r][c] = (0..6).map(|s| d[r][s] * b[s][c]).sum();
+            }
+        }
+        let f = det * w;
+        for r in 0..30 {
+            for c in r..30 {
+                let v: f64 = (0..6).map(|s| b[s][r] * db[s][c]).sum();
+                k[r][c] += v * f;
+            }
+        }
+    }
+    for r in 0..30 {
+        for c in 0..r {
+            k[r][c] = k[c][r];
+        }
+    }
+    Ok(k)
+}
+
+/// `inv[r][c]` with `inv = J^-1` (so that `dxi_r/dx_c = inv[r][c]`).
+fn inverse3(m: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
+    let mut inv = [[0.0; 3]; 3];
+    for r in 0..3 {
+        for c in 0..3 {
+            let (r1, r2) = ((c + 1) % 3, (c + 2) % 3);
+            let (c1, c2) = ((r + 1) % 3, (r + 2) % 3);
+            inv[r][c] = (m[r1][c1] * m[r2][c2] - m[r1][c2] * m[r2][c1]) / det;
+        }
+    }
+    inv
+}
+
+/// Consistent nodal forces of a pressure `p` (Pa, positive pushing into the body) on one
+/// 6-node face whose vertices run counter-clockwise seen from outside: `f_i = -∫ N_i p n dA`.
+fn pressure_forces(x: &[[f64; 3]; 6], p: f64) -> [[f64; 3]; 6] {
+    let mut f = [[0.0; 3]; 6];
+    for (s, t, w) in tri_rule() {
+        let (n, d) = tri6(s, t);
+        let mut xs = [0.0; 3];
+        let mut xt = [0.0; 3];
+        for k in 0..6 {
+            for c in 0..3 {
+                xs[c] += x[k][c] * d[k][0];
+                xt[c] += x[k][c] * d[k][1];
+            }
+        }
+        let normal = [
+            xs[1] * xt[2] - xs[2] * xt[1],
+            xs[2] * xt[0] - xs[0] * xt[2],
+            xs[0] * xt[1] - xs[1] * xt[0],
+        ];
+        for k in 0..6 {
+            for c in 0..3 {
+                f[k][c] -= n[k] * p * normal[c] * w;
+            }
+        }
+    }
+    f
+}
+
+/// One elastic body: mesh, material, supports and the factorised stiffness.
+pub struct Body {
+    pub mesh: Mesh,
+    fixed: Vec<bool>,
+    k: SparseSpd,
+}
+
+impl std::fmt::Debug for Body {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "Body {{ nodes: {}, tets: {}, dofs: {}, factor nnz: {} }}",
+            self.mesh.nodes.len(),
+            self.mesh.tets.len(),
+            self.k.dim(),
+            self.k.factor_nnz()
+        )
+    }
+}
+
+impl Body {
+    /// Assembles and factorises. `fixed[3 * node + c]` fixes component `c` of a node.
+    pub fn new(mesh: Mesh, material: Material, fixed: Vec<bool>) -> Result<Self, String> {
+        let n = 3 * mesh.nodes.len();
+        if fixed.len() != n {
+            return Err(format!("supports: {} flags for {n} degrees of freedom", fixed.len()));
+        }
+        let dofs = |t: &[usize; 10]| {
+            let mut d = [0usize; 30];
+            for (i, &node) in t.iter().enumerate() {
+                for c in 0..3 {
+                    d[3 * i + c] = 3 * node + c;
+                }
+            }
+            d
+        };
+        let mut entries = Vec::with_capacity(mesh.tets.len() * 465 + n);
+        for k in 0..n {
+            entries.push((k, k));
+        }
+        for t in &mesh.tets {
+            let d = dofs(t);
+            for a in 0..30 {
+                for b in 0..=a {
+                    let (r, c) = (d[a].max(d[b]), d[a].min(d[b]));
+                    entries.push((r, c));
+                }
+            }
+        }
+        let mut k = SparseSpd::new(n, &entries)?;
+        drop(entries);
+        let mut values = vec![0.0; k.nnz()];
+        let dm = material.d_matrix();
+        for t in &mesh.tets {
+            let x: [[f64; 3]; 10] = std::array::from_fn(|i| mesh.nodes[t[i]]);
+            let ke = element_stiffness(&x, &dm)?;
+            let d = dofs(t);
+            for a in 0..30 {
+                for b in 0..=a {
+                    let (r, c) = (d[a].max(d[b]), d[a].min(d[b]));
+                    if fixed[r] || fixed[c] {
+                        continue;
+                    }
+                    // Off-diagonal entries of one element pair appear once in the lower
+                    // triangle; a diagonal pair (a == b) too.
+                    values[k.position(r, c)] += ke[a][b];
+                }
+            }
+        }
+        for (dof, &f) in fixed.iter().enumerate() {
+            if f {
+                values[k.position(dof, dof)] = 1.0;
+            }
+        }
+        k.factorize(&values)?;
+        Ok(Self { mesh, fixed, k })
+    }
+
+    pub fn dofs(&self) -> usize {
+        self.k.dim()
+    }
+
+    /// Nodal forces of a uniform pressure `p` on the faces tagged `tag`, added to `f`.
+    pub fn add_pressure(&self, tag: u32, p: f64, f: &mut [f64]) {
+        for (face, t) in &self.mesh.faces {
+            if *t != tag {
+                continue;
+            }
+            let x: [[f64; 3]; 6] = std::array::from_fn(|i| self.mesh.nodes[face[i]]);
+            let fe = pressure_forces(&x, p);
+            for (i, &node) in face.iter().enumerate() {
+                for c in 0..3 {
+                    f[3 * node + c] += fe[i][c];
+                }
+            }
+        }
+    }
+
+    /// Displacements for nodal forces `f` (overwritten), m.
+    pub fn solve_in_place(&mut self, f: &mut [f64]) {
+        for (v, &fx) in f.iter_mut().zip(&self.fixed) {
+            if fx {
+                *v = 0.0;
+            }
+        }
+        self.k.solve_in_place(f);
+    }
+}
+
+/// A structured mesh of 10-node tetrahedra of the cylindrical sector
+/// `a <= r <= b`, `theta0 <= theta <= theta1`, `0 <= z <= length` (each parametric hexahedron
+/// cut into six tetrahedra along its main diagonal; mid-edge nodes on the curved geometry).
+/// Face tags: 1 inner (`r = a`), 2 outer, 3 `z = 0`, 4 `z = length`, 5 `theta0`, 6 `theta1`.
+pub fn cylinder_sector(
+    (a, b): (f64, f64),
+    (theta0, theta1): (f64, f64),
+    length: f64,
+    (nr, nt, nz): (usize, usize, usize),
+) -> Mesh {
+    let full_circle = (theta1 - theta0 - std::f64::consts::TAU).abs() < 1e-12;
+    let map = |q: [f64; 3]| {
+        let r = a + (b - a) * q[0];
+        let th = theta0 + (theta1 - theta0) * q[1];
+        [r * th.cos(), r * th.sin(), length * q[2]]
+    };
+    // Parametric vertex grid (periodic in theta for a full circle).
+    let nt_nodes = if full_circle { nt } else { nt + 1 };
+    let vid = |i: usize, j: usize, k: usize| (k * nt_nodes + j % nt_nodes) * (nr + 1) + i;
+    let mut mesh = Mesh::default();
+    for k in 0..=nz {
+        for j in 0..nt_nodes {
+            for i in 0..=nr {
+                let q = [
+                    i as f64 / nr as f64,
+                    j as f64 / nt as f64,
+                    k as f64 / nz as f64,
+                ];
+                mesh.nodes.push(map(q));
+            }
+        }
+    }
+    let mut mid: HashMap<(usize, usize), usize> = HashMap::new();
+    let mut midpoint = |mesh: &mut Mesh, u: usize, v: usize, qu: [f64; 3], qv: [f64; 3]| {
+        *mid.entry((u.min(v), u.max(v))).or_insert_with(|| {
+            let q = [
+                0.5 * (qu[0] + qv[0]),
+                0.5 * (qu[1] + qv[1]),
+                0.5 * (qu[2] + qv[2]),
+            ];
+            mesh.nodes.push(map(q));
+            mesh.nodes.len() - 1
+        })
+    };
+    let perms = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    for k in 0..nz {
+        for j in 0..nt {
+            for i in 0..nr {
+                for perm in perms {
+                    // Path from the cell's corner (0,0,0) to (1,1,1) along the axes of `perm`.
+                    let mut corner = [0usize; 3];
+                    let mut verts = [[0usize; 3]; 4];
+                    verts[0] = corner;
+                    for (s, &ax) in perm.iter().enumerate() {
+                        corner[ax] += 1;
+                        verts[s + 1] = corner;
+                    }
+                    let id = |c: [usize; 3]| vid(i + c[0], j + c[1], k + c[2]);
+                    let q = |c: [usize; 3]| {
+                        [
+                            (i + c[0]) as f64 / nr as f64,
+                            (j + c[1]) as f64 / nt as f64,
+                            (k + c[2]) as f64 / nz as f64,
+                        ]
+                    };
+                    let mut v = [id(verts[0]), id(verts[1]), id(verts[2]), id(verts[3])];
+                    let mut qs = [q(verts[0]), q(verts[1]), q(verts[2]), q(verts[3])];
+                    // Positive orientation in physical space.
+                    let mut xv: [[f64; 3]; 4] = std::array::from_fn(|s| mesh.nodes[v[s]]);
+                    let e = |xv: &[[f64; 3]; 4], s: usize| sub(xv[s], xv[0]);
+                    if det3(&[e(&xv, 1), e(&xv, 2), e(&xv, 3)]) < 0.0 {
+                        v.swap(1, 2);
+                        qs.swap(1, 2);
+                        xv.swap(1, 2);
+                    }
+                    let mut tet = [0usize; 10];
+                    tet[..4].copy_from_slice(&v);
+                    for (m, &(x, y)) in TET_EDGES.iter().enumerate() {
+                        tet[4 + m] = midpoint(&mut mesh, v[x], v[y], qs[x], qs[y]);
+                    }
+                    mesh.tets.push(tet);
+                    // Boundary faces: the faces opposite each vertex whose three vertices lie
+                    // on one parametric boundary plane.
+                    for opp in 0..4 {
+                        let f: Vec<usize> = (0..4).filter(|&s| s != opp).collect();
+                        let on = |axis: usize, val: f64| {
+                            f.iter().all(|&s| (qs[s][axis] - val).abs() < 1e-12)
+                        };
+                        let tag = if on(0, 0.0) {
+                            1
+                        } else if on(0, 1.0) {
+                            2
+                        } else if on(2, 0.0) {
+                            3
+                        } else if on(2, 1.0) {
+                            4
+                        } else if !full_circle && on(1, 0.0) {
+                            5
+                        } else if !full_circle && on(1, 1.0) {
+                            6
+                        } else {
+                            continue;
+                        };
+                        // Counter-clockwise seen from outside: outward normal.
+                        let (mut f0, mut f1, f2) = (f[0], f[1], f[2]);
+                        let xa = xv[f0];
+                        let (xb, xc, xo) = (xv[f1], xv[f2], xv[opp]);
+                        let n = cross(sub(xb, xa), sub(xc, xa));
+                        if dot(n, sub(xo, xa)) > 0.0 {
+                            std::mem::swap(&mut f0, &mut f1);
+                        }
+                        let edge = |x: usize, y: usize| {
+                            let m = TET_EDGES
+                                .iter()
+                                .position(|&(s, t)| (s, t) == (x, y) || (s, t) == (y, x))
+                                .expect("an edge of the tetrahedron");
+                            tet[4 + m]
+                        };
+                        let face = [
+                            v[f0],
+                            v[f1],
+                            v[f2],
+                            edge(f0, f1),
+                            edge(f1, f2),
+                            edge(f2, f0),
+                        ];
+                        mesh.faces.push((face, tag));
+                    }
+                }
+            }
+        }
+    }
+    mesh
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pressure_on_a_closed_surface_sums_to_zero_and_on_a_bore_to_its_projection() {
+        let mesh = cylinder_sector((0.01, 0.02), (0.0, std::f64::consts::FRAC_PI_2), 0.03, (2, 4, 3));
+        let n = mesh.nodes.len();
+        let body = Body {
+            mesh,
+            fixed: vec![false; 3 * n],
+            k: SparseSpd::new(1, &[(0, 0)]).unwrap(),
+        };
+        // The inner quarter bore under p pushes outwards: its x force is p * a * L.
+        let mut f = vec![0.0; 3 * n];
+        body.add_pressure(1, 1e6, &mut f);
+        let fx: f64 = f.iter().step_by(3).sum();
+        let fy: f64 = f.iter().skip(1).step_by(3).sum();
+        assert!((fx - 1e6 * 0.01 * 0.03).abs() < 1e-9 * 300.0, "{fx}");
+        assert!((fy - 1e6 * 0.01 * 0.03).abs() < 1e-9 * 300.0, "{fy}");
+        // All faces of the closed sector: no net force.
+        let mut g = vec![0.0; 3 * n];
+        for tag in 1..=6 {
+            body.add_pressure(tag, 1e6, &mut g);
+        }
+        for c in 0..3 {
+            let s: f64 = g.iter().skip(c).step_by(3).sum();
+            assert!(s.abs() < 1e-9, "component {c}: {s}");
+        }
+    }
+}
