@@ -15,6 +15,9 @@
 //! Supports (removing the rigid-body modes) are fixed displacement components at nodes, by
 //! elimination: the row and column become the identity and the right-hand side zero.
 
+// Element matrices are small dense arrays written with explicit indices, as in the formulas.
+#![allow(clippy::needless_range_loop)]
+
 use crate::linsolve::SparseSpd;
 use std::collections::HashMap;
 
@@ -118,8 +121,16 @@ fn tet_rule() -> [([f64; 4], f64); 4] {
 
 /// Dunavant's 6-point rule (degree 4) on the reference triangle (area 1/2): `(s, t)`, weight.
 fn tri_rule() -> [(f64, f64, f64); 6] {
-    let (a1, b1, w1) = (0.445_948_490_915_965, 0.108_103_018_168_070, 0.223_381_589_678_011);
-    let (a2, b2, w2) = (0.091_576_213_509_771, 0.816_847_572_980_459, 0.109_951_743_655_322);
+    let (a1, b1, w1) = (
+        0.445_948_490_915_965,
+        0.108_103_018_168_070,
+        0.223_381_589_678_011,
+    );
+    let (a2, b2, w2) = (
+        0.091_576_213_509_771,
+        0.816_847_572_980_459,
+        0.109_951_743_655_322,
+    );
     [
         (a1, a1, w1 / 2.0),
         (b1, a1, w1 / 2.0),
@@ -131,7 +142,8 @@ fn tri_rule() -> [(f64, f64, f64); 6] {
 }
 
 fn det3(m: &[[f64; 3]; 3]) -> f64 {
-    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+    m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+        - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
@@ -150,7 +162,7 @@ fn element_stiffness(x: &[[f64; 3]; 10], d: &[[f64; 6]; 6]) -> Result<[[f64; 30]
             }
         }
         let det = det3(&j);
-        if !(det > 0.0) {
+        if det.is_nan() || det <= 0.0 {
             return Err(format!("element with non-positive Jacobian {det:e}"));
         }
         // Inverse transpose: physical gradients dN/dx = J^-T dN/dxi.
@@ -264,7 +276,10 @@ impl Body {
     pub fn new(mesh: Mesh, material: Material, fixed: Vec<bool>) -> Result<Self, String> {
         let n = 3 * mesh.nodes.len();
         if fixed.len() != n {
-            return Err(format!("supports: {} flags for {n} degrees of freedom", fixed.len()));
+            return Err(format!(
+                "supports: {} flags for {n} degrees of freedom",
+                fixed.len()
+            ));
         }
         let dofs = |t: &[usize; 10]| {
             let mut d = [0usize; 30];
@@ -349,9 +364,9 @@ impl Body {
 }
 
 /// A structured mesh of 10-node tetrahedra of the cylindrical sector
-/// `a <= r <= b`, `theta0 <= theta <= theta1`, `0 <= z <= length` (each parametric hexahedron
-/// cut into six tetrahedra along its main diagonal; mid-edge nodes on the curved geometry).
-/// Face tags: 1 inner (`r = a`), 2 outer, 3 `z = 0`, 4 `z = length`, 5 `theta0`, 6 `theta1`.
+/// `a <= r <= b`, `theta0 <= theta <= theta1`, `0 <= z <= length`, uniform in each
+/// direction. Face tags: 1 inner (`r = a`), 2 outer, 3 `z = 0`, 4 `z = length`, 5 `theta0`,
+/// 6 `theta1` (none for a full circle, which is periodic).
 pub fn cylinder_sector(
     (a, b): (f64, f64),
     (theta0, theta1): (f64, f64),
@@ -359,24 +374,43 @@ pub fn cylinder_sector(
     (nr, nt, nz): (usize, usize, usize),
 ) -> Mesh {
     let full_circle = (theta1 - theta0 - std::f64::consts::TAU).abs() < 1e-12;
-    let map = |q: [f64; 3]| {
-        let r = a + (b - a) * q[0];
-        let th = theta0 + (theta1 - theta0) * q[1];
-        [r * th.cos(), r * th.sin(), length * q[2]]
+    let uniform = |lo: f64, hi: f64, n: usize| -> Vec<f64> {
+        (0..=n)
+            .map(|i| lo + (hi - lo) * i as f64 / n as f64)
+            .collect()
     };
-    // Parametric vertex grid (periodic in theta for a full circle).
-    let nt_nodes = if full_circle { nt } else { nt + 1 };
+    structured(
+        &uniform(a, b, nr),
+        &uniform(theta0, theta1, nt),
+        &uniform(0.0, length, nz),
+        full_circle,
+        |q| [q[0] * q[1].cos(), q[0] * q[1].sin(), q[2]],
+    )
+}
+
+/// A structured mesh of 10-node tetrahedra of the parametric box `u × v × w` (grid
+/// coordinates, increasing), mapped to space by `map`; `periodic_v` closes the `v` direction
+/// (its last coordinate is the first again). Each box cell is cut into six tetrahedra along
+/// its main diagonal (the same diagonal in every cell, so neighbouring cells match); the
+/// mid-edge nodes are the images of the parametric midpoints, so edges follow curved
+/// geometry. Face tags: 1 `u` first, 2 `u` last, 3 `w` first, 4 `w` last, 5 `v` first,
+/// 6 `v` last.
+pub fn structured(
+    us: &[f64],
+    vs: &[f64],
+    ws: &[f64],
+    periodic_v: bool,
+    map: impl Fn([f64; 3]) -> [f64; 3],
+) -> Mesh {
+    let (nr, nt, nz) = (us.len() - 1, vs.len() - 1, ws.len() - 1);
+    let nt_nodes = if periodic_v { nt } else { nt + 1 };
     let vid = |i: usize, j: usize, k: usize| (k * nt_nodes + j % nt_nodes) * (nr + 1) + i;
+    let param = |i: usize, j: usize, k: usize| [us[i], vs[j], ws[k]];
     let mut mesh = Mesh::default();
     for k in 0..=nz {
         for j in 0..nt_nodes {
             for i in 0..=nr {
-                let q = [
-                    i as f64 / nr as f64,
-                    j as f64 / nt as f64,
-                    k as f64 / nz as f64,
-                ];
-                mesh.nodes.push(map(q));
+                mesh.nodes.push(map(param(i, j, k)));
             }
         }
     }
@@ -392,7 +426,16 @@ pub fn cylinder_sector(
             mesh.nodes.len() - 1
         })
     };
-    let perms = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+    let perms = [
+        [0, 1, 2],
+        [0, 2, 1],
+        [1, 0, 2],
+        [1, 2, 0],
+        [2, 0, 1],
+        [2, 1, 0],
+    ];
+    // Grid index of a corner, for the boundary tests.
+    let last = [nr, nt, nz];
     for k in 0..nz {
         for j in 0..nt {
             for i in 0..nr {
@@ -405,24 +448,19 @@ pub fn cylinder_sector(
                         corner[ax] += 1;
                         verts[s + 1] = corner;
                     }
-                    let id = |c: [usize; 3]| vid(i + c[0], j + c[1], k + c[2]);
-                    let q = |c: [usize; 3]| {
-                        [
-                            (i + c[0]) as f64 / nr as f64,
-                            (j + c[1]) as f64 / nt as f64,
-                            (k + c[2]) as f64 / nz as f64,
-                        ]
-                    };
-                    let mut v = [id(verts[0]), id(verts[1]), id(verts[2]), id(verts[3])];
-                    let mut qs = [q(verts[0]), q(verts[1]), q(verts[2]), q(verts[3])];
+                    let index = |c: [usize; 3]| [i + c[0], j + c[1], k + c[2]];
+                    let mut g: [[usize; 3]; 4] = std::array::from_fn(|s| index(verts[s]));
+                    let mut v: [usize; 4] = std::array::from_fn(|s| vid(g[s][0], g[s][1], g[s][2]));
                     // Positive orientation in physical space.
                     let mut xv: [[f64; 3]; 4] = std::array::from_fn(|s| mesh.nodes[v[s]]);
                     let e = |xv: &[[f64; 3]; 4], s: usize| sub(xv[s], xv[0]);
                     if det3(&[e(&xv, 1), e(&xv, 2), e(&xv, 3)]) < 0.0 {
                         v.swap(1, 2);
-                        qs.swap(1, 2);
+                        g.swap(1, 2);
                         xv.swap(1, 2);
                     }
+                    let qs: [[f64; 3]; 4] =
+                        std::array::from_fn(|s| param(g[s][0], g[s][1], g[s][2]));
                     let mut tet = [0usize; 10];
                     tet[..4].copy_from_slice(&v);
                     for (m, &(x, y)) in TET_EDGES.iter().enumerate() {
@@ -430,33 +468,32 @@ pub fn cylinder_sector(
                     }
                     mesh.tets.push(tet);
                     // Boundary faces: the faces opposite each vertex whose three vertices lie
-                    // on one parametric boundary plane.
+                    // on one boundary plane of the parametric box.
                     for opp in 0..4 {
                         let f: Vec<usize> = (0..4).filter(|&s| s != opp).collect();
-                        let on = |axis: usize, val: f64| {
-                            f.iter().all(|&s| (qs[s][axis] - val).abs() < 1e-12)
+                        let on = |axis: usize, at_end: bool| {
+                            let val = if at_end { last[axis] } else { 0 };
+                            f.iter().all(|&s| g[s][axis] == val)
                         };
-                        let tag = if on(0, 0.0) {
+                        let tag = if on(0, false) {
                             1
-                        } else if on(0, 1.0) {
+                        } else if on(0, true) {
                             2
-                        } else if on(2, 0.0) {
+                        } else if on(2, false) {
                             3
-                        } else if on(2, 1.0) {
+                        } else if on(2, true) {
                             4
-                        } else if !full_circle && on(1, 0.0) {
+                        } else if !periodic_v && on(1, false) {
                             5
-                        } else if !full_circle && on(1, 1.0) {
+                        } else if !periodic_v && on(1, true) {
                             6
                         } else {
                             continue;
                         };
                         // Counter-clockwise seen from outside: outward normal.
                         let (mut f0, mut f1, f2) = (f[0], f[1], f[2]);
-                        let xa = xv[f0];
-                        let (xb, xc, xo) = (xv[f1], xv[f2], xv[opp]);
-                        let n = cross(sub(xb, xa), sub(xc, xa));
-                        if dot(n, sub(xo, xa)) > 0.0 {
+                        let n = cross(sub(xv[f1], xv[f0]), sub(xv[f2], xv[f0]));
+                        if dot(n, sub(xv[opp], xv[f0])) > 0.0 {
                             std::mem::swap(&mut f0, &mut f1);
                         }
                         let edge = |x: usize, y: usize| {
@@ -483,6 +520,29 @@ pub fn cylinder_sector(
     mesh
 }
 
+impl Mesh {
+    /// Centroid of the vertices of a boundary face.
+    pub fn face_centroid(&self, face: &[usize; 6]) -> [f64; 3] {
+        let mut c = [0.0; 3];
+        for &n in &face[..3] {
+            for (cc, x) in c.iter_mut().zip(self.nodes[n]) {
+                *cc += x / 3.0;
+            }
+        }
+        c
+    }
+
+    /// Gives the boundary faces for which `tag` returns `Some` a new tag.
+    pub fn retag(&mut self, tag: impl Fn(u32, [f64; 3]) -> Option<u32>) {
+        for k in 0..self.faces.len() {
+            let (face, old) = self.faces[k];
+            if let Some(new) = tag(old, self.face_centroid(&face)) {
+                self.faces[k].1 = new;
+            }
+        }
+    }
+}
+
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
@@ -505,7 +565,12 @@ mod tests {
 
     #[test]
     fn pressure_on_a_closed_surface_sums_to_zero_and_on_a_bore_to_its_projection() {
-        let mesh = cylinder_sector((0.01, 0.02), (0.0, std::f64::consts::FRAC_PI_2), 0.03, (2, 4, 3));
+        let mesh = cylinder_sector(
+            (0.01, 0.02),
+            (0.0, std::f64::consts::FRAC_PI_2),
+            0.03,
+            (2, 4, 3),
+        );
         let n = mesh.nodes.len();
         let body = Body {
             mesh,

@@ -42,9 +42,85 @@ fn thick_walled_cylinder_matches_lame_on_a_converged_mesh() {
     for m in [1, 2, 4] {
         let (u, exact, dofs) = lame_bore_displacement((2 * m, 4 * m, 2));
         let err = (u / exact - 1.0).abs();
-        eprintln!("Lamé, {} x {} x 2 cells, {dofs} dofs: u(a) = {u:.6e} m vs {exact:.6e}, error {err:.2e}", 2 * m, 4 * m);
+        eprintln!(
+            "Lamé, {} x {} x 2 cells, {dofs} dofs: u(a) = {u:.6e} m vs {exact:.6e}, error {err:.2e}",
+            2 * m,
+            4 * m
+        );
         errors.push(err);
     }
     assert!(errors[2] < 0.01, "{errors:?}");
-    assert!(errors[2] < errors[0], "the error falls with the mesh: {errors:?}");
+    assert!(
+        errors[2] < errors[0],
+        "the error falls with the mesh: {errors:?}"
+    );
+}
+
+/// Grid coordinates from `-half` to `half`: uniform cells of `core / n_core` inside
+/// `[-core/2, core/2]`, then growing geometrically by `growth` outwards.
+fn graded_symmetric(core: f64, n_core: usize, half: f64, growth: f64) -> Vec<f64> {
+    let h = core / n_core as f64;
+    let mut right: Vec<f64> = (0..=n_core / 2).map(|i| i as f64 * h).collect();
+    let mut step = h;
+    while *right.last().unwrap() < half {
+        step *= growth;
+        let next = (right.last().unwrap() + step).min(half);
+        if half - next < 0.3 * step {
+            right.push(half);
+            break;
+        }
+        right.push(next);
+    }
+    let mut all: Vec<f64> = right
+        .iter()
+        .rev()
+        .filter(|x| **x > 0.0)
+        .map(|x| -x)
+        .collect();
+    all.extend(right);
+    all
+}
+
+/// A small square patch of pressure on a thick block against the half-space (Boussinesq,
+/// integrated over the square, validation.md): centre displacement `1.12220 (1 - nu²) p s /
+/// E`. Steel, 10 MPa on 1 mm × 1 mm: 0.04863 µm. The block is 40 × 40 × 20 mm with its
+/// bottom fixed; the finite depth costs about `s / depth` of the half-space value.
+#[test]
+fn small_loaded_patch_matches_the_half_space() {
+    let steel = Material { e: 210e9, nu: 0.3 };
+    let (s, p) = (1e-3, 10e6);
+    let xs = graded_symmetric(s, 4, 20e-3, 1.8);
+    // Depth coordinates from the bottom (-20 mm) to the loaded top (0), fine at the top.
+    let mut zs: Vec<f64> = graded_symmetric(s, 4, 20e-3, 1.8)
+        .into_iter()
+        .filter(|&z| z <= 0.0)
+        .collect();
+    zs.dedup();
+    let mut mesh = pistongap::fe::structured(&xs, &xs, &zs, false, |q| q);
+    mesh.retag(|tag, c| (tag == 4 && c[0].abs() < s / 2.0 && c[1].abs() < s / 2.0).then_some(7));
+    let mut fixed = vec![false; 3 * mesh.nodes.len()];
+    for (k, x) in mesh.nodes.iter().enumerate() {
+        if (x[2] + 20e-3).abs() < 1e-12 {
+            fixed[3 * k..3 * k + 3].iter_mut().for_each(|f| *f = true);
+        }
+    }
+    let mut body = Body::new(mesh, steel, fixed).unwrap();
+    let mut u = vec![0.0; body.dofs()];
+    body.add_pressure(7, p, &mut u);
+    body.solve_in_place(&mut u);
+    let centre = body
+        .mesh
+        .nodes
+        .iter()
+        .position(|x| x[0].abs() < 1e-12 && x[1].abs() < 1e-12 && x[2].abs() < 1e-12)
+        .expect("a node at the patch centre");
+    let w = -u[3 * centre + 2];
+    let exact = 1.12220 * (1.0 - steel.nu * steel.nu) * p * s / steel.e;
+    let err = (w / exact - 1.0).abs();
+    eprintln!(
+        "half-space patch: {} dofs, centre {w:.5e} m vs {exact:.5e} m, error {err:.2e}",
+        body.dofs()
+    );
+    assert!((exact - 0.04863e-6).abs() < 1e-11);
+    assert!(err < 0.05, "{w} vs {exact}");
 }
