@@ -20,6 +20,7 @@ pub mod film;
 pub mod fluid;
 pub mod gap;
 pub mod grid;
+pub mod influence;
 pub mod kinematics;
 pub mod linsolve;
 pub mod loads;

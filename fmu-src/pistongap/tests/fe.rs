@@ -124,3 +124,86 @@ fn small_loaded_patch_matches_the_half_space() {
     assert!((exact - 0.04863e-6).abs() < 1e-11);
     assert!(err < 0.05, "{w} vs {exact}");
 }
+
+fn bushing(n_circ: usize, n_axial: usize) -> pistongap::influence::BushingModel {
+    pistongap::influence::BushingModel {
+        r_bore: 9.752e-3,
+        r_outer: 16e-3,
+        length: 40e-3,
+        material: Material { e: 110e9, nu: 0.32 },
+        n_circ,
+        n_axial,
+        n_radial: 2,
+    }
+}
+
+/// The influence matrices (one solve per axial ring, the rest by rotation) superposed for a
+/// random pressure field equal a direct FE solve of that field.
+#[test]
+fn superposed_influence_columns_equal_a_direct_solve() {
+    let model = bushing(24, 10);
+    let inf = model.build().unwrap();
+    let (mut body, centre) = model.body().unwrap();
+    // A reproducible pseudo-random field (xorshift), 0 … 300 bar.
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut rand = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let p: Vec<f64> = (0..24 * 10).map(|_| 300e5 * rand()).collect();
+    let direct = model.direct(&mut body, &centre, &p, 320e5, 1e5);
+    let mut sum = vec![0.0; p.len()];
+    inf.apply(&p, 320e5, 1e5, &mut sum);
+    let scale = direct.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    let err = direct
+        .iter()
+        .zip(&sum)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "influence superposition: {} dofs, built in {:.2} s, largest bore displacement {scale:.3e} m, difference {:.1e} relative",
+        body.dofs(),
+        inf.build_seconds,
+        err / scale
+    );
+    assert!(
+        scale > 1e-7,
+        "a 300 bar field deforms the bushing by microns: {scale}"
+    );
+    assert!(err <= 1e-8 * scale);
+    // The loaded cell moves most, outwards.
+    let col = &inf.ring[5];
+    let at = col
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))
+        .unwrap()
+        .0;
+    assert_eq!(at, 5 * 24, "largest response at the loaded cell");
+}
+
+#[test]
+fn influence_matrices_are_cached_by_a_key_of_their_inputs() {
+    let dir = std::env::temp_dir().join(format!("pistongap-cache-test-{}", std::process::id()));
+    let model = bushing(12, 4);
+    let _ = std::fs::remove_dir_all(&dir);
+    let built = model.load_or_build(&dir).unwrap();
+    assert!(model.cache_path(&dir).exists() && built.build_seconds > 0.0);
+    let loaded = model.load_or_build(&dir).unwrap();
+    assert_eq!(loaded.build_seconds, 0.0, "the second instantiation loads");
+    assert_eq!(
+        (loaded.ring.clone(), loaded.case_end.clone()),
+        (built.ring.clone(), built.case_end.clone())
+    );
+    // Another material is another key.
+    let mut other = model;
+    other.material.e *= 2.0;
+    assert_ne!(other.key(), model.key());
+    assert!(!other.cache_path(&dir).exists());
+    // A damaged file is rebuilt, not trusted.
+    std::fs::write(model.cache_path(&dir), b"PGIM garbage").unwrap();
+    assert!(model.load_or_build(&dir).unwrap().build_seconds > 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,317 @@
+//! Influence matrices of the bushing (physics.md §7; issue 5): the radial displacement of the
+//! bore surface, at the centre of every cell of a surface grid, under a unit pressure on one
+//! cell — and under unit pressures on the bushing's end faces (chamber and case sides).
+//!
+//! The bushing is a thick-walled tube (bore `d_Z`, outer diameter, length) meshed with
+//! 10-node tetrahedra ([`crate::fe`]) so that each surface cell is one quadrilateral of the
+//! mesh (two triangles); its centre is the mid-node of the quadrilateral's diagonal, where the
+//! displacement is read. **Support**: the outer surface is held (the bushing pressed into a
+//! block taken as rigid) — the simplification of this first piece; the better model, a sector
+//! of the cylinder block with its neighbouring bores, is not here yet.
+//!
+//! **Rotational symmetry**: the mesh is the same after a rotation by one surface cell, so the
+//! response to a load on cell `(i, j)` is that of cell `(0, j)` rotated by `i` cells: one
+//! solve per axial ring of cells, and `n_axial` stored columns instead of `n_circ × n_axial`.
+//!
+//! Matrices are cached on disk, keyed by a hash of geometry, mesh, material and grid
+//! ([`Influence::load_or_build`]).
+
+use crate::fe::{Body, Material, structured};
+use std::f64::consts::TAU;
+use std::path::{Path, PathBuf};
+
+/// The bushing and how finely it is meshed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BushingModel {
+    /// Bore radius, m.
+    pub r_bore: f64,
+    /// Outer radius, m.
+    pub r_outer: f64,
+    /// Length, m (`z = 0` at the chamber end).
+    pub length: f64,
+    pub material: Material,
+    /// Surface cells around the circumference and along the bore.
+    pub n_circ: usize,
+    pub n_axial: usize,
+    /// Element layers through the wall.
+    pub n_radial: usize,
+}
+
+/// Radial displacements of the bore (positive outwards: the gap opens), m per Pa.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Influence {
+    pub n_circ: usize,
+    pub n_axial: usize,
+    /// `ring[j][k]`: displacement at surface cell `k = j' * n_circ + i'` from a unit pressure on
+    /// cell `(0, j)`.
+    pub ring: Vec<Vec<f64>>,
+    /// Displacement at every cell from a unit pressure on the chamber-end face and on the
+    /// case-end face.
+    pub chamber_end: Vec<f64>,
+    pub case_end: Vec<f64>,
+    /// Seconds it took to build (0 when loaded from the cache).
+    pub build_seconds: f64,
+}
+
+/// Face tags of the bushing mesh: the bore cells get `FIRST_CELL_TAG + cell`.
+const TAG_CHAMBER_END: u32 = 3;
+const TAG_CASE_END: u32 = 4;
+const FIRST_CELL_TAG: u32 = 100;
+
+impl BushingModel {
+    fn check(&self) -> Result<(), String> {
+        if !(self.r_bore > 0.0 && self.r_outer > self.r_bore && self.length > 0.0) {
+            return Err(format!(
+                "bushing: need 0 < r_bore ({}) < r_outer ({}) and length ({}) > 0",
+                self.r_bore, self.r_outer, self.length
+            ));
+        }
+        if self.n_circ < 3 || self.n_axial < 1 || self.n_radial < 1 {
+            return Err(format!(
+                "bushing mesh: n_circ = {} (>= 3), n_axial = {}, n_radial = {} (>= 1)",
+                self.n_circ, self.n_axial, self.n_radial
+            ));
+        }
+        Ok(())
+    }
+
+    /// The meshed, supported and factorised bushing, and the node at each cell centre.
+    pub fn body(&self) -> Result<(Body, Vec<usize>), String> {
+        self.check()?;
+        let (nc, na, nr) = (self.n_circ, self.n_axial, self.n_radial);
+        let lin = |lo: f64, hi: f64, n: usize| -> Vec<f64> {
+            (0..=n)
+                .map(|i| lo + (hi - lo) * i as f64 / n as f64)
+                .collect()
+        };
+        let mut mesh = structured(
+            &lin(self.r_bore, self.r_outer, nr),
+            &lin(0.0, TAU, nc),
+            &lin(0.0, self.length, na),
+            true,
+            |q| [q[0] * q[1].cos(), q[0] * q[1].sin(), q[2]],
+        );
+        // Bore faces (tag 1) take the tag of their surface cell.
+        let (dth, dz) = (TAU / nc as f64, self.length / na as f64);
+        mesh.retag(|tag, c| {
+            (tag == 1).then(|| {
+                let th = c[1].atan2(c[0]).rem_euclid(TAU);
+                let i = ((th / dth) as usize).min(nc - 1);
+                let j = ((c[2] / dz) as usize).min(na - 1);
+                FIRST_CELL_TAG + (j * nc + i) as u32
+            })
+        });
+        // The cell centres: nodes on the bore at the centre angle and height.
+        let mut centre = vec![usize::MAX; nc * na];
+        for (n, x) in mesh.nodes.iter().enumerate() {
+            let r = x[0].hypot(x[1]);
+            if (r - self.r_bore).abs() > 1e-9 * self.r_bore {
+                continue;
+            }
+            let th = x[1].atan2(x[0]).rem_euclid(TAU) / dth - 0.5;
+            let z = x[2] / dz - 0.5;
+            let (i, j) = (th.round(), z.round());
+            if (th - i).abs() < 1e-6 && (z - j).abs() < 1e-6 && j >= 0.0 && (j as usize) < na {
+                centre[j as usize * nc + (i as usize) % nc] = n;
+            }
+        }
+        if centre.contains(&usize::MAX) {
+            return Err("bushing mesh: a surface cell has no node at its centre".into());
+        }
+        let mut fixed = vec![false; 3 * mesh.nodes.len()];
+        for (n, x) in mesh.nodes.iter().enumerate() {
+            if (x[0].hypot(x[1]) - self.r_outer).abs() < 1e-9 * self.r_outer {
+                fixed[3 * n..3 * n + 3].iter_mut().for_each(|f| *f = true);
+            }
+        }
+        let body = Body::new(mesh, self.material, fixed)?;
+        Ok((body, centre))
+    }
+
+    /// Radial displacement at every cell centre for nodal displacements `u`.
+    fn sample(&self, body: &Body, centre: &[usize], u: &[f64]) -> Vec<f64> {
+        centre
+            .iter()
+            .map(|&n| {
+                let x = body.mesh.nodes[n];
+                let r = x[0].hypot(x[1]);
+                (u[3 * n] * x[0] + u[3 * n + 1] * x[1]) / r
+            })
+            .collect()
+    }
+
+    /// Displacement at every cell centre for a pressure per surface cell (and on the ends),
+    /// by one direct FE solve (the reference for the influence matrices).
+    pub fn direct(
+        &self,
+        body: &mut Body,
+        centre: &[usize],
+        p_cells: &[f64],
+        p_chamber: f64,
+        p_case: f64,
+    ) -> Vec<f64> {
+        let mut f = vec![0.0; body.dofs()];
+        for (k, &p) in p_cells.iter().enumerate() {
+            if p != 0.0 {
+                body.add_pressure(FIRST_CELL_TAG + k as u32, p, &mut f);
+            }
+        }
+        body.add_pressure(TAG_CHAMBER_END, p_chamber, &mut f);
+        body.add_pressure(TAG_CASE_END, p_case, &mut f);
+        body.solve_in_place(&mut f);
+        self.sample(body, centre, &f)
+    }
+
+    /// Builds the influence matrices: one solve per axial ring and one per end face.
+    pub fn build(&self) -> Result<Influence, String> {
+        let start = std::time::Instant::now();
+        let (mut body, centre) = self.body()?;
+        let nc = self.n_circ;
+        let mut ring = Vec::with_capacity(self.n_axial);
+        let mut f = vec![0.0; body.dofs()];
+        for j in 0..self.n_axial {
+            f.iter_mut().for_each(|v| *v = 0.0);
+            body.add_pressure(FIRST_CELL_TAG + (j * nc) as u32, 1.0, &mut f);
+            body.solve_in_place(&mut f);
+            ring.push(self.sample(&body, &centre, &f));
+        }
+        let mut end = |tag: u32| {
+            f.iter_mut().for_each(|v| *v = 0.0);
+            body.add_pressure(tag, 1.0, &mut f);
+            body.solve_in_place(&mut f);
+            self.sample(&body, &centre, &f)
+        };
+        let chamber_end = end(TAG_CHAMBER_END);
+        let case_end = end(TAG_CASE_END);
+        Ok(Influence {
+            n_circ: nc,
+            n_axial: self.n_axial,
+            ring,
+            chamber_end,
+            case_end,
+            build_seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// A stable 64-bit key of everything the matrices depend on (FNV-1a over the values).
+    pub fn key(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for b in bytes {
+                h ^= u64::from(*b);
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        eat(b"pistongap-bushing-influence-v1");
+        for v in [
+            self.r_bore,
+            self.r_outer,
+            self.length,
+            self.material.e,
+            self.material.nu,
+        ] {
+            eat(&v.to_le_bytes());
+        }
+        for n in [self.n_circ, self.n_axial, self.n_radial] {
+            eat(&(n as u64).to_le_bytes());
+        }
+        h
+    }
+
+    /// Loads the matrices from `dir` if a file with this model's key is there, else builds
+    /// and stores them. A damaged or foreign file is rebuilt.
+    pub fn load_or_build(&self, dir: &Path) -> Result<Influence, String> {
+        let path = self.cache_path(dir);
+        if let Some(inf) = std::fs::read(&path).ok().and_then(|b| self.decode(&b)) {
+            return Ok(inf);
+        }
+        let inf = self.build()?;
+        std::fs::create_dir_all(dir).map_err(|e| format!("cache {}: {e}", dir.display()))?;
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, self.encode(&inf))
+            .and_then(|_| std::fs::rename(&tmp, &path))
+            .map_err(|e| format!("cache {}: {e}", path.display()))?;
+        Ok(inf)
+    }
+
+    pub fn cache_path(&self, dir: &Path) -> PathBuf {
+        dir.join(format!("bushing-{:016x}.bin", self.key()))
+    }
+
+    fn encode(&self, inf: &Influence) -> Vec<u8> {
+        let mut out = Vec::new();
+        out.extend_from_slice(b"PGIM");
+        out.extend_from_slice(&self.key().to_le_bytes());
+        out.extend_from_slice(&(inf.n_circ as u64).to_le_bytes());
+        out.extend_from_slice(&(inf.n_axial as u64).to_le_bytes());
+        for col in inf.ring.iter().chain([&inf.chamber_end, &inf.case_end]) {
+            for v in col {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        out
+    }
+
+    fn decode(&self, b: &[u8]) -> Option<Influence> {
+        let word = |k: usize| -> Option<u64> {
+            Some(u64::from_le_bytes(
+                b.get(4 + 8 * k..12 + 8 * k)?.try_into().ok()?,
+            ))
+        };
+        if b.get(..4)? != b"PGIM" || word(0)? != self.key() {
+            return None;
+        }
+        let (nc, na) = (word(1)? as usize, word(2)? as usize);
+        if (nc, na) != (self.n_circ, self.n_axial) {
+            return None;
+        }
+        let n = nc * na;
+        let values: Vec<f64> = b[28..]
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+            .collect();
+        if values.len() != (na + 2) * n || values.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let mut cols = values.chunks_exact(n).map(<[f64]>::to_vec);
+        let ring = (0..na).map(|_| cols.next()).collect::<Option<Vec<_>>>()?;
+        Some(Influence {
+            n_circ: nc,
+            n_axial: na,
+            ring,
+            chamber_end: cols.next()?,
+            case_end: cols.next()?,
+            build_seconds: 0.0,
+        })
+    }
+}
+
+impl Influence {
+    /// Radial displacement at every cell centre for a pressure per cell and on the ends:
+    /// the superposition of the (rotated) influence columns.
+    pub fn apply(&self, p_cells: &[f64], p_chamber: f64, p_case: f64, out: &mut [f64]) {
+        let nc = self.n_circ;
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = p_chamber * self.chamber_end[k] + p_case * self.case_end[k];
+        }
+        for (m, &p) in p_cells.iter().enumerate() {
+            if p == 0.0 {
+                continue;
+            }
+            let (i, j) = (m % nc, m / nc);
+            let col = &self.ring[j];
+            // Response at cell (i', j') = column of (0, j) at (i' - i, j').
+            for jj in 0..self.n_axial {
+                let row = jj * nc;
+                for ii in 0..nc {
+                    out[row + ii] += p * col[row + (ii + nc - i) % nc];
+                }
+            }
+        }
+    }
+
+    /// Bytes held by the matrices.
+    pub fn bytes(&self) -> usize {
+        8 * (self.ring.len() + 2) * self.n_circ * self.n_axial
+    }
+}
