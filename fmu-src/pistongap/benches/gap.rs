@@ -237,11 +237,71 @@ fn revolution_with(
     );
 }
 
+/// Influence matrices of the bushing: generation time and memory, and the cost of applying
+/// them (one deformation field from one pressure field) against one pressure solve.
+fn influence(grids: &[(usize, usize, usize)]) {
+    use pistongap::fe::Material;
+    use pistongap::influence::BushingModel;
+    println!(
+        "| surface grid | wall layers | dofs | build (assembly, factorisation, solves) | matrices | apply once: dense | apply once: FFT | pressure solve, cold (multigrid, same grid) | peak RSS so far |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for &(nc, na, nr) in grids {
+        let model = BushingModel {
+            r_bore: 9.752e-3,
+            r_outer: 16e-3,
+            length: 40e-3,
+            material: Material { e: 110e9, nu: 0.32 },
+            n_circ: nc,
+            n_axial: na,
+            n_radial: nr,
+        };
+        let inf = model.build().unwrap();
+        let dofs = model.body().map(|(b, _)| b.dofs()).unwrap_or(0);
+        let p: Vec<f64> = (0..nc * na).map(|k| 1e5 * (k % 7) as f64).collect();
+        let mut out = vec![0.0; nc * na];
+        let t_dense = time_per_call(0.5, || inf.apply(&p, 320e5, 1e5, &mut out));
+        let mut fast = inf.spectral();
+        let t_apply = time_per_call(0.5, || fast.apply(&p, 320e5, 1e5, &mut out));
+        let (grid, film, props, cond) = reference_state(nc, na, 0.0);
+        let mut solver =
+            ReynoldsSolver::new(&grid, PressureSolver::Multigrid { tol: 1e-9 }).unwrap();
+        let mut q = vec![1e5; grid.len()];
+        solver.prepare(&grid, &film, &props, &cond);
+        solver.solve(&Vec4::zeros(), &mut q).unwrap();
+        // A cold complementarity solve (uniform start, no cavitated cells).
+        let t_solve = time_per_call(0.5, || {
+            q.iter_mut().for_each(|v| *v = 1e5);
+            solver.set_active_set(&vec![false; grid.len()]);
+            solver.prepare(&grid, &film, &props, &cond);
+            solver.solve(&Vec4::zeros(), &mut q).unwrap();
+        });
+        println!(
+            "| {nc} x {na} | {nr} | {dofs} | {:.2} s | {:.1} MiB | {:.3} ms | {:.3} ms | {:.3} ms | {:.0} MiB |",
+            inf.build_seconds,
+            inf.bytes() as f64 / 1048576.0,
+            t_dense * 1e3,
+            t_apply * 1e3,
+            t_solve * 1e3,
+            peak_rss_mib()
+        );
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let has = |flag: &str| args.iter().any(|a| a == flag);
     let quick = has("--quick");
     use PressureSolverKind::{Direct, Multigrid};
+    if has("--influence") {
+        println!("## Bushing influence matrices\n");
+        if quick {
+            influence(&[(35, 25, 2)]);
+        } else {
+            influence(&[(35, 25, 2), (70, 50, 2)]);
+        }
+        return;
+    }
     if has("--compressibility") {
         revolution_with(70, 50, 0.25, Direct, false);
         revolution_with(70, 50, 0.25, Direct, true);

@@ -17,8 +17,11 @@
 //! ([`Influence::load_or_build`]).
 
 use crate::fe::{Body, Material, structured};
+use rustfft::num_complex::Complex64;
+use rustfft::{Fft, FftPlanner};
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// The bushing and how finely it is meshed.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -313,5 +316,106 @@ impl Influence {
     /// Bytes held by the matrices.
     pub fn bytes(&self) -> usize {
         8 * (self.ring.len() + 2) * self.n_circ * self.n_axial
+    }
+}
+
+/// The influence matrices in Fourier space around the circumference. Rotational symmetry
+/// makes every ring-to-ring block a circular convolution, so one deformation field costs
+/// `n_axial` FFTs forward, `n_axial²·n_circ` complex multiply-adds and `n_axial` FFTs back
+/// instead of `(n_circ·n_axial)²` multiply-adds.
+pub struct SpectralInfluence {
+    n_circ: usize,
+    n_axial: usize,
+    /// `spectra[(j * n_axial + jj) * n_circ + m]`: mode `m` of the response on ring `jj` to a
+    /// unit load on cell `(0, j)`.
+    spectra: Vec<Complex64>,
+    chamber_end: Vec<f64>,
+    case_end: Vec<f64>,
+    forward: Arc<dyn Fft<f64>>,
+    inverse: Arc<dyn Fft<f64>>,
+    load_hat: Vec<Complex64>,
+    out_hat: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+}
+
+impl std::fmt::Debug for SpectralInfluence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "SpectralInfluence {{ {} x {} }}",
+            self.n_circ, self.n_axial
+        )
+    }
+}
+
+impl Influence {
+    /// The Fourier-space form for fast application.
+    pub fn spectral(&self) -> SpectralInfluence {
+        let (nc, na) = (self.n_circ, self.n_axial);
+        let mut planner = FftPlanner::<f64>::new();
+        let forward = planner.plan_fft_forward(nc);
+        let inverse = planner.plan_fft_inverse(nc);
+        let mut spectra = Vec::with_capacity(na * na * nc);
+        let mut scratch = vec![Complex64::default(); forward.get_inplace_scratch_len()];
+        for j in 0..na {
+            for jj in 0..na {
+                let mut row: Vec<Complex64> = self.ring[j][jj * nc..(jj + 1) * nc]
+                    .iter()
+                    .map(|&v| Complex64::new(v, 0.0))
+                    .collect();
+                forward.process_with_scratch(&mut row, &mut scratch);
+                spectra.extend(row);
+            }
+        }
+        let scratch_len = forward
+            .get_inplace_scratch_len()
+            .max(inverse.get_inplace_scratch_len());
+        SpectralInfluence {
+            n_circ: nc,
+            n_axial: na,
+            spectra,
+            chamber_end: self.chamber_end.clone(),
+            case_end: self.case_end.clone(),
+            forward,
+            inverse,
+            load_hat: vec![Complex64::default(); na * nc],
+            out_hat: vec![Complex64::default(); na * nc],
+            scratch: vec![Complex64::default(); scratch_len],
+        }
+    }
+}
+
+impl SpectralInfluence {
+    /// As [`Influence::apply`].
+    pub fn apply(&mut self, p_cells: &[f64], p_chamber: f64, p_case: f64, out: &mut [f64]) {
+        let (nc, na) = (self.n_circ, self.n_axial);
+        for (h, &p) in self.load_hat.iter_mut().zip(p_cells) {
+            *h = Complex64::new(p, 0.0);
+        }
+        for ring in self.load_hat.chunks_exact_mut(nc) {
+            self.forward.process_with_scratch(ring, &mut self.scratch);
+        }
+        self.out_hat
+            .iter_mut()
+            .for_each(|v| *v = Complex64::default());
+        for j in 0..na {
+            let load = &self.load_hat[j * nc..(j + 1) * nc];
+            for jj in 0..na {
+                let s = &self.spectra[(j * na + jj) * nc..(j * na + jj + 1) * nc];
+                let o = &mut self.out_hat[jj * nc..(jj + 1) * nc];
+                for m in 0..nc {
+                    o[m] += s[m] * load[m];
+                }
+            }
+        }
+        for ring in self.out_hat.chunks_exact_mut(nc) {
+            self.inverse.process_with_scratch(ring, &mut self.scratch);
+        }
+        let scale = 1.0 / nc as f64;
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self.out_hat[k].re * scale
+                + p_chamber * self.chamber_end[k]
+                + p_case * self.case_end[k];
+        }
     }
 }

@@ -173,6 +173,15 @@ fn superposed_influence_columns_equal_a_direct_solve() {
         "a 300 bar field deforms the bushing by microns: {scale}"
     );
     assert!(err <= 1e-8 * scale);
+    // The same by circular convolution in Fourier space.
+    let mut fast = vec![0.0; p.len()];
+    inf.spectral().apply(&p, 320e5, 1e5, &mut fast);
+    let err_fft = fast
+        .iter()
+        .zip(&sum)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(err_fft <= 1e-12 * scale, "FFT form differs by {err_fft:e}");
     // The loaded cell moves most, outwards.
     let col = &inf.ring[5];
     let at = col
