@@ -408,6 +408,7 @@ impl Instance {
                 Var::l_gap => o.l_gap,
                 Var::F_side => o.f_side,
                 Var::balance_residual => o.balance_residual,
+                Var::deformation_max => o.deformation_max,
                 other => unreachable!("{other:?} is not an output"),
             });
         }
@@ -490,6 +491,7 @@ impl Instance {
             Var::p_cav => Slot::Real(&mut p.p_cav),
             Var::cavitation => Slot::Bool(&mut p.cavitation),
             Var::compressibility => Slot::Bool(&mut p.terms.compressibility),
+            Var::deformation => Slot::Bool(&mut p.deformation.enabled),
             Var::h_min => Slot::Real(&mut p.h_min),
             Var::beta_max => Slot::Real(&mut p.beta_max),
             Var::phi0 => Slot::Real(&mut p.phi0),

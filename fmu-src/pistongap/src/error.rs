@@ -38,6 +38,8 @@ impl std::error::Error for ParamError {}
 pub enum ModelError {
     /// A parameter or input is invalid; the state is unchanged.
     Param(ParamError),
+    /// The solid model could not be built (mesh, factorisation, cache).
+    Deformation(String),
     /// The linear algebra failed (a singular or indefinite system: a bug or a degenerate grid).
     LinearSolver(String),
     /// The solution contains a non-finite number; the state is unchanged.
@@ -49,6 +51,7 @@ impl fmt::Display for ModelError {
         match self {
             ModelError::Param(e) => e.fmt(f),
             ModelError::LinearSolver(m) => write!(f, "pressure solver failed: {m}"),
+            ModelError::Deformation(m) => write!(f, "solid model failed: {m}"),
             ModelError::NonFinite(what) => write!(f, "non-finite value in {what}"),
         }
     }

@@ -112,6 +112,30 @@ impl Film {
         }
     }
 
+    /// Adds a field given at cell centres (a deformation, m) to the film: at the faces, the
+    /// mean of the two cells (the adjacent cell's value at the ends).
+    pub fn add_cell_field(&mut self, grid: &GapGrid, d: &[f64]) {
+        let (nx, ny) = (grid.n_circ, grid.n_axial);
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = grid.index(i, j);
+                self.h.values[k] += d[k];
+                self.h_east[k] += 0.5 * (d[k] + d[grid.index(grid.east(i), j)]);
+            }
+        }
+        for j in 0..=ny {
+            for i in 0..nx {
+                self.h_north[j * nx + i] += if j == 0 {
+                    d[grid.index(i, 0)]
+                } else if j == ny {
+                    d[grid.index(i, ny - 1)]
+                } else {
+                    0.5 * (d[grid.index(i, j - 1)] + d[grid.index(i, j)])
+                };
+            }
+        }
+    }
+
     /// Rigid film of a piston with radial clearance `c` and axis eccentricities `e` at the
     /// gap ends (`[ex_dc, ey_dc, ex_case, ey_case]`).
     pub fn rigid(grid: &GapGrid, c: f64, e: &Vec4) -> Self {

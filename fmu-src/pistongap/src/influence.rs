@@ -419,3 +419,78 @@ impl SpectralInfluence {
         }
     }
 }
+
+/// The bushing's deformation seen by the film: pressures of the fluid grid (which spans the
+/// gap `0 <= y <= L`, measured from the bushing's chamber end) moved onto the surface grid
+/// (force-conserving overlap averages; the bore beyond the gap sees the case pressure), the
+/// influence matrices applied, and the displacement interpolated linearly along the axis back
+/// to the fluid cells. The surface grid has the fluid grid's cells around the circumference.
+#[derive(Debug)]
+pub struct BushingDeformation {
+    influence: SpectralInfluence,
+    n_circ: usize,
+    n_rings: usize,
+    length: f64,
+    surface_p: Vec<f64>,
+    surface_u: Vec<f64>,
+}
+
+impl BushingDeformation {
+    pub fn new(model: &BushingModel, cache: &Path) -> Result<Self, String> {
+        let inf = model.load_or_build(cache)?;
+        Ok(Self {
+            influence: inf.spectral(),
+            n_circ: model.n_circ,
+            n_rings: model.n_axial,
+            length: model.length,
+            surface_p: vec![0.0; model.n_circ * model.n_axial],
+            surface_u: vec![0.0; model.n_circ * model.n_axial],
+        })
+    }
+
+    /// Radial bore displacement (m, positive opens the gap) at the fluid cells of an
+    /// `n_circ × n_axial` grid of length `gap_length`, for the film pressure `p` and the
+    /// chamber and case pressures.
+    pub fn deformation(
+        &mut self,
+        gap_length: f64,
+        n_axial: usize,
+        p: &[f64],
+        p_chamber: f64,
+        p_case: f64,
+        out: &mut [f64],
+    ) {
+        let (nc, ns) = (self.n_circ, self.n_rings);
+        let (dz_s, dz_f) = (self.length / ns as f64, gap_length / n_axial as f64);
+        for s in 0..ns {
+            let (z0, z1) = (s as f64 * dz_s, (s + 1) as f64 * dz_s);
+            for i in 0..nc {
+                let mut force = 0.0;
+                // Fluid cells overlapping the ring.
+                let j0 = ((z0 / dz_f) as usize).min(n_axial);
+                let j1 = ((z1 / dz_f).ceil() as usize).min(n_axial);
+                for j in j0..j1 {
+                    let (a, b) = (j as f64 * dz_f, (j + 1) as f64 * dz_f);
+                    let overlap = (b.min(z1) - a.max(z0)).max(0.0);
+                    force += overlap * p[j * nc + i];
+                }
+                let beyond = (z1 - z0.max(gap_length)).max(0.0);
+                force += beyond * p_case;
+                self.surface_p[s * nc + i] = force / dz_s;
+            }
+        }
+        self.influence
+            .apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u);
+        for j in 0..n_axial {
+            // Ring coordinate of the fluid cell's centre, between ring centres.
+            let z = (j as f64 + 0.5) * dz_f / dz_s - 0.5;
+            let s0 = (z.floor().max(0.0) as usize).min(ns - 1);
+            let s1 = (s0 + 1).min(ns - 1);
+            let w = (z - s0 as f64).clamp(0.0, 1.0);
+            for i in 0..nc {
+                out[j * nc + i] =
+                    (1.0 - w) * self.surface_u[s0 * nc + i] + w * self.surface_u[s1 * nc + i];
+            }
+        }
+    }
+}

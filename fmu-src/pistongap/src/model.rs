@@ -13,9 +13,11 @@ use crate::Vec4;
 use crate::balance::{self, Balance, BalanceProblem, NewtonSettings};
 use crate::contact::ContactLaw;
 use crate::error::{ModelError, ParamError};
+use crate::fe::Material;
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
+use crate::influence::{BushingDeformation, BushingModel};
 use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind};
@@ -91,6 +93,9 @@ pub struct Outputs {
     pub l_gap: f64,
     pub f_side: f64,
     pub balance_residual: f64,
+    /// Largest radial bore deformation, m (0 without deformation).
+    #[serde(default)]
+    pub deformation_max: f64,
 }
 
 /// The state that evolves (what a saved FMU state must hold).
@@ -114,6 +119,9 @@ pub struct State {
     pub outputs: Outputs,
     /// A tunable parameter changed: the balance is solved again before the next step.
     pub needs_balance: bool,
+    /// Radial bore deformation per cell of the last balance, m (empty without deformation):
+    /// the start of the next pressure–deformation loop and the reference of the EHD squeeze.
+    pub deformation: Vec<f64>,
 }
 
 /// Work counters, for benchmarks and the log.
@@ -134,6 +142,9 @@ pub struct Counters {
     /// Work units of the first pressure solve of each balance (warm-started from the
     /// previous one), summed.
     pub warm_work_units: f64,
+    /// Pressure–deformation iterations, and instants where they did not reach the tolerance.
+    pub deformation_iterations: usize,
+    pub unconverged_deformation: usize,
 }
 
 /// What one communication step did.
@@ -153,6 +164,8 @@ pub struct PistonGapModel {
     state: State,
     /// Scratch copy of the pressure at the start of an internal step.
     p_prev: Vec<f64>,
+    /// The bushing's elastic deformation, if switched on.
+    deformation: Option<BushingDeformation>,
     last_balance: Option<Balance>,
     pub counters: Counters,
 }
@@ -193,6 +206,27 @@ impl PistonGapModel {
             PressureSolverKind::Auto => PressureSolver::Direct,
         };
         let solver = ReynoldsSolver::new(&grid, method)?;
+        let d = &params.deformation;
+        let deformation = if d.enabled {
+            let model = BushingModel {
+                r_bore: 0.5 * g.d_z,
+                r_outer: d.r_outer,
+                length: g.l_f,
+                material: Material {
+                    e: params.materials.e_b,
+                    nu: params.materials.nu_b,
+                },
+                n_circ: n.n_circ,
+                n_axial: d.n_axial,
+                n_radial: d.n_radial,
+            };
+            let cache = std::env::var_os("PISTONGAP_CACHE_DIR")
+                .map(std::path::PathBuf::from)
+                .unwrap_or_else(|| std::env::temp_dir().join("pistongap-cache"));
+            Some(BushingDeformation::new(&model, &cache).map_err(ModelError::Deformation)?)
+        } else {
+            None
+        };
         let contact = ContactLaw::new(params.h_min, params.materials.e_equivalent(), g.r_k());
         let state = State {
             time: 0.0,
@@ -206,6 +240,7 @@ impl PistonGapModel {
             e_loss: 0.0,
             outputs: Outputs::default(),
             needs_balance: false,
+            deformation: Vec::new(),
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
@@ -214,6 +249,7 @@ impl PistonGapModel {
             solver,
             state,
             p_prev: Vec::new(),
+            deformation,
             last_balance: None,
             counters: Counters::default(),
         })
@@ -369,29 +405,122 @@ impl PistonGapModel {
         dt: f64,
         dt_back: Option<f64>,
     ) -> Result<(Balance, Instant), ModelError> {
-        let inst = self.instant(inputs);
+        let mut inst = self.instant(inputs);
         let mut p_prev = std::mem::take(&mut self.p_prev);
         p_prev.clear();
         p_prev.extend_from_slice(&self.state.pressure);
-        let transient = dt_back.map(|dt| Transient {
-            dt,
-            p_prev: &p_prev,
-        });
+        let result = if self.deformation.is_none() {
+            let film = inst.film.clone();
+            self.balance_on(inputs, &inst, &film, dt, dt_back, &p_prev)
+        } else {
+            self.pressure_deformation_loop(inputs, &mut inst, dt, dt_back, &p_prev)
+        };
+        self.p_prev = p_prev;
+        Ok((result?, inst))
+    }
+
+    /// The pressure–deformation loop of one instant: balance on the film deformed by the
+    /// current deformation, the deformation of the resulting pressure, relaxed, until it
+    /// changes by less than `deformation.tol`. The rate of deformation since the last step
+    /// enters the squeeze term (EHD squeeze) when switched on.
+    fn pressure_deformation_loop(
+        &mut self,
+        inputs: &Inputs,
+        inst: &mut Instant,
+        dt: f64,
+        dt_back: Option<f64>,
+        p_prev: &[f64],
+    ) -> Result<Balance, ModelError> {
+        let d = self.params.deformation;
+        let (n, ny) = (inst.grid.len(), inst.grid.n_axial);
+        let start = if self.state.deformation.len() == n {
+            self.state.deformation.clone()
+        } else {
+            vec![0.0; n]
+        };
+        let mut def = start.clone();
+        let mut new = vec![0.0; n];
+        let mut iterations = 0;
+        let mut omega = d.relaxation;
+        let mut residual_old: Option<Vec<f64>> = None;
+        loop {
+            iterations += 1;
+            let mut film = inst.film.clone();
+            film.add_cell_field(&inst.grid, &def);
+            if let (true, Some(dtb)) = (self.params.terms.ehd_squeeze, dt_back) {
+                film.rate = Some(def.iter().zip(&start).map(|(a, b)| (a - b) / dtb).collect());
+            }
+            let result = self.balance_on(inputs, inst, &film, dt, dt_back, p_prev)?;
+            let solid = self.deformation.as_mut().expect("deformation switched on");
+            solid.deformation(
+                inst.grid.length,
+                ny,
+                &self.state.pressure,
+                inputs.p_dc,
+                self.params.p_case,
+                &mut new,
+            );
+            let change = def
+                .iter()
+                .zip(&new)
+                .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
+            if !change.is_finite() {
+                return Err(ModelError::NonFinite("bore deformation"));
+            }
+            if change <= d.tol || iterations >= d.max_iter {
+                self.counters.deformation_iterations += iterations;
+                if change > d.tol {
+                    self.counters.unconverged_deformation += 1;
+                }
+                self.state.deformation = def;
+                inst.film = film;
+                return Ok(result);
+            }
+            // Aitken's dynamic relaxation (Küttler & Wall): from the change of the residual
+            // r = new - def between iterations, omega <- -omega (r_old · dr) / |dr|².
+            let r: Vec<f64> = new.iter().zip(&def).map(|(a, b)| a - b).collect();
+            if let Some(r_old) = &residual_old {
+                let (mut num, mut den) = (0.0, 0.0);
+                for (a, b) in r_old.iter().zip(&r) {
+                    num += a * (b - a);
+                    den += (b - a) * (b - a);
+                }
+                if den > 0.0 {
+                    omega = (-omega * num / den).clamp(0.05, 1.0);
+                }
+            }
+            for (dk, rk) in def.iter_mut().zip(&r) {
+                *dk += omega * rk;
+            }
+            residual_old = Some(r);
+        }
+    }
+
+    /// One force balance on a given film.
+    fn balance_on(
+        &mut self,
+        inputs: &Inputs,
+        inst: &Instant,
+        film: &Film,
+        dt: f64,
+        dt_back: Option<f64>,
+        p_prev: &[f64],
+    ) -> Result<Balance, ModelError> {
+        let transient = dt_back.map(|dt| Transient { dt, p_prev });
         self.solver.prepare_with(
             &inst.grid,
-            &inst.film,
+            film,
             &inst.props,
             &inst.cond,
             &self.params.terms,
             transient,
         );
-        self.p_prev = p_prev;
         let geometry = self.params.geometry;
         let case = inst.case;
         let loads = move |f_tk: f64| external_loads(&geometry, &case, f_tk);
         let problem = BalanceProblem {
             grid: &inst.grid,
-            film: &inst.film,
+            film,
             props: &inst.props,
             cond: &inst.cond,
             omega_k: inst.omega_k,
@@ -430,7 +559,7 @@ impl PistonGapModel {
             .copy_from_slice(self.solver.active_set());
         self.state.inputs = *inputs;
         self.last_balance = Some(result.clone());
-        Ok((result, inst))
+        Ok(result)
     }
 
     fn set_outputs(&mut self, b: &Balance, inst: &Instant) {
@@ -448,6 +577,11 @@ impl PistonGapModel {
         o.p_loss_vol = b.gap.p_loss_vol;
         o.p_loss = b.gap.p_loss();
         o.h_min_film = b.gap.h_min;
+        o.deformation_max = self
+            .state
+            .deformation
+            .iter()
+            .fold(0.0, |m: f64, x| m.max(x.abs()));
         o.p_max_film = b.gap.p_max;
         (o.e_dc_x, o.e_dc_y, o.e_case_x, o.e_case_y) = (e[0], e[1], e[2], e[3]);
         o.f_correction_ratio = if ext > 0.0 {
@@ -557,7 +691,7 @@ impl PistonGapModel {
 
 impl Outputs {
     /// All outputs, for checks that none is NaN.
-    pub fn as_array(&self) -> [f64; 23] {
+    pub fn as_array(&self) -> [f64; 24] {
         [
             self.f_friction,
             self.m_friction,
@@ -582,6 +716,7 @@ impl Outputs {
             self.l_gap,
             self.f_side,
             self.balance_residual,
+            self.deformation_max,
         ]
     }
 }

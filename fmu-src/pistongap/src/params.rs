@@ -189,6 +189,39 @@ impl Default for ReynoldsTerms {
     }
 }
 
+/// Elastic deformation of the bushing (issue 5, first coupling): influence matrices of a
+/// tube around the bore whose outer surface is held.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DeformationParams {
+    pub enabled: bool,
+    /// Outer radius of the elastic tube, m: by default half the distance between
+    /// neighbouring bore centres (the web of the block around the bore), with the bushing's
+    /// material.
+    pub r_outer: f64,
+    /// Rings of surface cells along the bushing, and element layers through the wall.
+    pub n_axial: usize,
+    pub n_radial: usize,
+    /// Relaxation of the pressure–deformation loop, and its tolerance on the change of the
+    /// deformation, m.
+    pub relaxation: f64,
+    pub tol: f64,
+    pub max_iter: usize,
+}
+
+impl Default for DeformationParams {
+    fn default() -> Self {
+        Self {
+            enabled: false,
+            r_outer: 14.4e-3,
+            n_axial: 20,
+            n_radial: 2,
+            relaxation: 0.5,
+            tol: 1e-9,
+            max_iter: 30,
+        }
+    }
+}
+
 /// Grid size from which `PressureSolverKind::Auto` uses multigrid: one revolution of the
 /// reference pump takes as long with both solvers at 35 × 25 = 875 cells, half as long with
 /// multigrid at 70 × 50 and a quarter at 140 × 100.
@@ -252,6 +285,7 @@ impl Default for Numerics {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Parameters {
     pub terms: ReynoldsTerms,
+    pub deformation: DeformationParams,
     pub geometry: Geometry,
     pub materials: Materials,
     pub fluid: FluidParams,
@@ -278,6 +312,7 @@ impl Default for Parameters {
     fn default() -> Self {
         Self {
             terms: ReynoldsTerms::default(),
+            deformation: DeformationParams::default(),
             geometry: Geometry::default(),
             materials: Materials::default(),
             fluid: FluidParams::default(),

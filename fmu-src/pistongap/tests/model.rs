@@ -287,3 +287,50 @@ fn multigrid_and_direct_pressure_solvers_give_the_same_revolution() {
         "{h_d} {h_m}"
     );
 }
+
+/// The bushing's elastic deformation, at standstill without swash angle (centred piston, no
+/// contact): the pressure–deformation loop converges, the bore opens most at the chamber end
+/// where the film pressure is highest, and the leakage grows with the opened gap.
+#[test]
+fn bushing_deformation_opens_the_gap_under_pressure() {
+    let run = |deformation: bool| {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 24;
+        params.numerics.n_axial = 20;
+        params.deformation.enabled = deformation;
+        params.deformation.n_axial = 10;
+        let mut m = PistonGapModel::new(params).unwrap();
+        let inputs = Inputs {
+            shaft_speed: 0.0,
+            p_dc: 301e5,
+            swash_angle: 0.0,
+        };
+        m.initialize(&inputs).unwrap();
+        for _ in 0..40 {
+            m.do_step(1e-4, &inputs).unwrap();
+        }
+        (
+            m.outputs().q_leak,
+            m.counters,
+            m.state().deformation.clone(),
+        )
+    };
+    let (q_rigid, _, _) = run(false);
+    let (q_def, c, def) = run(true);
+    let ring = |j: usize| def[j * 24..(j + 1) * 24].iter().sum::<f64>() / 24.0;
+    eprintln!(
+        "standstill, 300 bar: bore deformation {:.3e} m at the chamber end, {:.3e} m at the case end; leakage {q_rigid:.4e} (rigid) vs {q_def:.4e} m³/s; {:.1} loop iterations per balance",
+        ring(0),
+        ring(19),
+        c.deformation_iterations as f64 / (c.steps + 1) as f64
+    );
+    assert_eq!(c.unconverged_deformation, 0);
+    assert!(ring(0) > ring(10) && ring(10) > ring(19) && ring(19) > 0.0);
+    assert!(ring(0) > 1e-7 && ring(0) < 5e-6, "{}", ring(0));
+    // Around the circumference the centred, unloaded piston sees the same deformation.
+    let spread = def[..24]
+        .iter()
+        .fold(0.0, |m: f64, x| m.max((x - ring(0)).abs()));
+    assert!(spread < 1e-3 * ring(0), "{spread}");
+    assert!(q_def > 1.02 * q_rigid, "{q_def} vs {q_rigid}");
+}
