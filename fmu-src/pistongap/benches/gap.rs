@@ -293,6 +293,51 @@ fn main() {
     let has = |flag: &str| args.iter().any(|a| a == flag);
     let quick = has("--quick");
     use PressureSolverKind::{Direct, Multigrid};
+    if has("--deformation") {
+        for on in [false, true] {
+            let mut params = Parameters::default();
+            params.numerics.n_circ = 35;
+            params.numerics.n_axial = 25;
+            params.deformation.enabled = on;
+            let mut model = PistonGapModel::new(params).unwrap();
+            let omega = 2500.0 * PI / 30.0;
+            let inputs = |phi: f64| Inputs {
+                shaft_speed: omega,
+                p_dc: valve_plate(phi),
+                swash_angle: 14f64.to_radians(),
+            };
+            model.initialize(&inputs(0.0)).unwrap();
+            let h = 1f64.to_radians() / omega;
+            let t = Instant::now();
+            let (mut q, mut p, mut h_min, mut ratio, mut def) =
+                (0.0, 0.0, f64::INFINITY, 0.0f64, 0.0f64);
+            let mut friction = 0.0;
+            for _ in 0..360 {
+                let phi = model.state().phi;
+                model.do_step(h, &inputs(phi)).unwrap();
+                let o = model.outputs();
+                q += o.q_leak_mean / 360.0;
+                p += o.p_loss_mean / 360.0;
+                friction += o.f_friction_mean.abs() / 360.0;
+                h_min = h_min.min(o.h_min_film);
+                ratio = ratio.max(o.f_correction_ratio);
+                def = def.max(o.deformation_max);
+            }
+            let c = model.counters;
+            println!(
+                "| 35 x 25 | deformation {on} | {:.1} s | {:.5} l/min | {:.2} W | {friction:.2} N | {:.3} µm | {ratio:.3} | {:.3} µm | {:.1} | {} of {} |",
+                t.elapsed().as_secs_f64(),
+                q * 6e4,
+                p,
+                h_min * 1e6,
+                def * 1e6,
+                c.deformation_iterations as f64 / c.balances.max(1) as f64,
+                c.unconverged_deformation,
+                c.steps
+            );
+        }
+        return;
+    }
     if has("--influence") {
         println!("## Bushing influence matrices\n");
         if quick {
