@@ -595,3 +595,218 @@ mod tests {
         }
     }
 }
+
+/// A Gmsh mesh with its physical groups.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GmshMesh {
+    /// Tetrahedra of every volume; boundary triangles tagged with their physical surface group.
+    pub mesh: Mesh,
+    /// Physical group names with their tags (surfaces and volumes).
+    pub groups: HashMap<String, u32>,
+}
+
+impl GmshMesh {
+    /// Nodes (indices) on the faces of a named physical surface group.
+    pub fn nodes_of(&self, group: &str) -> Result<Vec<usize>, String> {
+        let tag = *self
+            .groups
+            .get(group)
+            .ok_or_else(|| format!("mesh: no physical group named \"{group}\""))?;
+        let mut nodes: Vec<usize> = self
+            .mesh
+            .faces
+            .iter()
+            .filter(|(_, t)| *t == tag)
+            .flat_map(|(f, _)| f.iter().copied())
+            .collect();
+        nodes.sort_unstable();
+        nodes.dedup();
+        Ok(nodes)
+    }
+}
+
+/// Reads a Gmsh MSH 4.1 ASCII file of 10-node tetrahedra (element type 11) with 6-node
+/// boundary triangles (type 9) in physical surface groups. Tetrahedra are reoriented to a
+/// positive Jacobian and every boundary triangle to its outward normal (Gmsh orients surfaces
+/// by their parametrisation, not by the volume). Triangles of surfaces without a physical group
+/// are dropped; other element types are an error (a first-order mesh would lock in bending).
+pub fn read_msh41(text: &str) -> Result<GmshMesh, String> {
+    let section = |name: &str| -> Result<&str, String> {
+        let start = text
+            .find(&format!("${name}"))
+            .ok_or_else(|| format!("MSH: no ${name} section"))?;
+        let body = &text[start + name.len() + 1..];
+        let end = body
+            .find(&format!("$End{name}"))
+            .ok_or_else(|| format!("MSH: ${name} is not closed"))?;
+        Ok(&body[..end])
+    };
+    let version = section("MeshFormat")?
+        .split_whitespace()
+        .next()
+        .unwrap_or("");
+    if version != "4.1" {
+        return Err(format!("MSH: version {version}, need 4.1 (ASCII)"));
+    }
+    let mut groups = HashMap::new();
+    if let Ok(names) = section("PhysicalNames") {
+        for line in names.lines().filter(|l| !l.trim().is_empty()).skip(1) {
+            let mut parts = line.splitn(3, ' ');
+            let (_dim, tag, name) = (parts.next(), parts.next(), parts.next());
+            let tag: u32 = tag
+                .and_then(|t| t.parse().ok())
+                .ok_or("MSH: bad physical name")?;
+            let name = name
+                .ok_or("MSH: bad physical name")?
+                .trim()
+                .trim_matches('"');
+            groups.insert(name.to_string(), tag);
+        }
+    }
+    let bad = |what: &str| format!("MSH: malformed {what}");
+    // Physical group of each surface entity.
+    let mut surface_group: HashMap<u64, u32> = HashMap::new();
+    {
+        let mut t = section("Entities")?.split_whitespace();
+        let mut next = || -> Result<f64, String> {
+            t.next()
+                .and_then(|s| s.parse::<f64>().ok())
+                .ok_or_else(|| bad("$Entities"))
+        };
+        let counts = [next()?, next()?, next()?, next()?].map(|c| c as usize);
+        for _ in 0..counts[0] {
+            let _tag = next()?;
+            for _ in 0..3 {
+                next()?;
+            }
+            let n = next()? as usize;
+            for _ in 0..n {
+                next()?;
+            }
+        }
+        for dim in 1..=3 {
+            for _ in 0..counts[dim] {
+                let tag = next()? as u64;
+                for _ in 0..6 {
+                    next()?;
+                }
+                let n_phys = next()? as usize;
+                let mut phys = Vec::with_capacity(n_phys);
+                for _ in 0..n_phys {
+                    phys.push(next()? as u32);
+                }
+                let n_bound = next()? as usize;
+                for _ in 0..n_bound {
+                    next()?;
+                }
+                if let (2, Some(&p)) = (dim, phys.first()) {
+                    surface_group.insert(tag, p);
+                }
+            }
+        }
+    }
+    let mut mesh = Mesh::default();
+    let mut index: HashMap<u64, usize> = HashMap::new();
+    {
+        let mut t = section("Nodes")?.split_whitespace();
+        let mut next = || -> Result<&str, String> { t.next().ok_or_else(|| bad("$Nodes")) };
+        let num = |s: &str| s.parse::<f64>().map_err(|_| bad("$Nodes"));
+        let blocks = num(next()?)? as usize;
+        let _total = next()?;
+        let (_min, _max) = (next()?, next()?);
+        for _ in 0..blocks {
+            let (_dim, _tag) = (next()?, next()?);
+            let parametric = num(next()?)? != 0.0;
+            let n = num(next()?)? as usize;
+            let tags: Vec<u64> = (0..n)
+                .map(|_| next().and_then(|s| s.parse().map_err(|_| bad("node tag"))))
+                .collect::<Result<_, _>>()?;
+            for tag in tags {
+                let x = [num(next()?)?, num(next()?)?, num(next()?)?];
+                if parametric {
+                    return Err("MSH: parametric node coordinates are not supported".into());
+                }
+                index.insert(tag, mesh.nodes.len());
+                mesh.nodes.push(x);
+            }
+        }
+    }
+    let mut triangles: Vec<([usize; 6], u32)> = Vec::new();
+    {
+        let mut t = section("Elements")?.split_whitespace();
+        let mut next = || -> Result<u64, String> {
+            t.next()
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| bad("$Elements"))
+        };
+        let blocks = next()? as usize;
+        let (_total, _min, _max) = (next()?, next()?, next()?);
+        for _ in 0..blocks {
+            let (dim, entity, kind, n) = (next()?, next()?, next()?, next()? as usize);
+            let nodes_per = match kind {
+                11 => 10,
+                9 => 6,
+                15 => 1,
+                8 => 3,
+                other if dim == 3 || dim == 2 => {
+                    return Err(format!(
+                        "MSH: element type {other} in a {dim}D entity; need 10-node tetrahedra (11) and 6-node triangles (9)"
+                    ));
+                }
+                _ => 0,
+            };
+            for _ in 0..n {
+                let _tag = next()?;
+                let mut nodes = Vec::with_capacity(nodes_per);
+                for _ in 0..nodes_per {
+                    let tag = next()?;
+                    nodes.push(*index.get(&tag).ok_or_else(|| bad("element node"))?);
+                }
+                match kind {
+                    11 => mesh.tets.push(std::array::from_fn(|k| nodes[k])),
+                    9 => {
+                        if let Some(&g) = surface_group.get(&entity) {
+                            triangles.push((std::array::from_fn(|k| nodes[k]), g));
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    if mesh.tets.is_empty() {
+        return Err("MSH: no 10-node tetrahedra".into());
+    }
+    // Positive orientation: swapping vertices 1 and 2 swaps the mid-nodes of edges 01 ↔ 20 and
+    // 32 ↔ 31.
+    let mut opposite: HashMap<[usize; 3], usize> = HashMap::new();
+    for t in &mut mesh.tets {
+        let x: [[f64; 3]; 4] = std::array::from_fn(|k| mesh.nodes[t[k]]);
+        if det3(&[sub(x[1], x[0]), sub(x[2], x[0]), sub(x[3], x[0])]) < 0.0 {
+            t.swap(1, 2);
+            t.swap(4, 6);
+            t.swap(8, 9);
+        }
+        for opp in 0..4 {
+            let mut f: Vec<usize> = (0..4).filter(|&s| s != opp).map(|s| t[s]).collect();
+            f.sort_unstable();
+            opposite.insert([f[0], f[1], f[2]], t[opp]);
+        }
+    }
+    for (mut f, g) in triangles {
+        let mut key = [f[0], f[1], f[2]];
+        key.sort_unstable();
+        let inside = *opposite
+            .get(&key)
+            .ok_or("MSH: a boundary triangle is not a face of any tetrahedron")?;
+        let x = |n: usize| mesh.nodes[n];
+        let normal = cross(sub(x(f[1]), x(f[0])), sub(x(f[2]), x(f[0])));
+        if dot(normal, sub(x(inside), x(f[0]))) > 0.0 {
+            // Reverse: vertices 1 ↔ 2, mid-nodes 01 ↔ 20 (edge 12 stays).
+            f.swap(1, 2);
+            f.swap(3, 5);
+        }
+        mesh.faces.push((f, g));
+    }
+    Ok(GmshMesh { mesh, groups })
+}

@@ -216,3 +216,50 @@ fn influence_matrices_are_cached_by_a_key_of_their_inputs() {
     assert!(model.load_or_build(&dir).unwrap().build_seconds > 0.0);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The Gmsh-made quarter bushing of `example-systems/geometry/` (MSH 4.1, physical groups):
+/// read, supported on its symmetry planes and loaded on its "gap" group, it meets Lamé.
+#[test]
+fn gmsh_quarter_bushing_meets_lame() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../example-systems/geometry/quarter_bushing.msh"
+    );
+    let g = pistongap::fe::read_msh41(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let (a, b) = (9.75e-3, 20e-3);
+    let steel = Material { e: 210e9, nu: 0.3 };
+    let p = 300e5;
+    let mut fixed = vec![false; 3 * g.mesh.nodes.len()];
+    for (group, component) in [("sym_x", 0), ("sym_y", 1), ("bottom", 2)] {
+        for n in g.nodes_of(group).unwrap() {
+            fixed[3 * n + component] = true;
+        }
+    }
+    let gap = g.groups["gap"];
+    let bore = g.nodes_of("gap").unwrap();
+    let mut body = Body::new(g.mesh.clone(), steel, fixed).unwrap();
+    let mut u = vec![0.0; body.dofs()];
+    body.add_pressure(gap, p, &mut u);
+    body.solve_in_place(&mut u);
+    let ur: Vec<f64> = bore
+        .iter()
+        .map(|&n| {
+            let x = g.mesh.nodes[n];
+            (u[3 * n] * x[0] + u[3 * n + 1] * x[1]) / x[0].hypot(x[1])
+        })
+        .collect();
+    let mean = ur.iter().sum::<f64>() / ur.len() as f64;
+    let exact = p * a / steel.e * ((a * a + b * b) / (b * b - a * a) + steel.nu);
+    let worst = ur
+        .iter()
+        .fold(0.0, |m: f64, x| m.max((x / exact - 1.0).abs()));
+    eprintln!(
+        "Gmsh quarter bushing: {} nodes, {} tetrahedra, {} dofs; bore displacement {mean:.5e} m vs Lamé {exact:.5e} m, worst node {worst:.2e}",
+        g.mesh.nodes.len(),
+        g.mesh.tets.len(),
+        body.dofs()
+    );
+    assert!((mean / exact - 1.0).abs() < 0.01);
+    assert!(worst < 0.02, "{worst}");
+    assert!(pistongap::fe::read_msh41("$MeshFormat\n2.2 0 8\n$EndMeshFormat").is_err());
+}
