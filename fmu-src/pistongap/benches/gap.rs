@@ -12,21 +12,11 @@ use faer::Mat;
 use faer::prelude::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use pistongap::Vec4;
-use pistongap::film::Film;
-use pistongap::grid::GapGrid;
-use pistongap::kinematics::ideal_valve_plate;
 use pistongap::multigrid::{FivePoint, MgStats, Multigrid};
 use pistongap::params::PressureSolverKind;
-use pistongap::reynolds::{
-    CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, SolveStats,
-};
+use pistongap::reynolds::{PressureSolver, ReynoldsSolver, SolveStats, reference_state};
 use pistongap::{Inputs, Parameters, PistonGapModel};
-use std::f64::consts::PI;
 use std::time::Instant;
-
-fn valve_plate(phi: f64) -> f64 {
-    ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians())
-}
 
 fn peak_rss_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
@@ -37,28 +27,6 @@ fn peak_rss_mib() -> f64 {
                 .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
         })
         .map_or(f64::NAN, |kib| kib / 1024.0)
-}
-
-/// The benchmark's reference state: eccentric, tilted, spinning and sliding piston at
-/// 320 bar, cavitating on the unloaded side.
-fn reference_state(
-    nx: usize,
-    ny: usize,
-    shift: f64,
-) -> (GapGrid, Film, CellProperties, FlowConditions) {
-    let grid = GapGrid::new(nx, ny, 9.732e-3, 34.1e-3);
-    let e = Vec4::new(-6e-6, 17e-6, 4e-6, -18e-6) * (1.0 + shift);
-    let film = Film::rigid(&grid, 20e-6, &e);
-    let props = CellProperties::uniform(&grid, 0.0185, 871.0);
-    let cond = FlowConditions {
-        u: 2.55,
-        v: -2.0,
-        p_dc: 321e5,
-        p_case: 1e5,
-        h_min: 1e-7,
-        p_cav: Some(0.2e5),
-    };
-    (grid, film, props, cond)
 }
 
 /// Seconds per call of `f`, over enough repetitions for about `budget` seconds.
@@ -197,13 +165,8 @@ fn revolution_with(
     params.numerics.n_axial = n_axial;
     params.numerics.angle_step = angle_step_deg.to_radians();
     let mut model = PistonGapModel::new(params).unwrap();
-    let omega = 2500.0 * PI / 30.0;
-    let beta = 14f64.to_radians();
-    let inputs = |phi: f64| Inputs {
-        shaft_speed: omega,
-        p_dc: valve_plate(phi),
-        swash_angle: beta,
-    };
+    let inputs = Inputs::reference_pump;
+    let omega = inputs(0.0).shaft_speed;
     model.initialize(&inputs(0.0)).unwrap();
     let h = 1f64.to_radians() / omega;
     let t = Instant::now();
@@ -300,12 +263,8 @@ fn main() {
             params.numerics.n_axial = 25;
             params.deformation.enabled = on;
             let mut model = PistonGapModel::new(params).unwrap();
-            let omega = 2500.0 * PI / 30.0;
-            let inputs = |phi: f64| Inputs {
-                shaft_speed: omega,
-                p_dc: valve_plate(phi),
-                swash_angle: 14f64.to_radians(),
-            };
+            let inputs = Inputs::reference_pump;
+            let omega = inputs(0.0).shaft_speed;
             model.initialize(&inputs(0.0)).unwrap();
             let h = 1f64.to_radians() / omega;
             let t = Instant::now();

@@ -47,6 +47,18 @@ impl Default for Inputs {
     }
 }
 
+impl Inputs {
+    /// The reference operating point of reference-pump.md at shaft angle `phi` (rad): 2500 rpm,
+    /// 14°, the ideal valve plate between 1 and 320 bar with 20° transitions.
+    pub fn reference_pump(phi: f64) -> Self {
+        Self {
+            shaft_speed: 2500.0 * PI / 30.0,
+            p_dc: crate::kinematics::ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians()),
+            swash_angle: 14f64.to_radians(),
+        }
+    }
+}
+
 /// Largest chamber pressure accepted, Pa (the fluid models' range).
 pub const P_DC_MAX: f64 = 1e9;
 /// Largest shaft speed accepted, rad/s (20 000 rpm).

@@ -802,3 +802,26 @@ impl ReynoldsSolver {
         self.active.copy_from_slice(active);
     }
 }
+
+/// The benchmarks' and tests' reference state of one pressure solve: an eccentric, tilted
+/// piston (20 µm clearance, eccentricities up to 18 µm scaled by `1 + shift`) in a 34.1 mm gap
+/// at 320 bar, spinning and sliding, cavitating on the unloaded side; constant oil.
+pub fn reference_state(
+    nx: usize,
+    ny: usize,
+    shift: f64,
+) -> (GapGrid, Film, CellProperties, FlowConditions) {
+    let grid = GapGrid::new(nx, ny, 9.732e-3, 34.1e-3);
+    let e = Vec4::new(-6e-6, 17e-6, 4e-6, -18e-6) * (1.0 + shift);
+    let film = Film::rigid(&grid, 20e-6, &e);
+    let props = CellProperties::uniform(&grid, 0.0185, 871.0);
+    let cond = FlowConditions {
+        u: 2.55,
+        v: -2.0,
+        p_dc: 321e5,
+        p_case: 1e5,
+        h_min: 1e-7,
+        p_cav: Some(0.2e5),
+    };
+    (grid, film, props, cond)
+}

@@ -4,11 +4,9 @@
 //! with `PISTONGAP_BLESS=1 cargo test -p pistongap --test golden` and the change is said in
 //! the commit and the issue note; any other change fails here.
 
-use pistongap::kinematics::ideal_valve_plate;
 use pistongap::model::Outputs;
 use pistongap::params::PressureSolverKind;
 use pistongap::{Inputs, Parameters, PistonGapModel};
-use std::f64::consts::PI;
 
 const FILE: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
@@ -21,12 +19,8 @@ fn revolution() -> Vec<Outputs> {
     params.numerics.n_axial = 25;
     params.numerics.pressure_solver = PressureSolverKind::Direct;
     let mut m = PistonGapModel::new(params).unwrap();
-    let omega = 2500.0 * PI / 30.0;
-    let inputs = |phi: f64| Inputs {
-        shaft_speed: omega,
-        p_dc: ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians()),
-        swash_angle: 14f64.to_radians(),
-    };
+    let inputs = Inputs::reference_pump;
+    let omega = inputs(0.0).shaft_speed;
     m.initialize(&inputs(0.0)).unwrap();
     let step = 10f64.to_radians();
     let mut out = vec![*m.outputs()];

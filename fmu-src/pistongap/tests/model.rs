@@ -254,12 +254,8 @@ fn multigrid_and_direct_pressure_solvers_give_the_same_revolution() {
         params.numerics.n_axial = 25;
         params.numerics.pressure_solver = solver;
         let mut m = PistonGapModel::new(params).unwrap();
-        let omega = 2500.0 * PI / 30.0;
-        let inputs = |phi: f64| Inputs {
-            shaft_speed: omega,
-            p_dc: ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians()),
-            swash_angle: 14f64.to_radians(),
-        };
+        let inputs = Inputs::reference_pump;
+        let omega = inputs(0.0).shaft_speed;
         m.initialize(&inputs(0.0)).unwrap();
         let h = 5f64.to_radians() / omega;
         let mut h_min = f64::INFINITY;

@@ -2,31 +2,12 @@
 //! discrete solution, free boundary included, from cold and warm starts.
 
 use pistongap::Vec4;
-use pistongap::film::Film;
-use pistongap::grid::GapGrid;
-use pistongap::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
-
-/// The benchmark's reference state: eccentric, tilted, spinning and sliding piston at
-/// 320 bar with a cavitated zone.
-fn reference(nx: usize, ny: usize) -> (GapGrid, Film, CellProperties, FlowConditions) {
-    let grid = GapGrid::new(nx, ny, 9.732e-3, 34.1e-3);
-    let film = Film::rigid(&grid, 20e-6, &Vec4::new(-6e-6, 17e-6, 4e-6, -18e-6));
-    let props = CellProperties::uniform(&grid, 0.0185, 871.0);
-    let cond = FlowConditions {
-        u: 2.55,
-        v: -2.0,
-        p_dc: 321e5,
-        p_case: 1e5,
-        h_min: 1e-7,
-        p_cav: Some(0.2e5),
-    };
-    (grid, film, props, cond)
-}
+use pistongap::reynolds::{PressureSolver, ReynoldsSolver, reference_state};
 
 #[test]
 fn multigrid_and_direct_solutions_agree_with_cavitation() {
     for (nx, ny) in [(35, 25), (70, 50), (140, 100)] {
-        let (grid, film, props, cond) = reference(nx, ny);
+        let (grid, film, props, cond) = reference_state(nx, ny, 0.0);
         let e_dot = Vec4::new(1e-4, -2e-4, 0.5e-4, 1e-4);
         let mut direct = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
         direct.prepare(&grid, &film, &props, &cond);
