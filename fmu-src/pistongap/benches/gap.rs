@@ -147,6 +147,55 @@ fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
     }
 }
 
+/// What one revolution of the reference pump gave.
+struct Revolution {
+    wall: f64,
+    /// Revolution means: leakage m³/s, power loss W, |friction| N.
+    q: f64,
+    p: f64,
+    friction: f64,
+    /// Extremes over the communication points: smallest film, largest correction ratio,
+    /// largest bore deformation.
+    h_min: f64,
+    ratio: f64,
+    deformation: f64,
+    counters: pistongap::model::Counters,
+}
+
+/// One revolution in 1° communication steps at the reference point.
+fn run_revolution(params: Parameters) -> Revolution {
+    let mut model = PistonGapModel::new(params).unwrap();
+    let inputs = Inputs::reference_pump;
+    let omega = inputs(0.0).shaft_speed;
+    model.initialize(&inputs(0.0)).unwrap();
+    let h = 1f64.to_radians() / omega;
+    let t = Instant::now();
+    let mut r = Revolution {
+        wall: 0.0,
+        q: 0.0,
+        p: 0.0,
+        friction: 0.0,
+        h_min: f64::INFINITY,
+        ratio: 0.0,
+        deformation: 0.0,
+        counters: Default::default(),
+    };
+    for _ in 0..360 {
+        let phi = model.state().phi;
+        model.do_step(h, &inputs(phi)).unwrap();
+        let o = model.outputs();
+        r.q += o.q_leak_mean / 360.0;
+        r.p += o.p_loss_mean / 360.0;
+        r.friction += o.f_friction_mean.abs() / 360.0;
+        r.h_min = r.h_min.min(o.h_min_film);
+        r.ratio = r.ratio.max(o.f_correction_ratio);
+        r.deformation = r.deformation.max(o.deformation_max);
+    }
+    r.wall = t.elapsed().as_secs_f64();
+    r.counters = model.counters;
+    r
+}
+
 fn revolution(n_circ: usize, n_axial: usize, angle_step_deg: f64, solver: PressureSolverKind) {
     revolution_with(n_circ, n_axial, angle_step_deg, solver, true);
 }
@@ -164,28 +213,16 @@ fn revolution_with(
     params.numerics.n_circ = n_circ;
     params.numerics.n_axial = n_axial;
     params.numerics.angle_step = angle_step_deg.to_radians();
-    let mut model = PistonGapModel::new(params).unwrap();
-    let inputs = Inputs::reference_pump;
-    let omega = inputs(0.0).shaft_speed;
-    model.initialize(&inputs(0.0)).unwrap();
-    let h = 1f64.to_radians() / omega;
-    let t = Instant::now();
-    let (mut q, mut p) = (0.0, 0.0);
-    for _ in 0..360 {
-        let phi = model.state().phi;
-        model.do_step(h, &inputs(phi)).unwrap();
-        q += model.outputs().q_leak_mean / 360.0;
-        p += model.outputs().p_loss_mean / 360.0;
-    }
-    let wall = t.elapsed().as_secs_f64();
-    let c = model.counters;
+    let r = run_revolution(params);
+    let c = r.counters;
     println!(
-        "| {n_circ} x {n_axial} | {solver:?}{} | {angle_step_deg}° | {wall:.2} s | {} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {} | {:.5} l/min | {:.2} W |",
+        "| {n_circ} x {n_axial} | {solver:?}{} | {angle_step_deg}° | {:.2} s | {} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {} | {:.5} l/min | {:.2} W |",
         if compressibility {
             ""
         } else {
             ", incompressible"
         },
+        r.wall,
         c.steps,
         c.newton_iterations as f64 / c.balances as f64,
         c.pressure_solves as f64 / c.balances as f64,
@@ -195,8 +232,8 @@ fn revolution_with(
         c.warm_work_units / c.balances as f64,
         c.fallbacks,
         c.unconverged_balances,
-        q * 6e4,
-        p
+        r.q * 6e4,
+        r.p
     );
 }
 
@@ -257,40 +294,27 @@ fn main() {
     let quick = has("--quick");
     use PressureSolverKind::{Direct, Multigrid};
     if has("--deformation") {
+        println!(
+            "| grid | bushing deformation | wall time | mean leakage | mean power loss | mean friction | smallest film | largest correction ratio | largest deformation | loop iterations per instant | unconverged instants |"
+        );
+        println!("|---|---|---|---|---|---|---|---|---|---|---|");
         for on in [false, true] {
             let mut params = Parameters::default();
             params.numerics.n_circ = 35;
             params.numerics.n_axial = 25;
             params.deformation.enabled = on;
-            let mut model = PistonGapModel::new(params).unwrap();
-            let inputs = Inputs::reference_pump;
-            let omega = inputs(0.0).shaft_speed;
-            model.initialize(&inputs(0.0)).unwrap();
-            let h = 1f64.to_radians() / omega;
-            let t = Instant::now();
-            let (mut q, mut p, mut h_min, mut ratio, mut def) =
-                (0.0, 0.0, f64::INFINITY, 0.0f64, 0.0f64);
-            let mut friction = 0.0;
-            for _ in 0..360 {
-                let phi = model.state().phi;
-                model.do_step(h, &inputs(phi)).unwrap();
-                let o = model.outputs();
-                q += o.q_leak_mean / 360.0;
-                p += o.p_loss_mean / 360.0;
-                friction += o.f_friction_mean.abs() / 360.0;
-                h_min = h_min.min(o.h_min_film);
-                ratio = ratio.max(o.f_correction_ratio);
-                def = def.max(o.deformation_max);
-            }
-            let c = model.counters;
+            let r = run_revolution(params);
+            let c = r.counters;
             println!(
-                "| 35 x 25 | deformation {on} | {:.1} s | {:.5} l/min | {:.2} W | {friction:.2} N | {:.3} µm | {ratio:.3} | {:.3} µm | {:.1} | {} of {} |",
-                t.elapsed().as_secs_f64(),
-                q * 6e4,
-                p,
-                h_min * 1e6,
-                def * 1e6,
-                c.deformation_iterations as f64 / c.balances.max(1) as f64,
+                "| 35 x 25 | {on} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} µm | {:.1} | {} of {} |",
+                r.wall,
+                r.q * 6e4,
+                r.p,
+                r.friction,
+                r.h_min * 1e6,
+                r.ratio,
+                r.deformation * 1e6,
+                c.deformation_iterations as f64 / c.steps.max(1) as f64,
                 c.unconverged_deformation,
                 c.steps
             );

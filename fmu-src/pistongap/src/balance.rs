@@ -5,10 +5,12 @@
 //! Newton's method with a finite-difference Jacobian (Pelosi; perturbation `delta_v`), and a
 //! backtracking line search on `|dF|` so that the kink where contact or cavitation begins
 //! does not throw it off. The fluid force is piecewise linear in `e_dot` (linear for a fixed
-//! set of cavitated cells), so the Jacobian columns are taken with the cavitated cells of the
-//! current iterate held fixed: the exact derivative of the current piece (a semismooth
-//! Newton step), at one triangular solve per column instead of a new factorisation. Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms).
-//! Every evaluation is one exact pressure solve with the operator of the current film.
+//! set of cavitated cells), so a Jacobian column is the residual at the pressure
+//! `p + delta_v dp/de_dot_q`, with `dp/de_dot_q` the solver's squeeze response for the
+//! cavitated cells of the current iterate held fixed: the exact derivative of the current
+//! piece (a semismooth Newton step), one linear solve per column and no new free boundary.
+//! Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms). Every other evaluation
+//! is one pressure solve with the operator of the current film.
 
 use crate::Vec4;
 use crate::contact::ContactLaw;

@@ -60,6 +60,20 @@ pub struct FivePoint {
 }
 
 impl FivePoint {
+    /// An operator on an `nx × ny` grid with no faces, no boundary part and no fixed cell.
+    pub fn empty(nx: usize, ny: usize, aspect: f64) -> Self {
+        let n = nx * ny;
+        Self {
+            nx,
+            ny,
+            aspect,
+            east: vec![0.0; n],
+            north: vec![0.0; n],
+            boundary: vec![0.0; n],
+            fixed: vec![false; n],
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.nx * self.ny
     }
@@ -470,15 +484,7 @@ fn aggregate(nx: usize, ny: usize) -> Option<(usize, usize, Vec<usize>)> {
 /// The Galerkin operator `Pᵀ A P` of the piecewise-constant prolongation: faces inside an
 /// aggregate vanish, faces between aggregates add up, and the Dirichlet parts add up.
 fn coarsen(a: &FivePoint, nxc: usize, nyc: usize, parent: &[usize]) -> FivePoint {
-    let mut c = FivePoint {
-        nx: nxc,
-        ny: nyc,
-        aspect: 0.0,
-        east: Vec::new(),
-        north: Vec::new(),
-        boundary: Vec::new(),
-        fixed: Vec::new(),
-    };
+    let mut c = FivePoint::empty(nxc, nyc, 0.0);
     coarsen_into(a, parent, &mut c);
     c
 }
@@ -789,24 +795,15 @@ mod tests {
     use super::*;
 
     /// Periodic-in-x operator with Dirichlet ends in y and cell conductance `cond`.
-    fn operator(
+    pub(super) fn operator(
         nx: usize,
         ny: usize,
         aspect: f64,
         cond: impl Fn(usize, usize) -> f64,
     ) -> FivePoint {
         let face = |a: f64, b: f64| 2.0 * a * b / (a + b);
-        let n = nx * ny;
-        let mut a = FivePoint {
-            nx,
-            ny,
-            aspect,
-            east: vec![0.0; n],
-            north: vec![0.0; n],
-            boundary: vec![0.0; n],
-            fixed: vec![false; n],
-        };
-        for k in 0..n {
+        let mut a = FivePoint::empty(nx, ny, aspect);
+        for k in 0..nx * ny {
             let (i, j) = (k % nx, k / nx);
             let c = cond(i, j);
             a.east[k] = face(c, cond((i + 1) % nx, j)) / aspect;
@@ -911,26 +908,7 @@ mod profile {
         let (nx, ny) = (280, 200);
         let n = nx * ny;
         let th = |i: usize| (i as f64 + 0.5) * std::f64::consts::TAU / nx as f64;
-        let mut a = FivePoint {
-            nx,
-            ny,
-            aspect: 1.3,
-            east: vec![0.0; n],
-            north: vec![0.0; n],
-            boundary: vec![0.0; n],
-            fixed: vec![false; n],
-        };
-        for k in 0..n {
-            let (i, j) = (k % nx, k / nx);
-            let c = (1.0 + 0.9 * th(i).cos()).powi(3);
-            a.east[k] = c / 1.3;
-            if j + 1 < ny {
-                a.north[k] = c * 1.3;
-            }
-            if j == 0 || j + 1 == ny {
-                a.boundary[k] = 2.0 * c * 1.3;
-            }
-        }
+        let a = super::tests::operator(nx, ny, 1.3, |i, _| (1.0 + 0.9 * th(i).cos()).powi(3));
         let b = vec![1.0; n];
         for _ in 0..20 {
             let mut mg = Multigrid::new(a.clone()).unwrap();

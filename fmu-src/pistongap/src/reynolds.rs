@@ -453,15 +453,8 @@ impl ReynoldsSolver {
     fn reduced_operator(&self) -> FivePoint {
         let (nx, ny) = (self.nx, self.ny);
         let n = nx * ny;
-        let mut a = FivePoint {
-            nx,
-            ny,
-            aspect: self.aspect,
-            east: vec![0.0; n],
-            north: vec![0.0; n],
-            boundary: vec![0.0; n],
-            fixed: self.active.clone(),
-        };
+        let mut a = FivePoint::empty(nx, ny, self.aspect);
+        a.fixed.copy_from_slice(&self.active);
         for k in 0..n {
             let (i, j) = (k % nx, k / nx);
             a.boundary[k] += self.c_storage[k];
@@ -534,9 +527,9 @@ impl ReynoldsSolver {
         self.solve_with(e_dot, p, true)
     }
 
-    /// Solves with the cavitated cells of the last solve held fixed: the linear response of
-    /// the current piece of the (piecewise linear) complementarity solution. This is what
-    /// the force balance's Jacobian needs, at one triangular solve and no factorisation.
+    /// Solves with the cavitated cells of the last solve held fixed: the current piece of the
+    /// (piecewise linear) complementarity solution, without looking for a new free boundary
+    /// (with the direct solver: one triangular solve, no factorisation).
     pub fn solve_linearized(
         &mut self,
         e_dot: &Vec4,
