@@ -137,9 +137,11 @@ def test_two_instances_in_one_process_give_identical_results(fmu, tmp_path):
         s.freeInstance()
 
 
-def test_standstill_without_swash_angle_is_the_concentric_annulus(fmu):
+@pytest.mark.parametrize("mass_conserving", [False, True])
+def test_standstill_without_swash_angle_is_the_concentric_annulus(fmu, mass_conserving):
     """No speed, no swash angle: no side load, the piston stays centred, and the FMU must give
-    the closed forms of validation.md for the concentric annulus of the full bushing."""
+    the closed forms of validation.md for the concentric annulus of the full bushing (with
+    either cavitation model: the film is full)."""
     t_end = 2e-3
     sig = np.zeros(2, dtype=[("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float)])
     sig["time"] = [0.0, t_end]
@@ -147,7 +149,7 @@ def test_standstill_without_swash_angle_is_the_concentric_annulus(fmu):
     # The closed form of the discretisation needs the exact pressure solve (direct), not
     # multigrid's default tolerance of 1e-6.
     res = simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 4, input=sig,
-                       start_values={"pressure_solver": 1},
+                       start_values={"pressure_solver": 1, "mass_conserving": mass_conserving},
                        output=["Q_leak", "Q_leak_DC", "F_friction", "M_friction", "P_loss_vol", "P_loss_mech", "e_DC_x", "shaft_angle"])
     dp = 300e5
     q = q_concentric(L_MAX, dp)
@@ -184,7 +186,9 @@ print(json.dumps([[float(x).hex() for x in row] for row in out]))
 """
 
 
-def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path):
+@pytest.mark.parametrize("mass_conserving", [False, True])
+def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path, mass_conserving):
+    """With mass-conserving cavitation the state holds the void fraction too."""
     import json
     import subprocess
     import sys
@@ -195,6 +199,7 @@ def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path
     s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="PistonGap", instanceName="this-process")
     s.instantiate()
     s.setInteger([vr["n_circ"], vr["n_axial"]], [36, 20])
+    s.setBoolean([vr["mass_conserving"]], [mass_conserving])
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()

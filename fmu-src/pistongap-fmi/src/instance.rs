@@ -492,6 +492,7 @@ impl Instance {
             Var::cavitation => Slot::Bool(&mut p.cavitation),
             Var::compressibility => Slot::Bool(&mut p.terms.compressibility),
             Var::deformation => Slot::Bool(&mut p.deformation.enabled),
+            Var::mass_conserving => Slot::Bool(&mut p.mass_conserving),
             Var::h_min => Slot::Real(&mut p.h_min),
             Var::beta_max => Slot::Real(&mut p.beta_max),
             Var::phi0 => Slot::Real(&mut p.phi0),

@@ -159,6 +159,8 @@ struct Revolution {
     h_min: f64,
     ratio: f64,
     deformation: f64,
+    /// Mean share of cavitated cells.
+    cavitated: f64,
     counters: pistongap::model::Counters,
 }
 
@@ -178,6 +180,7 @@ fn run_revolution(params: Parameters) -> Revolution {
         h_min: f64::INFINITY,
         ratio: 0.0,
         deformation: 0.0,
+        cavitated: 0.0,
         counters: Default::default(),
     };
     for _ in 0..360 {
@@ -190,6 +193,9 @@ fn run_revolution(params: Parameters) -> Revolution {
         r.h_min = r.h_min.min(o.h_min_film);
         r.ratio = r.ratio.max(o.f_correction_ratio);
         r.deformation = r.deformation.max(o.deformation_max);
+        let cavitated = &model.state().cavitated;
+        r.cavitated +=
+            cavitated.iter().filter(|c| **c).count() as f64 / cavitated.len() as f64 / 360.0;
     }
     r.wall = t.elapsed().as_secs_f64();
     r.counters = model.counters;
@@ -235,6 +241,37 @@ fn revolution_with(
         r.q * 6e4,
         r.p
     );
+}
+
+/// The reference revolution at 35 × 25 without and with a model option.
+fn compare_revolutions(option: &str, set: impl Fn(&mut Parameters, bool)) {
+    println!(
+        "| grid | {option} | wall time | mean leakage | mean power loss | mean friction | smallest film | largest correction ratio | mean cavitated share | dry cells per balance | largest deformation | loop iterations per instant | unconverged instants |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for on in [false, true] {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 35;
+        params.numerics.n_axial = 25;
+        set(&mut params, on);
+        let r = run_revolution(params);
+        let c = r.counters;
+        println!(
+            "| 35 x 25 | {on} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {} |",
+            r.wall,
+            r.q * 6e4,
+            r.p,
+            r.friction,
+            r.h_min * 1e6,
+            r.ratio,
+            r.cavitated,
+            c.dry_cells as f64 / c.balances.max(1) as f64,
+            r.deformation * 1e6,
+            c.deformation_iterations as f64 / c.steps.max(1) as f64,
+            c.unconverged_deformation + c.unconverged_balances,
+            c.steps
+        );
+    }
 }
 
 /// Influence matrices of the bushing: generation time and memory, and the cost of applying
@@ -294,31 +331,15 @@ fn main() {
     let quick = has("--quick");
     use PressureSolverKind::{Direct, Multigrid};
     if has("--deformation") {
-        println!(
-            "| grid | bushing deformation | wall time | mean leakage | mean power loss | mean friction | smallest film | largest correction ratio | largest deformation | loop iterations per instant | unconverged instants |"
-        );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|");
-        for on in [false, true] {
-            let mut params = Parameters::default();
-            params.numerics.n_circ = 35;
-            params.numerics.n_axial = 25;
-            params.deformation.enabled = on;
-            let r = run_revolution(params);
-            let c = r.counters;
-            println!(
-                "| 35 x 25 | {on} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} µm | {:.1} | {} of {} |",
-                r.wall,
-                r.q * 6e4,
-                r.p,
-                r.friction,
-                r.h_min * 1e6,
-                r.ratio,
-                r.deformation * 1e6,
-                c.deformation_iterations as f64 / c.steps.max(1) as f64,
-                c.unconverged_deformation,
-                c.steps
-            );
-        }
+        compare_revolutions("bushing deformation", |params, on| {
+            params.deformation.enabled = on
+        });
+        return;
+    }
+    if has("--cavitation") {
+        compare_revolutions("mass-conserving cavitation", |params, on| {
+            params.mass_conserving = on
+        });
         return;
     }
     if has("--influence") {

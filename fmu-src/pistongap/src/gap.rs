@@ -101,8 +101,11 @@ pub fn evaluate(
             let dpdy = (p_north(i, j) - p_south(i, j)) / dy;
             let (iw, ie) = (if i == 0 { nx - 1 } else { i - 1 }, grid.east(i));
             let dpdx = (p[grid.index(ie, j)] - p[grid.index(iw, j)]) / (2.0 * dx);
-            f_y += (-0.5 * h * dpdy - mu * cond.v / h) * area;
-            f_x += (-0.5 * h * dpdx - mu * cond.u / h) * area;
+            // Shear of the oil where the film is partial (mass-conserving cavitation): the
+            // Couette part acts on the film fraction only.
+            let fraction = solver.film_fraction(k);
+            f_y += (-0.5 * h * dpdy - fraction * mu * cond.v / h) * area;
+            f_x += (-0.5 * h * dpdx - fraction * mu * cond.u / h) * area;
         }
     }
     let friction_torque = grid.radius * f_x;

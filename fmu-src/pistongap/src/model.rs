@@ -134,6 +134,17 @@ pub struct State {
     /// Radial bore deformation per cell of the last balance, m (empty without deformation):
     /// the start of the next pressure–deformation loop and the reference of the EHD squeeze.
     pub deformation: Vec<f64>,
+    /// Void fraction per cell of the last balance (mass-conserving cavitation; empty with the
+    /// floor): the film content the next step starts from.
+    #[serde(default)]
+    pub void_fraction: Vec<f64>,
+}
+
+/// The film at the start of an internal step: what the time derivatives difference against.
+#[derive(Debug, Default)]
+struct StepStart {
+    pressure: Vec<f64>,
+    void: Vec<f64>,
 }
 
 /// Work counters, for benchmarks and the log.
@@ -157,6 +168,9 @@ pub struct Counters {
     /// Pressure–deformation iterations, and instants where they did not reach the tolerance.
     pub deformation_iterations: usize,
     pub unconverged_deformation: usize,
+    /// Mass-conserving cavitation: dry cells (no oil left, mass equation dropped) summed over
+    /// the balances.
+    pub dry_cells: usize,
 }
 
 /// What one communication step did.
@@ -174,8 +188,8 @@ pub struct PistonGapModel {
     contact: ContactLaw,
     solver: ReynoldsSolver,
     state: State,
-    /// Scratch copy of the pressure at the start of an internal step.
-    p_prev: Vec<f64>,
+    /// Scratch copy of the film at the start of an internal step.
+    start: StepStart,
     /// The bushing's elastic deformation, if switched on.
     deformation: Option<BushingDeformation>,
     last_balance: Option<Balance>,
@@ -217,7 +231,11 @@ impl PistonGapModel {
             PressureSolverKind::Auto if grid.len() >= AUTO_MULTIGRID_CELLS => multigrid,
             PressureSolverKind::Auto => PressureSolver::Direct,
         };
-        let solver = ReynoldsSolver::new(&grid, method)?;
+        let solver = if params.mass_conserving {
+            ReynoldsSolver::mass_conserving(&grid)?
+        } else {
+            ReynoldsSolver::new(&grid, method)?
+        };
         let d = &params.deformation;
         let deformation = if d.enabled {
             let model = BushingModel {
@@ -253,6 +271,7 @@ impl PistonGapModel {
             outputs: Outputs::default(),
             needs_balance: false,
             deformation: Vec::new(),
+            void_fraction: Vec::new(),
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
@@ -260,7 +279,7 @@ impl PistonGapModel {
             contact,
             solver,
             state,
-            p_prev: Vec::new(),
+            start: StepStart::default(),
             deformation,
             last_balance: None,
             counters: Counters::default(),
@@ -418,16 +437,16 @@ impl PistonGapModel {
         dt_back: Option<f64>,
     ) -> Result<(Balance, Instant), ModelError> {
         let mut inst = self.instant(inputs);
-        let mut p_prev = std::mem::take(&mut self.p_prev);
-        p_prev.clear();
-        p_prev.extend_from_slice(&self.state.pressure);
+        let mut start = std::mem::take(&mut self.start);
+        start.pressure.clone_from(&self.state.pressure);
+        start.void.clone_from(&self.state.void_fraction);
         let result = if self.deformation.is_none() {
             let film = inst.film.clone();
-            self.balance_on(inputs, &inst, &film, dt, dt_back, &p_prev)
+            self.balance_on(inputs, &inst, &film, dt, dt_back, &start)
         } else {
-            self.pressure_deformation_loop(inputs, &mut inst, dt, dt_back, &p_prev)
+            self.pressure_deformation_loop(inputs, &mut inst, dt, dt_back, &start)
         };
-        self.p_prev = p_prev;
+        self.start = start;
         Ok((result?, inst))
     }
 
@@ -441,7 +460,7 @@ impl PistonGapModel {
         inst: &mut Instant,
         dt: f64,
         dt_back: Option<f64>,
-        p_prev: &[f64],
+        step_start: &StepStart,
     ) -> Result<Balance, ModelError> {
         let d = self.params.deformation;
         let (n, ny) = (inst.grid.len(), inst.grid.n_axial);
@@ -462,7 +481,7 @@ impl PistonGapModel {
             if let (true, Some(dtb)) = (self.params.terms.ehd_squeeze, dt_back) {
                 film.rate = Some(def.iter().zip(&start).map(|(a, b)| (a - b) / dtb).collect());
             }
-            let result = self.balance_on(inputs, inst, &film, dt, dt_back, p_prev)?;
+            let result = self.balance_on(inputs, inst, &film, dt, dt_back, step_start)?;
             let solid = self.deformation.as_mut().expect("deformation switched on");
             solid.deformation(
                 inst.grid.length,
@@ -516,9 +535,13 @@ impl PistonGapModel {
         film: &Film,
         dt: f64,
         dt_back: Option<f64>,
-        p_prev: &[f64],
+        start: &StepStart,
     ) -> Result<Balance, ModelError> {
-        let transient = dt_back.map(|dt| Transient { dt, p_prev });
+        let transient = dt_back.map(|dt| Transient {
+            dt,
+            p_prev: &start.pressure,
+            void_prev: &start.void,
+        });
         self.solver.prepare_with(
             &inst.grid,
             film,
@@ -569,6 +592,11 @@ impl PistonGapModel {
         self.state
             .cavitated
             .copy_from_slice(self.solver.active_set());
+        self.counters.dry_cells += self.solver.dry_cells();
+        if let Some(void) = self.solver.void_fraction() {
+            self.state.void_fraction.clear();
+            self.state.void_fraction.extend_from_slice(void);
+        }
         self.state.inputs = *inputs;
         self.last_balance = Some(result.clone());
         Ok(result)

@@ -296,6 +296,10 @@ pub struct Parameters {
     pub p_cav: f64,
     /// Whether the cavitation floor is applied (off only for validation).
     pub cavitation: bool,
+    /// Mass-conserving (JFO) cavitation instead of the Swift–Stieber floor: the void fraction
+    /// is part of the state, the film ruptures and reforms conserving oil (direct solver only).
+    #[serde(default)]
+    pub mass_conserving: bool,
     /// Minimum film (surface roughness), m.
     pub h_min: f64,
     /// Largest swash angle accepted as input, rad.
@@ -320,6 +324,7 @@ impl Default for Parameters {
             p_case: 1e5,
             p_cav: 0.2e5,
             cavitation: true,
+            mass_conserving: false,
             h_min: 0.1e-6,
             beta_max: 14f64.to_radians(),
             phi0: 0.0,
@@ -400,6 +405,14 @@ impl Parameters {
         in_range("p_cav", self.p_cav, 0.0, self.p_case)?;
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
+        if self.mass_conserving && self.numerics.pressure_solver == PressureSolverKind::Multigrid {
+            return Err(ParamError::new(
+                "pressure_solver",
+                2.0,
+                "mass-conserving cavitation is solved by the direct sparse LU (its system is not \
+                 symmetric): choose direct or auto",
+            ));
+        }
         in_range("phi0", self.phi0, -1e3, 1e3)?;
         in_range(
             "angle_step",

@@ -35,8 +35,8 @@
 //! Each linear system is solved by the sparse Cholesky factorisation or by multigrid
 //! ([`PressureSolver`]).
 //!
-//! Not yet here (issue 3): mass-conserving cavitation in the time stepping (a steady JFO
-//! solver is in [`crate::mass_conserving`]), Shang's form (6.1).
+//! Mass-conserving (JFO) cavitation instead of the floor: [`ReynoldsSolver::mass_conserving`]
+//! (the system in [`crate::mass_conserving`]). Not yet here (issue 3): Shang's form (6.1).
 
 use crate::Vec4;
 use crate::error::ModelError;
@@ -93,6 +93,9 @@ pub struct Transient<'a> {
     pub dt: f64,
     /// The pressure at the start of the step, Pa, per cell.
     pub p_prev: &'a [f64],
+    /// The void fraction at the start of the step, per cell (mass-conserving cavitation;
+    /// empty: a full film).
+    pub void_prev: &'a [f64],
 }
 
 /// What the pressure equation needs besides the film.
@@ -132,8 +135,8 @@ pub struct SolveStats {
 /// current film, the factorisation of its last active set, and that active set.
 #[derive(Debug)]
 pub struct ReynoldsSolver {
-    nx: usize,
-    ny: usize,
+    pub(crate) nx: usize,
+    pub(crate) ny: usize,
     method: PressureSolver,
     /// Cell aspect `dx / dy` of the prepared grid (chooses the multigrid's line direction).
     aspect: f64,
@@ -146,28 +149,34 @@ pub struct ReynoldsSolver {
     pos_north: Vec<usize>,
     /// Conductances (mass flow per pressure difference) of each cell's east and north faces,
     /// and of the boundary half cells at the DC (`y = 0`) and case ends.
-    c_east: Vec<f64>,
-    c_north: Vec<f64>,
-    c_dc: Vec<f64>,
-    c_case: Vec<f64>,
+    pub(crate) c_east: Vec<f64>,
+    pub(crate) c_north: Vec<f64>,
+    pub(crate) c_dc: Vec<f64>,
+    pub(crate) c_case: Vec<f64>,
     /// Storage `h (drho/dp) dA / dt` of each cell (compressibility), kg/(s Pa).
-    c_storage: Vec<f64>,
+    pub(crate) c_storage: Vec<f64>,
     /// Couette mass flows through the end faces along +y, kg/s.
-    couette_dc: Vec<f64>,
-    couette_case: Vec<f64>,
+    pub(crate) couette_dc: Vec<f64>,
+    pub(crate) couette_case: Vec<f64>,
+    /// The Couette mass flows of each cell's wedge term through its east, west, north and
+    /// south faces (along +x, +x, +y, +y), kg/s: `wedge = east - west + north - south`.
+    pub(crate) couette_faces: Vec<[f64; 4]>,
+    /// Mass-conserving cavitation (JFO): its system and void fractions; `None` for the
+    /// Swift–Stieber floor.
+    pub(crate) jfo: Option<crate::mass_conserving::Jfo>,
     /// Density at the end faces, kg/m³.
     rho_dc: Vec<f64>,
     rho_case: Vec<f64>,
     /// Right-hand side without squeeze, and the squeeze part per unit of each `e_dot_k`.
-    b0: Vec<f64>,
-    b_squeeze: [Vec<f64>; 4],
-    conditions: Option<FlowConditions>,
+    pub(crate) b0: Vec<f64>,
+    pub(crate) b_squeeze: [Vec<f64>; 4],
+    pub(crate) conditions: Option<FlowConditions>,
     /// Active (cavitated) cells of the last solve, and the set the factorisation holds.
-    active: Vec<bool>,
-    factored_active: Option<Vec<bool>>,
+    pub(crate) active: Vec<bool>,
+    pub(crate) factored_active: Option<Vec<bool>>,
     values: Vec<f64>,
-    rhs: Vec<f64>,
-    reduced_rhs: Vec<f64>,
+    pub(crate) rhs: Vec<f64>,
+    pub(crate) reduced_rhs: Vec<f64>,
     /// Work counters since construction. With multigrid, a "factorisation" is the set-up of
     /// the hierarchy (Galerkin products) for a new operator or active set.
     pub total_factorizations: usize,
@@ -234,6 +243,8 @@ impl ReynoldsSolver {
             c_storage: vec![0.0; n],
             couette_dc: vec![0.0; nx],
             couette_case: vec![0.0; nx],
+            couette_faces: vec![[0.0; 4]; n],
+            jfo: None,
             rho_dc: vec![0.0; nx],
             rho_case: vec![0.0; nx],
             b0: vec![0.0; n],
@@ -347,8 +358,14 @@ impl ReynoldsSolver {
                         film.h_north[j * nx + i].max(h_min),
                     )
                 };
-                let wedge = 0.5 * cond.u * dy * (rho_e * h_e - rho_w * h_w)
-                    + 0.5 * cond.v * dx * (rho_n * h_n - rho_s * h_s);
+                let faces = [
+                    0.5 * cond.u * dy * rho_e * h_e,
+                    0.5 * cond.u * dy * rho_w * h_w,
+                    0.5 * cond.v * dx * rho_n * h_n,
+                    0.5 * cond.v * dx * rho_s * h_s,
+                ];
+                self.couette_faces[k] = faces;
+                let wedge = faces[0] - faces[1] + faces[2] - faces[3];
                 let mut b = -wedge;
                 if !collapsed {
                     // Film changes at a grid point other than the axis motion: features fixed
@@ -388,13 +405,25 @@ impl ReynoldsSolver {
                 }
             }
         }
+        if let Some(jfo) = self.jfo.as_mut() {
+            // The film content is rho h (1 - r): the squeeze acts on the film fraction at the
+            // start of the step and the void's storage -rho h (r - r_prev) dA / dt on the rest
+            // (together the exact change of the content over the step when h - h_prev is the
+            // squeeze times the step).
+            jfo.prepare(grid, film, props, h_min, transient);
+            for k in 0..nx * ny {
+                let fraction = 1.0 - jfo.void_prev[k];
+                self.b_squeeze.iter_mut().for_each(|b| b[k] *= fraction);
+                self.b0[k] -= jfo.c_void[k] * jfo.void_prev[k];
+            }
+        }
         self.conditions = Some(*cond);
         self.aspect = dx / dy;
         self.factored_active = None;
     }
 
     /// Diagonal of the full operator at cell `k` = (i, j).
-    fn diagonal(&self, k: usize) -> f64 {
+    pub(crate) fn diagonal(&self, k: usize) -> f64 {
         let (i, j) = (k % self.nx, k / self.nx);
         let west = if i == 0 { k + self.nx - 1 } else { k - 1 };
         let mut d = self.c_storage[k] + self.c_east[k] + self.c_east[west];
@@ -511,7 +540,7 @@ impl ReynoldsSolver {
     }
 
     /// The right-hand side for axis velocities `e_dot`.
-    fn rhs_for(&self, e_dot: &Vec4, out: &mut [f64]) {
+    pub(crate) fn rhs_for(&self, e_dot: &Vec4, out: &mut [f64]) {
         out.copy_from_slice(&self.b0);
         for q in 0..4 {
             if e_dot[q] != 0.0 {
@@ -549,6 +578,9 @@ impl ReynoldsSolver {
         q: usize,
         out: &mut [f64],
     ) -> Result<SolveStats, ModelError> {
+        if self.jfo.is_some() {
+            return self.squeeze_response_mass_conserving(q, out);
+        }
         let mut stats = SolveStats::default();
         if self.factored_active.as_deref() != Some(&self.active[..]) {
             self.factorize()?;
@@ -581,6 +613,9 @@ impl ReynoldsSolver {
         p: &mut [f64],
         update_active: bool,
     ) -> Result<SolveStats, ModelError> {
+        if self.jfo.is_some() {
+            return self.solve_mass_conserving(e_dot, p, update_active);
+        }
         let cond = self.conditions.expect("prepare before solve");
         let n = self.nx * self.ny;
         let mut b = std::mem::take(&mut self.rhs);
@@ -740,11 +775,21 @@ impl ReynoldsSolver {
     pub fn end_mass_flows(&self, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let cond = self.conditions.expect("prepare before end_mass_flows");
         let top = (self.ny - 1) * self.nx;
+        // With mass-conserving cavitation the Couette flow leaving the gap carries the film
+        // fraction of its cell; what enters from beyond an end is full film.
+        let fraction =
+            |f: f64, k: usize, leaving: bool| f * if leaving { self.film_fraction(k) } else { 1.0 };
         let dc = (0..self.nx)
-            .map(|i| self.c_dc[i] * (cond.p_dc - p[i]) + self.couette_dc[i])
+            .map(|i| {
+                let f = self.couette_dc[i];
+                self.c_dc[i] * (cond.p_dc - p[i]) + fraction(f, i, f < 0.0)
+            })
             .collect();
         let case = (0..self.nx)
-            .map(|i| self.c_case[i] * (p[top + i] - cond.p_case) + self.couette_case[i])
+            .map(|i| {
+                let f = self.couette_case[i];
+                self.c_case[i] * (p[top + i] - cond.p_case) + fraction(f, top + i, f > 0.0)
+            })
             .collect();
         (dc, case)
     }

@@ -330,3 +330,41 @@ fn bushing_deformation_opens_the_gap_under_pressure() {
     assert!(spread < 1e-3 * ring(0), "{spread}");
     assert!(q_def > 1.02 * q_rigid, "{q_def} vs {q_rigid}");
 }
+
+/// Mass-conserving cavitation through a revolution of the reference pump: at every step the
+/// state satisfies the complementarity (void only where the pressure sits at `p_cav`, none
+/// where it is above), the film ruptures and reforms, and every balance converges.
+#[test]
+fn mass_conserving_revolution_keeps_the_complementarity() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 12;
+    params.mass_conserving = true;
+    let mut m = PistonGapModel::new(params).unwrap();
+    let inputs = Inputs::reference_pump;
+    let omega = inputs(0.0).shaft_speed;
+    m.initialize(&inputs(0.0)).unwrap();
+    let h = 5f64.to_radians() / omega;
+    let (mut most, mut least) = (0, usize::MAX);
+    for k in 0..72 {
+        let report = m
+            .do_step(h, &inputs((k as f64 + 0.5) * 5f64.to_radians()))
+            .unwrap();
+        assert!(report.unconverged.is_empty(), "{:?}", report.unconverged);
+        let s = m.state();
+        assert_eq!(s.void_fraction.len(), s.pressure.len());
+        for ((&cav, &r), &p) in s.cavitated.iter().zip(&s.void_fraction).zip(&s.pressure) {
+            if cav {
+                assert!(
+                    (0.0..=1.0).contains(&r) && p == params.p_cav,
+                    "r {r}, p {p}"
+                );
+            } else {
+                assert!(r == 0.0 && p >= params.p_cav, "r {r}, p {p}");
+            }
+        }
+        let n = s.cavitated.iter().filter(|c| **c).count();
+        (most, least) = (most.max(n), least.min(n));
+    }
+    assert!(most > 0 && least < most, "cavitated cells {least}..{most}");
+}

@@ -462,6 +462,116 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
     );
 }
 
+/// Mass-conserving cavitation in time: a spinning piston (eps 0.4 ± 0.3) whose axis oscillates
+/// radially at 50 Hz, so the film ruptures and reforms while it is squeezed. Per step (backward
+/// Euler) the content `sum rho h (1 - r) dA` must change by exactly what flows in through the
+/// ends: the discrete mass balance closes to round-off. The floor model on the same motion
+/// creates and destroys oil.
+#[test]
+fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
+    use pistongap::reynolds::{ReynoldsTerms, Transient};
+    let (radius, length, c, u, rho) = (10e-3, 20e-3, 10e-6, 5.0, 870.0);
+    let grid = GapGrid::new(64, 16, radius, length);
+    let props = CellProperties::uniform(&grid, 0.02, rho);
+    let cond = FlowConditions {
+        u,
+        v: 0.0,
+        p_dc: 1e5,
+        p_case: 1e5,
+        h_min: 1e-9,
+        p_cav: Some(0.2e5),
+    };
+    let terms = ReynoldsTerms::default();
+    let (omega, steps_per_period) = (2.0 * std::f64::consts::PI * 50.0, 60);
+    let dt = 0.02 / steps_per_period as f64;
+    let ecc = |n: usize| c * (0.4 + 0.3 * (omega * n as f64 * dt).sin());
+    let axis = |e: f64| Vec4::new(e, 0.0, e, 0.0);
+    let area = grid.cell_area();
+    let content = |film: &Film, void: &[f64]| -> f64 {
+        (0..grid.len())
+            .map(|k| rho * film.h.values[k] * (1.0 - void[k]) * area)
+            .sum()
+    };
+    let couette = rho * u * c * length / 2.0;
+    let mut jfo = ReynoldsSolver::mass_conserving(&grid).unwrap();
+    let mut floor = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+    let film = Film::rigid(&grid, c, &axis(ecc(0)));
+    let (mut p, mut p_floor) = (vec![1e5; grid.len()], vec![1e5; grid.len()]);
+    jfo.prepare(&grid, &film, &props, &cond);
+    jfo.solve(&Vec4::zeros(), &mut p).unwrap();
+    let mut void = jfo.void_fraction().unwrap().to_vec();
+    // The start, steady, is the validation solver's solution.
+    let steady = pistongap::mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
+    for k in 0..grid.len() {
+        assert!((p[k] - steady.p[k]).abs() < 1e-9 * 1e5 && (void[k] - steady.void[k]).abs() < 1e-9);
+    }
+    let mut mass = content(&film, &void);
+    let floor_mass = content(&film, &vec![0.0; grid.len()]);
+    let (mut worst, mut worst_floor, mut ruptured, mut reformed) = (0.0_f64, 0.0_f64, 0, 0);
+    let (mut load_jfo, mut load_floor) = (0.0, 0.0);
+    let mut floor_content = floor_mass;
+    for n in 1..=2 * steps_per_period {
+        let film = Film::rigid(&grid, c, &axis(ecc(n)));
+        let e_dot = axis((ecc(n) - ecc(n - 1)) / dt);
+        let (p_prev, void_prev) = (p.clone(), void.clone());
+        let transient = Transient {
+            dt,
+            p_prev: &p_prev,
+            void_prev: &void_prev,
+        };
+        jfo.prepare_with(&grid, &film, &props, &cond, &terms, Some(transient));
+        jfo.solve(&e_dot, &mut p).unwrap();
+        void.copy_from_slice(jfo.void_fraction().unwrap());
+        let (dc, case) = jfo.end_mass_flows(&p);
+        let inflow = dc.iter().sum::<f64>() - case.iter().sum::<f64>();
+        let new_mass = content(&film, &void);
+        worst = worst.max(((new_mass - mass) / dt - inflow).abs() / couette);
+        mass = new_mass;
+        for k in 0..grid.len() {
+            ruptured += usize::from(void_prev[k] == 0.0 && void[k] > 0.0);
+            reformed += usize::from(void_prev[k] > 0.0 && void[k] == 0.0);
+        }
+        assert!(void.iter().all(|&r| (0.0..1.0).contains(&r)) && jfo.dry_cells() == 0);
+        assert!(p.iter().all(|&x| x >= 0.2e5 - 1e-6));
+        // The floor model, same motion: the film is full everywhere, the cavitated cells'
+        // equations are dropped, so their mass is not conserved.
+        let transient = Transient {
+            dt,
+            p_prev: &p_prev,
+            void_prev: &[],
+        };
+        floor.prepare_with(&grid, &film, &props, &cond, &terms, Some(transient));
+        floor.solve(&e_dot, &mut p_floor).unwrap();
+        let (dc, case) = floor.end_mass_flows(&p_floor);
+        let inflow = dc.iter().sum::<f64>() - case.iter().sum::<f64>();
+        let new_floor = content(&film, &vec![0.0; grid.len()]);
+        worst_floor = worst_floor.max(((new_floor - floor_content) / dt - inflow).abs() / couette);
+        floor_content = new_floor;
+        let load = |q: &[f64]| {
+            let f = pistongap::gap::reduce_pressure(
+                &grid,
+                &q.iter().map(|x| x - 1e5).collect::<Vec<_>>(),
+            );
+            ((f[0] + f[2]).powi(2) + (f[1] + f[3]).powi(2)).sqrt()
+        };
+        if n > steps_per_period {
+            load_jfo += load(&p) / steps_per_period as f64;
+            load_floor += load(&p_floor) / steps_per_period as f64;
+        }
+    }
+    eprintln!(
+        "transient JFO: worst step mass imbalance {worst:.1e} of the Couette flow (floor model \
+         {worst_floor:.2}); {ruptured} cell ruptures, {reformed} reformations over two periods; \
+         mean load of the second period {load_jfo:.2} N vs {load_floor:.2} N with the floor"
+    );
+    assert!(worst < 1e-9, "mass imbalance {worst}");
+    assert!(
+        worst_floor > 1e-2,
+        "the floor model should not conserve mass: {worst_floor}"
+    );
+    assert!(ruptured > 0 && reformed > 0);
+}
+
 #[test]
 fn mass_conserving_and_floor_models_agree_in_a_full_film() {
     use pistongap::mass_conserving;
@@ -525,7 +635,11 @@ fn compressible_film_relaxes_like_the_diffusion_equation() {
     let mut errors = Vec::new();
     for step in 1..=steps {
         let prev = p.clone();
-        let transient = Transient { dt, p_prev: &prev };
+        let transient = Transient {
+            dt,
+            p_prev: &prev,
+            void_prev: &[],
+        };
         solver.prepare_with(
             &grid,
             &film,
@@ -554,7 +668,11 @@ fn compressible_film_relaxes_like_the_diffusion_equation() {
         &props,
         &cond,
         &terms,
-        Some(Transient { dt, p_prev: &prev }),
+        Some(Transient {
+            dt,
+            p_prev: &prev,
+            void_prev: &[],
+        }),
     );
     solver.solve(&Vec4::zeros(), &mut p).unwrap();
     assert!(mid(&p).abs() < 1e-6 * p0);
