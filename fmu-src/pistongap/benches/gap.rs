@@ -7,6 +7,10 @@
 //!    35 x 25 to 280 x 200 cells: how the cost grows with the grid.
 //! 2. One revolution of the reference pump (2500 rpm, 320/1 bar, 14°, ideal valve plate):
 //!    wall time on one core, work counters, peak memory of the process.
+//!
+//! Single studies instead: `--tolerances` (multigrid tolerance against the outputs, 70 × 50),
+//! `--cavitation` (floor against mass-conserving, 35 × 25), `--deformation`, `--influence`,
+//! `--compressibility`, `--fine-revolutions`; `--solves-only [--grid NxM]`, `--revolutions-only`.
 
 use faer::Mat;
 use faer::prelude::Solve;
@@ -243,6 +247,38 @@ fn revolution_with(
     );
 }
 
+/// The reference revolution at 70 × 50 with the multigrid tolerance swept, against the
+/// direct solver: what the tolerance buys in the outputs, and the warm solves' work.
+fn tolerances() {
+    println!(
+        "| pressure solver | pressure_tol | wall time | mean leakage | mean power loss | mean friction | work units of the warm first solve | work units per solve |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    let runs = [
+        (PressureSolverKind::Direct, 1e-9),
+        (PressureSolverKind::Multigrid, 1e-9),
+        (PressureSolverKind::Multigrid, 1e-8),
+        (PressureSolverKind::Multigrid, 1e-7),
+        (PressureSolverKind::Multigrid, 1e-6),
+    ];
+    for (solver, tol) in runs {
+        let mut params = Parameters::default();
+        params.numerics.pressure_solver = solver;
+        params.numerics.pressure_tol = tol;
+        let r = run_revolution(params);
+        let c = r.counters;
+        println!(
+            "| {solver:?} | {tol:.0e} | {:.2} s | {:.7} l/min | {:.5} W | {:.5} N | {:.1} | {:.1} |",
+            r.wall,
+            r.q * 6e4,
+            r.p,
+            r.friction,
+            c.warm_work_units / c.balances as f64,
+            c.work_units / c.pressure_solves as f64
+        );
+    }
+}
+
 /// The reference revolution at 35 × 25 without and with a model option.
 fn compare_revolutions(option: &str, set: impl Fn(&mut Parameters, bool)) {
     println!(
@@ -340,6 +376,10 @@ fn main() {
         compare_revolutions("mass-conserving cavitation", |params, on| {
             params.mass_conserving = on
         });
+        return;
+    }
+    if has("--tolerances") {
+        tolerances();
         return;
     }
     if has("--influence") {

@@ -37,6 +37,11 @@
 
 use nalgebra::DMatrix;
 
+/// How far below the largest correction of a warm start the local relaxation before the
+/// cycles goes (`Multigrid::local_relax`): a warm start's error sits in a few cells, which
+/// point relaxation fixes for a small fraction of a sweep; the smooth rest is the cycles' job.
+pub const LOCAL_RELAXATION_DEPTH: f64 = 1e-3;
+
 /// Scaling of the coarse-grid correction (between 1 and 2; 2 would lose definiteness).
 pub const OVER_CORRECTION: f64 = 1.8;
 
@@ -549,8 +554,11 @@ pub struct MgStats {
     pub iterations: usize,
     /// Relaxation sweeps over all levels, in fine-grid sweeps.
     pub work_units: f64,
-    /// Final relative residual, see [`scaled_residual`].
+    /// Final relative residual, see [`scaled_residual`], and that of the start.
     pub relative_residual: f64,
+    pub initial_residual: f64,
+    /// Cells relaxed locally before the cycles (see `LOCAL_RELAXATION_DEPTH`).
+    pub local_updates: usize,
 }
 
 /// The hierarchy of one operator: build it with [`Multigrid::new`], solve as often as
@@ -709,6 +717,17 @@ impl Multigrid {
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         let mut stats = MgStats::default();
         let mut rel = rel_of(&r, x);
+        stats.initial_residual = rel;
+        if rel > tol {
+            // A warm start is wrong mostly in a few cells (where the film or the cavitated
+            // set changed): relax those locally before the cycles, down to
+            // LOCAL_RELAXATION_DEPTH of the largest correction or to the tolerance.
+            let x_scale = x.iter().fold(b_scale, |m, v| m.max(v.abs()));
+            let threshold = (LOCAL_RELAXATION_DEPTH * rel).max(0.5 * tol) * x_scale;
+            stats.local_updates = self.local_relax(x, &mut r, &inv_diag, threshold, n / 10);
+            self.work_units += stats.local_updates as f64 / n as f64;
+            rel = rel_of(&r, x);
+        }
         if rel > tol {
             self.precondition(&r, &mut z);
             d.copy_from_slice(&z);
@@ -760,6 +779,69 @@ impl Multigrid {
     fn fine_residual(&self, x: &[f64], b: &[f64], r: &mut [f64]) {
         let fine = &self.levels[0];
         fine.a.residual_with(&fine.diag, x, b, r);
+    }
+
+    /// Adaptive relaxation (the fine-grid part of Rüde's fully adaptive multigrid): point
+    /// Gauss–Seidel on the cells whose correction `r_k / a_kk` exceeds `threshold`, each
+    /// update queuing the neighbours whose correction grows past it, until none is left or
+    /// `budget` updates are done. `r` is kept equal to `b - A x`. Returns the updates made
+    /// (each a fraction `1/n` of a work unit).
+    fn local_relax(
+        &self,
+        x: &mut [f64],
+        r: &mut [f64],
+        inv_diag: &[f64],
+        threshold: f64,
+        budget: usize,
+    ) -> usize {
+        let a = &self.levels[0].a;
+        let n = a.len();
+        let mut queued = vec![false; n];
+        let mut queue = std::collections::VecDeque::new();
+        for k in 0..n {
+            if !a.fixed[k] && (r[k] * inv_diag[k]).abs() > threshold {
+                queued[k] = true;
+                queue.push_back(k);
+            }
+        }
+        let mut updates = 0;
+        while let Some(k) = queue.pop_front() {
+            queued[k] = false;
+            let e = r[k] * inv_diag[k];
+            if e.abs() <= threshold {
+                continue;
+            }
+            if updates == budget {
+                break;
+            }
+            updates += 1;
+            x[k] += e;
+            r[k] = 0.0;
+            let west = a.west(k);
+            let mut faces = [
+                (a.east_of(k), a.east[k]),
+                (west, a.east[west]),
+                (k, 0.0),
+                (k, 0.0),
+            ];
+            if k + a.nx < n {
+                faces[2] = (k + a.nx, a.north[k]);
+            }
+            if k >= a.nx {
+                faces[3] = (k - a.nx, a.north[k - a.nx]);
+            }
+            for (nb, c) in faces {
+                if c == 0.0 || a.fixed[nb] {
+                    continue;
+                }
+                r[nb] += c * e;
+                if !queued[nb] && (r[nb] * inv_diag[nb]).abs() > threshold {
+                    queued[nb] = true;
+                    queue.push_back(nb);
+                }
+            }
+        }
+        updates
     }
 
     /// Applies the cycle as preconditioner: `z ≈ A⁻¹ r`.
@@ -895,6 +977,47 @@ mod tests {
         let stats = check(a);
         eprintln!("journal with a fixed block: {stats:?}");
         assert!(stats.iterations <= 30, "{stats:?}");
+    }
+}
+
+#[cfg(test)]
+mod local_relaxation {
+    use super::*;
+
+    /// A converged field disturbed in one cell of a thin-film pocket (conductance 1e-6 of the
+    /// rest, as a contact zone): the local relaxation removes the disturbance with far fewer
+    /// updates than one sweep, and keeps `r = b - A x`.
+    #[test]
+    fn a_local_error_is_fixed_locally() {
+        let (nx, ny) = (64, 40);
+        let pocket = |i: usize, j: usize| (30..34).contains(&i) && (18..22).contains(&j);
+        let a = super::tests::operator(nx, ny, 1.0, |i, j| if pocket(i, j) { 1e-6 } else { 1.0 });
+        let n = a.len();
+        let x_true: Vec<f64> = (0..n)
+            .map(|k| 1.0 + ((k % nx) as f64 * 0.2).sin())
+            .collect();
+        let mut b = vec![0.0; n];
+        a.apply(&x_true, &mut b);
+        let mg = Multigrid::new(a.clone()).unwrap();
+        let mut x = x_true.clone();
+        x[20 * nx + 31] += 0.5;
+        let mut r = vec![0.0; n];
+        mg.fine_residual(&x, &b, &mut r);
+        let inv_diag: Vec<f64> = (0..n).map(|k| 1.0 / a.diagonal(k)).collect();
+        let updates = mg.local_relax(&mut x, &mut r, &inv_diag, 1e-6, n);
+        let scaled = |r: &[f64]| (0..n).fold(0.0f64, |m, k| m.max((r[k] * inv_diag[k]).abs()));
+        assert!(scaled(&r) <= 1e-6 && updates < n / 5, "{updates} updates");
+        let mut r_true = vec![0.0; n];
+        mg.fine_residual(&x, &b, &mut r_true);
+        let drift = (0..n).fold(0.0f64, |m, k| {
+            m.max(((r[k] - r_true[k]) * inv_diag[k]).abs())
+        });
+        assert!(drift < 1e-14, "the updated residual drifted by {drift}");
+        let err = x
+            .iter()
+            .zip(&x_true)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(err < 1e-5, "error {err} of a disturbance of 0.5");
     }
 }
 

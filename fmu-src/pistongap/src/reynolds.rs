@@ -129,6 +129,8 @@ pub struct SolveStats {
     pub work_units: f64,
     /// Largest relative residual of the linear solves (0 for the direct solver's exact ones).
     pub relative_residual: f64,
+    /// Relative residual of the warm start of the first linear solve (multigrid).
+    pub initial_residual: f64,
 }
 
 /// Finite-volume Reynolds solver on one grid size. It keeps the assembled operator of the
@@ -751,6 +753,9 @@ impl ReynoldsSolver {
                 }
             }
             let mg_stats = mg.solve(rb, p, tol, MAX_CYCLES);
+            if stats.iterations <= 1 && stats.cycles == 0 {
+                stats.initial_residual = mg_stats.initial_residual;
+            }
             stats.cycles += mg_stats.iterations;
             stats.work_units += mg_stats.work_units;
             self.total_cycles += mg_stats.iterations;
