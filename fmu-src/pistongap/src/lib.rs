@@ -12,6 +12,7 @@
 //! ([`contact`]) forces balance; [`gap`] integrates friction, leakage and power loss; the
 //! [`model`] advances the piston axis explicitly and keeps the running means.
 
+pub mod anderson;
 pub mod balance;
 pub mod contact;
 pub mod error;

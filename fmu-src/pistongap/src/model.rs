@@ -140,6 +140,9 @@ pub struct State {
     pub void_fraction: Vec<f64>,
 }
 
+/// History of the pressure–deformation loop's Anderson acceleration.
+const ANDERSON_DEPTH: usize = 5;
+
 /// The film at the start of an internal step: what the time derivatives difference against.
 #[derive(Debug, Default)]
 struct StepStart {
@@ -472,8 +475,7 @@ impl PistonGapModel {
         let mut def = start.clone();
         let mut new = vec![0.0; n];
         let mut iterations = 0;
-        let mut omega = d.relaxation;
-        let mut residual_old: Option<Vec<f64>> = None;
+        let mut acceleration = crate::anderson::Anderson::new(ANDERSON_DEPTH, d.relaxation);
         loop {
             iterations += 1;
             let mut film = inst.film.clone();
@@ -507,23 +509,10 @@ impl PistonGapModel {
                 inst.film = film;
                 return Ok(result);
             }
-            // Aitken's dynamic relaxation (Küttler & Wall): from the change of the residual
-            // r = new - def between iterations, omega <- -omega (r_old · dr) / |dr|².
+            // Anderson acceleration (IQN-ILS): the few cells where the film pressure reacts
+            // strongly to the deformation make a plain or Aitken-relaxed iteration oscillate.
             let r: Vec<f64> = new.iter().zip(&def).map(|(a, b)| a - b).collect();
-            if let Some(r_old) = &residual_old {
-                let (mut num, mut den) = (0.0, 0.0);
-                for (a, b) in r_old.iter().zip(&r) {
-                    num += a * (b - a);
-                    den += (b - a) * (b - a);
-                }
-                if den > 0.0 {
-                    omega = (-omega * num / den).clamp(0.05, 1.0);
-                }
-            }
-            for (dk, rk) in def.iter_mut().zip(&r) {
-                *dk += omega * rk;
-            }
-            residual_old = Some(r);
+            def = acceleration.next(&def, &r);
         }
     }
 

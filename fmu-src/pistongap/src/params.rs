@@ -201,8 +201,9 @@ pub struct DeformationParams {
     /// Rings of surface cells along the bushing, and element layers through the wall.
     pub n_axial: usize,
     pub n_radial: usize,
-    /// Relaxation of the pressure–deformation loop, and its tolerance on the change of the
-    /// deformation, m.
+    /// Relaxation of the plain step of the pressure–deformation loop's Anderson acceleration
+    /// (0.2: the fewest unconverged instants of the reference revolution among 0.1, 0.2,
+    /// 0.5), and its tolerance on the change of the deformation, m.
     pub relaxation: f64,
     pub tol: f64,
     pub max_iter: usize,
@@ -215,7 +216,7 @@ impl Default for DeformationParams {
             r_outer: 14.4e-3,
             n_axial: 20,
             n_radial: 2,
-            relaxation: 0.5,
+            relaxation: 0.2,
             tol: 1e-9,
             max_iter: 30,
         }
