@@ -310,18 +310,19 @@ fn compare_revolutions(option: &str, set: impl Fn(&mut Parameters, bool)) {
     }
 }
 
-/// Influence matrices of the bushing: generation time and memory, and the cost of applying
-/// them (one deformation field from one pressure field) against one pressure solve.
+/// Influence matrices of the bushing and the piston: generation time and memory, and the cost
+/// of applying them (one deformation field from one pressure field) against one pressure solve.
 fn influence(grids: &[(usize, usize, usize)]) {
     use pistongap::fe::Material;
-    use pistongap::influence::BushingModel;
+    use pistongap::influence::{TubeKind, TubeModel};
     println!(
-        "| surface grid | wall layers | dofs | build (assembly, factorisation, solves) | matrices | apply once: dense | apply once: FFT | pressure solve, cold (multigrid, same grid) | peak RSS so far |"
+        "| body | surface grid | wall layers | dofs | build (assembly, factorisation, solves) | matrices | apply once: dense | apply once: FFT | pressure solve, cold (multigrid, same grid) | peak RSS so far |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
-    for &(nc, na, nr) in grids {
-        let model = BushingModel {
-            r_bore: 9.752e-3,
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let bodies = |nc, na, nr| {
+        let bushing = TubeModel {
+            kind: TubeKind::Bushing,
+            r_inner: 9.752e-3,
             r_outer: 16e-3,
             length: 40e-3,
             material: Material { e: 110e9, nu: 0.32 },
@@ -329,6 +330,19 @@ fn influence(grids: &[(usize, usize, usize)]) {
             n_axial: na,
             n_radial: nr,
         };
+        // The reference piston (d_K 19.464 mm, l_K 62 mm), steel, with a 6 mm inner bore.
+        let piston = TubeModel {
+            kind: TubeKind::Piston,
+            r_inner: 3e-3,
+            r_outer: 9.732e-3,
+            length: 62e-3,
+            material: Material { e: 210e9, nu: 0.3 },
+            ..bushing
+        };
+        [bushing, piston]
+    };
+    for model in grids.iter().flat_map(|&(nc, na, nr)| bodies(nc, na, nr)) {
+        let (nc, na, nr) = (model.n_circ, model.n_axial, model.n_radial);
         let inf = model.build().unwrap();
         let dofs = model.body().map(|(b, _)| b.dofs()).unwrap_or(0);
         let p: Vec<f64> = (0..nc * na).map(|k| 1e5 * (k % 7) as f64).collect();
@@ -350,7 +364,8 @@ fn influence(grids: &[(usize, usize, usize)]) {
             solver.solve(&Vec4::zeros(), &mut q).unwrap();
         });
         println!(
-            "| {nc} x {na} | {nr} | {dofs} | {:.2} s | {:.1} MiB | {:.3} ms | {:.3} ms | {:.3} ms | {:.0} MiB |",
+            "| {:?} | {nc} x {na} | {nr} | {dofs} | {:.2} s | {:.1} MiB | {:.3} ms | {:.3} ms | {:.3} ms | {:.0} MiB |",
+            model.kind,
             inf.build_seconds,
             inf.bytes() as f64 / 1048576.0,
             t_dense * 1e3,
@@ -383,7 +398,7 @@ fn main() {
         return;
     }
     if has("--influence") {
-        println!("## Bushing influence matrices\n");
+        println!("## Influence matrices\n");
         if quick {
             influence(&[(35, 25, 2)]);
         } else {

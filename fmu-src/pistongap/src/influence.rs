@@ -1,13 +1,21 @@
-//! Influence matrices of the bushing (physics.md §7; issue 5): the radial displacement of the
-//! bore surface, at the centre of every cell of a surface grid, under a unit pressure on one
-//! cell — and under unit pressures on the bushing's end faces (chamber and case sides).
+//! Influence matrices of the bushing and the piston (physics.md §7; issue 5): the radial
+//! displacement of the gap surface, at the centre of every cell of a surface grid, under a
+//! unit pressure on one cell — and under unit pressures on the end faces (chamber and case
+//! sides). Displacements count positive where they open the gap.
 //!
-//! The bushing is a thick-walled tube (bore `d_Z`, outer diameter, length) meshed with
-//! 10-node tetrahedra ([`crate::fe`]) so that each surface cell is one quadrilateral of the
-//! mesh (two triangles); its centre is the mid-node of the quadrilateral's diagonal, where the
-//! displacement is read. **Support**: the outer surface is held (the bushing pressed into a
-//! block taken as rigid) — the simplification of this first piece; the better model, a sector
-//! of the cylinder block with its neighbouring bores, is not here yet.
+//! Both bodies are thick-walled tubes ([`TubeModel`]: inner and outer radius, length) meshed
+//! with 10-node tetrahedra ([`crate::fe`]) so that each surface cell is one quadrilateral of
+//! the mesh (two triangles); its centre is the mid-node of the quadrilateral's diagonal, where
+//! the displacement is read. [`TubeKind`] says which surface faces the gap and how the body is
+//! supported:
+//! - **bushing**: the gap is the bore (inner surface); the outer surface is held (the bushing
+//!   pressed into a block taken as rigid) — the simplification of this first piece; the better
+//!   model, a sector of the cylinder block with its neighbouring bores, is not here yet;
+//! - **piston**: the gap is the outer surface; the piston is hollow (inner bore filled with
+//!   chamber oil, which also loads the head at `z = 0`) and held at the ball-joint end
+//!   (`z = length`, all displacements of that end face fixed — a clamped end, which removes the
+//!   rigid-body modes; the ball joint itself is stiffer radially than axially, so this is the
+//!   simplification to keep in mind near that end).
 //!
 //! **Rotational symmetry**: the mesh is the same after a rotation by one surface cell, so the
 //! response to a load on cell `(i, j)` is that of cell `(0, j)` rotated by `i` cells: one
@@ -23,14 +31,24 @@ use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// The bushing and how finely it is meshed.
+/// Which body a tube is: which surface faces the gap, and the support.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TubeKind {
+    /// Gap on the inner surface, outer surface held.
+    Bushing,
+    /// Gap on the outer surface, end face `z = length` held, chamber pressure inside.
+    Piston,
+}
+
+/// A body around (bushing) or inside (piston) the gap, and how finely it is meshed.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BushingModel {
-    /// Bore radius, m.
-    pub r_bore: f64,
+pub struct TubeModel {
+    pub kind: TubeKind,
+    /// Inner radius (the bore of the bushing; the inner bore of a hollow piston), m.
+    pub r_inner: f64,
     /// Outer radius, m.
     pub r_outer: f64,
-    /// Length, m (`z = 0` at the chamber end).
+    /// Length, m (`z = 0` at the chamber end: the bushing's chamber side, the piston head).
     pub length: f64,
     pub material: Material,
     /// Surface cells around the circumference and along the bore.
@@ -40,7 +58,7 @@ pub struct BushingModel {
     pub n_radial: usize,
 }
 
-/// Radial displacements of the bore (positive outwards: the gap opens), m per Pa.
+/// Radial displacements of the gap surface (positive where the gap opens), m per Pa.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Influence {
     pub n_circ: usize,
@@ -61,24 +79,32 @@ const TAG_CHAMBER_END: u32 = 3;
 const TAG_CASE_END: u32 = 4;
 const FIRST_CELL_TAG: u32 = 100;
 
-impl BushingModel {
+impl TubeModel {
     fn check(&self) -> Result<(), String> {
-        if !(self.r_bore > 0.0 && self.r_outer > self.r_bore && self.length > 0.0) {
+        if !(self.r_inner > 0.0 && self.r_outer > self.r_inner && self.length > 0.0) {
             return Err(format!(
-                "bushing: need 0 < r_bore ({}) < r_outer ({}) and length ({}) > 0",
-                self.r_bore, self.r_outer, self.length
+                "{:?}: need 0 < r_inner ({}) < r_outer ({}) and length ({}) > 0",
+                self.kind, self.r_inner, self.r_outer, self.length
             ));
         }
         if self.n_circ < 3 || self.n_axial < 1 || self.n_radial < 1 {
             return Err(format!(
-                "bushing mesh: n_circ = {} (>= 3), n_axial = {}, n_radial = {} (>= 1)",
-                self.n_circ, self.n_axial, self.n_radial
+                "{:?} mesh: n_circ = {} (>= 3), n_axial = {}, n_radial = {} (>= 1)",
+                self.kind, self.n_circ, self.n_axial, self.n_radial
             ));
         }
         Ok(())
     }
 
-    /// The meshed, supported and factorised bushing, and the node at each cell centre.
+    /// Radius of the surface that faces the gap.
+    fn r_gap(&self) -> f64 {
+        match self.kind {
+            TubeKind::Bushing => self.r_inner,
+            TubeKind::Piston => self.r_outer,
+        }
+    }
+
+    /// The meshed, supported and factorised body, and the node at each cell centre.
     pub fn body(&self) -> Result<(Body, Vec<usize>), String> {
         self.check()?;
         let (nc, na, nr) = (self.n_circ, self.n_axial, self.n_radial);
@@ -88,27 +114,37 @@ impl BushingModel {
                 .collect()
         };
         let mut mesh = structured(
-            &lin(self.r_bore, self.r_outer, nr),
+            &lin(self.r_inner, self.r_outer, nr),
             &lin(0.0, TAU, nc),
             &lin(0.0, self.length, na),
             true,
             |q| [q[0] * q[1].cos(), q[0] * q[1].sin(), q[2]],
         );
-        // Bore faces (tag 1) take the tag of their surface cell.
+        // Gap faces (tag 1 inner, 2 outer) take the tag of their surface cell; a piston's inner
+        // bore joins its head (chamber pressure).
+        let gap_tag = match self.kind {
+            TubeKind::Bushing => 1,
+            TubeKind::Piston => 2,
+        };
         let (dth, dz) = (TAU / nc as f64, self.length / na as f64);
+        let piston = self.kind == TubeKind::Piston;
         mesh.retag(|tag, c| {
-            (tag == 1).then(|| {
+            if piston && tag == 1 {
+                return Some(TAG_CHAMBER_END);
+            }
+            (tag == gap_tag).then(|| {
                 let th = c[1].atan2(c[0]).rem_euclid(TAU);
                 let i = ((th / dth) as usize).min(nc - 1);
                 let j = ((c[2] / dz) as usize).min(na - 1);
                 FIRST_CELL_TAG + (j * nc + i) as u32
             })
         });
-        // The cell centres: nodes on the bore at the centre angle and height.
+        // The cell centres: nodes on the gap surface at the centre angle and height.
+        let r_gap = self.r_gap();
         let mut centre = vec![usize::MAX; nc * na];
         for (n, x) in mesh.nodes.iter().enumerate() {
             let r = x[0].hypot(x[1]);
-            if (r - self.r_bore).abs() > 1e-9 * self.r_bore {
+            if (r - r_gap).abs() > 1e-9 * r_gap {
                 continue;
             }
             let th = x[1].atan2(x[0]).rem_euclid(TAU) / dth - 0.5;
@@ -119,11 +155,18 @@ impl BushingModel {
             }
         }
         if centre.contains(&usize::MAX) {
-            return Err("bushing mesh: a surface cell has no node at its centre".into());
+            return Err(format!(
+                "{:?} mesh: a surface cell has no node at its centre",
+                self.kind
+            ));
         }
         let mut fixed = vec![false; 3 * mesh.nodes.len()];
         for (n, x) in mesh.nodes.iter().enumerate() {
-            if (x[0].hypot(x[1]) - self.r_outer).abs() < 1e-9 * self.r_outer {
+            let held = match self.kind {
+                TubeKind::Bushing => (x[0].hypot(x[1]) - self.r_outer).abs() < 1e-9 * self.r_outer,
+                TubeKind::Piston => (x[2] - self.length).abs() < 1e-9 * self.length,
+            };
+            if held {
                 fixed[3 * n..3 * n + 3].iter_mut().for_each(|f| *f = true);
             }
         }
@@ -131,14 +174,19 @@ impl BushingModel {
         Ok((body, centre))
     }
 
-    /// Radial displacement at every cell centre for nodal displacements `u`.
+    /// Gap opening at every cell centre for nodal displacements `u`: the radial displacement,
+    /// outwards for the bushing, inwards for the piston.
     fn sample(&self, body: &Body, centre: &[usize], u: &[f64]) -> Vec<f64> {
+        let sign = match self.kind {
+            TubeKind::Bushing => 1.0,
+            TubeKind::Piston => -1.0,
+        };
         centre
             .iter()
             .map(|&n| {
                 let x = body.mesh.nodes[n];
                 let r = x[0].hypot(x[1]);
-                (u[3 * n] * x[0] + u[3 * n + 1] * x[1]) / r
+                sign * (u[3 * n] * x[0] + u[3 * n + 1] * x[1]) / r
             })
             .collect()
     }
@@ -205,9 +253,10 @@ impl BushingModel {
                 h = h.wrapping_mul(0x0100_0000_01b3);
             }
         };
-        eat(b"pistongap-bushing-influence-v1");
+        eat(b"pistongap-tube-influence-v2");
+        eat(&[self.kind as u8]);
         for v in [
-            self.r_bore,
+            self.r_inner,
             self.r_outer,
             self.length,
             self.material.e,
@@ -238,7 +287,7 @@ impl BushingModel {
     }
 
     pub fn cache_path(&self, dir: &Path) -> PathBuf {
-        dir.join(format!("bushing-{:016x}.bin", self.key()))
+        dir.join(format!("{:?}-{:016x}.bin", self.kind, self.key()).to_lowercase())
     }
 
     fn encode(&self, inf: &Influence) -> Vec<u8> {
@@ -436,7 +485,7 @@ pub struct BushingDeformation {
 }
 
 impl BushingDeformation {
-    pub fn new(model: &BushingModel, cache: &Path) -> Result<Self, String> {
+    pub fn new(model: &TubeModel, cache: &Path) -> Result<Self, String> {
         let inf = model.load_or_build(cache)?;
         Ok(Self {
             influence: inf.spectral(),

@@ -17,7 +17,7 @@ use crate::fe::Material;
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
-use crate::influence::{BushingDeformation, BushingModel};
+use crate::influence::{BushingDeformation, TubeKind, TubeModel};
 use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind};
@@ -241,8 +241,9 @@ impl PistonGapModel {
         };
         let d = &params.deformation;
         let deformation = if d.enabled {
-            let model = BushingModel {
-                r_bore: 0.5 * g.d_z,
+            let model = TubeModel {
+                kind: TubeKind::Bushing,
+                r_inner: 0.5 * g.d_z,
                 r_outer: d.r_outer,
                 length: g.l_f,
                 material: Material {

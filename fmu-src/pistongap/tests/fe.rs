@@ -125,9 +125,10 @@ fn small_loaded_patch_matches_the_half_space() {
     assert!(err < 0.05, "{w} vs {exact}");
 }
 
-fn bushing(n_circ: usize, n_axial: usize) -> pistongap::influence::BushingModel {
-    pistongap::influence::BushingModel {
-        r_bore: 9.752e-3,
+fn bushing(n_circ: usize, n_axial: usize) -> pistongap::influence::TubeModel {
+    pistongap::influence::TubeModel {
+        kind: pistongap::influence::TubeKind::Bushing,
+        r_inner: 9.752e-3,
         r_outer: 16e-3,
         length: 40e-3,
         material: Material { e: 110e9, nu: 0.32 },
@@ -141,7 +142,16 @@ fn bushing(n_circ: usize, n_axial: usize) -> pistongap::influence::BushingModel 
 /// random pressure field equal a direct FE solve of that field.
 #[test]
 fn superposed_influence_columns_equal_a_direct_solve() {
-    let model = bushing(24, 10);
+    superposition(bushing(24, 10));
+    superposition(pistongap::influence::TubeModel {
+        kind: pistongap::influence::TubeKind::Piston,
+        r_inner: 3e-3,
+        r_outer: 9.732e-3,
+        ..bushing(24, 10)
+    });
+}
+
+fn superposition(model: pistongap::influence::TubeModel) {
     let inf = model.build().unwrap();
     let (mut body, centre) = model.body().unwrap();
     // A reproducible pseudo-random field (xorshift), 0 … 300 bar.
@@ -163,7 +173,8 @@ fn superposed_influence_columns_equal_a_direct_solve() {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     eprintln!(
-        "influence superposition: {} dofs, built in {:.2} s, largest bore displacement {scale:.3e} m, difference {:.1e} relative",
+        "influence superposition, {:?}: {} dofs, built in {:.2} s, largest gap opening {scale:.3e} m, difference {:.1e} relative",
+        model.kind,
         body.dofs(),
         inf.build_seconds,
         err / scale
@@ -182,7 +193,8 @@ fn superposed_influence_columns_equal_a_direct_solve() {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     assert!(err_fft <= 1e-12 * scale, "FFT form differs by {err_fft:e}");
-    // The loaded cell moves most, outwards.
+    // The loaded cell opens the gap. In the bushing, held all around, it moves most; the
+    // piston, held at one end only, also bends as a cantilever, so its free head moves more.
     let col = &inf.ring[5];
     let at = col
         .iter()
@@ -190,7 +202,12 @@ fn superposed_influence_columns_equal_a_direct_solve() {
         .max_by(|a, b| a.1.total_cmp(b.1))
         .unwrap()
         .0;
-    assert_eq!(at, 5 * 24, "largest response at the loaded cell");
+    assert!(col[5 * 24] > 0.0);
+    if model.kind == pistongap::influence::TubeKind::Bushing {
+        assert_eq!(at, 5 * 24, "largest response at the loaded cell");
+    } else {
+        assert_eq!(at % 24, 0, "largest response on the loaded side");
+    }
 }
 
 #[test]
@@ -262,4 +279,43 @@ fn gmsh_quarter_bushing_meets_lame() {
     assert!((mean / exact - 1.0).abs() < 0.01);
     assert!(worst < 0.02, "{worst}");
     assert!(pistongap::fe::read_msh41("$MeshFormat\n2.2 0 8\n$EndMeshFormat").is_err());
+}
+
+/// The piston as a hollow tube under a uniform external pressure, free at the head and held
+/// at the ball end: away from the held end the gap opening (inward displacement of the
+/// surface) is Lamé's for open ends, `p r_o / E ((r_o² + r_i²)/(r_o² - r_i²) - nu)`.
+#[test]
+fn piston_under_external_pressure_follows_lame_away_from_its_support() {
+    use pistongap::influence::{TubeKind, TubeModel};
+    let (r_i, r_o, e, nu, p) = (3e-3, 9.732e-3, 210e9, 0.3, 300e5);
+    let model = TubeModel {
+        kind: TubeKind::Piston,
+        r_inner: r_i,
+        r_outer: r_o,
+        length: 80e-3,
+        material: Material { e, nu },
+        n_circ: 16,
+        n_axial: 32,
+        n_radial: 3,
+    };
+    let (mut body, centre) = model.body().unwrap();
+    let cells = model.n_circ * model.n_axial;
+    let u = model.direct(&mut body, &centre, &vec![p; cells], 0.0, 0.0);
+    let lame = p * r_o / e * ((r_o * r_o + r_i * r_i) / (r_o * r_o - r_i * r_i) - nu);
+    // Rings from one wall thickness behind the head to mid-length (40 mm from the held end).
+    let worst = (2..16)
+        .flat_map(|j| (0..model.n_circ).map(move |i| j * 16 + i))
+        .map(|k| (u[k] / lame - 1.0).abs())
+        .fold(0.0, f64::max);
+    let at_support = u[31 * 16] / lame;
+    eprintln!(
+        "piston Lamé: {} dofs, opening {:.4e} m vs {lame:.4e} m, worst error {worst:.2e} over the free half; {at_support:.2} of it next to the held end",
+        body.dofs(),
+        u[8 * 16]
+    );
+    assert!(lame > 0.0 && worst < 0.01, "{worst}");
+    assert!(
+        at_support < 0.9,
+        "the held end restrains the opening: {at_support}"
+    );
 }
