@@ -469,13 +469,15 @@ impl SpectralInfluence {
     }
 }
 
-/// The bushing's deformation seen by the film: pressures of the fluid grid (which spans the
-/// gap `0 <= y <= L`, measured from the bushing's chamber end) moved onto the surface grid
-/// (force-conserving overlap averages; the bore beyond the gap sees the case pressure), the
-/// influence matrices applied, and the displacement interpolated linearly along the axis back
-/// to the fluid cells. The surface grid has the fluid grid's cells around the circumference.
+/// A body's deformation seen by the film: pressures of the fluid grid moved onto the body's
+/// surface grid (force-conserving overlap averages), the influence matrices applied, and the
+/// gap opening interpolated linearly along the axis back to the fluid cells. The fluid grid
+/// covers `offset <= z <= offset + gap_length` of the body's axial coordinate `z` (from its
+/// chamber end); the surface before it sees the chamber pressure, beyond it the case pressure.
+/// The surface grid has the fluid grid's cells around the circumference; a spinning piston is
+/// axisymmetric, so its response is the same in the bore's angular frame.
 #[derive(Debug)]
-pub struct BushingDeformation {
+pub struct TubeDeformation {
     influence: SpectralInfluence,
     n_circ: usize,
     n_rings: usize,
@@ -484,7 +486,7 @@ pub struct BushingDeformation {
     surface_u: Vec<f64>,
 }
 
-impl BushingDeformation {
+impl TubeDeformation {
     pub fn new(model: &TubeModel, cache: &Path) -> Result<Self, String> {
         let inf = model.load_or_build(cache)?;
         Ok(Self {
@@ -497,11 +499,13 @@ impl BushingDeformation {
         })
     }
 
-    /// Radial bore displacement (m, positive opens the gap) at the fluid cells of an
-    /// `n_circ × n_axial` grid of length `gap_length`, for the film pressure `p` and the
-    /// chamber and case pressures.
-    pub fn deformation(
+    /// Gap opening (m) at the fluid cells of an `n_circ × n_axial` grid of length
+    /// `gap_length` starting at `offset` on the body, for the film pressure `p` and the
+    /// chamber and case pressures; added to `out` (so both bodies can sum into one field).
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_deformation(
         &mut self,
+        offset: f64,
         gap_length: f64,
         n_axial: usize,
         p: &[f64],
@@ -512,19 +516,20 @@ impl BushingDeformation {
         let (nc, ns) = (self.n_circ, self.n_rings);
         let (dz_s, dz_f) = (self.length / ns as f64, gap_length / n_axial as f64);
         for s in 0..ns {
-            let (z0, z1) = (s as f64 * dz_s, (s + 1) as f64 * dz_s);
+            // The ring in fluid coordinates y = z - offset.
+            let (y0, y1) = (s as f64 * dz_s - offset, (s + 1) as f64 * dz_s - offset);
+            let before = (y1.min(0.0) - y0).max(0.0);
+            let beyond = (y1 - y0.max(gap_length)).max(0.0);
             for i in 0..nc {
-                let mut force = 0.0;
+                let mut force = before * p_chamber + beyond * p_case;
                 // Fluid cells overlapping the ring.
-                let j0 = ((z0 / dz_f) as usize).min(n_axial);
-                let j1 = ((z1 / dz_f).ceil() as usize).min(n_axial);
+                let j0 = ((y0.max(0.0) / dz_f) as usize).min(n_axial);
+                let j1 = ((y1.max(0.0) / dz_f).ceil() as usize).min(n_axial);
                 for j in j0..j1 {
                     let (a, b) = (j as f64 * dz_f, (j + 1) as f64 * dz_f);
-                    let overlap = (b.min(z1) - a.max(z0)).max(0.0);
+                    let overlap = (b.min(y1) - a.max(y0)).max(0.0);
                     force += overlap * p[j * nc + i];
                 }
-                let beyond = (z1 - z0.max(gap_length)).max(0.0);
-                force += beyond * p_case;
                 self.surface_p[s * nc + i] = force / dz_s;
             }
         }
@@ -532,12 +537,12 @@ impl BushingDeformation {
             .apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u);
         for j in 0..n_axial {
             // Ring coordinate of the fluid cell's centre, between ring centres.
-            let z = (j as f64 + 0.5) * dz_f / dz_s - 0.5;
+            let z = (offset + (j as f64 + 0.5) * dz_f) / dz_s - 0.5;
             let s0 = (z.floor().max(0.0) as usize).min(ns - 1);
             let s1 = (s0 + 1).min(ns - 1);
             let w = (z - s0 as f64).clamp(0.0, 1.0);
             for i in 0..nc {
-                out[j * nc + i] =
+                out[j * nc + i] +=
                     (1.0 - w) * self.surface_u[s0 * nc + i] + w * self.surface_u[s1 * nc + i];
             }
         }

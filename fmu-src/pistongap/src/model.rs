@@ -17,7 +17,7 @@ use crate::fe::Material;
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
-use crate::influence::{BushingDeformation, TubeKind, TubeModel};
+use crate::influence::{TubeDeformation, TubeKind, TubeModel};
 use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind};
@@ -140,6 +140,13 @@ pub struct State {
     pub void_fraction: Vec<f64>,
 }
 
+/// The elastic bodies around the gap: their influence matrices, applied.
+#[derive(Debug)]
+struct Solids {
+    bushing: TubeDeformation,
+    piston: Option<TubeDeformation>,
+}
+
 /// History of the pressure–deformation loop's Anderson acceleration.
 const ANDERSON_DEPTH: usize = 5;
 
@@ -194,7 +201,7 @@ pub struct PistonGapModel {
     /// Scratch copy of the film at the start of an internal step.
     start: StepStart,
     /// The bushing's elastic deformation, if switched on.
-    deformation: Option<BushingDeformation>,
+    deformation: Option<Solids>,
     last_balance: Option<Balance>,
     pub counters: Counters,
 }
@@ -241,10 +248,10 @@ impl PistonGapModel {
         };
         let d = &params.deformation;
         let deformation = if d.enabled {
-            let model = TubeModel {
+            let bushing = TubeModel {
                 kind: TubeKind::Bushing,
                 r_inner: 0.5 * g.d_z,
-                r_outer: d.r_outer,
+                r_outer: 0.5 * d.d_outer,
                 length: g.l_f,
                 material: Material {
                     e: params.materials.e_b,
@@ -254,10 +261,30 @@ impl PistonGapModel {
                 n_axial: d.n_axial,
                 n_radial: d.n_radial,
             };
+            let piston = TubeModel {
+                kind: TubeKind::Piston,
+                r_inner: 0.5 * d.d_piston_bore,
+                r_outer: 0.5 * g.d_k,
+                length: g.l_k,
+                material: Material {
+                    e: params.materials.e_k,
+                    nu: params.materials.nu_k,
+                },
+                n_axial: d.n_axial_piston,
+                ..bushing
+            };
             let cache = std::env::var_os("PISTONGAP_CACHE_DIR")
                 .map(std::path::PathBuf::from)
                 .unwrap_or_else(|| std::env::temp_dir().join("pistongap-cache"));
-            Some(BushingDeformation::new(&model, &cache).map_err(ModelError::Deformation)?)
+            let build = |m: &TubeModel| TubeDeformation::new(m, &cache);
+            Some(Solids {
+                bushing: build(&bushing).map_err(ModelError::Deformation)?,
+                piston: if d.piston {
+                    Some(build(&piston).map_err(ModelError::Deformation)?)
+                } else {
+                    None
+                },
+            })
         } else {
             None
         };
@@ -485,15 +512,21 @@ impl PistonGapModel {
                 film.rate = Some(def.iter().zip(&start).map(|(a, b)| (a - b) / dtb).collect());
             }
             let result = self.balance_on(inputs, inst, &film, dt, dt_back, step_start)?;
-            let solid = self.deformation.as_mut().expect("deformation switched on");
-            solid.deformation(
-                inst.grid.length,
-                ny,
-                &self.state.pressure,
-                inputs.p_dc,
-                self.params.p_case,
-                &mut new,
-            );
+            let solids = self.deformation.as_mut().expect("deformation switched on");
+            let (g, ext) = (&self.params.geometry, &inst.extent);
+            new.iter_mut().for_each(|v| *v = 0.0);
+            let p = &self.state.pressure;
+            let (p_dc, p_case, l) = (inputs.p_dc, self.params.p_case, inst.grid.length);
+            // Where the gap's DC end is on each body: the bushing's axis runs from its chamber
+            // end, the piston's from its flat end.
+            let on_bushing = g.l_e + g.l_f - ext.zeta_dc;
+            solids
+                .bushing
+                .add_deformation(on_bushing, l, ny, p, p_dc, p_case, &mut new);
+            if let Some(piston) = solids.piston.as_mut() {
+                let on_piston = ext.zeta_flat - ext.zeta_dc;
+                piston.add_deformation(on_piston, l, ny, p, p_dc, p_case, &mut new);
+            }
             let change = def
                 .iter()
                 .zip(&new)

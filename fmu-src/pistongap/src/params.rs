@@ -189,18 +189,27 @@ impl Default for ReynoldsTerms {
     }
 }
 
-/// Elastic deformation of the bushing (issue 5, first coupling): influence matrices of a
-/// tube around the bore whose outer surface is held.
+/// Elastic deformation of the bushing and the piston (issue 5): influence matrices of a tube
+/// around the bore whose outer surface is held, and of the hollow piston held at its ball.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DeformationParams {
     pub enabled: bool,
-    /// Outer radius of the elastic tube, m: by default half the distance between
-    /// neighbouring bore centres (the web of the block around the bore), with the bushing's
-    /// material.
-    pub r_outer: f64,
+    /// Outer diameter of the elastic tube, m: by default the distance between neighbouring
+    /// bore centres (the web of the block around the bore), with the bushing's material.
+    pub d_outer: f64,
     /// Rings of surface cells along the bushing, and element layers through the wall.
     pub n_axial: usize,
     pub n_radial: usize,
+    /// The piston's deformation too (with `enabled`).
+    #[serde(default = "yes")]
+    pub piston: bool,
+    /// Inner bore diameter of the hollow piston, m (the reference data do not give it; a
+    /// small bore approximates a solid piston).
+    #[serde(default = "piston_bore")]
+    pub d_piston_bore: f64,
+    /// Rings of surface cells along the piston (flat end to ball centre, `l_K`).
+    #[serde(default = "piston_rings")]
+    pub n_axial_piston: usize,
     /// Relaxation of the plain step of the pressure–deformation loop's Anderson acceleration
     /// (0.2: the fewest unconverged instants of the reference revolution among 0.1, 0.2,
     /// 0.5), and its tolerance on the change of the deformation, m.
@@ -209,13 +218,26 @@ pub struct DeformationParams {
     pub max_iter: usize,
 }
 
+fn yes() -> bool {
+    true
+}
+fn piston_bore() -> f64 {
+    6e-3
+}
+fn piston_rings() -> usize {
+    36
+}
+
 impl Default for DeformationParams {
     fn default() -> Self {
         Self {
             enabled: false,
-            r_outer: 14.4e-3,
+            d_outer: 28.8e-3,
             n_axial: 20,
             n_radial: 2,
+            piston: true,
+            d_piston_bore: piston_bore(),
+            n_axial_piston: piston_rings(),
             relaxation: 0.2,
             tol: 1e-9,
             max_iter: 30,
@@ -406,6 +428,13 @@ impl Parameters {
         in_range("p_cav", self.p_cav, 0.0, self.p_case)?;
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
+        if self.deformation.enabled {
+            let d = &self.deformation;
+            in_range("d_bushing_outer", d.d_outer, 1.05 * g.d_z, 1.0)?;
+            if d.piston {
+                in_range("d_piston_bore", d.d_piston_bore, 1e-4, 0.9 * g.d_k)?;
+            }
+        }
         if self.mass_conserving && self.numerics.pressure_solver == PressureSolverKind::Multigrid {
             return Err(ParamError::new(
                 "pressure_solver",

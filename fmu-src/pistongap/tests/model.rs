@@ -284,17 +284,23 @@ fn multigrid_and_direct_pressure_solvers_give_the_same_revolution() {
     );
 }
 
-/// The bushing's elastic deformation, at standstill without swash angle (centred piston, no
-/// contact): the pressure–deformation loop converges, the bore opens most at the chamber end
-/// where the film pressure is highest, and the leakage grows with the opened gap.
+/// Elastic deformation at standstill without swash angle (centred piston, no contact): the
+/// pressure–deformation loop converges; the bore opens most at the chamber end where the film
+/// pressure is highest, and the leakage grows with the opened gap. The hollow piston, squeezed
+/// by the film and filled with chamber oil (inner bore and head at 300 bar), opens the gap
+/// further at the chamber end, where its stress is hydrostatic (`u = -p (1 - 2 nu) r / E`,
+/// 0.64 µm), and closes it at the case end, where only the inside and the head are loaded
+/// (Lamé's inner pressure plus the Poisson expansion of the axial compression, 0.67 µm).
 #[test]
-fn bushing_deformation_opens_the_gap_under_pressure() {
-    let run = |deformation: bool| {
+fn elastic_deformation_opens_the_gap_under_pressure() {
+    let run = |deformation: bool, piston: bool| {
         let mut params = Parameters::default();
         params.numerics.n_circ = 24;
         params.numerics.n_axial = 20;
         params.deformation.enabled = deformation;
+        params.deformation.piston = piston;
         params.deformation.n_axial = 10;
+        params.deformation.n_axial_piston = 18;
         let mut m = PistonGapModel::new(params).unwrap();
         let inputs = Inputs {
             shaft_speed: 0.0,
@@ -311,24 +317,47 @@ fn bushing_deformation_opens_the_gap_under_pressure() {
             m.state().deformation.clone(),
         )
     };
-    let (q_rigid, _, _) = run(false);
-    let (q_def, c, def) = run(true);
-    let ring = |j: usize| def[j * 24..(j + 1) * 24].iter().sum::<f64>() / 24.0;
+    let (q_rigid, _, _) = run(false, false);
+    let (q_def, c, def) = run(true, false);
+    let ring = |def: &[f64], j: usize| def[j * 24..(j + 1) * 24].iter().sum::<f64>() / 24.0;
     eprintln!(
         "standstill, 300 bar: bore deformation {:.3e} m at the chamber end, {:.3e} m at the case end; leakage {q_rigid:.4e} (rigid) vs {q_def:.4e} m³/s; {:.1} loop iterations per balance",
-        ring(0),
-        ring(19),
+        ring(&def, 0),
+        ring(&def, 19),
         c.deformation_iterations as f64 / (c.steps + 1) as f64
     );
     assert_eq!(c.unconverged_deformation, 0);
-    assert!(ring(0) > ring(10) && ring(10) > ring(19) && ring(19) > 0.0);
-    assert!(ring(0) > 1e-7 && ring(0) < 5e-6, "{}", ring(0));
+    let (r0, r10, r19) = (ring(&def, 0), ring(&def, 10), ring(&def, 19));
+    assert!(r0 > r10 && r10 > r19 && r19 > 0.0);
+    assert!(r0 > 1e-7 && r0 < 5e-6, "{r0}");
     // Around the circumference the centred, unloaded piston sees the same deformation.
     let spread = def[..24]
         .iter()
-        .fold(0.0, |m: f64, x| m.max((x - ring(0)).abs()));
-    assert!(spread < 1e-3 * ring(0), "{spread}");
+        .fold(0.0, |m: f64, x| m.max((x - r0).abs()));
+    assert!(spread < 1e-3 * r0, "{spread}");
     assert!(q_def > 1.02 * q_rigid, "{q_def} vs {q_rigid}");
+    // With the piston.
+    let (q_both, c, both) = run(true, true);
+    let (p0, p19) = (ring(&both, 0) - r0, ring(&both, 19) - r19);
+    eprintln!(
+        "with the piston: its part {p0:.3e} m at the chamber end, {p19:.3e} m at the case end; leakage {q_both:.4e} m³/s; {:.1} loop iterations per balance",
+        c.deformation_iterations as f64 / (c.steps + 1) as f64
+    );
+    assert_eq!(c.unconverged_deformation, 0);
+    let g = Parameters::default();
+    let (e, nu, p) = (g.materials.e_k, g.materials.nu_k, 300e5);
+    let (r_o, r_i) = (0.5 * g.geometry.d_k, 0.5 * g.deformation.d_piston_bore);
+    let hydrostatic = p * (1.0 - 2.0 * nu) * r_o / e;
+    let closing = 2.0 * p * r_i * r_i * r_o / (e * (r_o * r_o - r_i * r_i)) + nu * p * r_o / e;
+    assert!(
+        (p0 / hydrostatic - 1.0).abs() < 0.15,
+        "{p0} vs {hydrostatic}"
+    );
+    // Near the held ball end the clamp restrains the closing.
+    assert!(
+        -p19 > 0.7 * closing && -p19 < 1.1 * closing,
+        "{p19} vs {closing}"
+    );
 }
 
 /// Mass-conserving cavitation through a revolution of the reference pump: at every step the
