@@ -279,21 +279,24 @@ fn tolerances() {
     }
 }
 
-/// The reference revolution at 35 × 25 without and with a model option.
-fn compare_revolutions(option: &str, set: impl Fn(&mut Parameters, bool)) {
+/// A named change of the default parameters.
+type Variant<'a> = (&'a str, &'a dyn Fn(&mut Parameters));
+
+/// The reference revolution at 35 × 25 in model variants.
+fn compare_revolutions(option: &str, variants: &[Variant]) {
     println!(
-        "| grid | {option} | wall time | mean leakage | mean power loss | mean friction | smallest film | largest correction ratio | mean cavitated share | dry cells per balance | largest deformation | loop iterations per instant | unconverged instants |"
+        "| grid | {option} | wall time | mean leakage | mean power loss | mean friction | smallest film | largest correction ratio | mean cavitated share | dry cells per balance | largest deformation | loop iterations per instant | unconverged instants | their largest last change |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    for on in [false, true] {
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for (label, set) in variants {
         let mut params = Parameters::default();
         params.numerics.n_circ = 35;
         params.numerics.n_axial = 25;
-        set(&mut params, on);
+        set(&mut params);
         let r = run_revolution(params);
         let c = r.counters;
         println!(
-            "| 35 x 25 | {on} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {} |",
+            "| 35 x 25 | {label} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {} | {:.1} nm |",
             r.wall,
             r.q * 6e4,
             r.p,
@@ -305,7 +308,8 @@ fn compare_revolutions(option: &str, set: impl Fn(&mut Parameters, bool)) {
             r.deformation * 1e6,
             c.deformation_iterations as f64 / c.steps.max(1) as f64,
             c.unconverged_deformation + c.unconverged_balances,
-            c.steps
+            c.steps,
+            c.worst_deformation_change * 1e9
         );
     }
 }
@@ -382,15 +386,31 @@ fn main() {
     let quick = has("--quick");
     use PressureSolverKind::{Direct, Multigrid};
     if has("--deformation") {
-        compare_revolutions("bushing deformation", |params, on| {
-            params.deformation.enabled = on
-        });
+        compare_revolutions(
+            "elastic deformation",
+            &[
+                ("rigid", &|_| {}),
+                ("bushing", &|p| {
+                    p.deformation.enabled = true;
+                    p.deformation.piston = false;
+                }),
+                ("bushing and piston", &|p| p.deformation.enabled = true),
+                ("bushing and piston, no EHD squeeze", &|p| {
+                    p.deformation.enabled = true;
+                    p.terms.ehd_squeeze = false;
+                }),
+            ],
+        );
         return;
     }
     if has("--cavitation") {
-        compare_revolutions("mass-conserving cavitation", |params, on| {
-            params.mass_conserving = on
-        });
+        compare_revolutions(
+            "cavitation",
+            &[
+                ("Swift–Stieber floor", &|_| {}),
+                ("mass-conserving (JFO)", &|p| p.mass_conserving = true),
+            ],
+        );
         return;
     }
     if has("--tolerances") {

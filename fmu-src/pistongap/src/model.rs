@@ -145,10 +145,38 @@ pub struct State {
 struct Solids {
     bushing: TubeDeformation,
     piston: Option<TubeDeformation>,
+    scratch: Vec<f64>,
+}
+
+/// Removes from a piston deformation field its rigid motion of the axis over the gap (the
+/// least-squares fit of the four modes of the reduction weights): the force balance moves the
+/// piston's axis, so the deformation must only bend and squeeze the surface about it. Held at
+/// the ball, the piston deflects as a cantilever under the side load by tens of microns, almost
+/// all of it a tilt and shift of the axis that the micro-motion already is.
+fn remove_axis_motion(grid: &GapGrid, u: &mut [f64]) {
+    let trig = grid.column_trig();
+    let mut normal = nalgebra::Matrix4::<f64>::zeros();
+    let mut rhs = Vec4::zeros();
+    for j in 0..grid.n_axial {
+        for (i, &column) in trig.iter().enumerate() {
+            let w = Vec4::from(grid.weights(column, j));
+            normal += w * w.transpose();
+            rhs += w * u[grid.index(i, j)];
+        }
+    }
+    let Some(a) = normal.cholesky().map(|c| c.solve(&rhs)) else {
+        return;
+    };
+    for j in 0..grid.n_axial {
+        for (i, &column) in trig.iter().enumerate() {
+            let w = Vec4::from(grid.weights(column, j));
+            u[grid.index(i, j)] -= w.dot(&a);
+        }
+    }
 }
 
 /// History of the pressure–deformation loop's Anderson acceleration.
-const ANDERSON_DEPTH: usize = 5;
+const ANDERSON_DEPTH: usize = 10;
 
 /// The film at the start of an internal step: what the time derivatives difference against.
 #[derive(Debug, Default)]
@@ -178,6 +206,8 @@ pub struct Counters {
     /// Pressure–deformation iterations, and instants where they did not reach the tolerance.
     pub deformation_iterations: usize,
     pub unconverged_deformation: usize,
+    /// The largest last change of the deformation where the loop stopped unconverged, m.
+    pub worst_deformation_change: f64,
     /// Mass-conserving cavitation: dry cells (no oil left, mass equation dropped) summed over
     /// the balances.
     pub dry_cells: usize,
@@ -284,6 +314,7 @@ impl PistonGapModel {
                 } else {
                     None
                 },
+                scratch: vec![0.0; grid.len()],
             })
         } else {
             None
@@ -525,7 +556,11 @@ impl PistonGapModel {
                 .add_deformation(on_bushing, l, ny, p, p_dc, p_case, &mut new);
             if let Some(piston) = solids.piston.as_mut() {
                 let on_piston = ext.zeta_flat - ext.zeta_dc;
-                piston.add_deformation(on_piston, l, ny, p, p_dc, p_case, &mut new);
+                let part = &mut solids.scratch;
+                part.iter_mut().for_each(|v| *v = 0.0);
+                piston.add_deformation(on_piston, l, ny, p, p_dc, p_case, part);
+                remove_axis_motion(&inst.grid, part);
+                new.iter_mut().zip(part.iter()).for_each(|(a, b)| *a += b);
             }
             let change = def
                 .iter()
@@ -538,6 +573,8 @@ impl PistonGapModel {
                 self.counters.deformation_iterations += iterations;
                 if change > d.tol {
                     self.counters.unconverged_deformation += 1;
+                    self.counters.worst_deformation_change =
+                        self.counters.worst_deformation_change.max(change);
                 }
                 self.state.deformation = def;
                 inst.film = film;

@@ -212,7 +212,7 @@ pub struct DeformationParams {
     pub n_axial_piston: usize,
     /// Relaxation of the plain step of the pressure–deformation loop's Anderson acceleration
     /// (0.2: the fewest unconverged instants of the reference revolution among 0.1, 0.2,
-    /// 0.5), and its tolerance on the change of the deformation, m.
+    /// 0.5), its tolerance on the change of the deformation, m, and its iterations.
     pub relaxation: f64,
     pub tol: f64,
     pub max_iter: usize,
@@ -240,7 +240,7 @@ impl Default for DeformationParams {
             n_axial_piston: piston_rings(),
             relaxation: 0.2,
             tol: 1e-9,
-            max_iter: 30,
+            max_iter: 40,
         }
     }
 }
