@@ -26,6 +26,7 @@ pub mod kinematics;
 pub mod linsolve;
 pub mod loads;
 pub mod mass_conserving;
+pub mod mesh_influence;
 pub mod model;
 pub mod multigrid;
 pub mod params;

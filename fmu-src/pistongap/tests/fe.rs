@@ -319,3 +319,88 @@ fn piston_under_external_pressure_follows_lame_away_from_its_support() {
         "the held end restrains the opening: {at_support}"
     );
 }
+
+/// Influence matrices from the Gmsh-made block sector (the reference bore and its two
+/// neighbours, bottom held). Under a uniform 300 bar over the gap the bore opens far more than
+/// in the tube whose outer surface is held at half the bore pitch, and more than a hole in an
+/// infinite body (plane strain `p a (1 + nu) / E`): the block's outer wall is only 4.9 mm
+/// thick, and it bulges (most opening at theta = 0, radially outwards; least towards the
+/// shaft). The response is symmetric about the sector's mid-plane (to the unstructured mesh's
+/// accuracy). Pressure in the neighbouring bores expands the block and opens the reference
+/// bore, least where the webs between the bores are squeezed (facing the neighbours, theta
+/// near ±110°).
+#[test]
+fn block_sector_from_gmsh_gives_influence_matrices() {
+    use pistongap::influence::{TubeKind, TubeModel};
+    use pistongap::mesh_influence::MeshModel;
+    let msh = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../example-systems/geometry/block_sector.msh"
+    ))
+    .unwrap();
+    let (nc, na) = (24, 12);
+    let (e, nu, p) = (210e9, 0.3, 300e5);
+    let model = MeshModel {
+        axis: [42.08e-3, 0.0],
+        material: Material { e, nu },
+        n_circ: nc,
+        n_axial: na,
+    };
+    let inf = model.build(&msh).unwrap();
+    let mut u = vec![0.0; nc * na];
+    inf.apply(&vec![p; nc * na], 0.0, 0.0, &mut u);
+    let mean = u.iter().sum::<f64>() / u.len() as f64;
+    let tube = TubeModel {
+        kind: TubeKind::Bushing,
+        r_inner: inf.radius,
+        r_outer: 14.4e-3,
+        length: inf.length,
+        material: Material { e, nu },
+        n_circ: nc,
+        n_axial: na,
+        n_radial: 2,
+    }
+    .build()
+    .unwrap();
+    let mut ut = vec![0.0; nc * na];
+    tube.apply(&vec![p; nc * na], 0.0, 0.0, &mut ut);
+    let tube_mean = ut.iter().sum::<f64>() / ut.len() as f64;
+    let infinite = p * inf.radius * (1.0 + nu) / e;
+    // Symmetry about y = 0: cell i at theta and cell nc - 1 - i at -theta (RMS).
+    let mirror = |v: &[f64], k: usize| v[(k / nc) * nc + nc - 1 - k % nc];
+    let asymmetry = ((0..nc * na)
+        .map(|k| (u[k] - mirror(&u, k)).powi(2))
+        .sum::<f64>()
+        / (nc * na) as f64)
+        .sqrt()
+        / mean;
+    let mid = (na / 2) * nc;
+    let ring = &u[mid..mid + nc];
+    let neighbours: Vec<f64> = (0..nc).map(|i| p * inf.neighbour[mid + i]).collect();
+    let ring_mean = neighbours.iter().sum::<f64>() / nc as f64;
+    eprintln!(
+        "block sector: {} dofs, {} solves in {:.1} s; mean opening {mean:.3e} m under 300 bar \
+         (tube held at 14.4 mm: {tube_mean:.3e}, hole in an infinite body: {infinite:.3e}); \
+         mid-length {:.2e} m outwards, {:.2e} m towards the shaft; RMS asymmetry {asymmetry:.1e}; \
+         300 bar in the neighbours: mean {ring_mean:.2e} m, facing them {:.2e} and {:.2e} m",
+        inf.dofs,
+        nc * na + 3,
+        inf.build_seconds,
+        ring[0],
+        ring[nc / 2],
+        neighbours[7],
+        neighbours[16]
+    );
+    assert!(mean > 3.0 * tube_mean, "{mean} vs {tube_mean}");
+    assert!(
+        mean > infinite && mean < 3.0 * infinite,
+        "{mean} vs {infinite}"
+    );
+    assert!(
+        ring[0] > 2.0 * ring[nc / 2],
+        "the thin outer wall bulges: {ring:?}"
+    );
+    assert!(asymmetry < 0.05, "{asymmetry}");
+    assert!(ring_mean > 0.0);
+    assert!(neighbours[7] < 0.25 * ring_mean && neighbours[16] < 0.25 * ring_mean);
+}
