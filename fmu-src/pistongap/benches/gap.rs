@@ -170,7 +170,18 @@ struct Revolution {
 
 /// One revolution in 1° communication steps at the reference point.
 fn run_revolution(params: Parameters) -> Revolution {
-    let mut model = PistonGapModel::new(params).unwrap();
+    let mut model = if params.deformation.enabled
+        && params.deformation.bushing_support == pistongap::params::BushingSupport::Mesh
+    {
+        let msh = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../example-systems/geometry/block_sector.msh"
+        ))
+        .unwrap();
+        PistonGapModel::with_bushing_mesh(params, &msh).unwrap()
+    } else {
+        PistonGapModel::new(params).unwrap()
+    };
     let inputs = Inputs::reference_pump;
     let omega = inputs(0.0).shaft_speed;
     model.initialize(&inputs(0.0)).unwrap();
@@ -395,6 +406,10 @@ fn main() {
                     p.deformation.piston = false;
                 }),
                 ("bushing and piston", &|p| p.deformation.enabled = true),
+                ("block sector (Gmsh mesh) and piston", &|p| {
+                    p.deformation.enabled = true;
+                    p.deformation.bushing_support = pistongap::params::BushingSupport::Mesh;
+                }),
                 ("bushing and piston, no EHD squeeze", &|p| {
                     p.deformation.enabled = true;
                     p.terms.ehd_squeeze = false;

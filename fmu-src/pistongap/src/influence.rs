@@ -478,7 +478,7 @@ impl SpectralInfluence {
 /// axisymmetric, so its response is the same in the bore's angular frame.
 #[derive(Debug)]
 pub struct TubeDeformation {
-    influence: SpectralInfluence,
+    influence: Applied,
     n_circ: usize,
     n_rings: usize,
     length: f64,
@@ -486,17 +486,39 @@ pub struct TubeDeformation {
     surface_u: Vec<f64>,
 }
 
+/// How a body's influence matrices are applied: by FFT (axisymmetric tubes) or densely (a
+/// meshed body).
+#[derive(Debug)]
+enum Applied {
+    Spectral(SpectralInfluence),
+    Dense(crate::mesh_influence::MeshInfluence),
+}
+
 impl TubeDeformation {
     pub fn new(model: &TubeModel, cache: &Path) -> Result<Self, String> {
         let inf = model.load_or_build(cache)?;
         Ok(Self {
-            influence: inf.spectral(),
+            influence: Applied::Spectral(inf.spectral()),
             n_circ: model.n_circ,
             n_rings: model.n_axial,
             length: model.length,
             surface_p: vec![0.0; model.n_circ * model.n_axial],
             surface_u: vec![0.0; model.n_circ * model.n_axial],
         })
+    }
+
+    /// The deformation of a meshed body (the block sector around the bore), whose surface grid
+    /// has the fluid grid's cells around the circumference and spans the gap group's length.
+    pub fn from_mesh(inf: crate::mesh_influence::MeshInfluence) -> Self {
+        let (nc, na, length) = (inf.n_circ, inf.n_axial, inf.length);
+        Self {
+            influence: Applied::Dense(inf),
+            n_circ: nc,
+            n_rings: na,
+            length,
+            surface_p: vec![0.0; nc * na],
+            surface_u: vec![0.0; nc * na],
+        }
     }
 
     /// Gap opening (m) at the fluid cells of an `n_circ × n_axial` grid of length
@@ -533,8 +555,14 @@ impl TubeDeformation {
                 self.surface_p[s * nc + i] = force / dz_s;
             }
         }
-        self.influence
-            .apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u);
+        match &mut self.influence {
+            Applied::Spectral(inf) => {
+                inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
+            }
+            Applied::Dense(inf) => {
+                inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
+            }
+        }
         for j in 0..n_axial {
             // Ring coordinate of the fluid cell's centre, between ring centres.
             let z = (offset + (j as f64 + 0.5) * dz_f) / dz_s - 0.5;

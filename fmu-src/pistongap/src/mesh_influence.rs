@@ -1,6 +1,7 @@
 //! Influence matrices from a user's mesh (physics.md §7; issue 5): a Gmsh MSH 4.1 file of
 //! 10-node tetrahedra ([`crate::fe::read_msh41`]) with physical surface groups — `gap` (the
-//! reference bore where the film is), `support` (held), and optionally `chamber` (chamber
+//! reference bore where the film is), the groups held ([`MeshModel::held`]), and optionally
+//! `chamber` (chamber
 //! pressure), `neighbour` (the neighbouring bores: half the chamber pressure, physics.md §7),
 //! `case` and `bore_top` (case pressure). The example is the cylinder block's sector around a
 //! bore with its two neighbours (`example-systems/geometry/block_sector.py`), the better model
@@ -8,10 +9,13 @@
 //!
 //! The bore's axis is parallel to `z` through `axis`; the gap's axial coordinate `s` runs from
 //! its deepest point (the chamber end, as the tube models' `z`) up, and its angle is
-//! `theta = atan2(y - y0, x - x0)`. A surface grid of `n_circ × n_axial` cells over the gap
-//! takes the gap's triangles by their centroids; a column is the gap opening (the radial
-//! displacement away from the axis) averaged over each cell's nodes under a unit pressure on
-//! one cell. Such a body has no rotational symmetry, so every cell costs one solve, and the
+//! `theta = atan2(y - y0, x - x0)`. On the gap the pressure of a surface grid of
+//! `n_circ × n_axial` cells is interpolated bilinearly between cell centres (periodic around,
+//! constant beyond the first and last row): column `k` is the response to the hat function of
+//! cell `k`, taken constant over each triangle at its centroid, so the load is consistent and
+//! needs no triangle inside every cell; the opening (the radial displacement away from the
+//! axis) at cell `k` is the average of the gap nodes weighted by the same hat function (its
+//! adjoint). Such a body has no rotational symmetry, so every cell costs one solve, and the
 //! matrix is dense.
 
 use crate::fe::{Body, Material, read_msh41};
@@ -22,6 +26,8 @@ use std::f64::consts::TAU;
 pub struct MeshModel {
     /// The reference bore's axis, `(x, y)`, m.
     pub axis: [f64; 2],
+    /// Physical surface groups held (all displacements zero); at least one must exist.
+    pub held: &'static [&'static str],
     pub material: Material,
     pub n_circ: usize,
     pub n_axial: usize,
@@ -47,6 +53,7 @@ pub struct MeshInfluence {
     pub build_seconds: f64,
 }
 
+/// Tags of the gap triangles, one each, from here on.
 const FIRST_CELL_TAG: u32 = 1_000_000;
 
 impl MeshModel {
@@ -62,7 +69,13 @@ impl MeshModel {
         let gmsh = read_msh41(msh)?;
         let tag_of = |name: &str| gmsh.groups.get(name).copied();
         let gap = tag_of("gap").ok_or("mesh: no physical group \"gap\"")?;
-        let support = tag_of("support").ok_or("mesh: no physical group \"support\"")?;
+        let held: Vec<u32> = self.held.iter().filter_map(|n| tag_of(n)).collect();
+        if held.is_empty() {
+            return Err(format!(
+                "mesh: none of the held groups {:?} is in the mesh",
+                self.held
+            ));
+        }
         let [x0, y0] = self.axis;
         let radial = |p: &[f64; 3]| (p[0] - x0).hypot(p[1] - y0);
         let gap_nodes = gmsh.nodes_of("gap")?;
@@ -74,24 +87,52 @@ impl MeshModel {
         }
         let radius = r_sum / gap_nodes.len() as f64;
         let length = z_hi - z_lo;
-        let cell_of = |p: [f64; 3]| {
+        // Bilinear hat weights of the cell centres at a point of the gap.
+        let hats = |p: [f64; 3]| -> [(usize, f64); 4] {
             let theta = (p[1] - y0).atan2(p[0] - x0).rem_euclid(TAU);
-            let i = ((theta / TAU * nc as f64) as usize).min(nc - 1);
-            let j = (((p[2] - z_lo) / length * na as f64) as usize).min(na - 1);
-            j * nc + i
+            let x = theta / TAU * nc as f64 - 0.5;
+            let y = ((p[2] - z_lo) / length * na as f64 - 0.5).clamp(0.0, (na - 1) as f64);
+            let (fx, fy) = (x.floor(), y.floor().min((na as f64 - 2.0).max(0.0)));
+            let (wx, wy) = (x - fx, (y - fy).min(1.0));
+            let i0 = (fx as isize).rem_euclid(nc as isize) as usize;
+            let i1 = (i0 + 1) % nc;
+            let j0 = fy as usize;
+            let j1 = (j0 + 1).min(na - 1);
+            [
+                (j0 * nc + i0, (1.0 - wx) * (1.0 - wy)),
+                (j0 * nc + i1, wx * (1.0 - wy)),
+                (j1 * nc + i0, (1.0 - wx) * wy),
+                (j1 * nc + i1, wx * wy),
+            ]
         };
         let mut mesh = gmsh.mesh;
-        mesh.retag(|tag, c| (tag == gap).then(|| FIRST_CELL_TAG + cell_of(c) as u32));
-        // The nodes of each cell's triangles, where its opening is read.
-        let mut cell_nodes: Vec<Vec<usize>> = vec![Vec::new(); nc * na];
-        for (face, tag) in &mesh.faces {
-            if *tag >= FIRST_CELL_TAG {
-                cell_nodes[(*tag - FIRST_CELL_TAG) as usize].extend_from_slice(face);
+        // Every gap triangle gets a tag of its own, and its hat weights.
+        let mut triangles = Vec::new();
+        for (face, tag) in mesh.faces.iter_mut() {
+            if *tag == gap {
+                *tag = FIRST_CELL_TAG + triangles.len() as u32;
+                triangles.push(*face);
             }
         }
-        if let Some(k) = cell_nodes.iter().position(Vec::is_empty) {
+        let mut loads: Vec<Vec<(u32, f64)>> = vec![Vec::new(); nc * na];
+        for (t, face) in triangles.iter().enumerate() {
+            for (k, w) in hats(mesh.face_centroid(face)) {
+                if w > 0.0 {
+                    loads[k].push((FIRST_CELL_TAG + t as u32, w));
+                }
+            }
+        }
+        let mut samples: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nc * na];
+        for &n in &gap_nodes {
+            for (k, w) in hats(mesh.nodes[n]) {
+                if w > 0.0 {
+                    samples[k].push((n, w));
+                }
+            }
+        }
+        if let Some(k) = (0..nc * na).find(|&k| loads[k].is_empty() || samples[k].is_empty()) {
             return Err(format!(
-                "mesh: surface cell ({}, {}) of the {nc} × {na} grid holds no gap triangle; \
+                "mesh: surface cell ({}, {}) of the {nc} × {na} grid touches no gap triangle; \
                  refine the mesh at the gap or coarsen the grid",
                 k % nc,
                 k / nc
@@ -99,7 +140,7 @@ impl MeshModel {
         }
         let mut fixed = vec![false; 3 * mesh.nodes.len()];
         for (face, tag) in &mesh.faces {
-            if *tag == support {
+            if held.contains(tag) {
                 for &n in face {
                     fixed[3 * n..3 * n + 3].iter_mut().for_each(|f| *f = true);
                 }
@@ -108,36 +149,40 @@ impl MeshModel {
         let nodes = mesh.nodes.clone();
         let mut body = Body::new(mesh, self.material, fixed)?;
         let sample = |u: &[f64]| -> Vec<f64> {
-            cell_nodes
+            samples
                 .iter()
                 .map(|ns| {
-                    ns.iter()
-                        .map(|&n| {
-                            let p = nodes[n];
-                            let r = radial(&p);
-                            (u[3 * n] * (p[0] - x0) + u[3 * n + 1] * (p[1] - y0)) / r
-                        })
-                        .sum::<f64>()
-                        / ns.len() as f64
+                    let (mut sum, mut weight) = (0.0, 0.0);
+                    for &(n, w) in ns {
+                        let p = nodes[n];
+                        let r = radial(&p);
+                        sum += w * (u[3 * n] * (p[0] - x0) + u[3 * n + 1] * (p[1] - y0)) / r;
+                        weight += w;
+                    }
+                    sum / weight
                 })
                 .collect()
         };
         let mut f = vec![0.0; body.dofs()];
-        let mut column = |body: &mut Body, tags: &[u32]| {
+        let mut column = |body: &mut Body, load: &[(u32, f64)]| {
             f.iter_mut().for_each(|v| *v = 0.0);
-            for &t in tags {
-                body.add_pressure(t, 1.0, &mut f);
+            for &(t, p) in load {
+                body.add_pressure(t, p, &mut f);
             }
             body.solve_in_place(&mut f);
             sample(&f)
         };
-        let columns = (0..nc * na)
-            .map(|k| column(&mut body, &[FIRST_CELL_TAG + k as u32]))
-            .collect();
-        let tags = |names: &[&str]| names.iter().filter_map(|n| tag_of(n)).collect::<Vec<_>>();
-        let chamber = column(&mut body, &tags(&["chamber"]));
-        let neighbour = column(&mut body, &tags(&["neighbour"]));
-        let case = column(&mut body, &tags(&["case", "bore_top"]));
+        let columns = (0..nc * na).map(|k| column(&mut body, &loads[k])).collect();
+        let unit = |names: &[&str]| -> Vec<(u32, f64)> {
+            names
+                .iter()
+                .filter_map(|n| tag_of(n))
+                .map(|t| (t, 1.0))
+                .collect()
+        };
+        let chamber = column(&mut body, &unit(&["chamber"]));
+        let neighbour = column(&mut body, &unit(&["neighbour"]));
+        let case = column(&mut body, &unit(&["case", "bore_top"]));
         Ok(MeshInfluence {
             n_circ: nc,
             n_axial: na,

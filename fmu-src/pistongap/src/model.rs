@@ -20,6 +20,8 @@ use crate::grid::GapGrid;
 use crate::influence::{TubeDeformation, TubeKind, TubeModel};
 use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
+use crate::mesh_influence::MeshModel;
+use crate::params::BushingSupport;
 use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind};
 use crate::params::{Parameters, in_range};
 use crate::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, Transient};
@@ -145,14 +147,15 @@ pub struct State {
 struct Solids {
     bushing: TubeDeformation,
     piston: Option<TubeDeformation>,
-    scratch: Vec<f64>,
 }
 
-/// Removes from a piston deformation field its rigid motion of the axis over the gap (the
-/// least-squares fit of the four modes of the reduction weights): the force balance moves the
-/// piston's axis, so the deformation must only bend and squeeze the surface about it. Held at
-/// the ball, the piston deflects as a cantilever under the side load by tens of microns, almost
-/// all of it a tilt and shift of the axis that the micro-motion already is.
+/// Removes from a deformation field its rigid motion of the axis over the gap (the
+/// least-squares fit of the four modes of the reduction weights): a film change of that shape
+/// is an eccentricity change, which the force balance finds anyway (the film, its pressure and
+/// the forces come out the same), so only the reported eccentricities would differ — and the
+/// loop would fight the balance over it. It matters: held at the ball, the piston deflects as a
+/// cantilever under the side load by tens of microns, and the block sector leans under the
+/// chamber pressure by ten; both are a tilt and shift of an axis.
 fn remove_axis_motion(grid: &GapGrid, u: &mut [f64]) {
     let trig = grid.column_trig();
     let mut normal = nalgebra::Matrix4::<f64>::zeros();
@@ -173,6 +176,24 @@ fn remove_axis_motion(grid: &GapGrid, u: &mut [f64]) {
             u[grid.index(i, j)] -= w.dot(&a);
         }
     }
+}
+
+/// One iterate of the pressure–deformation loop, kept while it is the best.
+struct Iterate {
+    change: f64,
+    def: Vec<f64>,
+    film: Film,
+    result: Balance,
+    state: BalanceState,
+}
+
+/// The parts of the state a balance writes.
+struct BalanceState {
+    pressure: Vec<f64>,
+    e_dot: [f64; 4],
+    cavitated: Vec<bool>,
+    void_fraction: Vec<f64>,
+    last_balance: Option<Balance>,
 }
 
 /// History of the pressure–deformation loop's Anderson acceleration.
@@ -249,6 +270,18 @@ struct Instant {
 impl PistonGapModel {
     /// Builds the model at `phi0` with a centred piston. Fails with the offending parameter.
     pub fn new(params: Parameters) -> Result<Self, ModelError> {
+        Self::build(params, None)
+    }
+
+    /// As [`Self::new`], with the bushing's support meshed (`deformation.bushing_support =
+    /// Mesh`): the text of a Gmsh MSH 4.1 file with the groups of [`crate::mesh_influence`],
+    /// the reference bore's axis at `(d_B / 2, 0)` parallel to `z`, `y` along the direction of
+    /// rotation, the block's top face towards `+z`. One material, the bushing's.
+    pub fn with_bushing_mesh(params: Parameters, msh: &str) -> Result<Self, ModelError> {
+        Self::build(params, Some(msh))
+    }
+
+    fn build(params: Parameters, bushing_mesh: Option<&str>) -> Result<Self, ModelError> {
         params.validate()?;
         let (l_short, _) = gap_length_range(&params.geometry, params.beta_max);
         if l_short < 2.0 * params.geometry.clearance() {
@@ -307,14 +340,29 @@ impl PistonGapModel {
                 .map(std::path::PathBuf::from)
                 .unwrap_or_else(|| std::env::temp_dir().join("pistongap-cache"));
             let build = |m: &TubeModel| TubeDeformation::new(m, &cache);
+            let bushing = match (d.bushing_support, bushing_mesh) {
+                (BushingSupport::HeldTube, _) => build(&bushing),
+                (BushingSupport::Mesh, Some(msh)) => MeshModel {
+                    axis: [0.5 * g.d_b, 0.0],
+                    held: &["support", "cut"],
+                    material: bushing.material,
+                    n_circ: n.n_circ,
+                    n_axial: d.n_axial,
+                }
+                .build(msh)
+                .map(TubeDeformation::from_mesh),
+                (BushingSupport::Mesh, None) => Err(
+                    "bushing_support = Mesh needs the mesh (PistonGapModel::with_bushing_mesh)"
+                        .into(),
+                ),
+            };
             Some(Solids {
-                bushing: build(&bushing).map_err(ModelError::Deformation)?,
+                bushing: bushing.map_err(ModelError::Deformation)?,
                 piston: if d.piston {
                     Some(build(&piston).map_err(ModelError::Deformation)?)
                 } else {
                     None
                 },
-                scratch: vec![0.0; grid.len()],
             })
         } else {
             None
@@ -535,6 +583,7 @@ impl PistonGapModel {
         let mut new = vec![0.0; n];
         let mut iterations = 0;
         let mut acceleration = crate::anderson::Anderson::new(ANDERSON_DEPTH, d.relaxation);
+        let mut best: Option<Iterate> = None;
         loop {
             iterations += 1;
             let mut film = inst.film.clone();
@@ -556,12 +605,9 @@ impl PistonGapModel {
                 .add_deformation(on_bushing, l, ny, p, p_dc, p_case, &mut new);
             if let Some(piston) = solids.piston.as_mut() {
                 let on_piston = ext.zeta_flat - ext.zeta_dc;
-                let part = &mut solids.scratch;
-                part.iter_mut().for_each(|v| *v = 0.0);
-                piston.add_deformation(on_piston, l, ny, p, p_dc, p_case, part);
-                remove_axis_motion(&inst.grid, part);
-                new.iter_mut().zip(part.iter()).for_each(|(a, b)| *a += b);
+                piston.add_deformation(on_piston, l, ny, p, p_dc, p_case, &mut new);
             }
+            remove_axis_motion(&inst.grid, &mut new);
             let change = def
                 .iter()
                 .zip(&new)
@@ -569,22 +615,55 @@ impl PistonGapModel {
             if !change.is_finite() {
                 return Err(ModelError::NonFinite("bore deformation"));
             }
-            if change <= d.tol || iterations >= d.max_iter {
+            let r: Vec<f64> = new.iter().zip(&def).map(|(a, b)| a - b).collect();
+            let converged = change <= d.tol;
+            if converged || best.as_ref().is_none_or(|b| change < b.change) {
+                best = Some(Iterate {
+                    change,
+                    def: def.clone(),
+                    film: film.clone(),
+                    result: result.clone(),
+                    state: self.balance_state(),
+                });
+            }
+            if converged || iterations >= d.max_iter {
                 self.counters.deformation_iterations += iterations;
-                if change > d.tol {
+                let best = best.expect("one iterate at least");
+                if !converged {
                     self.counters.unconverged_deformation += 1;
                     self.counters.worst_deformation_change =
-                        self.counters.worst_deformation_change.max(change);
+                        self.counters.worst_deformation_change.max(best.change);
                 }
-                self.state.deformation = def;
-                inst.film = film;
-                return Ok(result);
+                // The best iterate, which is the last one when the loop converged.
+                self.restore_balance_state(best.state);
+                self.state.deformation = best.def;
+                inst.film = best.film;
+                return Ok(best.result);
             }
             // Anderson acceleration (IQN-ILS): the few cells where the film pressure reacts
             // strongly to the deformation make a plain or Aitken-relaxed iteration oscillate.
-            let r: Vec<f64> = new.iter().zip(&def).map(|(a, b)| a - b).collect();
             def = acceleration.next(&def, &r);
         }
+    }
+
+    /// What a balance leaves in the state (for going back to a better iterate).
+    fn balance_state(&self) -> BalanceState {
+        BalanceState {
+            pressure: self.state.pressure.clone(),
+            e_dot: self.state.e_dot,
+            cavitated: self.state.cavitated.clone(),
+            void_fraction: self.state.void_fraction.clone(),
+            last_balance: self.last_balance.clone(),
+        }
+    }
+
+    fn restore_balance_state(&mut self, b: BalanceState) {
+        self.solver.set_active_set(&b.cavitated);
+        self.state.pressure = b.pressure;
+        self.state.e_dot = b.e_dot;
+        self.state.cavitated = b.cavitated;
+        self.state.void_fraction = b.void_fraction;
+        self.last_balance = b.last_balance;
     }
 
     /// One force balance on a given film.

@@ -203,6 +203,10 @@ pub struct DeformationParams {
     /// The piston's deformation too (with `enabled`).
     #[serde(default = "yes")]
     pub piston: bool,
+    /// How the bushing is supported: the tube with its outer surface held, or a meshed body
+    /// (the block sector; its mesh is given to [`crate::PistonGapModel::with_bushing_mesh`]).
+    #[serde(default)]
+    pub bushing_support: BushingSupport,
     /// Inner bore diameter of the hollow piston, m (the reference data do not give it; a
     /// small bore approximates a solid piston).
     #[serde(default = "piston_bore")]
@@ -216,6 +220,16 @@ pub struct DeformationParams {
     pub relaxation: f64,
     pub tol: f64,
     pub max_iter: usize,
+}
+
+/// The bushing's support in the deformation model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum BushingSupport {
+    /// A tube out to `d_outer` whose outer surface is held.
+    #[default]
+    HeldTube,
+    /// A meshed body (Gmsh MSH 4.1 with the groups of [`crate::mesh_influence`]).
+    Mesh,
 }
 
 fn yes() -> bool {
@@ -236,6 +250,7 @@ impl Default for DeformationParams {
             n_axial: 20,
             n_radial: 2,
             piston: true,
+            bushing_support: BushingSupport::HeldTube,
             d_piston_bore: piston_bore(),
             n_axial_piston: piston_rings(),
             relaxation: 0.2,

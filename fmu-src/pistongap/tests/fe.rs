@@ -342,6 +342,7 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
     let (e, nu, p) = (210e9, 0.3, 300e5);
     let model = MeshModel {
         axis: [42.08e-3, 0.0],
+        held: &["support", "cut"],
         material: Material { e, nu },
         n_circ: nc,
         n_axial: na,

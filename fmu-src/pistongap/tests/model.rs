@@ -360,6 +360,66 @@ fn elastic_deformation_opens_the_gap_under_pressure() {
     );
 }
 
+/// The bushing supported by the Gmsh-made block sector instead of the held tube, at
+/// standstill (300 bar, centred piston, the chamber and the neighbouring bores loaded too):
+/// the loop converges, the block deforms the gap several times more than the held tube does,
+/// and no longer the same all around (it is not axisymmetric), but symmetrically about its
+/// mid-plane through the bore.
+#[test]
+fn block_sector_bushing_deforms_the_gap_more_and_unevenly() {
+    use pistongap::params::BushingSupport;
+    let msh = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../example-systems/geometry/block_sector.msh"
+    ))
+    .unwrap();
+    let run = |support: BushingSupport| {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 24;
+        params.numerics.n_axial = 20;
+        params.deformation.enabled = true;
+        params.deformation.piston = false;
+        params.deformation.n_axial = 10;
+        params.deformation.bushing_support = support;
+        let mut m = PistonGapModel::with_bushing_mesh(params, &msh).unwrap();
+        let inputs = Inputs {
+            shaft_speed: 0.0,
+            p_dc: 301e5,
+            swash_angle: 0.0,
+        };
+        m.initialize(&inputs).unwrap();
+        for _ in 0..20 {
+            m.do_step(1e-4, &inputs).unwrap();
+        }
+        (m.counters, m.state().deformation.clone())
+    };
+    let (_, tube) = run(BushingSupport::HeldTube);
+    let (c, block) = run(BushingSupport::Mesh);
+    // The ring at the chamber end: cells 0 (theta 7.5°, the outer wall) and 12 (187.5°).
+    let ring = &block[..24];
+    let (outer, inner) = (ring[0], ring[12]);
+    let largest = |d: &[f64]| d.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let spread = ring.iter().fold(f64::NEG_INFINITY, |m: f64, v| m.max(*v))
+        - ring.iter().fold(f64::INFINITY, |m: f64, v| m.min(*v));
+    eprintln!(
+        "block sector at standstill, 300 bar: at the chamber end {outer:.3e} m at the outer wall, {inner:.3e} m towards the shaft, spread {spread:.3e} m; largest {:.3e} m (held tube: {:.3e} m, the same all around); {:.1} loop iterations per balance",
+        largest(&block),
+        largest(&tube),
+        c.deformation_iterations as f64 / (c.steps + 1) as f64
+    );
+    assert_eq!(c.unconverged_deformation, 0);
+    assert!(largest(&block) > 2.0 * largest(&tube));
+    assert!(spread > largest(&tube), "{spread}");
+    // Symmetric about the block's mid-plane through the bore (theta and -theta).
+    for i in 1..12 {
+        let (a, b) = (ring[i], ring[23 - i]);
+        assert!(
+            (a - b).abs() < 0.05 * largest(&block),
+            "cell {i}: {a} vs {b}"
+        );
+    }
+}
+
 /// Mass-conserving cavitation through a revolution of the reference pump: at every step the
 /// state satisfies the complementarity (void only where the pressure sits at `p_cav`, none
 /// where it is above), the film ruptures and reforms, and every balance converges.
