@@ -74,6 +74,35 @@ pub struct Influence {
     pub build_seconds: f64,
 }
 
+/// FNV-1a, 64 bits: the cache keys (stable across builds and platforms, unlike `Hash`).
+pub(crate) struct Fnv(pub u64);
+
+impl Fnv {
+    pub(crate) fn new(salt: &[u8]) -> Self {
+        let mut h = Self(0xcbf2_9ce4_8422_2325);
+        h.eat(salt);
+        h
+    }
+
+    pub(crate) fn eat(&mut self, bytes: &[u8]) {
+        for b in bytes {
+            self.0 ^= u64::from(*b);
+            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file (a reader never sees half a file).
+pub(crate) fn write_cache(path: &Path, bytes: &[u8]) -> Result<(), String> {
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cache {}: {e}", dir.display()))?;
+    }
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes)
+        .and_then(|_| std::fs::rename(&tmp, path))
+        .map_err(|e| format!("cache {}: {e}", path.display()))
+}
+
 /// Face tags of the bushing mesh: the bore cells get `FIRST_CELL_TAG + cell`.
 const TAG_CHAMBER_END: u32 = 3;
 const TAG_CASE_END: u32 = 4;
@@ -246,15 +275,8 @@ impl TubeModel {
 
     /// A stable 64-bit key of everything the matrices depend on (FNV-1a over the values).
     pub fn key(&self) -> u64 {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        let mut eat = |bytes: &[u8]| {
-            for b in bytes {
-                h ^= u64::from(*b);
-                h = h.wrapping_mul(0x0100_0000_01b3);
-            }
-        };
-        eat(b"pistongap-tube-influence-v2");
-        eat(&[self.kind as u8]);
+        let mut h = Fnv::new(b"pistongap-tube-influence-v2");
+        h.eat(&[self.kind as u8]);
         for v in [
             self.r_inner,
             self.r_outer,
@@ -262,12 +284,12 @@ impl TubeModel {
             self.material.e,
             self.material.nu,
         ] {
-            eat(&v.to_le_bytes());
+            h.eat(&v.to_le_bytes());
         }
         for n in [self.n_circ, self.n_axial, self.n_radial] {
-            eat(&(n as u64).to_le_bytes());
+            h.eat(&(n as u64).to_le_bytes());
         }
-        h
+        h.0
     }
 
     /// Loads the matrices from `dir` if a file with this model's key is there, else builds
@@ -278,11 +300,7 @@ impl TubeModel {
             return Ok(inf);
         }
         let inf = self.build()?;
-        std::fs::create_dir_all(dir).map_err(|e| format!("cache {}: {e}", dir.display()))?;
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, self.encode(&inf))
-            .and_then(|_| std::fs::rename(&tmp, &path))
-            .map_err(|e| format!("cache {}: {e}", path.display()))?;
+        write_cache(&path, &self.encode(&inf))?;
         Ok(inf)
     }
 

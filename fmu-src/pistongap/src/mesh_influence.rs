@@ -19,7 +19,9 @@
 //! matrix is dense.
 
 use crate::fe::{Body, Material, read_msh41};
+use crate::influence::{Fnv, write_cache};
 use std::f64::consts::TAU;
+use std::path::{Path, PathBuf};
 
 /// Which groups of the mesh are what, and the surface grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,7 +50,8 @@ pub struct MeshInfluence {
     pub chamber: Vec<f64>,
     pub neighbour: Vec<f64>,
     pub case: Vec<f64>,
-    /// Degrees of freedom of the body, and seconds it took to build.
+    /// Degrees of freedom of the body, and seconds it took to build (0 when loaded from the
+    /// cache).
     pub dofs: usize,
     pub build_seconds: f64,
 }
@@ -196,6 +199,102 @@ impl MeshModel {
             build_seconds: start.elapsed().as_secs_f64(),
         })
     }
+}
+
+impl MeshModel {
+    /// A stable key of the mesh text and everything else the matrices depend on.
+    pub fn key(&self, msh: &str) -> u64 {
+        let mut h = Fnv::new(b"pistongap-mesh-influence-v1");
+        h.eat(msh.as_bytes());
+        for v in [
+            self.axis[0],
+            self.axis[1],
+            self.material.e,
+            self.material.nu,
+        ] {
+            h.eat(&v.to_le_bytes());
+        }
+        for name in self.held {
+            h.eat(name.as_bytes());
+            h.eat(&[0]);
+        }
+        for n in [self.n_circ, self.n_axial] {
+            h.eat(&(n as u64).to_le_bytes());
+        }
+        h.0
+    }
+
+    pub fn cache_path(&self, msh: &str, dir: &Path) -> PathBuf {
+        dir.join(format!("mesh-{:016x}.bin", self.key(msh)))
+    }
+
+    /// Loads the matrices from `dir` if a file with this mesh's key is there, else builds and
+    /// stores them. A damaged or foreign file is rebuilt.
+    pub fn load_or_build(&self, msh: &str, dir: &Path) -> Result<MeshInfluence, String> {
+        let path = self.cache_path(msh, dir);
+        let key = self.key(msh);
+        if let Some(inf) = std::fs::read(&path).ok().and_then(|b| self.decode(key, &b)) {
+            return Ok(inf);
+        }
+        let inf = self.build(msh)?;
+        write_cache(&path, &encode(key, &inf))?;
+        Ok(inf)
+    }
+
+    fn decode(&self, key: u64, b: &[u8]) -> Option<MeshInfluence> {
+        if b.get(..4)? != b"PGMI" {
+            return None;
+        }
+        let mut words = b[4..].chunks_exact(8).map(|c| <[u8; 8]>::try_from(c).ok());
+        let mut word = || words.next().flatten();
+        if u64::from_le_bytes(word()?) != key {
+            return None;
+        }
+        let (nc, na) = (
+            u64::from_le_bytes(word()?) as usize,
+            u64::from_le_bytes(word()?) as usize,
+        );
+        let dofs = u64::from_le_bytes(word()?) as usize;
+        if (nc, na) != (self.n_circ, self.n_axial) {
+            return None;
+        }
+        let mut value = || word().map(f64::from_le_bytes).filter(|v| v.is_finite());
+        let (length, radius) = (value()?, value()?);
+        let n = nc * na;
+        let mut column = || (0..n).map(|_| value()).collect::<Option<Vec<f64>>>();
+        let columns = (0..n).map(|_| column()).collect::<Option<Vec<_>>>()?;
+        let (chamber, neighbour, case) = (column()?, column()?, column()?);
+        Some(MeshInfluence {
+            n_circ: nc,
+            n_axial: na,
+            length,
+            radius,
+            columns,
+            chamber,
+            neighbour,
+            case,
+            dofs,
+            build_seconds: 0.0,
+        })
+    }
+}
+
+fn encode(key: u64, inf: &MeshInfluence) -> Vec<u8> {
+    let mut out = b"PGMI".to_vec();
+    for w in [key, inf.n_circ as u64, inf.n_axial as u64, inf.dofs as u64] {
+        out.extend_from_slice(&w.to_le_bytes());
+    }
+    let cols = inf
+        .columns
+        .iter()
+        .chain([&inf.chamber, &inf.neighbour, &inf.case]);
+    for v in [inf.length, inf.radius]
+        .into_iter()
+        .chain(cols.flatten().copied())
+    {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    out
 }
 
 impl MeshInfluence {

@@ -349,7 +349,7 @@ impl PistonGapModel {
                     n_circ: n.n_circ,
                     n_axial: d.n_axial,
                 }
-                .build(msh)
+                .load_or_build(msh, &cache)
                 .map(TubeDeformation::from_mesh),
                 (BushingSupport::Mesh, None) => Err(
                     "bushing_support = Mesh needs the mesh (PistonGapModel::with_bushing_mesh)"

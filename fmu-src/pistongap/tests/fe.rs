@@ -347,7 +347,19 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
         n_circ: nc,
         n_axial: na,
     };
-    let inf = model.build(&msh).unwrap();
+    let dir = std::env::temp_dir().join(format!("pistongap-mesh-cache-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let inf = model.load_or_build(&msh, &dir).unwrap();
+    // The second instantiation loads what the first built; another material is another key.
+    let again = model.load_or_build(&msh, &dir).unwrap();
+    assert!(inf.build_seconds > 0.0 && again.build_seconds == 0.0);
+    assert_eq!((&inf.columns, &inf.case), (&again.columns, &again.case));
+    let softer = MeshModel {
+        material: Material { e: 0.5 * e, nu },
+        ..model
+    };
+    assert_ne!(softer.cache_path(&msh, &dir), model.cache_path(&msh, &dir));
+    let _ = std::fs::remove_dir_all(&dir);
     let mut u = vec![0.0; nc * na];
     inf.apply(&vec![p; nc * na], 0.0, 0.0, &mut u);
     let mean = u.iter().sum::<f64>() / u.len() as f64;
