@@ -410,6 +410,10 @@ fn main() {
                     p.deformation.enabled = true;
                     p.deformation.bushing_support = pistongap::params::BushingSupport::Mesh;
                 }),
+                ("bushing and piston, piston deformation in h_K", &|p| {
+                    p.deformation.enabled = true;
+                    p.deformation.piston_in_h_k = true;
+                }),
                 ("bushing and piston, no EHD squeeze", &|p| {
                     p.deformation.enabled = true;
                     p.terms.ehd_squeeze = false;

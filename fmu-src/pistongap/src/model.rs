@@ -136,6 +136,9 @@ pub struct State {
     /// Radial bore deformation per cell of the last balance, m (empty without deformation):
     /// the start of the next pressure–deformation loop and the reference of the EHD squeeze.
     pub deformation: Vec<f64>,
+    /// The piston's part of `deformation` (only kept for the variant that counts it in `h_K`).
+    #[serde(default)]
+    pub piston_deformation: Vec<f64>,
     /// Void fraction per cell of the last balance (mass-conserving cavitation; empty with the
     /// floor): the film content the next step starts from.
     #[serde(default)]
@@ -182,6 +185,7 @@ fn remove_axis_motion(grid: &GapGrid, u: &mut [f64]) {
 struct Iterate {
     change: f64,
     def: Vec<f64>,
+    piston_part: Vec<f64>,
     film: Film,
     result: Balance,
     state: BalanceState,
@@ -382,6 +386,7 @@ impl PistonGapModel {
             needs_balance: false,
             deformation: Vec::new(),
             void_fraction: Vec::new(),
+            piston_deformation: Vec::new(),
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
@@ -584,12 +589,25 @@ impl PistonGapModel {
         let mut iterations = 0;
         let mut acceleration = crate::anderson::Anderson::new(ANDERSON_DEPTH, d.relaxation);
         let mut best: Option<Iterate> = None;
+        // The piston's part of the last evaluated deformation.
+        let mut piston_part = if d.piston_in_h_k && self.state.piston_deformation.len() == n {
+            self.state.piston_deformation.clone()
+        } else {
+            vec![0.0; n]
+        };
         loop {
             iterations += 1;
             let mut film = inst.film.clone();
             film.add_cell_field(&inst.grid, &def);
             if let (true, Some(dtb)) = (self.params.terms.ehd_squeeze, dt_back) {
                 film.rate = Some(def.iter().zip(&start).map(|(a, b)| (a - b) / dtb).collect());
+            }
+            if d.piston_in_h_k && self.params.terms.translational_squeeze {
+                // The thesis' variant: the piston's pressure deformation (of the last
+                // evaluation) counted in h_K, so it slides past the grid with the piston.
+                let mut moving = Film::from_fn(&inst.grid, |_, _| 0.0);
+                moving.add_cell_field(&inst.grid, &piston_part);
+                film.moving = Some(Box::new(moving));
             }
             let result = self.balance_on(inputs, inst, &film, dt, dt_back, step_start)?;
             let solids = self.deformation.as_mut().expect("deformation switched on");
@@ -605,9 +623,13 @@ impl PistonGapModel {
                 .add_deformation(on_bushing, l, ny, p, p_dc, p_case, &mut new);
             if let Some(piston) = solids.piston.as_mut() {
                 let on_piston = ext.zeta_flat - ext.zeta_dc;
-                piston.add_deformation(on_piston, l, ny, p, p_dc, p_case, &mut new);
+                let part = &mut piston_part;
+                part.iter_mut().for_each(|v| *v = 0.0);
+                piston.add_deformation(on_piston, l, ny, p, p_dc, p_case, part);
+                remove_axis_motion(&inst.grid, part);
             }
             remove_axis_motion(&inst.grid, &mut new);
+            new.iter_mut().zip(&piston_part).for_each(|(a, b)| *a += b);
             let change = def
                 .iter()
                 .zip(&new)
@@ -621,6 +643,7 @@ impl PistonGapModel {
                 best = Some(Iterate {
                     change,
                     def: def.clone(),
+                    piston_part: piston_part.clone(),
                     film: film.clone(),
                     result: result.clone(),
                     state: self.balance_state(),
@@ -637,6 +660,9 @@ impl PistonGapModel {
                 // The best iterate, which is the last one when the loop converged.
                 self.restore_balance_state(best.state);
                 self.state.deformation = best.def;
+                if d.piston_in_h_k {
+                    self.state.piston_deformation = best.piston_part;
+                }
                 inst.film = best.film;
                 return Ok(best.result);
             }

@@ -203,6 +203,10 @@ pub struct DeformationParams {
     /// The piston's deformation too (with `enabled`).
     #[serde(default = "yes")]
     pub piston: bool,
+    /// The thesis' variant that counts the piston's pressure deformation in `h_K`: it slides
+    /// past the grid with the piston surface (translational squeeze `-rho U · grad`).
+    #[serde(default)]
+    pub piston_in_h_k: bool,
     /// How the bushing is supported: the tube with its outer surface held, or a meshed body
     /// (the block sector; its mesh is given to [`crate::PistonGapModel::with_bushing_mesh`]).
     #[serde(default)]
@@ -250,6 +254,7 @@ impl Default for DeformationParams {
             n_axial: 20,
             n_radial: 2,
             piston: true,
+            piston_in_h_k: false,
             bushing_support: BushingSupport::HeldTube,
             d_piston_bore: piston_bore(),
             n_axial_piston: piston_rings(),

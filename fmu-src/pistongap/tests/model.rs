@@ -420,6 +420,47 @@ fn block_sector_bushing_deforms_the_gap_more_and_unevenly() {
     }
 }
 
+/// The thesis' variant that counts the piston's pressure deformation in `h_K`: at standstill
+/// nothing slides, so it changes nothing (to the last bit); running, the deformation slides
+/// past the grid with the piston and the results change.
+#[test]
+fn piston_deformation_in_h_k_acts_only_when_the_piston_moves() {
+    let run = |variant: bool, inputs: &dyn Fn(f64) -> Inputs, steps: usize, h: f64| {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 24;
+        params.numerics.n_axial = 12;
+        params.deformation.enabled = true;
+        params.deformation.n_axial = 8;
+        params.deformation.n_axial_piston = 12;
+        params.deformation.piston_in_h_k = variant;
+        let mut m = PistonGapModel::new(params).unwrap();
+        m.initialize(&inputs(0.0)).unwrap();
+        for k in 0..steps {
+            m.do_step(h, &inputs(k as f64 * h)).unwrap();
+        }
+        (
+            m.outputs().v_leak,
+            m.outputs().e_loss,
+            m.state().deformation.clone(),
+        )
+    };
+    let still = |_: f64| Inputs {
+        shaft_speed: 0.0,
+        p_dc: 301e5,
+        swash_angle: 0.0,
+    };
+    assert_eq!(run(false, &still, 10, 1e-4), run(true, &still, 10, 1e-4));
+    let omega = Inputs::reference_pump(0.0).shaft_speed;
+    let pump = move |t: f64| Inputs::reference_pump(omega * t);
+    let h = 10f64.to_radians() / omega;
+    let (v0, e0, _) = run(false, &pump, 18, h);
+    let (v1, e1, _) = run(true, &pump, 18, h);
+    eprintln!(
+        "half a revolution: leaked volume {v0:.5e} / {v1:.5e} m³, energy {e0:.4} / {e1:.4} J without / with the piston deformation in h_K"
+    );
+    assert!(((v1 - v0) / v0).abs() > 1e-4 || ((e1 - e0) / e0).abs() > 1e-4);
+}
+
 /// Mass-conserving cavitation through a revolution of the reference pump: at every step the
 /// state satisfies the complementarity (void only where the pressure sits at `p_cav`, none
 /// where it is above), the film ruptures and reforms, and every balance converges.
