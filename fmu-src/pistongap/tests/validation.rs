@@ -377,6 +377,19 @@ fn grid_convergence_is_second_order() {
     assert!(order > 1.0, "observed order {order}");
 }
 
+/// A spinning piston (surface speed `u`), no stroke, both ends at 1 bar, cavitation at
+/// 0.2 bar absolute: oil comes in only through the ends.
+fn spinning_in_a_starved_bore(u: f64) -> FlowConditions {
+    FlowConditions {
+        u,
+        v: 0.0,
+        p_dc: 1e5,
+        p_case: 1e5,
+        h_min: 1e-9,
+        p_cav: Some(0.2e5),
+    }
+}
+
 /// Spinning eccentric piston (eps 0.6, L/D 1, ends at 1 bar, cavitation at 0.2 bar absolute):
 /// the film ruptures on the diverging side and reforms on the converging one.
 #[test]
@@ -387,14 +400,7 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
     let e = 0.6 * c;
     let film = Film::rigid(&grid, c, &Vec4::new(e, 0.0, e, 0.0));
     let props = CellProperties::uniform(&grid, 0.02, rho);
-    let cond = FlowConditions {
-        u,
-        v: 0.0,
-        p_dc: 1e5,
-        p_case: 1e5,
-        h_min: 1e-9,
-        p_cav: Some(0.2e5),
-    };
+    let cond = spinning_in_a_starved_bore(u);
     let jfo = mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
     // Reference flow: the circumferential Couette flow through an axial section.
     let couette = rho * u * c * length / 2.0;
@@ -473,14 +479,7 @@ fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
     let (radius, length, c, u, rho) = (10e-3, 20e-3, 10e-6, 5.0, 870.0);
     let grid = GapGrid::new(64, 16, radius, length);
     let props = CellProperties::uniform(&grid, 0.02, rho);
-    let cond = FlowConditions {
-        u,
-        v: 0.0,
-        p_dc: 1e5,
-        p_case: 1e5,
-        h_min: 1e-9,
-        p_cav: Some(0.2e5),
-    };
+    let cond = spinning_in_a_starved_bore(u);
     let terms = ReynoldsTerms::default();
     let (omega, steps_per_period) = (2.0 * std::f64::consts::PI * 50.0, 60);
     let dt = 0.02 / steps_per_period as f64;
