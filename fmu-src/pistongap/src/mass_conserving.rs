@@ -595,7 +595,6 @@ impl ReynoldsSolver {
             } else {
                 // A dry cell takes oil again when its mass equation, with the others as they
                 // are, gives r < 1: the equation as a cavitated cell, a_kk r + rest = rhs.
-                jfo.dry[k] = false;
                 let (mut diag, mut rest) = (0.0, 0.0);
                 self.jfo_row(&jfo, k, |col, v| {
                     if col == k {
@@ -605,7 +604,6 @@ impl ReynoldsSolver {
                     }
                 });
                 let rhs = self.jfo_rhs_cell(b, p_cav, k);
-                jfo.dry[k] = true;
                 if diag != 0.0 && (rhs - rest) / diag < 1.0 - 1e-12 {
                     to_wet.push(k);
                 }
