@@ -1,5 +1,7 @@
 """The PistonGap FMU as an importer that nobody here wrote (fmpy) sees it."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu, extract
@@ -221,3 +223,27 @@ def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path
                          capture_output=True, text=True, check=True)
     there = json.loads(out.stdout.strip().splitlines()[-1])
     assert there == here
+
+
+BLOCK_SECTOR = str(Path(__file__).resolve().parents[2] / "example-systems" / "geometry" / "block_sector.msh")
+
+
+def _standstill(fmu, **start_values):
+    t_end = 1e-3
+    sig = np.zeros(2, dtype=[("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float)])
+    sig["time"] = [0.0, t_end]
+    sig["p_DC"] = 301e5
+    return simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 2, input=sig,
+                        start_values={"n_circ": 24, "n_axial": 12, "deformation": True, **start_values},
+                        output=["Q_leak", "deformation_max"])
+
+
+def test_bushing_mesh_from_a_gmsh_file_through_the_string_parameter(fmu):
+    """The block sector (a String parameter naming a Gmsh file) deforms the gap several times
+    more than the held tube; a path that does not exist is refused, naming the variable."""
+    tube = _standstill(fmu)
+    block = _standstill(fmu, bushing_mesh=BLOCK_SECTOR)
+    assert np.all(np.isfinite(block["Q_leak"])) and np.all(np.isfinite(block["deformation_max"]))
+    assert block["deformation_max"][-1] > 3 * tube["deformation_max"][-1]
+    with pytest.raises(Exception):
+        _standstill(fmu, bushing_mesh="/nonexistent/block.msh")

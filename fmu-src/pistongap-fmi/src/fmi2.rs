@@ -7,7 +7,7 @@
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
 use crate::ffi::*;
-use crate::instance::{CallError, Instance, LogSink, Phase, Status};
+use crate::instance::{Instance, LogSink, Phase, Status};
 use crate::vars::{GUID, Kind};
 use fmi_sys::fmi2::*;
 use std::ffi::{CString, c_char};
@@ -257,15 +257,13 @@ pub unsafe extern "C" fn fmi2GetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    _value: *mut fmi2String,
+    value: *mut fmi2String,
 ) -> fmi2Status {
     unsafe {
-        call(c, "fmi2GetString", READABLE, |_| {
-            if nvr == 0 {
-                Ok(Status::Ok)
-            } else {
-                Err(no_strings(vr))
-            }
+        call(c, "fmi2GetString", READABLE, |inst| {
+            let texts = inst.get_strings(slice(vr, nvr)?)?;
+            slice_mut(value, nvr)?.copy_from_slice(&texts);
+            Ok(Status::Ok)
         })
     }
 }
@@ -309,28 +307,16 @@ pub unsafe extern "C" fn fmi2SetString(
     c: fmi2Component,
     vr: *const fmi2ValueReference,
     nvr: usize,
-    _value: *const fmi2String,
+    value: *const fmi2String,
 ) -> fmi2Status {
     unsafe {
-        call(c, "fmi2SetString", WRITABLE, |_| {
-            if nvr == 0 {
-                Ok(Status::Ok)
-            } else {
-                Err(no_strings(vr))
+        call(c, "fmi2SetString", WRITABLE, |inst| {
+            for (&r, &v) in slice(vr, nvr)?.iter().zip(slice(value, nvr)?) {
+                inst.set_string(r, &string(v))?;
             }
+            Ok(Status::Ok)
         })
     }
-}
-
-fn no_strings(vr: *const fmi2ValueReference) -> CallError {
-    let first = if vr.is_null() {
-        None
-    } else {
-        Some(unsafe { *vr })
-    };
-    CallError::Refused(format!(
-        "PistonGap has no String variables (value reference {first:?})"
-    ))
 }
 
 #[unsafe(no_mangle)]

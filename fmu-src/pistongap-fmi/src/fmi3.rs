@@ -207,6 +207,17 @@ pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
     unsafe { call(instance, "fmi3Reset", ANY, Instance::reset) }
 }
 
+/// PistonGap's variables are scalars: as many values as value references.
+fn scalar_counts(n_refs: usize, n_values: usize) -> crate::instance::CallResult<()> {
+    if n_refs == n_values {
+        Ok(())
+    } else {
+        Err(CallError::Refused(format!(
+            "nValues = {n_values} differs from nValueReferences = {n_refs} (PistonGap has scalar variables only)"
+        )))
+    }
+}
+
 unsafe fn get<T>(
     c: fmi3Instance,
     function: &str,
@@ -219,11 +230,7 @@ unsafe fn get<T>(
 ) -> fmi3Status {
     unsafe {
         call(c, function, READABLE, |inst| {
-            if n != n_out {
-                return Err(CallError::Refused(format!(
-                    "nValues = {n_out} differs from nValueReferences = {n} (PistonGap has scalar variables only)"
-                )));
-            }
+            scalar_counts(n, n_out)?;
             let vrs = slice(vr, n)?;
             let out = slice_mut(out, n)?;
             for (o, &r) in out.iter_mut().zip(vrs) {
@@ -246,11 +253,7 @@ unsafe fn set<T: Copy>(
 ) -> fmi3Status {
     unsafe {
         call(c, function, WRITABLE, |inst| {
-            if n != n_values {
-                return Err(CallError::Refused(format!(
-                    "nValues = {n_values} differs from nValueReferences = {n} (PistonGap has scalar variables only)"
-                )));
-            }
+            scalar_counts(n, n_values)?;
             for (&r, &v) in slice(vr, n)?.iter().zip(slice(values, n)?) {
                 inst.set(r, kinds, conv(v))?;
             }
@@ -345,6 +348,44 @@ pub unsafe extern "C" fn fmi3GetBoolean(
             nValues,
             |x| x != 0.0,
         )
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi3GetString(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *mut fmi3String,
+    nValues: usize,
+) -> fmi3Status {
+    unsafe {
+        call(instance, "fmi3GetString", READABLE, |inst| {
+            scalar_counts(nValueReferences, nValues)?;
+            let texts = inst.get_strings(slice(valueReferences, nValueReferences)?)?;
+            slice_mut(values, nValues)?.copy_from_slice(&texts);
+            Ok(Status::Ok)
+        })
+    }
+}
+
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn fmi3SetString(
+    instance: fmi3Instance,
+    valueReferences: *const fmi3ValueReference,
+    nValueReferences: usize,
+    values: *const fmi3String,
+    nValues: usize,
+) -> fmi3Status {
+    unsafe {
+        call(instance, "fmi3SetString", WRITABLE, |inst| {
+            scalar_counts(nValueReferences, nValues)?;
+            let vrs = slice(valueReferences, nValueReferences)?;
+            for (&r, &v) in vrs.iter().zip(slice(values, nValues)?) {
+                inst.set_string(r, &string(v))?;
+            }
+            Ok(Status::Ok)
+        })
     }
 }
 

@@ -43,11 +43,6 @@ pub unsafe extern "C" fn fmi3GetUInt64(instance: fmi3Instance, valueReferences: 
 }
 
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi3GetString(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, _values: *mut fmi3String, _nValues: usize) -> fmi3Status {
-    unsafe { no_variables_of(instance, "fmi3GetString", READABLE, nValueReferences, valueReferences, "String") }
-}
-
-#[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3GetBinary(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, _valueSizes: *mut usize, _values: *mut fmi3Binary, _nValues: usize) -> fmi3Status {
     unsafe { no_variables_of(instance, "fmi3GetBinary", READABLE, nValueReferences, valueReferences, "Binary") }
 }
@@ -90,11 +85,6 @@ pub unsafe extern "C" fn fmi3SetUInt32(instance: fmi3Instance, valueReferences: 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3SetUInt64(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, _values: *const fmi3UInt64, _nValues: usize) -> fmi3Status {
     unsafe { no_variables_of(instance, "fmi3SetUInt64", WRITABLE, nValueReferences, valueReferences, "UInt64") }
-}
-
-#[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi3SetString(instance: fmi3Instance, valueReferences: *const fmi3ValueReference, nValueReferences: usize, _values: *const fmi3String, _nValues: usize) -> fmi3Status {
-    unsafe { no_variables_of(instance, "fmi3SetString", WRITABLE, nValueReferences, valueReferences, "String") }
 }
 
 #[unsafe(no_mangle)]
@@ -275,7 +265,7 @@ const _: fmi3GetUInt32TYPE = Some(fmi3GetUInt32);
 const _: fmi3GetInt64TYPE = Some(fmi3GetInt64);
 const _: fmi3GetUInt64TYPE = Some(fmi3GetUInt64);
 const _: fmi3GetBooleanTYPE = Some(fmi3GetBoolean);
-const _: fmi3GetStringTYPE = Some(fmi3GetString);
+const _: fmi3GetStringTYPE = Some(crate::fmi3::fmi3GetString);
 const _: fmi3GetBinaryTYPE = Some(fmi3GetBinary);
 const _: fmi3GetClockTYPE = Some(fmi3GetClock);
 const _: fmi3SetFloat32TYPE = Some(fmi3SetFloat32);
@@ -289,7 +279,7 @@ const _: fmi3SetUInt32TYPE = Some(fmi3SetUInt32);
 const _: fmi3SetInt64TYPE = Some(fmi3SetInt64);
 const _: fmi3SetUInt64TYPE = Some(fmi3SetUInt64);
 const _: fmi3SetBooleanTYPE = Some(fmi3SetBoolean);
-const _: fmi3SetStringTYPE = Some(fmi3SetString);
+const _: fmi3SetStringTYPE = Some(crate::fmi3::fmi3SetString);
 const _: fmi3SetBinaryTYPE = Some(fmi3SetBinary);
 const _: fmi3SetClockTYPE = Some(fmi3SetClock);
 const _: fmi3GetNumberOfVariableDependenciesTYPE = Some(fmi3GetNumberOfVariableDependencies);

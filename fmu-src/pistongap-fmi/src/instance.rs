@@ -4,7 +4,7 @@
 
 use crate::vars::{Causality, Kind, LOG_CATEGORIES, Var, VarInfo, Variability, lookup};
 use pistongap::model::{State, StepReport};
-use pistongap::params::{FluidModel, PressureSolverKind};
+use pistongap::params::{BushingSupport, FluidModel, PressureSolverKind};
 use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
 
@@ -57,6 +57,7 @@ fn refuse<T>(msg: impl Into<String>) -> CallResult<T> {
 pub struct Snapshot {
     phase: Phase,
     params: Parameters,
+    bushing_mesh: String,
     inputs: Inputs,
     model: Option<State>,
     model_stale: bool,
@@ -95,6 +96,10 @@ pub struct Instance {
     sink: Option<LogSink>,
     enabled: [bool; LOG_CATEGORIES.len()],
     params: Parameters,
+    /// The `bushing_mesh` parameter: path of the bushing's mesh (empty: the held tube).
+    bushing_mesh: String,
+    /// The texts the last String getter handed out (valid until the next call, as FMI says).
+    string_buffer: Vec<std::ffi::CString>,
     inputs: Inputs,
     model: Option<PistonGapModel>,
     /// Parameters or inputs changed since the model was built in initialisation mode.
@@ -116,6 +121,8 @@ impl Instance {
             sink,
             enabled,
             params: Parameters::default(),
+            bushing_mesh: String::new(),
+            string_buffer: Vec::new(),
             inputs: Inputs::default(),
             model: None,
             model_stale: true,
@@ -210,14 +217,28 @@ impl Instance {
         if self.model.is_some() && !self.model_stale {
             return Ok(Status::Ok);
         }
-        let mut model =
-            PistonGapModel::new(self.params).map_err(|e| CallError::Refused(e.to_string()))?;
+        let mut model = self.build_model(self.params)?;
         let report = model
             .initialize(&self.inputs)
             .map_err(|e| CallError::Refused(e.to_string()))?;
         self.model = Some(model);
         self.model_stale = false;
         Ok(self.step_status(&report))
+    }
+
+    /// A model for `params`, with the bushing's mesh read from `bushing_mesh` when it is set.
+    fn build_model(&self, params: Parameters) -> CallResult<PistonGapModel> {
+        let refused = |e: ModelError| CallError::Refused(e.to_string());
+        let d = &params.deformation;
+        if d.enabled && d.bushing_support == BushingSupport::Mesh {
+            let path = &self.bushing_mesh;
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| CallError::Refused(format!("bushing_mesh = \"{path}\": {e}")))?;
+            PistonGapModel::with_bushing_mesh(params, &text)
+                .map_err(|e| CallError::Refused(format!("bushing_mesh = \"{path}\": {e}")))
+        } else {
+            PistonGapModel::new(params).map_err(refused)
+        }
     }
 
     pub fn exit_initialization_mode(&mut self) -> CallResult {
@@ -320,6 +341,7 @@ impl Instance {
         Snapshot {
             phase: self.phase,
             params: self.params,
+            bushing_mesh: self.bushing_mesh.clone(),
             inputs: self.inputs,
             model: self.model.as_ref().map(|m| m.state().clone()),
             model_stale: self.model_stale,
@@ -334,13 +356,14 @@ impl Instance {
         if s.phase == Phase::Error {
             return refuse("a state saved in the error phase cannot be restored");
         }
+        let same_mesh = self.bushing_mesh == s.bushing_mesh;
+        self.bushing_mesh.clone_from(&s.bushing_mesh);
         let model = match &s.model {
             None => None,
             Some(state) => {
                 let mut model = match self.model.take() {
-                    Some(m) if *m.params() == s.params => m,
-                    _ => PistonGapModel::new(s.params)
-                        .map_err(|e| CallError::Refused(e.to_string()))?,
+                    Some(m) if *m.params() == s.params && same_mesh => m,
+                    _ => self.build_model(s.params)?,
                 };
                 model
                     .set_state(state.clone())
@@ -415,9 +438,44 @@ impl Instance {
         Ok(self.slot(info.var).map_err(CallError::Refused)?.value())
     }
 
-    /// Writes a variable after checking phase, causality, finiteness and range.
-    pub fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult {
-        let info = Self::info(vr, kinds)?;
+    /// Reads String variables; the texts stay valid until the next String getter.
+    pub fn get_strings(&mut self, vrs: &[u32]) -> CallResult<Vec<*const std::ffi::c_char>> {
+        let mut texts = Vec::with_capacity(vrs.len());
+        for &vr in vrs {
+            let info = Self::info(vr, &[Kind::String])?;
+            texts.push(match info.var {
+                Var::bushing_mesh => self.bushing_mesh.clone(),
+                other => unreachable!("{other:?} is not a String"),
+            });
+        }
+        self.string_buffer = texts
+            .into_iter()
+            .map(|t| std::ffi::CString::new(t).unwrap_or_default())
+            .collect();
+        Ok(self.string_buffer.iter().map(|c| c.as_ptr()).collect())
+    }
+
+    /// Writes a String variable after checking phase and causality.
+    pub fn set_string(&mut self, vr: u32, text: &str) -> CallResult {
+        let info = Self::info(vr, &[Kind::String])?;
+        self.check_settable(info)?;
+        match info.var {
+            Var::bushing_mesh => {
+                self.bushing_mesh = text.to_string();
+                self.params.deformation.bushing_support = if text.is_empty() {
+                    BushingSupport::HeldTube
+                } else {
+                    BushingSupport::Mesh
+                };
+            }
+            other => unreachable!("{other:?} is not a String"),
+        }
+        self.model_stale = true;
+        Ok(Status::Ok)
+    }
+
+    /// Refuses writing a variable of this causality and variability in the current phase.
+    fn check_settable(&self, info: &VarInfo) -> CallResult<()> {
         let allowed = match (self.phase, info.causality, info.variability) {
             (_, Causality::Output | Causality::Independent, _) => false,
             (Phase::Instantiated | Phase::InitializationMode, _, _) => true,
@@ -425,12 +483,20 @@ impl Instance {
             | (Phase::StepComplete, _, Variability::Tunable) => true,
             _ => false,
         };
-        if !allowed {
-            return refuse(format!(
+        if allowed {
+            Ok(())
+        } else {
+            refuse(format!(
                 "{} ({:?}, {:?}) cannot be set in phase {:?}",
                 info.name, info.causality, info.variability, self.phase
-            ));
+            ))
         }
+    }
+
+    /// Writes a variable after checking phase, causality, finiteness and range.
+    pub fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult {
+        let info = Self::info(vr, kinds)?;
+        self.check_settable(info)?;
         if !value.is_finite() {
             return refuse(format!("{} = {value} is not a finite number", info.name));
         }

@@ -10,6 +10,7 @@ pub enum Kind {
     Integer,
     Boolean,
     Enumeration,
+    String,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

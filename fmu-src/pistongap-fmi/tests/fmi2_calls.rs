@@ -144,7 +144,11 @@ fn model_description_and_value_references_come_from_one_source() {
     assert_eq!(source.variables.len(), VARIABLES.len());
     for (s, v) in source.variables.iter().zip(VARIABLES) {
         assert_eq!(
-            (s.name.as_str(), s.vr, s.start.map(|x| x.as_f64())),
+            (
+                s.name.as_str(),
+                s.vr,
+                s.start.as_ref().and_then(|x| x.as_f64())
+            ),
             (v.name, v.vr, v.start)
         );
         assert_eq!(vars::lookup(v.vr).unwrap().name, v.name);
@@ -162,6 +166,15 @@ fn start_values_of_the_model_description_are_the_model_defaults() {
         .filter(|v| !matches!(v.causality, Causality::Output | Causality::Independent))
     {
         let got = match v.kind {
+            Kind::String => {
+                // The one String, the bushing's mesh path, starts empty (the held tube).
+                let mut text: fmi2String = std::ptr::null();
+                assert_eq!(unsafe { fmi2GetString(f.0, &v.vr, 1, &mut text) }, 0);
+                let text = unsafe { std::ffi::CStr::from_ptr(text) };
+                assert_eq!(text.to_str().unwrap(), "", "{}", v.name);
+                assert!(v.start.is_none());
+                continue;
+            }
             Kind::Real => f.get(v.name),
             Kind::Integer | Kind::Enumeration => {
                 let mut i = 0;

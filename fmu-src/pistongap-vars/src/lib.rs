@@ -63,21 +63,25 @@ pub enum Type {
     Integer,
     Boolean,
     Enumeration,
+    String,
 }
 
-/// A start value as written in the TOML: a number or a Boolean.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+/// A start value as written in the TOML: a number, a Boolean or a text.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(untagged)]
 pub enum Start {
     Bool(bool),
     Number(f64),
+    Text(String),
 }
 
 impl Start {
-    pub fn as_f64(&self) -> f64 {
+    /// The start of a numeric variable (`None` for a text).
+    pub fn as_f64(&self) -> Option<f64> {
         match *self {
-            Start::Bool(b) => f64::from(u8::from(b)),
-            Start::Number(x) => x,
+            Start::Bool(b) => Some(f64::from(u8::from(b))),
+            Start::Number(x) => Some(x),
+            Start::Text(_) => None,
         }
     }
 }
@@ -225,11 +229,22 @@ impl ModelVariables {
                     }
                 }
                 Type::Integer | Type::Boolean => {}
+                Type::String => {
+                    if v.causality != "parameter" || v.min.is_some() || v.max.is_some() {
+                        return err("a String must be a parameter without min or max");
+                    }
+                }
             }
-            if let Some(s) = v.start {
-                let x = s.as_f64();
-                if v.min.is_some_and(|m| x < m) || v.max.is_some_and(|m| x > m) {
-                    return err("start lies outside [min, max]");
+            match (&v.start, v.kind) {
+                (Some(Start::Text(_)), Type::String) | (None, _) => {}
+                (Some(Start::Text(_)), _) | (Some(_), Type::String) => {
+                    return err("a text start belongs to a String and only there");
+                }
+                (Some(s), _) => {
+                    let x = s.as_f64().expect("numeric start");
+                    if v.min.is_some_and(|m| x < m) || v.max.is_some_and(|m| x > m) {
+                        return err("start lies outside [min, max]");
+                    }
                 }
             }
         }
@@ -334,6 +349,7 @@ impl ModelVariables {
                 Type::Integer => "Integer",
                 Type::Boolean => "Boolean",
                 Type::Enumeration => "Enumeration",
+                Type::String => "String",
             };
             x.empty(elem, &attrs);
             x.end("ScalarVariable");
@@ -429,8 +445,18 @@ impl ModelVariables {
                 Type::Integer => "Int32",
                 Type::Boolean => "Boolean",
                 Type::Enumeration => "Enumeration",
+                Type::String => "String",
             };
-            x.empty(elem, &attrs);
+            if let Some(Start::Text(text)) = &v.start {
+                // FMI 3.0 gives a String's start as a child element.
+                let attrs: Vec<(&str, &str)> =
+                    attrs.into_iter().filter(|(k, _)| *k != "start").collect();
+                x.start(elem, &attrs);
+                x.empty("Start", &[("value", text)]);
+                x.end(elem);
+            } else {
+                x.empty(elem, &attrs);
+            }
         }
         x.end("ModelVariables");
         x.start("ModelStructure", &[]);
@@ -467,11 +493,12 @@ impl ModelVariables {
     /// `start`, `min` and `max` as FMI writes them for the variable's type.
     fn value_attributes(&self, v: &Variable) -> Vec<(&'static str, String)> {
         let mut attrs = Vec::new();
-        if let Some(s) = v.start {
+        if let Some(s) = &v.start {
             let start = match (v.kind, s) {
+                (_, Start::Text(t)) => t.clone(),
                 (Type::Boolean, Start::Bool(b)) => b.to_string(),
-                (Type::Real, _) => fmt(s.as_f64()),
-                _ => (s.as_f64() as i64).to_string(),
+                (Type::Real, _) => fmt(s.as_f64().unwrap_or(0.0)),
+                _ => (s.as_f64().unwrap_or(0.0) as i64).to_string(),
             };
             attrs.push(("start", start));
         }
@@ -585,7 +612,7 @@ impl ModelVariables {
                 n = v.name,
                 vr = v.vr,
                 kind = v.kind,
-                start = opt(v.start.map(|s| s.as_f64())),
+                start = opt(v.start.as_ref().and_then(Start::as_f64)),
                 min = opt(v.min),
                 max = opt(v.max),
             ));
@@ -612,9 +639,10 @@ impl ModelVariables {
                 (Some(u), None) => u.clone(),
                 _ => v.declared_type.clone().unwrap_or_default(),
             };
-            let start = match v.start {
+            let start = match &v.start {
                 Some(Start::Bool(b)) => b.to_string(),
-                Some(Start::Number(x)) => fmt(x),
+                Some(Start::Number(x)) => fmt(*x),
+                Some(Start::Text(t)) => format!("\"{t}\""),
                 None => String::new(),
             };
             s.push_str(&format!(
