@@ -247,3 +247,28 @@ def test_bushing_mesh_from_a_gmsh_file_through_the_string_parameter(fmu):
     assert block["deformation_max"][-1] > 3 * tube["deformation_max"][-1]
     with pytest.raises(Exception):
         _standstill(fmu, bushing_mesh="/nonexistent/block.msh")
+
+
+def test_oil_table_from_a_csv_file_through_the_string_parameter(fmu, tmp_path):
+    """A user's oil table (here constant properties on a grid up to 500 bar) enters through the
+    String parameter oil_table: at standstill the leakage is the closed form of the concentric
+    annulus with that oil; a table that does not fill its grid is refused."""
+    rows = ["p_Pa,T_K,mu_Pa_s,rho_kg_m3"]
+    for p in np.linspace(0.5e5, 500e5, 6):
+        for t in (273.15, 323.15, 423.15):
+            rows.append(f"{float(p)!r},{t!r},{MU!r},871.0")
+    table = tmp_path / "oil.csv"
+    table.write_text("\n".join(rows) + "\n")
+    t_end = 2e-3
+    sig = np.zeros(2, dtype=[("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float)])
+    sig["time"] = [0.0, t_end]
+    sig["p_DC"] = 301e5
+    run = lambda path: simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 4, input=sig,
+                                    start_values={"pressure_solver": 1, "fluid_model": 3, "oil_table": str(path)},
+                                    output=["Q_leak"])
+    res = run(table)
+    np.testing.assert_allclose(res["Q_leak"], q_concentric(L_MAX, 300e5), rtol=1e-9)
+    broken = tmp_path / "broken.csv"
+    broken.write_text("\n".join(rows[:-1]) + "\n")
+    with pytest.raises(Exception):
+        run(broken)

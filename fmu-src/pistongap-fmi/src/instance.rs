@@ -3,6 +3,7 @@
 //! stepping. The exported C functions (`fmi2.rs`) only convert arguments and call in here.
 
 use crate::vars::{Causality, Kind, LOG_CATEGORIES, Var, VarInfo, Variability, lookup};
+use pistongap::fluid::OilTable;
 use pistongap::model::{State, StepReport};
 use pistongap::params::{BushingSupport, FluidModel, PressureSolverKind};
 use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
@@ -58,6 +59,7 @@ pub struct Snapshot {
     phase: Phase,
     params: Parameters,
     bushing_mesh: String,
+    oil_table: String,
     inputs: Inputs,
     model: Option<State>,
     model_stale: bool,
@@ -96,8 +98,10 @@ pub struct Instance {
     sink: Option<LogSink>,
     enabled: [bool; LOG_CATEGORIES.len()],
     params: Parameters,
-    /// The `bushing_mesh` parameter: path of the bushing's mesh (empty: the held tube).
+    /// The String parameters: paths of the bushing's mesh (empty: the held tube) and of the
+    /// oil table (empty: the reference oil's).
     bushing_mesh: String,
+    oil_table: String,
     /// The texts the last String getter handed out (valid until the next call, as FMI says).
     string_buffer: Vec<std::ffi::CString>,
     inputs: Inputs,
@@ -122,6 +126,7 @@ impl Instance {
             enabled,
             params: Parameters::default(),
             bushing_mesh: String::new(),
+            oil_table: String::new(),
             string_buffer: Vec::new(),
             inputs: Inputs::default(),
             model: None,
@@ -227,18 +232,31 @@ impl Instance {
     }
 
     /// A model for `params`, with the bushing's mesh read from `bushing_mesh` when it is set.
+    /// A model for `params`, with the bushing's mesh and the oil table read from the files the
+    /// String parameters name (when they are set and used); errors name the parameter.
     fn build_model(&self, params: Parameters) -> CallResult<PistonGapModel> {
-        let refused = |e: ModelError| CallError::Refused(e.to_string());
+        let named = |name: &str, path: &str, e: String| {
+            CallError::Refused(format!("{name} = \"{path}\": {e}"))
+        };
         let d = &params.deformation;
-        if d.enabled && d.bushing_support == BushingSupport::Mesh {
+        let mut model = if d.enabled && d.bushing_support == BushingSupport::Mesh {
             let path = &self.bushing_mesh;
             let text = std::fs::read_to_string(path)
-                .map_err(|e| CallError::Refused(format!("bushing_mesh = \"{path}\": {e}")))?;
+                .map_err(|e| named("bushing_mesh", path, e.to_string()))?;
             PistonGapModel::with_bushing_mesh(params, &text)
-                .map_err(|e| CallError::Refused(format!("bushing_mesh = \"{path}\": {e}")))
+                .map_err(|e| named("bushing_mesh", path, e.to_string()))?
         } else {
-            PistonGapModel::new(params).map_err(refused)
+            PistonGapModel::new(params).map_err(|e| CallError::Refused(e.to_string()))?
+        };
+        if params.fluid.model == FluidModel::Tabulated && !self.oil_table.is_empty() {
+            let path = &self.oil_table;
+            let table = std::fs::read_to_string(path)
+                .map_err(|e| e.to_string())
+                .and_then(|text| OilTable::from_csv(&text))
+                .map_err(|e| named("oil_table", path, e))?;
+            model.set_oil_table(table);
         }
+        Ok(model)
     }
 
     pub fn exit_initialization_mode(&mut self) -> CallResult {
@@ -342,6 +360,7 @@ impl Instance {
             phase: self.phase,
             params: self.params,
             bushing_mesh: self.bushing_mesh.clone(),
+            oil_table: self.oil_table.clone(),
             inputs: self.inputs,
             model: self.model.as_ref().map(|m| m.state().clone()),
             model_stale: self.model_stale,
@@ -356,13 +375,14 @@ impl Instance {
         if s.phase == Phase::Error {
             return refuse("a state saved in the error phase cannot be restored");
         }
-        let same_mesh = self.bushing_mesh == s.bushing_mesh;
+        let same_files = self.bushing_mesh == s.bushing_mesh && self.oil_table == s.oil_table;
         self.bushing_mesh.clone_from(&s.bushing_mesh);
+        self.oil_table.clone_from(&s.oil_table);
         let model = match &s.model {
             None => None,
             Some(state) => {
                 let mut model = match self.model.take() {
-                    Some(m) if *m.params() == s.params && same_mesh => m,
+                    Some(m) if *m.params() == s.params && same_files => m,
                     _ => self.build_model(s.params)?,
                 };
                 model
@@ -445,6 +465,7 @@ impl Instance {
             let info = Self::info(vr, &[Kind::String])?;
             texts.push(match info.var {
                 Var::bushing_mesh => self.bushing_mesh.clone(),
+                Var::oil_table => self.oil_table.clone(),
                 other => unreachable!("{other:?} is not a String"),
             });
         }
@@ -468,6 +489,7 @@ impl Instance {
                     BushingSupport::Mesh
                 };
             }
+            Var::oil_table => self.oil_table = text.to_string(),
             other => unreachable!("{other:?} is not a String"),
         }
         self.model_stale = true;

@@ -152,6 +152,76 @@ impl OilTable {
         })
     }
 
+    /// A table from CSV text: a header `p_Pa,T_K,mu_Pa_s,rho_kg_m3`, then one row per point
+    /// of a full grid of pressures (absolute) and temperatures, in any order (`#` starts a
+    /// comment line). The blend into the correlations starts at 80 % of the pressure range.
+    pub fn from_csv(text: &str) -> Result<Self, String> {
+        let mut lines = text
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with('#'));
+        let header: Vec<&str> = lines
+            .next()
+            .ok_or("oil table: empty file")?
+            .split(',')
+            .map(str::trim)
+            .collect();
+        if header != ["p_Pa", "T_K", "mu_Pa_s", "rho_kg_m3"] {
+            return Err(format!(
+                "oil table: the header must be p_Pa,T_K,mu_Pa_s,rho_kg_m3, not {}",
+                header.join(",")
+            ));
+        }
+        let mut rows = Vec::new();
+        for (n, line) in lines.enumerate() {
+            let v: Result<Vec<f64>, _> = line.split(',').map(|x| x.trim().parse::<f64>()).collect();
+            match v {
+                Ok(v) if v.len() == 4 => rows.push([v[0], v[1], v[2], v[3]]),
+                _ => {
+                    return Err(format!(
+                        "oil table: row {} is not four numbers: {line}",
+                        n + 1
+                    ));
+                }
+            }
+        }
+        let axis = |k: usize| {
+            let mut a: Vec<f64> = rows.iter().map(|r| r[k]).collect();
+            a.sort_by(f64::total_cmp);
+            a.dedup();
+            a
+        };
+        let (p, t) = (axis(0), axis(1));
+        let (mut mu, mut rho) = (
+            vec![f64::NAN; p.len() * t.len()],
+            vec![f64::NAN; p.len() * t.len()],
+        );
+        for r in &rows {
+            let i = p.partition_point(|&x| x < r[0]);
+            let j = t.partition_point(|&x| x < r[1]);
+            let k = i * t.len() + j;
+            if !mu[k].is_nan() {
+                return Err(format!(
+                    "oil table: p = {} Pa, T = {} K appears twice",
+                    r[0], r[1]
+                ));
+            }
+            (mu[k], rho[k]) = (r[2], r[3]);
+        }
+        if let Some(k) = mu.iter().position(|v| v.is_nan()) {
+            return Err(format!(
+                "oil table: no row for p = {} Pa, T = {} K (the rows must fill a grid)",
+                p[k / t.len()],
+                t[k % t.len()]
+            ));
+        }
+        let blend_start = match (p.first(), p.last()) {
+            (Some(lo), Some(hi)) => hi - 0.2 * (hi - lo),
+            _ => 0.0,
+        };
+        Self::new(p, t, mu, rho, blend_start)
+    }
+
     /// The default table: the reference oil's correlations sampled at 0 … 137.8 MPa (gauge)
     /// and 0 … 150 °C. There are no measured data in this repository; a table of measured data
     /// goes in through [`Fluid::with_table`].
@@ -460,5 +530,46 @@ mod tests {
         // The default table is the reference oil: it matches the correlations inside.
         let reference = Fluid::new(f);
         assert!((reference.state(50e6, t).mu / corr(50e6).mu - 1.0).abs() < 1e-3);
+    }
+}
+
+#[cfg(test)]
+mod csv_tests {
+    use super::*;
+
+    /// The reference table written as CSV (rows shuffled) and read back gives the same oil.
+    #[test]
+    fn a_table_survives_a_round_trip_through_csv() {
+        let f = FluidParams {
+            model: FluidModel::Tabulated,
+            ..FluidParams::default()
+        };
+        let table = OilTable::reference_oil(&f);
+        let nt = table.t.len();
+        let mut rows: Vec<String> = (0..table.p.len() * nt)
+            .map(|k| {
+                let (i, j) = (k / nt, k % nt);
+                format!(
+                    "{},{},{},{}",
+                    table.p[i], table.t[j], table.mu[k], table.rho[k]
+                )
+            })
+            .collect();
+        rows.reverse();
+        let text = format!(
+            "# reference oil\np_Pa,T_K,mu_Pa_s,rho_kg_m3\n{}\n",
+            rows.join("\n")
+        );
+        let back = OilTable::from_csv(&text).unwrap();
+        assert_eq!(back, table);
+        let missing = text
+            .lines()
+            .take(text.lines().count() - 1)
+            .collect::<Vec<_>>()
+            .join("\n");
+        let err = OilTable::from_csv(&missing).unwrap_err();
+        assert!(err.contains("no row for"), "{err}");
+        let err = OilTable::from_csv("p,T,mu,rho\n1,2,3,4").unwrap_err();
+        assert!(err.contains("header"), "{err}");
     }
 }

@@ -250,6 +250,8 @@ pub struct StepReport {
 pub struct PistonGapModel {
     params: Parameters,
     fluid: Fluid,
+    /// The user's oil table, if one was given (else the reference oil's).
+    oil_table: Option<crate::fluid::OilTable>,
     contact: ContactLaw,
     solver: ReynoldsSolver,
     state: State,
@@ -390,6 +392,7 @@ impl PistonGapModel {
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
+            oil_table: None,
             params,
             contact,
             solver,
@@ -432,6 +435,12 @@ impl PistonGapModel {
         Ok(())
     }
 
+    /// Uses a table of one's own for the tabulated fluid model (measured oil data).
+    pub fn set_oil_table(&mut self, table: crate::fluid::OilTable) {
+        self.fluid = Fluid::with_table(self.params.fluid, table.clone());
+        self.oil_table = Some(table);
+    }
+
     /// Changes a tunable parameter between steps (case pressure, film temperature).
     pub fn params_mut_tunable(
         &mut self,
@@ -441,7 +450,10 @@ impl PistonGapModel {
         f(&mut p);
         p.validate()?;
         self.params = p;
-        self.fluid = Fluid::new(p.fluid);
+        self.fluid = match &self.oil_table {
+            Some(table) => Fluid::with_table(p.fluid, table.clone()),
+            None => Fluid::new(p.fluid),
+        };
         self.state.needs_balance = true;
         Ok(())
     }
