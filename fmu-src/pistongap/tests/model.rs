@@ -6,6 +6,13 @@ use pistongap::params::{FluidModel, PressureSolverKind};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::f64::consts::PI;
 
+/// No speed, no swash angle, 300 bar across the gap: no side load, the piston stays centred.
+const STANDSTILL: Inputs = Inputs {
+    shaft_speed: 0.0,
+    p_dc: 301e5,
+    swash_angle: 0.0,
+};
+
 /// Piezoviscous oil in a concentric annulus (no speed, no swash angle, so no side load): the
 /// mass flow is `pi d c³ / (12 L) * integral of rho/mu dp` from case to chamber pressure.
 #[test]
@@ -15,11 +22,7 @@ fn piezoviscous_concentric_leakage_matches_the_pressure_integral() {
     params.numerics.n_circ = 16;
     params.numerics.n_axial = 200;
     let mut model = PistonGapModel::new(params).unwrap();
-    let inputs = Inputs {
-        shaft_speed: 0.0,
-        p_dc: 301e5,
-        swash_angle: 0.0,
-    };
+    let inputs = STANDSTILL;
     model.initialize(&inputs).unwrap();
     // The properties lag one balance behind the pressure, and with compressibility the film
     // relaxes towards each new steady state with a time constant L² 12 mu / (pi² K h²) of
@@ -302,11 +305,7 @@ fn elastic_deformation_opens_the_gap_under_pressure() {
         params.deformation.n_axial = 10;
         params.deformation.n_axial_piston = 18;
         let mut m = PistonGapModel::new(params).unwrap();
-        let inputs = Inputs {
-            shaft_speed: 0.0,
-            p_dc: 301e5,
-            swash_angle: 0.0,
-        };
+        let inputs = STANDSTILL;
         m.initialize(&inputs).unwrap();
         for _ in 0..40 {
             m.do_step(1e-4, &inputs).unwrap();
@@ -382,11 +381,7 @@ fn block_sector_bushing_deforms_the_gap_more_and_unevenly() {
         params.deformation.n_axial = 10;
         params.deformation.bushing_support = support;
         let mut m = PistonGapModel::with_bushing_mesh(params, &msh).unwrap();
-        let inputs = Inputs {
-            shaft_speed: 0.0,
-            p_dc: 301e5,
-            swash_angle: 0.0,
-        };
+        let inputs = STANDSTILL;
         m.initialize(&inputs).unwrap();
         for _ in 0..20 {
             m.do_step(1e-4, &inputs).unwrap();
@@ -444,11 +439,7 @@ fn piston_deformation_in_h_k_acts_only_when_the_piston_moves() {
             m.state().deformation.clone(),
         )
     };
-    let still = |_: f64| Inputs {
-        shaft_speed: 0.0,
-        p_dc: 301e5,
-        swash_angle: 0.0,
-    };
+    let still = |_: f64| STANDSTILL;
     assert_eq!(run(false, &still, 10, 1e-4), run(true, &still, 10, 1e-4));
     let omega = Inputs::reference_pump(0.0).shaft_speed;
     let pump = move |t: f64| Inputs::reference_pump(omega * t);
