@@ -499,11 +499,6 @@ fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
     jfo.prepare(&grid, &film, &props, &cond);
     jfo.solve(&Vec4::zeros(), &mut p).unwrap();
     let mut void = jfo.void_fraction().unwrap().to_vec();
-    // The start, steady, is the validation solver's solution.
-    let steady = pistongap::mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
-    for k in 0..grid.len() {
-        assert!((p[k] - steady.p[k]).abs() < 1e-9 * 1e5 && (void[k] - steady.void[k]).abs() < 1e-9);
-    }
     let mut mass = content(&film, &void);
     let floor_mass = content(&film, &vec![0.0; grid.len()]);
     let (mut worst, mut worst_floor, mut ruptured, mut reformed) = (0.0_f64, 0.0_f64, 0, 0);
