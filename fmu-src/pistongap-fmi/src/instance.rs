@@ -5,7 +5,7 @@
 use crate::vars::{Causality, Kind, LOG_CATEGORIES, Var, VarInfo, Variability, lookup};
 use pistongap::fluid::OilTable;
 use pistongap::model::{State, StepReport};
-use pistongap::params::{BushingSupport, FluidModel, PressureSolverKind};
+use pistongap::params::{BushingSupport, FluidModel, PressureSolverKind, PressureStop};
 use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
 
@@ -634,6 +634,7 @@ impl Instance {
             Var::delta_v => Slot::Real(&mut n.delta_v),
             Var::pressure_solver => Slot::Solver(&mut n.pressure_solver),
             Var::pressure_tol => Slot::Real(&mut n.pressure_tol),
+            Var::pressure_stop => Slot::Stop(&mut n.pressure_stop),
             other => return Err(format!("{other:?} is an output or the time")),
         })
     }
@@ -646,6 +647,7 @@ enum Slot<'a> {
     Bool(&'a mut bool),
     Fluid(&'a mut FluidModel),
     Solver(&'a mut PressureSolverKind),
+    Stop(&'a mut PressureStop),
 }
 
 impl Slot<'_> {
@@ -663,6 +665,10 @@ impl Slot<'_> {
                 PressureSolverKind::Direct => 1.0,
                 PressureSolverKind::Multigrid => 2.0,
                 PressureSolverKind::Auto => 3.0,
+            },
+            Slot::Stop(s) => match **s {
+                PressureStop::Residual => 1.0,
+                PressureStop::Error => 2.0,
             },
         }
     }
@@ -684,6 +690,12 @@ impl Slot<'_> {
                     1 => PressureSolverKind::Direct,
                     2 => PressureSolverKind::Multigrid,
                     _ => PressureSolverKind::Auto,
+                }
+            }
+            Slot::Stop(s) => {
+                *s = match v as u8 {
+                    1 => PressureStop::Residual,
+                    _ => PressureStop::Error,
                 }
             }
         }

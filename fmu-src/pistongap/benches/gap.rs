@@ -98,12 +98,19 @@ fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
             // The set-up for new operator values, as in a time step (storage reused).
             mg.rebuild(a.clone()).unwrap();
             x.iter_mut().for_each(|v| *v = 0.0);
-            mg_stats = mg.solve(&b, &mut x, tol, 100);
+            mg_stats = mg.solve(&b, &mut x, pistongap::multigrid::Stop::Residual(tol), 100);
         });
 
         // 2. The complementarity solve with multigrid, cold (uniform start, no cavitated
         //    cells) and warm (from the solution at a piston 0.5 % less eccentric).
-        let mut mg = ReynoldsSolver::new(&grid, PressureSolver::Multigrid { tol }).unwrap();
+        let mut mg = ReynoldsSolver::new(
+            &grid,
+            PressureSolver::Multigrid {
+                stop: pistongap::multigrid::Stop::Residual(tol),
+                gamma: 2,
+            },
+        )
+        .unwrap();
         let mut cold = SolveStats::default();
         let t_cold = time_per_call(budget, || {
             let mut q = vec![1e5; n];
@@ -261,31 +268,45 @@ fn revolution_with(
 /// The reference revolution at 70 × 50 with the multigrid tolerance swept, against the
 /// direct solver: what the tolerance buys in the outputs, and the warm solves' work.
 fn tolerances() {
+    use pistongap::params::PressureStop::{Error, Residual};
     println!(
-        "| pressure solver | pressure_tol | wall time | mean leakage | mean power loss | mean friction | work units of the warm first solve | work units per solve |"
+        "| pressure solver | stop | `pressure_tol` | `newton_tol` | wall time | mean leakage | mean power loss | mean friction | work units of the warm first solve | work units per solve |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let runs = [
-        (PressureSolverKind::Direct, 1e-9),
-        (PressureSolverKind::Multigrid, 1e-9),
-        (PressureSolverKind::Multigrid, 1e-8),
-        (PressureSolverKind::Multigrid, 1e-7),
-        (PressureSolverKind::Multigrid, 1e-6),
+        (PressureSolverKind::Direct, Residual, 0.0f64, 0.01),
+        (PressureSolverKind::Direct, Residual, 0.0, 0.001),
+        (PressureSolverKind::Multigrid, Residual, 1e-9, 0.01),
+        (PressureSolverKind::Multigrid, Residual, 1e-7, 0.01),
+        (PressureSolverKind::Multigrid, Residual, 1e-6, 0.01),
+        (PressureSolverKind::Multigrid, Error, 1e-6, 0.01),
+        (PressureSolverKind::Multigrid, Error, 1e-5, 0.01),
+        (PressureSolverKind::Multigrid, Error, 1e-5, 0.001),
+        (PressureSolverKind::Multigrid, Error, 1e-4, 0.01),
     ];
-    for (solver, tol) in runs {
+    for (solver, stop, tol, newton_tol) in runs {
         let mut params = Parameters::default();
         params.numerics.pressure_solver = solver;
-        params.numerics.pressure_tol = tol;
+        params.numerics.pressure_stop = stop;
+        params.numerics.pressure_tol = tol.max(1e-14);
+        params.numerics.newton_tol = newton_tol;
         let r = run_revolution(params);
         let c = r.counters;
+        let [stop, tol, warm, per_solve] = match solver {
+            PressureSolverKind::Direct => ["–".to_string(), "–".into(), "–".into(), "–".into()],
+            _ => [
+                format!("{stop:?}"),
+                format!("{tol:.0e}"),
+                format!("{:.1}", c.warm_work_units / c.balances as f64),
+                format!("{:.1}", c.work_units / c.pressure_solves as f64),
+            ],
+        };
         println!(
-            "| {solver:?} | {tol:.0e} | {:.2} s | {:.7} l/min | {:.5} W | {:.5} N | {:.1} | {:.1} |",
+            "| {solver:?} | {stop} | {tol} | {newton_tol} | {:.2} s | {:.7} l/min | {:.5} W | {:.5} N | {warm} | {per_solve} |",
             r.wall,
             r.q * 6e4,
             r.p,
             r.friction,
-            c.warm_work_units / c.balances as f64,
-            c.work_units / c.pressure_solves as f64
         );
     }
 }
@@ -366,8 +387,14 @@ fn influence(grids: &[(usize, usize, usize)]) {
         let mut fast = inf.spectral();
         let t_apply = time_per_call(0.5, || fast.apply(&p, 320e5, 1e5, &mut out));
         let (grid, film, props, cond) = reference_state(nc, na, 0.0);
-        let mut solver =
-            ReynoldsSolver::new(&grid, PressureSolver::Multigrid { tol: 1e-9 }).unwrap();
+        let mut solver = ReynoldsSolver::new(
+            &grid,
+            PressureSolver::Multigrid {
+                stop: pistongap::multigrid::Stop::Residual(1e-9),
+                gamma: 2,
+            },
+        )
+        .unwrap();
         let mut q = vec![1e5; grid.len()];
         solver.prepare(&grid, &film, &props, &cond);
         solver.solve(&Vec4::zeros(), &mut q).unwrap();

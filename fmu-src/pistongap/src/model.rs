@@ -21,8 +21,9 @@ use crate::influence::{TubeDeformation, TubeKind, TubeModel};
 use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::loads::{LoadCase, external_loads};
 use crate::mesh_influence::MeshModel;
+use crate::multigrid::Stop;
 use crate::params::BushingSupport;
-use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind};
+use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind, PressureStop};
 use crate::params::{Parameters, in_range};
 use crate::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, Transient};
 use serde::{Deserialize, Serialize};
@@ -301,8 +302,15 @@ impl PistonGapModel {
         let g = &params.geometry;
         let n = &params.numerics;
         let grid = GapGrid::new(n.n_circ, n.n_axial, g.r_k(), g.l_f);
+        // V-cycles in the time stepping: its solves are warm (or responses to one squeeze
+        // mode), and there the V-cycle gains more per work unit than the W-cycle (bench
+        // `--tolerances`).
         let multigrid = PressureSolver::Multigrid {
-            tol: n.pressure_tol,
+            stop: match n.pressure_stop {
+                PressureStop::Residual => Stop::Residual(n.pressure_tol),
+                PressureStop::Error => Stop::Error(n.pressure_tol),
+            },
+            gamma: 1,
         };
         let method = match n.pressure_solver {
             PressureSolverKind::Direct => PressureSolver::Direct,

@@ -24,8 +24,11 @@
 //!   (the strong coupling is then axial), around the circumference otherwise (periodic: a
 //!   cyclic tridiagonal solve by Sherman–Morrison). Forward before and backward after the
 //!   coarse correction, so the cycle is symmetric.
-//! - **Cycle**: W(1,1) (each coarser level visited twice; V-cycles take half again as many
-//!   iterations for the same work, and every iteration costs Krylov vector operations on top).
+//! - **Cycle**: W(1,1) by default (each coarser level visited twice: from zero it needs fewer
+//!   iterations than V(1,1), and every iteration costs Krylov vector operations on top), or
+//!   V(1,1) ([`Multigrid::gamma`]), which gains more per work unit on warm starts (the model's
+//!   choice).
+//! - **Stop**: on the row-scaled residual or on an estimate of the error ([`Stop`]).
 //! - **Krylov acceleration**: the cycle preconditions conjugate gradients, which removes
 //!   the few error components the aggregates represent badly and keeps the iteration count
 //!   nearly independent of the grid.
@@ -547,6 +550,26 @@ fn coarsest_factor(last: &Level) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn
         .ok_or_else(|| "coarsest multigrid operator is not positive definite".to_string())
 }
 
+/// When a multigrid solve stops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Stop {
+    /// The row-scaled residual ([`scaled_residual`]) is at most this.
+    Residual(f64),
+    /// The estimated error of the solution (max-norm, relative to its largest value) is at
+    /// most this: the last correction of the conjugate gradients times `q / (1 - q)`, `q` the
+    /// observed contraction of the corrections. Unlike the residual, this does not
+    /// underestimate the smooth error modes.
+    Error(f64),
+}
+
+impl Stop {
+    pub fn tol(self) -> f64 {
+        match self {
+            Stop::Residual(tol) | Stop::Error(tol) => tol,
+        }
+    }
+}
+
 /// Counters of one multigrid solve.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct MgStats {
@@ -559,6 +582,8 @@ pub struct MgStats {
     pub initial_residual: f64,
     /// Cells relaxed locally before the cycles (see `LOCAL_RELAXATION_DEPTH`).
     pub local_updates: usize,
+    /// Whether the stop criterion was met (rather than `max_iter` or a breakdown).
+    pub converged: bool,
 }
 
 /// The hierarchy of one operator: build it with [`Multigrid::new`], solve as often as
@@ -578,6 +603,9 @@ pub struct Multigrid {
     q: Vec<f64>,
     /// Inverse diagonal of the fine operator (the residual measure).
     inv_diag: Vec<f64>,
+    /// Contraction of the corrections per cycle: the largest seen in the last solve that
+    /// measured one (the error estimate's prior for a first cycle).
+    contraction: f64,
 }
 
 impl Multigrid {
@@ -606,6 +634,7 @@ impl Multigrid {
             d: vec![0.0; n],
             q: vec![0.0; n],
             inv_diag: levels[0].diag.iter().map(|d| 1.0 / d).collect(),
+            contraction: 0.5,
             levels,
         })
     }
@@ -698,7 +727,11 @@ impl Multigrid {
     /// Solves `A x = b` from the guess in `x` by conjugate gradients preconditioned with
     /// cycles, until the relative residual ([`scaled_residual`]) is at most `tol` (or
     /// `max_iter` cycles).
-    pub fn solve(&mut self, b: &[f64], x: &mut [f64], tol: f64, max_iter: usize) -> MgStats {
+    pub fn solve(&mut self, b: &[f64], x: &mut [f64], stop: Stop, max_iter: usize) -> MgStats {
+        let (tol, error_based) = match stop {
+            Stop::Residual(tol) => (tol, false),
+            Stop::Error(tol) => (tol, true),
+        };
         let n = b.len();
         self.work_units = 0.0;
         let (mut r, mut z, mut d, mut q) = (
@@ -718,20 +751,30 @@ impl Multigrid {
         let mut stats = MgStats::default();
         let mut rel = rel_of(&r, x);
         stats.initial_residual = rel;
-        if rel > tol {
+        // With the error-based stop, the residual alone ends a solve only below the bound of
+        // the slowest mode: the error is at most about `2 (n_axial / pi)^2` times it.
+        let residual_tol = if error_based {
+            let ny = self.levels[0].a.ny as f64;
+            tol * 0.5 * (std::f64::consts::PI / ny).powi(2)
+        } else {
+            tol
+        };
+        if rel > residual_tol {
             // A warm start is wrong mostly in a few cells (where the film or the cavitated
             // set changed): relax those locally before the cycles, down to
             // LOCAL_RELAXATION_DEPTH of the largest correction or to the tolerance.
             let x_scale = x.iter().fold(b_scale, |m, v| m.max(v.abs()));
-            let threshold = (LOCAL_RELAXATION_DEPTH * rel).max(0.5 * tol) * x_scale;
+            let threshold = (LOCAL_RELAXATION_DEPTH * rel).max(0.5 * residual_tol) * x_scale;
             stats.local_updates = self.local_relax(x, &mut r, &inv_diag, threshold, n / 10);
             self.work_units += stats.local_updates as f64 / n as f64;
             rel = rel_of(&r, x);
         }
-        if rel > tol {
+        if rel > residual_tol {
             self.precondition(&r, &mut z);
             d.copy_from_slice(&z);
             let mut rz = dot(&r, &z);
+            let mut last_step = f64::NAN;
+            let (mut q_sum, mut q_count) = (0.0, 0);
             while stats.iterations < max_iter {
                 stats.iterations += 1;
                 self.fine_apply(&d, &mut q);
@@ -740,16 +783,35 @@ impl Multigrid {
                     break;
                 }
                 let alpha = rz / dq;
-                let (mut worst, mut x_max) = (0.0f64, 0.0f64);
+                let (mut worst, mut x_max, mut step) = (0.0f64, 0.0f64, 0.0f64);
                 for k in 0..n {
                     x[k] += alpha * d[k];
                     r[k] -= alpha * q[k];
                     worst = worst.max((r[k] * inv_diag[k]).abs());
                     x_max = x_max.max(x[k].abs());
+                    step = step.max((alpha * d[k]).abs());
                 }
                 rel = worst / x_max.max(b_scale);
-                if rel <= tol {
+                if rel <= residual_tol {
+                    stats.converged = true;
                     break;
+                }
+                if error_based {
+                    // The error left is the sum of the corrections still to come: with the
+                    // observed contraction q of the corrections, step q / (1 - q); the first
+                    // step, with no q yet, counts as q = 1/2.
+                    let q = if last_step.is_nan() {
+                        self.contraction
+                    } else {
+                        let q = (step / last_step).clamp(0.0, 1.0);
+                        (q_sum, q_count) = (q_sum + q, q_count + 1);
+                        q.max(self.contraction)
+                    };
+                    last_step = step;
+                    if q < 0.9 && step * q / (1.0 - q) <= tol * x_max.max(b_scale) {
+                        stats.converged = true;
+                        break;
+                    }
                 }
                 self.precondition(&r, &mut z);
                 let rz_new = dot(&r, &z);
@@ -759,10 +821,19 @@ impl Multigrid {
                     d[k] = z[k] + beta * d[k];
                 }
             }
+            if q_count > 0 {
+                self.contraction = (q_sum / q_count as f64).clamp(0.1, 0.5);
+            }
             // The recursively updated residual drifts from the true one by round-off; report
             // the true one.
             self.fine_residual(x, b, &mut r);
             rel = rel_of(&r, x);
+            // Round-off may leave the true residual a little above the recursive one.
+            if !error_based {
+                stats.converged = rel <= tol;
+            }
+        } else {
+            stats.converged = true;
         }
         stats.relative_residual = rel;
         stats.work_units = self.work_units;
@@ -908,7 +979,7 @@ mod tests {
         a.apply(&x_true, &mut b);
         let mut mg = Multigrid::new(a).unwrap();
         let mut x = vec![0.0; n];
-        let stats = mg.solve(&b, &mut x, 1e-12, 100);
+        let stats = mg.solve(&b, &mut x, Stop::Residual(1e-12), 100);
         assert!(stats.relative_residual <= 1e-12, "{stats:?}");
         let err = x
             .iter()
@@ -1036,7 +1107,72 @@ mod profile {
         for _ in 0..20 {
             let mut mg = Multigrid::new(a.clone()).unwrap();
             let mut x = vec![0.0; n];
-            mg.solve(&b, &mut x, 1e-10, 100);
+            mg.solve(&b, &mut x, Stop::Residual(1e-10), 100);
+        }
+    }
+}
+
+#[cfg(test)]
+mod error_stop {
+    use super::*;
+
+    /// The error-based stop meets its bound on the true error where the residual stop does
+    /// not: a long, thin gap (16 × 200 cells, the slowest axial mode's residual is about
+    /// `(pi / 200)² / 2` of its error), cold and warm-started with a smooth error, V- and
+    /// W-cycles, uniform and eccentric films.
+    #[test]
+    fn the_error_stop_bounds_the_true_error() {
+        let (nx, ny) = (16, 200);
+        let journal = |i: usize, _| {
+            let th = (i as f64 + 0.5) * std::f64::consts::TAU / nx as f64;
+            (1.0 + 0.9 * th.cos()).powi(3)
+        };
+        for (film, a) in [
+            ("uniform", super::tests::operator(nx, ny, 8.0, |_, _| 1.0)),
+            ("eccentric", super::tests::operator(nx, ny, 8.0, journal)),
+        ] {
+            let n = a.len();
+            let x_true: Vec<f64> = (0..n)
+                .map(|k| 1.0 + (k / nx) as f64 / ny as f64 + 0.1 * ((k % nx) as f64).cos())
+                .collect();
+            let mut b = vec![0.0; n];
+            a.apply(&x_true, &mut b);
+            let x_max = x_true.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let mut mg = Multigrid::new(a).unwrap();
+            for gamma in [1, 2] {
+                mg.gamma = gamma;
+                for warm in [false, true] {
+                    let start = |k: usize| {
+                        let y = ((k / nx) as f64 + 0.5) / ny as f64;
+                        if warm {
+                            x_true[k] + 1e-3 * (std::f64::consts::PI * y).sin()
+                        } else {
+                            0.0
+                        }
+                    };
+                    let mut errors = Vec::new();
+                    for stop in [Stop::Residual(1e-6), Stop::Error(1e-6)] {
+                        let mut x: Vec<f64> = (0..n).map(start).collect();
+                        let stats = mg.solve(&b, &mut x, stop, 100);
+                        let err = x
+                            .iter()
+                            .zip(&x_true)
+                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+                            / x_max;
+                        assert!(stats.converged, "{film} {stop:?}: {stats:?}");
+                        errors.push((err, stats.iterations));
+                    }
+                    eprintln!(
+                        "{film}, gamma {gamma}, warm {warm}: error (cycles) with the residual \
+                         stop {:.1e} ({}), with the error stop {:.1e} ({})",
+                        errors[0].0, errors[0].1, errors[1].0, errors[1].1
+                    );
+                    assert!(
+                        errors[1].0 <= 1e-6,
+                        "{film} gamma {gamma} warm {warm}: {errors:?}"
+                    );
+                }
+            }
         }
     }
 }

@@ -282,6 +282,17 @@ pub enum PressureSolverKind {
     Multigrid,
 }
 
+/// When a multigrid pressure solve has converged (`pressure_tol` is the bound of either).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PressureStop {
+    /// The row-scaled residual (the largest Jacobi correction over the largest pressure):
+    /// underestimates the error of smooth modes by up to about `2 (n_axial / pi)²`.
+    Residual,
+    /// The estimated pressure error (max-norm, over the largest pressure), from the
+    /// contraction of the conjugate-gradient corrections ([`crate::multigrid::Stop::Error`]).
+    Error,
+}
+
 /// Numerics of the gap solution.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Numerics {
@@ -302,8 +313,9 @@ pub struct Numerics {
     /// Velocity perturbation of the finite-difference Jacobian, m/s.
     pub delta_v: f64,
     pub pressure_solver: PressureSolverKind,
-    /// Relative residual of the multigrid pressure solves.
+    /// Bound of the multigrid pressure solves' `pressure_stop` measure.
     pub pressure_tol: f64,
+    pub pressure_stop: PressureStop,
 }
 
 impl Default for Numerics {
@@ -319,7 +331,8 @@ impl Default for Numerics {
             newton_max_iter: 20,
             delta_v: 1e-6,
             pressure_solver: PressureSolverKind::Auto,
-            pressure_tol: 1e-9,
+            pressure_tol: 1e-5,
+            pressure_stop: PressureStop::Error,
         }
     }
 }

@@ -43,7 +43,7 @@ use crate::error::ModelError;
 use crate::film::Film;
 use crate::grid::GapGrid;
 use crate::linsolve::SparseSpd;
-use crate::multigrid::{FivePoint, Multigrid};
+use crate::multigrid::{FivePoint, Multigrid, Stop};
 pub use crate::params::ReynoldsTerms;
 
 /// How the linear systems of a pressure solve are solved.
@@ -51,9 +51,10 @@ pub use crate::params::ReynoldsTerms;
 pub enum PressureSolver {
     /// Sparse Cholesky factorisation (`faer`): exact to round-off; the reference.
     Direct,
-    /// Multigrid-preconditioned conjugate gradients ([`crate::multigrid`]) to a relative
-    /// residual `tol`, warm-started from the pressure passed in.
-    Multigrid { tol: f64 },
+    /// Multigrid-preconditioned conjugate gradients ([`crate::multigrid`]) until `stop`,
+    /// warm-started from the pressure passed in; cycles visiting each coarser level `gamma`
+    /// times (1: V, 2: W).
+    Multigrid { stop: Stop, gamma: usize },
 }
 
 /// Fluid properties per cell, held constant during one pressure solve.
@@ -195,7 +196,7 @@ const NONE: usize = usize::MAX;
 const MAX_CYCLES: usize = 60;
 
 /// Tolerance of the multigrid solves while the cavitation boundary is still moving.
-const PDAS_LOOSE_TOL: f64 = 1e-4;
+const PDAS_LOOSE_TOL: f64 = 3e-5;
 
 impl ReynoldsSolver {
     pub fn new(grid: &GapGrid, method: PressureSolver) -> Result<Self, ModelError> {
@@ -465,13 +466,14 @@ impl ReynoldsSolver {
     fn factorize(&mut self) -> Result<(), ModelError> {
         match self.method {
             PressureSolver::Direct => self.factorize_direct()?,
-            PressureSolver::Multigrid { .. } => {
+            PressureSolver::Multigrid { gamma, .. } => {
                 let a = self.reduced_operator();
-                match self.mg.as_mut() {
-                    Some(mg) => mg.rebuild(a),
-                    None => Multigrid::new(a).map(|mg| self.mg = Some(mg)),
+                let mg = match self.mg.as_mut() {
+                    Some(mg) => mg.rebuild(a).map(|()| mg),
+                    None => Multigrid::new(a).map(|mg| self.mg.insert(mg)),
                 }
                 .map_err(ModelError::LinearSolver)?;
+                mg.gamma = gamma;
             }
         }
         self.factored_active = Some(self.active.clone());
@@ -553,6 +555,14 @@ impl ReynoldsSolver {
         }
     }
 
+    /// The stop of the final solves (`Residual(0)` with the direct solver: exact).
+    fn final_stop(&self) -> Stop {
+        match self.method {
+            PressureSolver::Direct => Stop::Residual(0.0),
+            PressureSolver::Multigrid { stop, .. } => stop,
+        }
+    }
+
     /// Solves for the pressure `p` (Pa, per cell) with axis velocities `e_dot` (m/s).
     pub fn solve(&mut self, e_dot: &Vec4, p: &mut [f64]) -> Result<SolveStats, ModelError> {
         self.solve_with(e_dot, p, true)
@@ -597,11 +607,7 @@ impl ReynoldsSolver {
             };
         }
         out.iter_mut().for_each(|v| *v = 0.0);
-        let tol = match self.method {
-            PressureSolver::Direct => 0.0,
-            PressureSolver::Multigrid { tol } => tol,
-        };
-        let solved = self.linear_solve(&rb, out, &mut stats, tol);
+        let solved = self.linear_solve(&rb, out, &mut stats, self.final_stop());
         self.reduced_rhs = rb;
         solved?;
         self.total_solves += 1;
@@ -629,14 +635,13 @@ impl ReynoldsSolver {
         }
         // With multigrid, the active-set iterations before the free boundary settles are
         // solved only to a loose tolerance (inexact semismooth Newton), the last one fully.
-        let final_tol = match self.method {
-            PressureSolver::Direct => 0.0,
-            PressureSolver::Multigrid { tol } => tol,
-        };
-        let mut inner_tol = if update_active && cond.p_cav.is_some() {
-            final_tol.max(PDAS_LOOSE_TOL)
+        let final_stop = self.final_stop();
+        let final_tol = final_stop.tol();
+        let loose = update_active && cond.p_cav.is_some() && final_tol < PDAS_LOOSE_TOL;
+        let mut inner_stop = if loose {
+            Stop::Residual(PDAS_LOOSE_TOL)
         } else {
-            final_tol
+            final_stop
         };
         let result = loop {
             stats.iterations += 1;
@@ -650,7 +655,8 @@ impl ReynoldsSolver {
             let p_cav = cond.p_cav.unwrap_or(0.0);
             let mut rb = std::mem::take(&mut self.reduced_rhs);
             self.reduced_rhs_into(&b, p_cav, cond.p_cav.is_some(), &mut rb);
-            let solved = self.linear_solve(&rb, p, &mut stats, inner_tol);
+            let inner_tol = inner_stop.tol();
+            let solved = self.linear_solve(&rb, p, &mut stats, inner_stop);
             self.reduced_rhs = rb;
             if let Err(e) = solved {
                 break Err(e);
@@ -683,9 +689,9 @@ impl ReynoldsSolver {
                 self.active[k] = now;
             }
             if !changed {
-                if inner_tol > final_tol {
+                if inner_stop != final_stop {
                     // The free boundary has settled with loose solves: converge on it.
-                    inner_tol = final_tol;
+                    inner_stop = final_stop;
                     continue;
                 }
                 break Ok(());
@@ -744,7 +750,7 @@ impl ReynoldsSolver {
         rb: &[f64],
         p: &mut [f64],
         stats: &mut SolveStats,
-        tol: f64,
+        stop: Stop,
     ) -> Result<(), ModelError> {
         if let (PressureSolver::Multigrid { .. }, Some(mg)) = (self.method, self.mg.as_mut()) {
             for (k, pk) in p.iter_mut().enumerate() {
@@ -752,7 +758,7 @@ impl ReynoldsSolver {
                     *pk = rb[k];
                 }
             }
-            let mg_stats = mg.solve(rb, p, tol, MAX_CYCLES);
+            let mg_stats = mg.solve(rb, p, stop, MAX_CYCLES);
             if stats.iterations <= 1 && stats.cycles == 0 {
                 stats.initial_residual = mg_stats.initial_residual;
             }
@@ -760,7 +766,7 @@ impl ReynoldsSolver {
             stats.work_units += mg_stats.work_units;
             self.total_cycles += mg_stats.iterations;
             self.total_work_units += mg_stats.work_units;
-            if mg_stats.relative_residual <= tol {
+            if mg_stats.converged {
                 stats.relative_residual = stats.relative_residual.max(mg_stats.relative_residual);
                 return Ok(());
             }

@@ -256,6 +256,10 @@ fn multigrid_and_direct_pressure_solvers_give_the_same_revolution() {
         params.numerics.n_circ = 35;
         params.numerics.n_axial = 25;
         params.numerics.pressure_solver = solver;
+        // A tight balance: with the default 1 % the two runs' Newton iterations stop at
+        // different points inside the tolerance, which moves the outputs by ~1e-4 whatever
+        // the pressure solver (bench `--tolerances`); this test is about the pressure solver.
+        params.numerics.newton_tol = 1e-4;
         let mut m = PistonGapModel::new(params).unwrap();
         let inputs = Inputs::reference_pump;
         let omega = inputs(0.0).shaft_speed;

@@ -13,7 +13,14 @@ fn multigrid_and_direct_solutions_agree_with_cavitation() {
         direct.prepare(&grid, &film, &props, &cond);
         let mut p_d = vec![1e5; grid.len()];
         let sd = direct.solve(&e_dot, &mut p_d).unwrap();
-        let mut mg = ReynoldsSolver::new(&grid, PressureSolver::Multigrid { tol: 1e-10 }).unwrap();
+        let mut mg = ReynoldsSolver::new(
+            &grid,
+            PressureSolver::Multigrid {
+                stop: pistongap::multigrid::Stop::Residual(1e-10),
+                gamma: 2,
+            },
+        )
+        .unwrap();
         mg.prepare(&grid, &film, &props, &cond);
         let mut p_m = vec![1e5; grid.len()];
         let sm = mg.solve(&e_dot, &mut p_m).unwrap();
