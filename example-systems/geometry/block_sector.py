@@ -52,22 +52,32 @@ body, _ = occ.cut([(3, ring)], tools)
 occ.synchronize()
 
 groups = {k: [] for k in ("gap", "chamber", "bore_top", "neighbour", "case", "cut", "support")}
+
+
+def inside_bore(tag, cx, cy):
+    """Whether a surface lies within the bore around (cx, cy): its bounding box does. (Not its
+    centre of mass: that of the block's outer cylinder lies 4.8 mm from the reference axis,
+    which put the outer surface into "chamber" in the first version of this script.)"""
+    x0, y0, _, x1, y1, _ = occ.getBoundingBox(2, tag)
+    tol = 1e-4
+    return (x0 > cx - R_BORE - tol and x1 < cx + R_BORE + tol
+            and y0 > cy - R_BORE - tol and y1 < cy + R_BORE + tol)
+
+
 for dim, tag in gmsh.model.getBoundary(body, oriented=False):
     x, y, z = occ.getCenterOfMass(dim, tag)
-    r = math.hypot(x, y)
-    d_ref = math.hypot(x - R_B, y)
     if abs(z + LENGTH) < 1e-6:
         groups["support"].append(tag)
     elif abs(z) < 1e-6:
         groups["case"].append(tag)
-    elif d_ref < R_BORE + 1e-4:
+    elif inside_bore(tag, R_B, 0.0):
         if z > -L_E:
             groups["bore_top"].append(tag)
         elif z > -L_E - L_F:
             groups["gap"].append(tag)
         else:
             groups["chamber"].append(tag)
-    elif min(math.hypot(x - R_B * math.cos(s * PITCH), y - R_B * math.sin(s * PITCH)) for s in (-1, 1)) < R_BORE + 1e-4:
+    elif any(inside_bore(tag, R_B * math.cos(s * PITCH), R_B * math.sin(s * PITCH)) for s in (-1, 1)):
         groups["neighbour"].append(tag)
     elif abs(abs(math.atan2(y, x)) - HALF_ANGLE) < 1e-3:
         groups["cut"].append(tag)

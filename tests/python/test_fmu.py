@@ -247,6 +247,14 @@ def test_bushing_mesh_from_a_gmsh_file_through_the_string_parameter(fmu):
     assert block["deformation_max"][-1] > 3 * tube["deformation_max"][-1]
     with pytest.raises(Exception):
         _standstill(fmu, bushing_mesh="/nonexistent/block.msh")
+    # The same block meshed by the program (bushing_support = block_sector): the same
+    # deformation to the two bodies' differences (through bores here, a floor under the bores
+    # in the Gmsh body) and meshes; mesh without a file is refused.
+    own = _standstill(fmu, bushing_support=2)
+    assert own["deformation_max"][-1] == pytest.approx(block["deformation_max"][-1], rel=0.05)
+    assert own["Q_leak"][-1] == pytest.approx(block["Q_leak"][-1], rel=0.05)
+    with pytest.raises(Exception):
+        _standstill(fmu, bushing_support=3)
 
 
 def test_oil_table_from_a_csv_file_through_the_string_parameter(fmu, tmp_path):

@@ -241,6 +241,11 @@ impl Instance {
         let d = &params.deformation;
         let mut model = if d.enabled && d.bushing_support == BushingSupport::Mesh {
             let path = &self.bushing_mesh;
+            if path.is_empty() {
+                return Err(CallError::Refused(
+                    "bushing_support = mesh needs a mesh file: bushing_mesh is empty".into(),
+                ));
+            }
             let text = std::fs::read_to_string(path)
                 .map_err(|e| named("bushing_mesh", path, e.to_string()))?;
             PistonGapModel::with_bushing_mesh(params, &text)
@@ -483,11 +488,12 @@ impl Instance {
         match info.var {
             Var::bushing_mesh => {
                 self.bushing_mesh = text.to_string();
-                self.params.deformation.bushing_support = if text.is_empty() {
-                    BushingSupport::HeldTube
-                } else {
-                    BushingSupport::Mesh
-                };
+                let support = &mut self.params.deformation.bushing_support;
+                if !text.is_empty() {
+                    *support = BushingSupport::Mesh;
+                } else if *support == BushingSupport::Mesh {
+                    *support = BushingSupport::HeldTube;
+                }
             }
             Var::oil_table => self.oil_table = text.to_string(),
             other => unreachable!("{other:?} is not a String"),
@@ -635,6 +641,7 @@ impl Instance {
             Var::pressure_solver => Slot::Solver(&mut n.pressure_solver),
             Var::pressure_tol => Slot::Real(&mut n.pressure_tol),
             Var::pressure_stop => Slot::Stop(&mut n.pressure_stop),
+            Var::bushing_support => Slot::Support(&mut p.deformation.bushing_support),
             other => return Err(format!("{other:?} is an output or the time")),
         })
     }
@@ -648,6 +655,7 @@ enum Slot<'a> {
     Fluid(&'a mut FluidModel),
     Solver(&'a mut PressureSolverKind),
     Stop(&'a mut PressureStop),
+    Support(&'a mut BushingSupport),
 }
 
 impl Slot<'_> {
@@ -669,6 +677,11 @@ impl Slot<'_> {
             Slot::Stop(s) => match **s {
                 PressureStop::Residual => 1.0,
                 PressureStop::Error => 2.0,
+            },
+            Slot::Support(s) => match **s {
+                BushingSupport::HeldTube => 1.0,
+                BushingSupport::BlockSector => 2.0,
+                BushingSupport::Mesh => 3.0,
             },
         }
     }
@@ -696,6 +709,13 @@ impl Slot<'_> {
                 *s = match v as u8 {
                     1 => PressureStop::Residual,
                     _ => PressureStop::Error,
+                }
+            }
+            Slot::Support(s) => {
+                *s = match v as u8 {
+                    2 => BushingSupport::BlockSector,
+                    3 => BushingSupport::Mesh,
+                    _ => BushingSupport::HeldTube,
                 }
             }
         }

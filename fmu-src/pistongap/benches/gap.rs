@@ -311,6 +311,75 @@ fn tolerances() {
     }
 }
 
+/// The block sector meshed by the program (three densities) and by Gmsh: influence-matrix
+/// build and the response to 300 bar over the gap and in the neighbouring bores (24 × 12
+/// surface cells; no cache).
+fn sector_meshes() {
+    use pistongap::block_mesh::BlockSector;
+    use pistongap::fe::Material;
+    use pistongap::mesh_influence::{MeshInfluence, MeshModel};
+    println!(
+        "| mesh | cells around, layers (reference / neighbours), along the bushing, below | dofs | build | mean opening | outwards (mid-length) | towards the shaft | from 300 bar in the neighbours (mean) | peak RSS so far |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let (nc, na, p) = (24, 12, 300e5);
+    let model = MeshModel {
+        axis: [42.08e-3, 0.0],
+        held: &["support", "cut"],
+        material: Material { e: 210e9, nu: 0.3 },
+        n_circ: nc,
+        n_axial: na,
+    };
+    let row = |label: &str, density: &str, inf: &MeshInfluence| {
+        let mut u = vec![0.0; nc * na];
+        inf.apply(&vec![p; nc * na], 0.0, 0.0, &mut u);
+        let mid = (na / 2) * nc;
+        let mean = u.iter().sum::<f64>() / u.len() as f64;
+        let neighbours = inf.neighbour.iter().sum::<f64>() * p / (nc * na) as f64;
+        println!(
+            "| {label} | {density} | {} | {:.1} s | {:.3} µm | {:.3} µm | {:.3} µm | {:.3} µm | {:.0} MiB |",
+            inf.dofs,
+            inf.build_seconds,
+            mean * 1e6,
+            u[mid] * 1e6,
+            u[mid + nc / 2] * 1e6,
+            neighbours * 1e6,
+            peak_rss_mib()
+        );
+    };
+    let reference = BlockSector::reference(&Parameters::default().geometry);
+    for (around, layers, neighbour, gap, below) in
+        [(24, 2, 1, 6, 2), (36, 3, 2, 12, 3), (48, 4, 2, 16, 4)]
+    {
+        let sector = BlockSector {
+            cells_around: around,
+            layers,
+            layers_neighbour: neighbour,
+            layers_gap: gap,
+            layers_below: below,
+            ..reference
+        };
+        let start = Instant::now();
+        let mut inf = model.build_mesh(sector.mesh().unwrap()).unwrap();
+        inf.build_seconds = start.elapsed().as_secs_f64();
+        row(
+            "own (block_mesh)",
+            &format!("{around}, {layers} / {neighbour}, {gap}, {below}"),
+            &inf,
+        );
+    }
+    let msh = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../example-systems/geometry/block_sector.msh"
+    ))
+    .unwrap();
+    row(
+        "Gmsh (block_sector.msh)",
+        "3 mm at the bore, 9 mm away",
+        &model.build(&msh).unwrap(),
+    );
+}
+
 /// A named change of the default parameters.
 type Variant<'a> = (&'a str, &'a dyn Fn(&mut Parameters));
 
@@ -457,6 +526,10 @@ fn main() {
                 ("mass-conserving (JFO)", &|p| p.mass_conserving = true),
             ],
         );
+        return;
+    }
+    if has("--sector") {
+        sector_meshes();
         return;
     }
     if has("--tolerances") {

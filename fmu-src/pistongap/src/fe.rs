@@ -521,6 +521,26 @@ pub fn structured(
 }
 
 impl Mesh {
+    /// Volume of the curved (isoparametric) elements, m³: the Jacobian by the 4-point rule.
+    pub fn volume(&self) -> f64 {
+        let mut v = 0.0;
+        for t in &self.tets {
+            for (l, w) in tet_rule() {
+                let g = tet10_gradients(l);
+                let mut j = [[0.0; 3]; 3];
+                for (n, gn) in g.iter().enumerate() {
+                    for c in 0..3 {
+                        for r in 0..3 {
+                            j[c][r] += self.nodes[t[n]][c] * gn[r];
+                        }
+                    }
+                }
+                v += det3(&j) * w;
+            }
+        }
+        v
+    }
+
     /// Centroid of the vertices of a boundary face.
     pub fn face_centroid(&self, face: &[usize; 6]) -> [f64; 3] {
         let mut c = [0.0; 3];

@@ -14,6 +14,7 @@
 
 pub mod anderson;
 pub mod balance;
+pub mod block_mesh;
 pub mod contact;
 pub mod error;
 pub mod fe;

@@ -18,7 +18,8 @@
 //! adjoint). Such a body has no rotational symmetry, so every cell costs one solve, and the
 //! matrix is dense.
 
-use crate::fe::{Body, Material, read_msh41};
+use crate::block_mesh::BlockSector;
+use crate::fe::{Body, GmshMesh, Material, read_msh41};
 use crate::influence::{Fnv, write_cache};
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
@@ -63,13 +64,21 @@ impl MeshModel {
     /// Builds the matrices from the text of an MSH 4.1 file.
     pub fn build(&self, msh: &str) -> Result<MeshInfluence, String> {
         let start = std::time::Instant::now();
+        let mut inf = self.build_mesh(read_msh41(msh)?)?;
+        inf.build_seconds = start.elapsed().as_secs_f64();
+        Ok(inf)
+    }
+
+    /// Builds the matrices of a mesh with the groups above (read from a file or generated,
+    /// as [`crate::block_mesh::BlockSector::mesh`]).
+    pub fn build_mesh(&self, gmsh: GmshMesh) -> Result<MeshInfluence, String> {
+        let start = std::time::Instant::now();
         let (nc, na) = (self.n_circ, self.n_axial);
         if nc < 3 || na < 1 {
             return Err(format!(
                 "mesh surface grid: n_circ = {nc} (>= 3), n_axial = {na} (>= 1)"
             ));
         }
-        let gmsh = read_msh41(msh)?;
         let tag_of = |name: &str| gmsh.groups.get(name).copied();
         let gap = tag_of("gap").ok_or("mesh: no physical group \"gap\"")?;
         let held: Vec<u32> = self.held.iter().filter_map(|n| tag_of(n)).collect();
@@ -204,8 +213,13 @@ impl MeshModel {
 impl MeshModel {
     /// A stable key of the mesh text and everything else the matrices depend on.
     pub fn key(&self, msh: &str) -> u64 {
+        self.key_of(msh.as_bytes())
+    }
+
+    /// The key for a mesh described by `source` (its text, or its generator's parameters).
+    fn key_of(&self, source: &[u8]) -> u64 {
         let mut h = Fnv::new(b"pistongap-mesh-influence-v1");
-        h.eat(msh.as_bytes());
+        h.eat(source);
         for v in [
             self.axis[0],
             self.axis[1],
@@ -231,12 +245,38 @@ impl MeshModel {
     /// Loads the matrices from `dir` if a file with this mesh's key is there, else builds and
     /// stores them. A damaged or foreign file is rebuilt.
     pub fn load_or_build(&self, msh: &str, dir: &Path) -> Result<MeshInfluence, String> {
-        let path = self.cache_path(msh, dir);
-        let key = self.key(msh);
+        self.cached(msh.as_bytes(), dir, || self.build(msh))
+    }
+
+    /// As [`Self::load_or_build`] for the program's own mesh of the block sector, keyed by
+    /// its parameters.
+    pub fn load_or_build_sector(
+        &self,
+        sector: &BlockSector,
+        dir: &Path,
+    ) -> Result<MeshInfluence, String> {
+        // Debug prints every f64 so that it reads back exactly: a stable, complete key.
+        let source = format!("pistongap block sector {sector:?}");
+        self.cached(source.as_bytes(), dir, || {
+            let start = std::time::Instant::now();
+            let mut inf = self.build_mesh(sector.mesh()?)?;
+            inf.build_seconds = start.elapsed().as_secs_f64();
+            Ok(inf)
+        })
+    }
+
+    fn cached(
+        &self,
+        source: &[u8],
+        dir: &Path,
+        build: impl FnOnce() -> Result<MeshInfluence, String>,
+    ) -> Result<MeshInfluence, String> {
+        let key = self.key_of(source);
+        let path = dir.join(format!("mesh-{key:016x}.bin"));
         if let Some(inf) = std::fs::read(&path).ok().and_then(|b| self.decode(key, &b)) {
             return Ok(inf);
         }
-        let inf = self.build(msh)?;
+        let inf = build()?;
         write_cache(&path, &encode(key, &inf))?;
         Ok(inf)
     }

@@ -11,6 +11,7 @@
 
 use crate::Vec4;
 use crate::balance::{self, Balance, BalanceProblem, NewtonSettings};
+use crate::block_mesh::BlockSector;
 use crate::contact::ContactLaw;
 use crate::error::{ModelError, ParamError};
 use crate::fe::Material;
@@ -354,17 +355,21 @@ impl PistonGapModel {
                 .map(std::path::PathBuf::from)
                 .unwrap_or_else(|| std::env::temp_dir().join("pistongap-cache"));
             let build = |m: &TubeModel| TubeDeformation::new(m, &cache);
+            let meshed = MeshModel {
+                axis: [0.5 * g.d_b, 0.0],
+                held: &["support", "cut"],
+                material: bushing.material,
+                n_circ: n.n_circ,
+                n_axial: d.n_axial,
+            };
             let bushing = match (d.bushing_support, bushing_mesh) {
                 (BushingSupport::HeldTube, _) => build(&bushing),
-                (BushingSupport::Mesh, Some(msh)) => MeshModel {
-                    axis: [0.5 * g.d_b, 0.0],
-                    held: &["support", "cut"],
-                    material: bushing.material,
-                    n_circ: n.n_circ,
-                    n_axial: d.n_axial,
-                }
-                .load_or_build(msh, &cache)
-                .map(TubeDeformation::from_mesh),
+                (BushingSupport::BlockSector, _) => meshed
+                    .load_or_build_sector(&BlockSector::for_grid(g, n.n_circ, d.n_axial), &cache)
+                    .map(TubeDeformation::from_mesh),
+                (BushingSupport::Mesh, Some(msh)) => meshed
+                    .load_or_build(msh, &cache)
+                    .map(TubeDeformation::from_mesh),
                 (BushingSupport::Mesh, None) => Err(
                     "bushing_support = Mesh needs the mesh (PistonGapModel::with_bushing_mesh)"
                         .into(),

@@ -207,8 +207,9 @@ pub struct DeformationParams {
     /// past the grid with the piston surface (translational squeeze `-rho U · grad`).
     #[serde(default)]
     pub piston_in_h_k: bool,
-    /// How the bushing is supported: the tube with its outer surface held, or a meshed body
-    /// (the block sector; its mesh is given to [`crate::PistonGapModel::with_bushing_mesh`]).
+    /// How the bushing is supported: the tube with its outer surface held, the block sector
+    /// meshed by the program, or a meshed body (its mesh is given to
+    /// [`crate::PistonGapModel::with_bushing_mesh`]).
     #[serde(default)]
     pub bushing_support: BushingSupport,
     /// Inner bore diameter of the hollow piston, m (the reference data do not give it; a
@@ -234,6 +235,10 @@ pub enum BushingSupport {
     HeldTube,
     /// A meshed body (Gmsh MSH 4.1 with the groups of [`crate::mesh_influence`]).
     Mesh,
+    /// The cylinder block's sector around the bore with its two neighbours, meshed by the
+    /// program ([`crate::block_mesh::BlockSector::for_grid`]; bottom face and cut faces
+    /// held).
+    BlockSector,
 }
 
 fn yes() -> bool {

@@ -417,3 +417,85 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
     assert!(ring_mean > 0.0);
     assert!(neighbours[7] < 0.25 * ring_mean && neighbours[16] < 0.25 * ring_mean);
 }
+
+/// The program's own mesh of the block sector (`block_mesh`: structured O-grids around the
+/// three bores) against the Gmsh-made one of the same block: the same response to 300 bar
+/// over the gap and in the neighbouring bores, to the differences of the two bodies (the own
+/// mesh's bores run through the block, the Gmsh one has a floor under them) and meshes.
+#[test]
+fn own_block_sector_mesh_agrees_with_the_gmsh_one() {
+    use pistongap::block_mesh::BlockSector;
+    use pistongap::mesh_influence::MeshModel;
+    let msh = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../example-systems/geometry/block_sector.msh"
+    ))
+    .unwrap();
+    let (nc, na) = (24, 12);
+    let p = 300e5;
+    let model = MeshModel {
+        axis: [42.08e-3, 0.0],
+        held: &["support", "cut"],
+        material: Material { e: 210e9, nu: 0.3 },
+        n_circ: nc,
+        n_axial: na,
+    };
+    let dir = std::env::temp_dir().join(format!("pistongap-own-sector-{}", std::process::id()));
+    let gmsh = model.load_or_build(&msh, &dir).unwrap();
+    // The density the model takes for this surface grid: 24 cells around, 6 along the bushing.
+    let sector = BlockSector::for_grid(&pistongap::params::Geometry::default(), nc, na);
+    let own = model.load_or_build_sector(&sector, &dir).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!((own.length - gmsh.length).abs() < 1e-9 && (own.radius - gmsh.radius).abs() < 1e-5);
+    let response = |inf: &pistongap::mesh_influence::MeshInfluence| {
+        let mut u = vec![0.0; nc * na];
+        inf.apply(&vec![p; nc * na], 0.0, 0.0, &mut u);
+        let mid = (na / 2) * nc;
+        let mean = u.iter().sum::<f64>() / u.len() as f64;
+        let neighbours = inf.neighbour.iter().sum::<f64>() * p / (nc * na) as f64;
+        // The chamber pressure's opening at the chamber end of the gap.
+        let chamber = inf.chamber[..nc].iter().sum::<f64>() * p / nc as f64;
+        [mean, u[mid], u[mid + nc / 2], neighbours, chamber]
+    };
+    let (a, b) = (response(&own), response(&gmsh));
+    eprintln!(
+        "own sector: {} dofs in {:.1} s, Gmsh: {} dofs; mean opening {:.3e} / {:.3e} m, \
+         outwards {:.3e} / {:.3e}, towards the shaft {:.3e} / {:.3e}, from the neighbours \
+         {:.3e} / {:.3e}, from the chamber at its end of the gap {:.3e} / {:.3e}",
+        own.dofs,
+        own.build_seconds,
+        gmsh.dofs,
+        a[0],
+        b[0],
+        a[1],
+        b[1],
+        a[2],
+        b[2],
+        a[3],
+        b[3],
+        a[4],
+        b[4]
+    );
+    for (k, what) in ["mean", "outwards", "towards the shaft"].iter().enumerate() {
+        assert!(
+            (a[k] / b[k] - 1.0).abs() < 0.03,
+            "{what}: {} vs {}",
+            a[k],
+            b[k]
+        );
+    }
+    assert!(
+        (a[3] / b[3] - 1.0).abs() < 0.05,
+        "neighbours: {} vs {}",
+        a[3],
+        b[3]
+    );
+    // Here the bodies differ most: the chamber pressure acts on 35 mm of bore below the gap
+    // in the own mesh (through bores), on 25 mm and the floor in the Gmsh one.
+    assert!(
+        (a[4] / b[4] - 1.0).abs() < 0.2,
+        "chamber: {} vs {}",
+        a[4],
+        b[4]
+    );
+}

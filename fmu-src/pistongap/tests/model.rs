@@ -417,6 +417,16 @@ fn block_sector_bushing_deforms_the_gap_more_and_unevenly() {
             "cell {i}: {a} vs {b}"
         );
     }
+    // The same block meshed by the program: the same deformed film, cell by cell, to the
+    // two bodies' differences (through bores, a floor under the bores) and meshes.
+    let (c_own, own) = run(BushingSupport::BlockSector);
+    assert_eq!(c_own.unconverged_deformation, 0);
+    let worst = own
+        .iter()
+        .zip(&block)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    eprintln!("own block sector vs the Gmsh one: largest difference {worst:.2e} m");
+    assert!(worst < 0.05 * largest(&block), "{worst}");
 }
 
 /// The thesis' variant that counts the piston's pressure deformation in `h_K`: at standstill
