@@ -319,9 +319,9 @@ fn sector_meshes() {
     use pistongap::fe::Material;
     use pistongap::mesh_influence::{MeshInfluence, MeshModel};
     println!(
-        "| mesh | cells around, layers (reference / neighbours), along the bushing, below | dofs | build | mean opening | outwards (mid-length) | towards the shaft | from 300 bar in the neighbours (mean) | peak RSS so far |"
+        "| mesh | cells around, layers (reference / neighbours), along the bushing, below | dofs | build | mean opening | outwards (mid-length) | towards the shaft | from 300 bar in the neighbours (mean) | from 300 bar in the chamber (mean at the gap's chamber end) | peak RSS so far |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let (nc, na, p) = (24, 12, 300e5);
     let model = MeshModel {
         axis: [42.08e-3, 0.0],
@@ -336,14 +336,16 @@ fn sector_meshes() {
         let mid = (na / 2) * nc;
         let mean = u.iter().sum::<f64>() / u.len() as f64;
         let neighbours = inf.neighbour.iter().sum::<f64>() * p / (nc * na) as f64;
+        let chamber = inf.chamber[..nc].iter().sum::<f64>() * p / nc as f64;
         println!(
-            "| {label} | {density} | {} | {:.1} s | {:.3} µm | {:.3} µm | {:.3} µm | {:.3} µm | {:.0} MiB |",
+            "| {label} | {density} | {} | {:.1} s | {:.3} µm | {:.3} µm | {:.3} µm | {:.3} µm | {:.3} µm | {:.0} MiB |",
             inf.dofs,
             inf.build_seconds,
             mean * 1e6,
             u[mid] * 1e6,
             u[mid + nc / 2] * 1e6,
             neighbours * 1e6,
+            chamber * 1e6,
             peak_rss_mib()
         );
     };
@@ -505,6 +507,10 @@ fn main() {
                 ("block sector (Gmsh mesh) and piston", &|p| {
                     p.deformation.enabled = true;
                     p.deformation.bushing_support = pistongap::params::BushingSupport::Mesh;
+                }),
+                ("block sector (own mesh) and piston", &|p| {
+                    p.deformation.enabled = true;
+                    p.deformation.bushing_support = pistongap::params::BushingSupport::BlockSector;
                 }),
                 ("bushing and piston, piston deformation in h_K", &|p| {
                     p.deformation.enabled = true;

@@ -417,22 +417,24 @@ mod tests {
             );
             assert_eq!(*t == tag("cut"), on_cut, "{c:?}");
         }
-        // The closed surface: the faces' pressure forces sum to zero.
-        let n = m.nodes.len();
-        let body = crate::fe::Body::new(
-            m.clone(),
-            crate::fe::Material { e: 1e9, nu: 0.3 },
-            vec![true; 3 * n],
-        )
-        .unwrap();
-        let mut f = vec![0.0; 3 * n];
-        for (_, t) in GROUPS {
-            body.add_pressure(t, 1e6, &mut f);
+        // The closed surface: the faces' pressure forces sum to zero; the bores' walls have no
+        // resultant (the through bores have no bottom); the top and bottom faces push along
+        // the axis with their areas.
+        let mut sum = [0.0; 3];
+        for (name, t) in GROUPS {
+            let r = m.resultant(t, 1.0);
+            (0..3).for_each(|c| sum[c] += r[c]);
+            if ["gap", "chamber", "bore_top", "neighbour"].contains(&name) {
+                assert!(r.iter().all(|v| v.abs() < 1e-12), "{name}: {r:?}");
+            }
         }
-        for c in 0..3 {
-            let s: f64 = f.iter().skip(c).step_by(3).sum();
-            assert!(s.abs() < 1e-6, "component {c}: {s}");
-        }
+        assert!(sum.iter().all(|v| v.abs() < 1e-12), "{sum:?}");
+        let face_area = exact / s.length;
+        let bottom = m.resultant(tag("support"), 1.0)[2];
+        assert!(
+            (bottom / face_area - 1.0).abs() < 1e-4,
+            "{bottom} vs {face_area}"
+        );
         // The reference bore's groups: on the bore, over their axial ranges.
         let bushing_end = -s.l_e - s.l_f;
         for (name, lo, hi) in [

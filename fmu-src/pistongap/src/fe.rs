@@ -338,18 +338,7 @@ impl Body {
 
     /// Nodal forces of a uniform pressure `p` on the faces tagged `tag`, added to `f`.
     pub fn add_pressure(&self, tag: u32, p: f64, f: &mut [f64]) {
-        for (face, t) in &self.mesh.faces {
-            if *t != tag {
-                continue;
-            }
-            let x: [[f64; 3]; 6] = std::array::from_fn(|i| self.mesh.nodes[face[i]]);
-            let fe = pressure_forces(&x, p);
-            for (i, &node) in face.iter().enumerate() {
-                for c in 0..3 {
-                    f[3 * node + c] += fe[i][c];
-                }
-            }
-        }
+        self.mesh.add_pressure(tag, p, f);
     }
 
     /// Displacements for nodal forces `f` (overwritten), m.
@@ -521,6 +510,38 @@ pub fn structured(
 }
 
 impl Mesh {
+    /// Adds the consistent nodal forces of a pressure `p` on the faces tagged `tag` to `f`
+    /// (`3 * node + component`), N.
+    pub fn add_pressure(&self, tag: u32, p: f64, f: &mut [f64]) {
+        for (face, t) in &self.faces {
+            if *t != tag {
+                continue;
+            }
+            let x: [[f64; 3]; 6] = std::array::from_fn(|i| self.nodes[face[i]]);
+            let fe = pressure_forces(&x, p);
+            for (i, &node) in face.iter().enumerate() {
+                for c in 0..3 {
+                    f[3 * node + c] += fe[i][c];
+                }
+            }
+        }
+    }
+
+    /// The resultant force of a pressure `p` on the faces tagged `tag`, N: a check of a
+    /// group (a bore wall has none across its axis, a closed surface none at all).
+    pub fn resultant(&self, tag: u32, p: f64) -> [f64; 3] {
+        let mut r = [0.0; 3];
+        for (face, t) in &self.faces {
+            if *t == tag {
+                let x: [[f64; 3]; 6] = std::array::from_fn(|i| self.nodes[face[i]]);
+                for fi in pressure_forces(&x, p) {
+                    (0..3).for_each(|c| r[c] += fi[c]);
+                }
+            }
+        }
+        r
+    }
+
     /// Volume of the curved (isoparametric) elements, m³: the Jacobian by the 4-point rule.
     pub fn volume(&self) -> f64 {
         let mut v = 0.0;

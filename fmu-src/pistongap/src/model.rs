@@ -536,6 +536,7 @@ impl PistonGapModel {
             p_dc: inputs.p_dc,
             p_case: p.p_case,
             h_min: p.h_min,
+            collapse_band: p.collapse_band,
             p_cav: p.cavitation.then_some(p.p_cav),
         };
         let slipper_drag = if p.slipper_friction {

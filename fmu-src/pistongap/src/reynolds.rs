@@ -112,6 +112,9 @@ pub struct FlowConditions {
     pub p_case: f64,
     /// Minimum film: cells below it are collapsed, m.
     pub h_min: f64,
+    /// Width of the transition from the collapsed to the open form, in `h_min` above `h_min`
+    /// (0: the thesis' sharp switch at `h_min`; see [`crate::params::Parameters::collapse_band`]).
+    pub collapse_band: f64,
     /// Cavitation floor, Pa; `None` lets the pressure fall freely (validation only).
     pub p_cav: Option<f64>,
 }
@@ -337,7 +340,16 @@ impl ReynoldsSolver {
                 let k = grid.index(i, j);
                 let kw = grid.index(if i == 0 { nx - 1 } else { i - 1 }, j);
                 let ke = grid.index(grid.east(i), j);
-                let collapsed = film.h.values[k] < h_min;
+                // Share of the open-film form: 0 collapsed (thesis 3.3), 1 open, blended
+                // linearly over `collapse_band * h_min` above `h_min`.
+                let band = cond.collapse_band * h_min;
+                let open = if band > 0.0 {
+                    ((film.h.values[k] - h_min) / band).clamp(0.0, 1.0)
+                } else if film.h.values[k] < h_min {
+                    0.0
+                } else {
+                    1.0
+                };
                 let rho_e = 0.5 * (props.rho[k] + props.rho[ke]);
                 let rho_w = 0.5 * (props.rho[k] + props.rho[kw]);
                 let rho_n = if j + 1 < ny {
@@ -350,17 +362,14 @@ impl ReynoldsSolver {
                 } else {
                     props.rho[k]
                 };
-                let (h_e, h_w, h_n, h_s) = if collapsed {
-                    let h = hc(k);
-                    (h, h, h, h)
-                } else {
-                    (
-                        film.h_east[k].max(h_min),
-                        film.h_east[kw].max(h_min),
-                        film.h_north[(j + 1) * nx + i].max(h_min),
-                        film.h_north[j * nx + i].max(h_min),
-                    )
-                };
+                // Collapsed: the gradient terms of h vanish (all faces at the cell's h).
+                let blend = |face: f64| hc(k) + open * (face.max(h_min) - hc(k));
+                let (h_e, h_w, h_n, h_s) = (
+                    blend(film.h_east[k]),
+                    blend(film.h_east[kw]),
+                    blend(film.h_north[(j + 1) * nx + i]),
+                    blend(film.h_north[j * nx + i]),
+                );
                 let faces = [
                     0.5 * cond.u * dy * rho_e * h_e,
                     0.5 * cond.u * dy * rho_w * h_w,
@@ -370,17 +379,17 @@ impl ReynoldsSolver {
                 self.couette_faces[k] = faces;
                 let wedge = faces[0] - faces[1] + faces[2] - faces[3];
                 let mut b = -wedge;
-                if !collapsed {
+                if open > 0.0 {
                     // Film changes at a grid point other than the axis motion: features fixed
                     // to the piston sliding past (rho dh/dt = -rho U · grad h_K) and the
                     // elastic deformation rate.
                     if let (true, Some(m)) = (terms.translational_squeeze, &film.moving) {
                         let dhk_x = m.h_east[k] - m.h_east[kw];
                         let dhk_y = m.h_north[(j + 1) * nx + i] - m.h_north[j * nx + i];
-                        b += props.rho[k] * (cond.u * dy * dhk_x + cond.v * dx * dhk_y);
+                        b += open * props.rho[k] * (cond.u * dy * dhk_x + cond.v * dx * dhk_y);
                     }
                     if let (true, Some(rate)) = (terms.ehd_squeeze, &film.rate) {
-                        b -= props.rho[k] * rate[k] * area;
+                        b -= open * props.rho[k] * rate[k] * area;
                     }
                 }
                 self.c_storage[k] = match transient {
@@ -400,11 +409,7 @@ impl ReynoldsSolver {
                 let w = grid.weights(column, j);
                 for (q, wq) in w.iter().enumerate() {
                     // -rho dh/dt dA with dh/dt = -sum e_dot_q w_q.
-                    self.b_squeeze[q][k] = if collapsed {
-                        0.0
-                    } else {
-                        props.rho[k] * wq * area
-                    };
+                    self.b_squeeze[q][k] = open * props.rho[k] * wq * area;
                 }
             }
         }
@@ -870,6 +875,7 @@ pub fn reference_state(
         p_dc: 321e5,
         p_case: 1e5,
         h_min: 1e-7,
+        collapse_band: 0.0,
         p_cav: Some(0.2e5),
     };
     (grid, film, props, cond)

@@ -338,6 +338,20 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
         "/../../example-systems/geometry/block_sector.msh"
     ))
     .unwrap();
+    // The groups are what they say: the reference bore's walls and the neighbours' have no
+    // resultant across the axis (the first version of the script put the block's outer
+    // surface into "chamber": 68 cm² of it); the chamber's floor pushes down with its area.
+    let gmsh = pistongap::fe::read_msh41(&msh).unwrap();
+    for name in ["gap", "bore_top", "chamber", "neighbour"] {
+        let r = gmsh.mesh.resultant(gmsh.groups[name], 1.0);
+        assert!(r[0].abs() < 1e-9 && r[1].abs() < 1e-9, "{name}: {r:?} m²");
+    }
+    let floor = std::f64::consts::PI * (19.504e-3f64 / 2.0).powi(2);
+    let chamber = gmsh.mesh.resultant(gmsh.groups["chamber"], 1.0)[2];
+    assert!(
+        (chamber / -floor - 1.0).abs() < 1e-3,
+        "{chamber} vs {floor}"
+    );
     let (nc, na) = (24, 12);
     let (e, nu, p) = (210e9, 0.3, 300e5);
     let model = MeshModel {

@@ -61,6 +61,7 @@ fn solve(c: &Case) -> GapResult {
         p_dc: c.p_dc,
         p_case: c.p_case,
         h_min: 1e-9,
+        collapse_band: 0.0,
         p_cav: c.p_cav,
     };
     let mut solver = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
@@ -386,6 +387,7 @@ fn spinning_in_a_starved_bore(u: f64) -> FlowConditions {
         p_dc: 1e5,
         p_case: 1e5,
         h_min: 1e-9,
+        collapse_band: 0.0,
         p_cav: Some(0.2e5),
     }
 }
@@ -578,6 +580,7 @@ fn mass_conserving_and_floor_models_agree_in_a_full_film() {
         p_dc: 100e5,
         p_case: 50e5,
         h_min: 1e-9,
+        collapse_band: 0.0,
         p_cav: Some(0.2e5),
     };
     let jfo = mass_conserving::solve_steady(&grid, &film, &props, &cond).unwrap();
@@ -608,6 +611,7 @@ fn compressible_film_relaxes_like_the_diffusion_equation() {
         p_dc: 0.0,
         p_case: 0.0,
         h_min: 1e-9,
+        collapse_band: 0.0,
         p_cav: None,
     };
     let d = k * h * h / (12.0 * mu);
@@ -691,6 +695,7 @@ fn translational_squeeze_equals_the_steady_problem_in_the_piston_frame() {
         p_dc: 50e5,
         p_case: 1e5,
         h_min: 1e-9,
+        collapse_band: 0.0,
         p_cav: None,
     };
     let solve = |film: &Film, u: f64, terms: &ReynoldsTerms| {
@@ -730,4 +735,56 @@ fn translational_squeeze_equals_the_steady_problem_in_the_piston_frame() {
         diff(&without, &piston_frame) > 1e-2 * scale,
         "the term matters here"
     );
+}
+
+/// The collapsed-cell form (thesis 3.3) switches the wedge and squeeze terms off below
+/// `h_min`: with the sharp switch the load of a spinning eccentric piston jumps as its
+/// thinnest cells cross `h_min`; with the transition band (`collapse_band`, the default 3) it is
+/// continuous there, so that the pressure–deformation loop has a continuous map.
+#[test]
+fn the_collapse_band_makes_the_load_continuous_at_h_min() {
+    let (n_circ, n_axial, radius, length, c) = (48, 8, 9.7e-3, 30e-3, 2e-6);
+    let h_min = 1e-7;
+    let grid = GapGrid::new(n_circ, n_axial, radius, length);
+    let props = CellProperties::uniform(&grid, 0.02, 870.0);
+    // The eccentricity that puts the thinnest cell centres at `h`.
+    let eps_at = |h: f64| (c - h) / (c * (PI / n_circ as f64).cos());
+    let load = |h_thin: f64, band: f64| {
+        let e = eps_at(h_thin) * c;
+        let film = Film::rigid(&grid, c, &Vec4::new(e, 0.0, e, 0.0));
+        let cond = FlowConditions {
+            u: 10.0,
+            v: 0.0,
+            p_dc: 1e5,
+            p_case: 1e5,
+            h_min,
+            collapse_band: band,
+            p_cav: Some(0.2e5),
+        };
+        let mut solver = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+        solver.prepare(&grid, &film, &props, &cond);
+        let mut p = vec![1e5; grid.len()];
+        solver.solve(&Vec4::zeros(), &mut p).unwrap();
+        let (fx, fy) = force(&gap::evaluate(
+            &grid,
+            &film,
+            &props,
+            &cond,
+            10.0 / radius,
+            &solver,
+            &p,
+        ));
+        fx.hypot(fy)
+    };
+    let jump = |band: f64| {
+        let (below, above) = (
+            load(h_min * (1.0 - 1e-6), band),
+            load(h_min * (1.0 + 1e-6), band),
+        );
+        (above - below).abs() / above
+    };
+    let (sharp, banded) = (jump(0.0), jump(3.0));
+    eprintln!("load jump across h_min: sharp switch {sharp:.2e}, band of 3 h_min {banded:.2e}");
+    assert!(banded < 1e-4, "{banded}");
+    assert!(sharp > 100.0 * banded, "{sharp} vs {banded}");
 }
