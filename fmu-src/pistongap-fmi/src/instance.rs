@@ -641,7 +641,7 @@ impl Instance {
             Var::pressure_solver => Slot::Solver(&mut n.pressure_solver),
             Var::pressure_tol => Slot::Real(&mut n.pressure_tol),
             Var::pressure_stop => Slot::Stop(&mut n.pressure_stop),
-            Var::collapse_band => Slot::Real(&mut p.collapse_band),
+            Var::collapse_band => Slot::Real(&mut p.deformation.collapse_band),
             Var::bushing_support => Slot::Support(&mut p.deformation.bushing_support),
             other => return Err(format!("{other:?} is an output or the time")),
         })

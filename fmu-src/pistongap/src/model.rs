@@ -536,7 +536,13 @@ impl PistonGapModel {
             p_dc: inputs.p_dc,
             p_case: p.p_case,
             h_min: p.h_min,
-            collapse_band: p.collapse_band,
+            // The continuous collapsed-cell form only with deformation (its loop needs it); the
+            // rigid model keeps the thesis' switch.
+            collapse_band: if p.deformation.enabled {
+                p.deformation.collapse_band
+            } else {
+                0.0
+            },
             p_cav: p.cavitation.then_some(p.p_cav),
         };
         let slipper_drag = if p.slipper_friction {

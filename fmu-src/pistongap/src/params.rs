@@ -225,6 +225,17 @@ pub struct DeformationParams {
     pub relaxation: f64,
     pub tol: f64,
     pub max_iter: usize,
+    /// With deformation, the collapsed-cell form (thesis 3.3: below `h_min` the gradient
+    /// terms of `h` and the squeeze vanish) fades into the open form linearly over
+    /// `collapse_band * h_min` above `h_min` instead of switching at `h_min` (0: the sharp
+    /// switch, which the rigid model always uses). The sharp switch makes the loop's map
+    /// discontinuous at cells that touch (collapsed: the neighbours' contact pressure opens
+    /// them; just open: the wedge cavitates them and they close), so that no fixed point
+    /// exists there: 13 % of the reference revolution's instants stopped unconverged, 1.4 %
+    /// with 3. The band takes part of the thinnest films' wedge away: the rigid reference
+    /// revolution with it loses 0.3 % more power at 35 × 25, 4.3 % at 70 × 50.
+    #[serde(default = "collapse_band")]
+    pub collapse_band: f64,
 }
 
 /// The bushing's support in the deformation model.
@@ -267,6 +278,7 @@ impl Default for DeformationParams {
             d_piston_bore: piston_bore(),
             n_axial_piston: piston_rings(),
             relaxation: 0.2,
+            collapse_band: collapse_band(),
             tol: 1e-9,
             max_iter: 40,
         }
@@ -366,16 +378,6 @@ pub struct Parameters {
     pub mass_conserving: bool,
     /// Minimum film (surface roughness), m.
     pub h_min: f64,
-    /// The collapsed-cell form (thesis 3.3: below `h_min` the gradient terms of `h` and the
-    /// squeeze vanish) blends linearly into the open form over `collapse_band * h_min` above
-    /// `h_min` instead of switching at `h_min` (0: the thesis' sharp switch). A film of a few
-    /// roughness heights is mixed lubrication, where flow factors move from their contact to
-    /// their full-film values (Patir–Cheng: `h / sigma` of about 3); the sharp switch makes
-    /// the pressure–deformation loop's map discontinuous at cells that touch (collapsed: the
-    /// neighbours' pressure; just open: the wedge cavitates them), which left 13 % of the
-    /// reference revolution's instants unconverged, 1.4 % with 3.
-    #[serde(default = "collapse_band")]
-    pub collapse_band: f64,
     /// Largest swash angle accepted as input, rad.
     pub beta_max: f64,
     /// Shaft angle at the start, rad (0 = ODC).
@@ -400,7 +402,6 @@ impl Default for Parameters {
             cavitation: true,
             mass_conserving: false,
             h_min: 0.1e-6,
-            collapse_band: collapse_band(),
             beta_max: 14f64.to_radians(),
             phi0: 0.0,
             slipper_friction: true,
@@ -480,7 +481,7 @@ impl Parameters {
         in_range("p_cav", self.p_cav, 0.0, self.p_case)?;
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
-        in_range("collapse_band", self.collapse_band, 0.0, 100.0)?;
+        in_range("collapse_band", self.deformation.collapse_band, 0.0, 100.0)?;
         if self.deformation.enabled {
             let d = &self.deformation;
             in_range("d_bushing_outer", d.d_outer, 1.05 * g.d_z, 1.0)?;

@@ -113,7 +113,8 @@ pub struct FlowConditions {
     /// Minimum film: cells below it are collapsed, m.
     pub h_min: f64,
     /// Width of the transition from the collapsed to the open form, in `h_min` above `h_min`
-    /// (0: the thesis' sharp switch at `h_min`; see [`crate::params::Parameters::collapse_band`]).
+    /// (0: the thesis' sharp switch at `h_min`; see
+    /// [`crate::params::DeformationParams::collapse_band`]).
     pub collapse_band: f64,
     /// Cavitation floor, Pa; `None` lets the pressure fall freely (validation only).
     pub p_cav: Option<f64>,
