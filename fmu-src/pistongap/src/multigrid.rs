@@ -747,7 +747,7 @@ impl Multigrid {
             .iter()
             .zip(&inv_diag)
             .fold(f64::MIN_POSITIVE, |m, (b, d)| m.max((b * d).abs()));
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let dot = dot;
         let mut stats = MgStats::default();
         let mut rel = rel_of(&r, x);
         stats.initial_residual = rel;
@@ -784,12 +784,14 @@ impl Multigrid {
                 }
                 let alpha = rz / dq;
                 let (mut worst, mut x_max, mut step) = (0.0f64, 0.0f64, 0.0f64);
-                for k in 0..n {
-                    x[k] += alpha * d[k];
-                    r[k] -= alpha * q[k];
-                    worst = worst.max((r[k] * inv_diag[k]).abs());
-                    x_max = x_max.max(x[k].abs());
-                    step = step.max((alpha * d[k]).abs());
+                let updates = x.iter_mut().zip(r.iter_mut()).zip(d.iter().zip(&q));
+                for (((xk, rk), (dk, qk)), ik) in updates.zip(&inv_diag) {
+                    let dx = alpha * dk;
+                    *xk += dx;
+                    *rk -= alpha * qk;
+                    worst = larger(worst, (*rk * ik).abs());
+                    x_max = larger(x_max, xk.abs());
+                    step = larger(step, dx.abs());
                 }
                 rel = worst / x_max.max(b_scale);
                 if rel <= residual_tol {
@@ -921,6 +923,31 @@ impl Multigrid {
         self.cycle(0, true);
         z.copy_from_slice(&self.levels[0].x);
     }
+}
+
+/// `a · b` with four partial sums (a single running sum waits on each addition; the
+/// conjugate gradients take two of these per cycle).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    let mut acc = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// The larger of two non-negative numbers. Like `f64::max` it passes over a NaN in `b` (the
+/// model checks the pressure for NaN after each solve), but without its NaN handling.
+fn larger(a: f64, b: f64) -> f64 {
+    if b > a { b } else { a }
 }
 
 /// The relative residual used throughout: `max_k |r_k / a_kk| / max_k max(|x_k|, |b_k / a_kk|)`,
