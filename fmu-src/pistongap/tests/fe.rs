@@ -320,6 +320,35 @@ fn piston_under_external_pressure_follows_lame_away_from_its_support() {
     );
 }
 
+/// A solid piston is the tube with a hair-thin bore (`d_piston_bore` down to 0.1 mm): with a
+/// 0.2 mm bore the opening under 300 bar outside is the solid cylinder's (Lamé without the
+/// bore, open ends: `p r (1 - nu) / E`) to 1e-3 over the free half, although the elements at
+/// the bore are long and thin.
+#[test]
+fn a_piston_with_a_hair_thin_bore_is_the_solid_piston() {
+    use pistongap::influence::{TubeKind, TubeModel};
+    let (r_o, e, nu, p) = (9.732e-3, 210e9, 0.3, 300e5);
+    let model = TubeModel {
+        kind: TubeKind::Piston,
+        r_inner: 0.1e-3,
+        r_outer: r_o,
+        length: 80e-3,
+        material: Material { e, nu },
+        n_circ: 16,
+        n_axial: 32,
+        n_radial: 6,
+    };
+    let (mut body, centre) = model.body().unwrap();
+    let u = model.direct(&mut body, &centre, &vec![p; 16 * 32], 0.0, 0.0);
+    let solid = p * r_o * (1.0 - nu) / e;
+    let worst = (2..16)
+        .flat_map(|j| (0..16).map(move |i| j * 16 + i))
+        .map(|k| (u[k] / solid - 1.0).abs())
+        .fold(0.0, f64::max);
+    eprintln!("piston with a 0.2 mm bore: worst {worst:.2e} against the solid cylinder");
+    assert!(worst < 1e-3, "{worst}");
+}
+
 /// Influence matrices from the Gmsh-made block sector (the reference bore and its two
 /// neighbours, bottom held). Under a uniform 300 bar over the gap the bore opens far more than
 /// in the tube whose outer surface is held at half the bore pitch, and more than a hole in an
