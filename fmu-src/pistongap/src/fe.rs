@@ -147,20 +147,26 @@ fn det3(m: &[[f64; 3]; 3]) -> f64 {
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
 }
 
+/// Jacobian `J[c][r] = d x_c / d xi_r` of the element with nodes `x` where the shape
+/// functions have the parameter derivatives `g`.
+fn jacobian(x: &[[f64; 3]; 10], g: &[[f64; 3]; 10]) -> [[f64; 3]; 3] {
+    let mut j = [[0.0; 3]; 3];
+    for (xn, gn) in x.iter().zip(g) {
+        for c in 0..3 {
+            for r in 0..3 {
+                j[c][r] += xn[c] * gn[r];
+            }
+        }
+    }
+    j
+}
+
 /// Stiffness matrix of one element (30 × 30, DOF `3 * node + component`).
 fn element_stiffness(x: &[[f64; 3]; 10], d: &[[f64; 6]; 6]) -> Result<[[f64; 30]; 30], String> {
     let mut k = [[0.0; 30]; 30];
     for (l, w) in tet_rule() {
         let g = tet10_gradients(l);
-        // Jacobian J[c][r] = d x_c / d xi_r.
-        let mut j = [[0.0; 3]; 3];
-        for (n, gn) in g.iter().enumerate() {
-            for c in 0..3 {
-                for r in 0..3 {
-                    j[c][r] += x[n][c] * gn[r];
-                }
-            }
-        }
+        let j = jacobian(x, &g);
         let det = det3(&j);
         if det.is_nan() || det <= 0.0 {
             return Err(format!("element with non-positive Jacobian {det:e}"));
@@ -546,17 +552,9 @@ impl Mesh {
     pub fn volume(&self) -> f64 {
         let mut v = 0.0;
         for t in &self.tets {
+            let x: [[f64; 3]; 10] = std::array::from_fn(|i| self.nodes[t[i]]);
             for (l, w) in tet_rule() {
-                let g = tet10_gradients(l);
-                let mut j = [[0.0; 3]; 3];
-                for (n, gn) in g.iter().enumerate() {
-                    for c in 0..3 {
-                        for r in 0..3 {
-                            j[c][r] += self.nodes[t[n]][c] * gn[r];
-                        }
-                    }
-                }
-                v += det3(&j) * w;
+                v += det3(&jacobian(&x, &tet10_gradients(l))) * w;
             }
         }
         v
