@@ -60,7 +60,7 @@ fn to_faer(a: &FivePoint) -> SparseColMat<usize, f64> {
 /// the whole complementarity solve (cavitation boundary found anew) cold and warm.
 fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
     println!(
-        "| grid | cells | cavitated | sparse LU | Cholesky (numeric + solve) | multigrid (set-up + cycles) | MG cycles | MG work units | MG residual | LU / MG | MG ns per cell | complementarity solve: Cholesky | MG cold | MG warm (cycles, WU) |"
+        "| grid | cells | cavitated | sparse LU | Cholesky (numeric + solve) | multigrid (set-up + cycles) | MG cycles | MG work units | MG residual | LU / MG | MG ns per cell | complementarity solve: Cholesky | MG cold (active-set it., cycles, WU) | MG warm (cycles, WU) |"
     );
     println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let grids: Vec<(usize, usize)> = match (only, quick) {
@@ -114,7 +114,7 @@ fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
         let mut cold = SolveStats::default();
         let t_cold = time_per_call(budget, || {
             let mut q = vec![1e5; n];
-            mg.set_active_set(&vec![false; n]);
+            mg.forget_active_set();
             mg.prepare(&grid, &film, &props, &cond);
             cold = mg.solve(&e_dot, &mut q).unwrap();
         });
@@ -132,13 +132,13 @@ fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
         });
         let t_chol_full = time_per_call(budget, || {
             let mut q = vec![1e5; n];
-            direct.set_active_set(&vec![false; n]);
+            direct.forget_active_set();
             direct.prepare(&grid, &film, &props, &cond);
             direct.solve(&e_dot, &mut q).unwrap();
         });
         let ms = |t: f64| format!("{:.3} ms", t * 1e3);
         println!(
-            "| {nx} x {ny} | {n} | {} | {} | {} | {} | {} | {:.1} | {:.1e} | {:.1} | {:.0} | {} | {} ({} PDAS it.) | {} ({}, {:.1}) |",
+            "| {nx} x {ny} | {n} | {} | {} | {} | {} | {} | {:.1} | {:.1e} | {:.1} | {:.0} | {} | {} ({} PDAS it., {} cycles, {:.1} WU) | {} ({}, {:.1}) |",
             stats.cavitated,
             ms(t_lu),
             ms(t_chol),
@@ -151,6 +151,8 @@ fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
             ms(t_chol_full),
             ms(t_cold),
             cold.iterations,
+            cold.cycles,
+            cold.work_units,
             ms(t_warm),
             warm.cycles,
             warm.work_units,
@@ -472,7 +474,7 @@ fn influence(grids: &[(usize, usize, usize)]) {
         // A cold complementarity solve (uniform start, no cavitated cells).
         let t_solve = time_per_call(0.5, || {
             q.iter_mut().for_each(|v| *v = 1e5);
-            solver.set_active_set(&vec![false; grid.len()]);
+            solver.forget_active_set();
             solver.prepare(&grid, &film, &props, &cond);
             solver.solve(&Vec4::zeros(), &mut q).unwrap();
         });

@@ -35,8 +35,9 @@
 //!
 //! One work unit is one relaxation sweep over the fine grid; a W(1,1) cycle costs about 4
 //! (a V(1,1) cycle about 2.7).
-//! The cavitation floor is not handled here: [`crate::reynolds`] fixes the cavitated cells
-//! (its primal–dual active-set loop) and asks for one linear solve per active set.
+//! The cavitation floor: [`crate::reynolds`] fixes the cavitated cells (its primal–dual
+//! active-set loop) and asks for one linear solve per active set; for a cold start,
+//! [`Multigrid::projected_cycles`] (monotone multigrid) find the free boundary first.
 
 use nalgebra::DMatrix;
 
@@ -243,6 +244,8 @@ struct Level {
     b: Vec<f64>,
     res: Vec<f64>,
     line: Vec<f64>,
+    /// Lower bound of `x` in the projected cycles (empty until they are used).
+    lower: Vec<f64>,
 }
 
 impl Level {
@@ -276,6 +279,7 @@ impl Level {
             b: vec![0.0; n],
             res: vec![0.0; n],
             line: vec![0.0; a.nx.max(a.ny)],
+            lower: Vec::new(),
             a,
         };
         level.factor_lines();
@@ -466,6 +470,120 @@ impl Level {
             }
         }
         self.line = y;
+    }
+}
+
+impl Level {
+    /// One projected line Gauss–Seidel sweep for `x >= lower`: each line's complementarity
+    /// problem solved with the other lines (and a periodic line's wrap-around neighbour) at
+    /// their current values, by a small active-set iteration on the line (each step one
+    /// tridiagonal solve with the cells at the bound held there).
+    fn smooth_projected(&mut self, forward: bool) {
+        let (n_lines, len) = self.shape();
+        let nx = self.a.nx;
+        let order: Vec<usize> = match self.lines {
+            Lines::Axial => {
+                let colours = if forward { [0, 1] } else { [1, 0] };
+                colours
+                    .iter()
+                    .flat_map(|&c| (c..n_lines).step_by(2))
+                    .collect()
+            }
+            Lines::Circumferential if forward => (0..n_lines).collect(),
+            Lines::Circumferential => (0..n_lines).rev().collect(),
+        };
+        let (mut c, mut y) = (vec![0.0; len], vec![0.0; len]);
+        let (mut at_bound, mut upper) = (vec![false; len], vec![0.0; len]);
+        for l in order {
+            let a = &self.a;
+            for s in 0..len {
+                let k = self.cell(l, s);
+                let mut rhs = self.b[k];
+                match self.lines {
+                    Lines::Axial => {
+                        let i = k % nx;
+                        let w = if i == 0 { k + nx - 1 } else { k - 1 };
+                        let e = if i + 1 == nx { k + 1 - nx } else { k + 1 };
+                        rhs += a.east[k] * self.x[e] + a.east[w] * self.x[w];
+                    }
+                    Lines::Circumferential => {
+                        if k + nx < a.len() {
+                            rhs += a.north[k] * self.x[k + nx];
+                        }
+                        if k >= nx {
+                            rhs += a.north[k - nx] * self.x[k - nx];
+                        }
+                        // The wrap-around coupling at its current value.
+                        if len > 2 && s == 0 {
+                            rhs += self.link(l, len - 1) * self.x[self.cell(l, len - 1)];
+                        }
+                        if len > 2 && s + 1 == len {
+                            rhs += self.link(l, len - 1) * self.x[self.cell(l, 0)];
+                        }
+                    }
+                }
+                c[s] = rhs;
+                at_bound[s] = !a.fixed[k] && self.x[k] <= self.lower[k];
+            }
+            for _ in 0..8 {
+                // Thomas with the cells at the bound held there.
+                let mut prev_upper = 0.0;
+                for s in 0..len {
+                    let k = self.cell(l, s);
+                    let lower_link = if s > 0 { self.link(l, s - 1) } else { 0.0 };
+                    let up_link = if s + 1 < len { self.link(l, s) } else { 0.0 };
+                    // A held cell's row is the identity at its bound.
+                    let (d, r, off_up, off_low) = if at_bound[s] {
+                        (1.0, self.lower[k], 0.0, 0.0)
+                    } else {
+                        (self.diag[k], c[s], -up_link, -lower_link)
+                    };
+                    let y_before = if s > 0 { y[s - 1] } else { 0.0 };
+                    let pivot = d - off_low * prev_upper;
+                    upper[s] = off_up / pivot;
+                    y[s] = (r - off_low * y_before) / pivot;
+                    prev_upper = upper[s];
+                }
+                for s in (0..len.saturating_sub(1)).rev() {
+                    y[s] -= upper[s] * y[s + 1];
+                }
+                let mut changed = false;
+                for s in 0..len {
+                    let k = self.cell(l, s);
+                    if a.fixed[k] {
+                        continue;
+                    }
+                    if !at_bound[s] && y[s] < self.lower[k] {
+                        at_bound[s] = true;
+                        changed = true;
+                    } else if at_bound[s] {
+                        // The line's residual at a held cell: negative wants it up.
+                        let mut ay = self.diag[k] * y[s];
+                        if s > 0 {
+                            ay -= self.link(l, s - 1) * y[s - 1];
+                        }
+                        if s + 1 < len {
+                            ay -= self.link(l, s) * y[s + 1];
+                        }
+                        if ay - c[s] < 0.0 {
+                            at_bound[s] = false;
+                            changed = true;
+                        }
+                    }
+                }
+                if !changed {
+                    break;
+                }
+            }
+            for (s, ys) in y.iter().enumerate() {
+                let k = self.cell(l, s);
+                self.x[k] = if a.fixed[k] {
+                    *ys
+                } else {
+                    ys.max(self.lower[k])
+                };
+            }
+        }
     }
 }
 
@@ -917,6 +1035,86 @@ impl Multigrid {
         updates
     }
 
+    /// Cycles of **monotone multigrid** for the obstacle problem `x >= floor`,
+    /// `A x - b >= 0`, `(x - floor) (A x - b) = 0` (the cavitation floor as a complementarity
+    /// problem; the hierarchy must be that of the full operator, no fixed cells). Each level
+    /// relaxes its correction by projected line Gauss–Seidel and hands the coarser level the
+    /// residual and a bound of the coarse correction that keeps every fine value feasible:
+    /// with the piecewise-constant prolongation of the aggregates that bound is exact, the
+    /// largest of its cells' room `lower - x` (Kornhuber's monotone multigrid, Mandel's coarse
+    /// obstacles). No Krylov acceleration (a projection breaks it): these cycles find the free
+    /// boundary, the active-set method with accelerated cycles then converges on it. Returns
+    /// the work units spent.
+    pub fn projected_cycles(&mut self, b: &[f64], floor: f64, x: &mut [f64], cycles: usize) -> f64 {
+        self.work_units = 0.0;
+        for lv in &mut self.levels {
+            lv.lower.resize(lv.len(), 0.0);
+        }
+        for xk in x.iter_mut() {
+            *xk = xk.max(floor);
+        }
+        let mut r = std::mem::take(&mut self.r);
+        for _ in 0..cycles {
+            self.fine_residual(x, b, &mut r);
+            let fine = &mut self.levels[0];
+            fine.b.copy_from_slice(&r);
+            for (lower, xk) in fine.lower.iter_mut().zip(x.iter()) {
+                *lower = floor - xk;
+            }
+            self.projected_cycle(0);
+            for (xk, e) in x.iter_mut().zip(&self.levels[0].x) {
+                *xk = (*xk + e).max(floor);
+            }
+        }
+        self.r = r;
+        self.work_units
+    }
+
+    /// One projected cycle on level `l` for the correction with right-hand side
+    /// `levels[l].b` and bound `levels[l].lower`, from zero.
+    fn projected_cycle(&mut self, l: usize) {
+        let n_fine = self.levels[0].len() as f64;
+        let last = l + 1 == self.levels.len();
+        let sweeps = if last { 20 } else { self.sweeps };
+        {
+            let lv = &mut self.levels[l];
+            lv.x.iter_mut().for_each(|v| *v = 0.0);
+            for _ in 0..sweeps {
+                lv.smooth_projected(true);
+            }
+            self.work_units += sweeps as f64 * lv.len() as f64 / n_fine;
+            if last {
+                return;
+            }
+            lv.a.residual_with(&lv.diag, &lv.x, &lv.b, &mut lv.res);
+        }
+        let (fine, coarse) = self.levels.split_at_mut(l + 1);
+        let (lv, cv) = (&mut fine[l], &mut coarse[0]);
+        cv.b.iter_mut().for_each(|v| *v = 0.0);
+        cv.lower.iter_mut().for_each(|v| *v = f64::NEG_INFINITY);
+        for k in 0..lv.len() {
+            if !lv.a.fixed[k] {
+                let c = lv.parent[k];
+                cv.b[c] += lv.res[k];
+                cv.lower[c] = cv.lower[c].max(lv.lower[k] - lv.x[k]);
+            }
+        }
+        self.projected_cycle(l + 1);
+        // Over-corrected as in the linear cycles, then cut off at the bound (the
+        // correction itself keeps every value feasible only without the over-correction).
+        let (fine, coarse) = self.levels.split_at_mut(l + 1);
+        let (lv, cv) = (&mut fine[l], &coarse[0]);
+        for k in 0..lv.len() {
+            if !lv.a.fixed[k] {
+                lv.x[k] = (lv.x[k] + OVER_CORRECTION * cv.x[lv.parent[k]]).max(lv.lower[k]);
+            }
+        }
+        for _ in 0..sweeps {
+            lv.smooth_projected(false);
+        }
+        self.work_units += sweeps as f64 * lv.len() as f64 / n_fine;
+    }
+
     /// Applies the cycle as preconditioner: `z ≈ A⁻¹ r`.
     fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
         self.levels[0].b.copy_from_slice(r);
@@ -1201,5 +1399,98 @@ mod error_stop {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod projected {
+    use super::*;
+
+    /// The obstacle problem `x >= 0`, `A x - b >= 0`, complementary, solved exactly by a
+    /// primal–dual active set with dense solves (small grids only).
+    fn reference(a: &FivePoint, b: &[f64]) -> Vec<f64> {
+        let n = a.len();
+        let mut dense = DMatrix::<f64>::zeros(n, n);
+        for (r, c, v) in a.triplets() {
+            dense[(r, c)] = v;
+        }
+        let mut active = vec![false; n];
+        let mut x = vec![0.0; n];
+        for _ in 0..100 {
+            let mut m = dense.clone();
+            let mut rhs = nalgebra::DVector::from_column_slice(b);
+            for k in (0..n).filter(|&k| active[k]) {
+                m.row_mut(k).fill(0.0);
+                m[(k, k)] = 1.0;
+                rhs[k] = 0.0;
+            }
+            let sol = m.lu().solve(&rhs).expect("regular");
+            x.copy_from_slice(sol.as_slice());
+            let lambda = &dense * &sol - nalgebra::DVector::from_column_slice(b);
+            let next: Vec<bool> = (0..n)
+                .map(|k| {
+                    if active[k] {
+                        lambda[k] > 0.0
+                    } else {
+                        x[k] < 0.0
+                    }
+                })
+                .collect();
+            if next == active {
+                return x;
+            }
+            active = next;
+        }
+        panic!("the reference active set did not settle");
+    }
+
+    /// A journal bearing's film (conductance h³ around the circumference, the wedge as the
+    /// right-hand side): the pressure falls below the floor on the diverging side. The
+    /// projected cycles find the free boundary: after a few cycles the cavitated set is the
+    /// exact one, and the error falls by a steady factor (about 0.3 per cycle).
+    #[test]
+    fn projected_cycles_find_the_free_boundary() {
+        let (nx, ny) = (48, 24);
+        let h = |i: usize| 1.0 + 0.8 * ((i as f64 + 0.5) * std::f64::consts::TAU / nx as f64).cos();
+        let a = super::tests::operator(nx, ny, 1.3, |i, _| h(i).powi(3));
+        // Wedge source (d h / d x), positive where the film converges.
+        let b: Vec<f64> = (0..a.len())
+            .map(|k| {
+                let i = k % nx;
+                h(i) - h((i + 1) % nx)
+            })
+            .collect();
+        let exact = reference(&a, &b);
+        let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let cavitated = exact.iter().filter(|v| **v <= 1e-12 * scale).count();
+        assert!(
+            cavitated > a.len() / 5,
+            "a real free boundary: {cavitated} cells"
+        );
+        let mut mg = Multigrid::new(a.clone()).unwrap();
+        let mut x = vec![0.0; a.len()];
+        let mut errors = Vec::new();
+        for _ in 0..12 {
+            mg.projected_cycles(&b, 0.0, &mut x, 1);
+            let err = x
+                .iter()
+                .zip(&exact)
+                .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
+                / scale;
+            errors.push(err);
+        }
+        let wrong = (0..a.len())
+            .filter(|&k| (x[k] <= 0.0) != (exact[k] <= 1e-12 * scale))
+            .count();
+        eprintln!(
+            "projected cycles: errors {:?}; {wrong} of {cavitated} cavitated cells wrong",
+            errors
+                .iter()
+                .map(|e| format!("{e:.1e}"))
+                .collect::<Vec<_>>()
+        );
+        assert!(x.iter().all(|v| *v >= 0.0));
+        assert!(errors[11] < 1e-5, "{errors:?}");
+        assert_eq!(wrong, 0);
     }
 }

@@ -22,9 +22,11 @@
 //!
 //! Cavitation: `p >= p_cav` is the Swift–Stieber (Reynolds) condition, solved as the linear
 //! complementarity problem `A p - b = lambda >= 0, p - p_cav >= 0, lambda (p - p_cav) = 0`
-//! by a primal–dual active-set method. Every iteration is an exact sparse Cholesky solve of
-//! the system with the active cells fixed, so the free boundary is found exactly, not by a
-//! clamp after the fact. The active set of the previous solve is the start of the next.
+//! by a primal–dual active-set method. Every iteration is an exact solve of the system with
+//! the active cells fixed (sparse Cholesky, or multigrid to its tolerance), so the free
+//! boundary is found exactly, not by a clamp after the fact. The active set of the previous
+//! solve is the start of the next; with multigrid and no previous set, projected (monotone)
+//! multigrid cycles find the first one.
 //!
 //! Beyond the rigid squeeze, each behind a switch of [`ReynoldsTerms`]: the compressibility
 //! term `h drho/dt` (backward difference of the pressure over the step, [`Transient`]), the
@@ -149,6 +151,8 @@ pub struct ReynoldsSolver {
     aspect: f64,
     spd: SparseSpd,
     mg: Option<Multigrid>,
+    /// No active set from a previous solve yet (see [`Self::forget_active_set`]).
+    cold: bool,
     /// Positions in the value array: diagonal, east neighbour, north neighbour (usize::MAX if
     /// none), per cell.
     pos_diag: Vec<usize>,
@@ -199,6 +203,9 @@ const NONE: usize = usize::MAX;
 /// Cycles after which a multigrid solve gives up and the direct solver takes over.
 const MAX_CYCLES: usize = 60;
 
+/// Most projected cycles of a cold start (they stop when the cavitated set repeats).
+const PROJECTED_CYCLES: usize = 30;
+
 /// Tolerance of the multigrid solves while the cavitation boundary is still moving.
 const PDAS_LOOSE_TOL: f64 = 3e-5;
 
@@ -240,6 +247,7 @@ impl ReynoldsSolver {
             aspect: grid.dx() / grid.dy(),
             spd,
             mg: None,
+            cold: true,
             pos_diag,
             pos_east,
             pos_north,
@@ -649,6 +657,32 @@ impl ReynoldsSolver {
         } else {
             final_stop
         };
+        if let (true, true, Some(p_cav), PressureSolver::Multigrid { .. }) =
+            (self.cold, update_active, cond.p_cav, self.method)
+        {
+            // No active set to start from: projected (monotone) multigrid cycles on the full
+            // operator find the free boundary, the active-set iterations then converge on it.
+            self.active.iter_mut().for_each(|a| *a = false);
+            if let Err(e) = self.factorize() {
+                self.rhs = b;
+                return Err(e);
+            }
+            stats.factorizations += 1;
+            let mg = self.mg.as_mut().expect("multigrid built by factorize");
+            let mut previous = self.active.clone();
+            for _ in 0..PROJECTED_CYCLES {
+                stats.work_units += mg.projected_cycles(&b, p_cav, p, 1);
+                stats.cycles += 1;
+                for (a, pk) in self.active.iter_mut().zip(p.iter()) {
+                    *a = *pk <= p_cav;
+                }
+                if self.active == previous {
+                    break;
+                }
+                previous.copy_from_slice(&self.active);
+            }
+        }
+        self.cold = false;
         let result = loop {
             stats.iterations += 1;
             if self.factored_active.as_deref() != Some(&self.active[..]) {
@@ -853,8 +887,18 @@ impl ReynoldsSolver {
     }
 
     /// Sets the cavitated cells the next solve starts from (a restored state).
+    /// Sets the cavitated cells the next solve starts from (a restored state's, or any
+    /// other history).
     pub fn set_active_set(&mut self, active: &[bool]) {
         self.active.copy_from_slice(active);
+        self.cold = false;
+    }
+
+    /// Forgets the cavitated cells: the next solve finds the free boundary anew (with
+    /// multigrid, by projected cycles first).
+    pub fn forget_active_set(&mut self) {
+        self.active.iter_mut().for_each(|a| *a = false);
+        self.cold = true;
     }
 }
 
