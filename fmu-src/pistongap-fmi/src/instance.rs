@@ -589,6 +589,7 @@ impl Instance {
             Var::mass_conserving => Slot::Bool(&mut p.mass_conserving),
             Var::piston_deformation => Slot::Bool(&mut p.deformation.piston),
             Var::ehd_squeeze => Slot::Bool(&mut p.terms.ehd_squeeze),
+            Var::shang_form => Slot::Bool(&mut p.terms.shang_form),
             Var::piston_deformation_in_hK => Slot::Bool(&mut p.deformation.piston_in_h_k),
             Var::d_piston_bore => Slot::Real(&mut p.deformation.d_piston_bore),
             Var::d_bushing_outer => Slot::Real(&mut p.deformation.d_outer),

@@ -177,6 +177,13 @@ pub struct ReynoldsTerms {
     pub translational_squeeze: bool,
     /// `rho dh/dt` of the elastic deformation (needs `Film::rate`).
     pub ehd_squeeze: bool,
+    /// Shang's simplified form (thesis 6.1–6.2): the film's change over the step by
+    /// differences, `(h_now - h_prev) / dt`, for the part fixed to the piston too (its value
+    /// one step back is the current one a distance `U dt` upstream), instead of `-U · grad h_K`.
+    /// The rigid squeeze and the deformation rate are differences over the step already. Steady
+    /// solves (no step) keep the gradient form.
+    #[serde(default)]
+    pub shang_form: bool,
 }
 
 impl Default for ReynoldsTerms {
@@ -185,6 +192,7 @@ impl Default for ReynoldsTerms {
             compressibility: true,
             translational_squeeze: true,
             ehd_squeeze: true,
+            shang_form: false,
         }
     }
 }

@@ -315,6 +315,31 @@ impl ReynoldsSolver {
         let (dx, dy) = (grid.dx(), grid.dy());
         let h_min = cond.h_min;
         let hc = |k: usize| film.h.values[k].max(h_min);
+        // A cell-centred field at fractional cell coordinates: Catmull–Rom cubic in both
+        // directions (periodic around, the end rows repeated beyond the ends), so that its
+        // slope at a cell centre is the central difference, as in the gradient form.
+        let sample = |v: &[f64], x: f64, y: f64| {
+            let weights = |t: f64| {
+                let (t2, t3) = (t * t, t * t * t);
+                [
+                    0.5 * (-t3 + 2.0 * t2 - t),
+                    0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+                    0.5 * (-3.0 * t3 + 4.0 * t2 + t),
+                    0.5 * (t3 - t2),
+                ]
+            };
+            let (fx, fy) = (x.floor(), y.floor());
+            let (wx, wy) = (weights(x - fx), weights(y - fy));
+            let mut sum = 0.0;
+            for (dj, wj) in wy.iter().enumerate() {
+                let j = (fy as isize + dj as isize - 1).clamp(0, ny as isize - 1) as usize;
+                for (di, wi) in wx.iter().enumerate() {
+                    let i = (fx as isize + di as isize - 1).rem_euclid(nx as isize) as usize;
+                    sum += wi * wj * v[j * nx + i];
+                }
+            }
+            sum
+        };
         let conductance = |k: usize| props.rho[k] * hc(k).powi(3) / (12.0 * props.mu[k]);
         let harmonic = |a: f64, b: f64| 2.0 * a * b / (a + b);
         let area = dx * dy;
@@ -393,9 +418,25 @@ impl ReynoldsSolver {
                     // to the piston sliding past (rho dh/dt = -rho U · grad h_K) and the
                     // elastic deformation rate.
                     if let (true, Some(m)) = (terms.translational_squeeze, &film.moving) {
-                        let dhk_x = m.h_east[k] - m.h_east[kw];
-                        let dhk_y = m.h_north[(j + 1) * nx + i] - m.h_north[j * nx + i];
-                        b += open * props.rho[k] * (cond.u * dy * dhk_x + cond.v * dx * dhk_y);
+                        b += open
+                            * props.rho[k]
+                            * match transient {
+                                // Shang: -(h_K now - h_K a step ago) / dt, where a step ago the
+                                // feature now at x was at x - U dt: h_K(x + U dt) now.
+                                Some(t) if terms.shang_form => {
+                                    let upstream = sample(
+                                        &m.h.values,
+                                        i as f64 + cond.u * t.dt / dx,
+                                        j as f64 + cond.v * t.dt / dy,
+                                    );
+                                    (upstream - m.h.values[k]) / t.dt * area
+                                }
+                                _ => {
+                                    let dhk_x = m.h_east[k] - m.h_east[kw];
+                                    let dhk_y = m.h_north[(j + 1) * nx + i] - m.h_north[j * nx + i];
+                                    cond.u * dy * dhk_x + cond.v * dx * dhk_y
+                                }
+                            };
                     }
                     if let (true, Some(rate)) = (terms.ehd_squeeze, &film.rate) {
                         b -= open * props.rho[k] * rate[k] * area;

@@ -788,3 +788,79 @@ fn the_collapse_band_makes_the_load_continuous_at_h_min() {
     assert!(banded < 1e-4, "{banded}");
     assert!(sharp > 100.0 * banded, "{sharp} vs {banded}");
 }
+
+/// Shang's form (thesis 6.1–6.2) takes the change of the film fixed to the piston over the
+/// step by differences instead of `-U · grad h_K`: for the sliding three-lobe film of the test
+/// above it approaches the steady piston-frame solution as the step shrinks, at first order (a
+/// backward difference in time; the feature's value a step back is the current field a
+/// distance `U dt` upstream, by Catmull–Rom interpolation).
+#[test]
+fn shang_form_converges_to_the_gradient_form_with_the_step() {
+    use pistongap::reynolds::{ReynoldsTerms, Transient};
+    let grid = GapGrid::new(96, 24, 10e-3, 20e-3);
+    let (c, a) = (20e-6, 8e-6);
+    let lobes = |theta: f64, y: f64| a * (3.0 * theta).cos() * (1.0 + 0.3 * y / 20e-3);
+    let mut film = Film::from_fn(&grid, |t, y| c + lobes(t, y));
+    film.moving = Some(Box::new(Film::from_fn(&grid, lobes)));
+    let props = CellProperties::uniform(&grid, 0.02, 870.0);
+    let u = 3.0;
+    let cond = |u: f64| FlowConditions {
+        u,
+        v: 0.0,
+        p_dc: 50e5,
+        p_case: 1e5,
+        h_min: 1e-9,
+        collapse_band: 0.0,
+        p_cav: None,
+    };
+    let zeros = vec![0.0; grid.len()];
+    let solve = |film: &Film, u: f64, terms: &ReynoldsTerms, dt: f64| {
+        let mut s = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+        let transient = Transient {
+            dt,
+            p_prev: &zeros,
+            void_prev: &[],
+        };
+        s.prepare_with(&grid, film, &props, &cond(u), terms, Some(transient));
+        let mut p = vec![0.0; grid.len()];
+        s.solve(&Vec4::zeros(), &mut p).unwrap();
+        p
+    };
+    let steady = ReynoldsTerms {
+        compressibility: false,
+        ..ReynoldsTerms::default()
+    };
+    let shang = ReynoldsTerms {
+        shang_form: true,
+        ..steady
+    };
+    let mut fixed = film.clone();
+    fixed.moving = None;
+    let piston_frame = solve(&fixed, -u, &steady, 1e-5);
+    let scale = piston_frame.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    let error = |p: &[f64]| {
+        p.iter()
+            .zip(&piston_frame)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+            / scale
+    };
+    // A lobe passes in 2 pi r / 3 / u = 7 ms: steps of a tenth to a hundredth of a lobe.
+    let steps = [7e-4, 3.5e-4, 1.75e-4, 0.875e-4];
+    let errors: Vec<f64> = steps
+        .iter()
+        .map(|&dt| error(&solve(&film, u, &shang, dt)))
+        .collect();
+    let gradient = error(&solve(&film, u, &steady, 1e-4));
+    eprintln!(
+        "Shang form against the piston frame: {errors:?} for steps {steps:?} s; gradient form {gradient:.1e}"
+    );
+    for w in errors.windows(2) {
+        let order = (w[0] / w[1]).log2();
+        assert!((0.8..1.3).contains(&order), "order {order}: {errors:?}");
+    }
+    // First order: about (U dt / 2) k of the term for the lobes' wavenumber k = 3 / r.
+    let expected = u * steps[3] / 2.0 * 3.0 / 10e-3;
+    assert!(errors[3] < 2.0 * expected, "{errors:?} vs {expected}");
+    assert!(gradient < 1e-9);
+}
