@@ -721,8 +721,8 @@ pub struct Multigrid {
     q: Vec<f64>,
     /// Inverse diagonal of the fine operator (the residual measure).
     inv_diag: Vec<f64>,
-    /// Contraction of the corrections per cycle: the largest seen in the last solve that
-    /// measured one (the error estimate's prior for a first cycle).
+    /// Contraction of the corrections per cycle: the mean of the last solve that measured one
+    /// (the error estimate's floor, and its value for a first cycle).
     contraction: f64,
 }
 
@@ -843,8 +843,7 @@ impl Multigrid {
     }
 
     /// Solves `A x = b` from the guess in `x` by conjugate gradients preconditioned with
-    /// cycles, until the relative residual ([`scaled_residual`]) is at most `tol` (or
-    /// `max_iter` cycles).
+    /// cycles, until `stop` (or `max_iter` cycles; `MgStats::converged` says which).
     pub fn solve(&mut self, b: &[f64], x: &mut [f64], stop: Stop, max_iter: usize) -> MgStats {
         let (tol, error_based) = match stop {
             Stop::Residual(tol) => (tol, false),
@@ -865,7 +864,6 @@ impl Multigrid {
             .iter()
             .zip(&inv_diag)
             .fold(f64::MIN_POSITIVE, |m, (b, d)| m.max((b * d).abs()));
-        let dot = dot;
         let mut stats = MgStats::default();
         let mut rel = rel_of(&r, x);
         stats.initial_residual = rel;
@@ -918,8 +916,8 @@ impl Multigrid {
                 }
                 if error_based {
                     // The error left is the sum of the corrections still to come: with the
-                    // observed contraction q of the corrections, step q / (1 - q); the first
-                    // step, with no q yet, counts as q = 1/2.
+                    // observed contraction q of the corrections, step q / (1 - q); q is at
+                    // least the previous solve's mean, which also stands in for the first.
                     let q = if last_step.is_nan() {
                         self.contraction
                     } else {
@@ -1074,6 +1072,7 @@ impl Multigrid {
     /// `levels[l].b` and bound `levels[l].lower`, from zero.
     fn projected_cycle(&mut self, l: usize) {
         let n_fine = self.levels[0].len() as f64;
+        // The coarsest level (a few dozen cells) is relaxed to convergence instead.
         let last = l + 1 == self.levels.len();
         let sweeps = if last { 20 } else { self.sweeps };
         {

@@ -311,13 +311,14 @@ pub enum PressureSolverKind {
 }
 
 /// When a multigrid pressure solve has converged (`pressure_tol` is the bound of either).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum PressureStop {
     /// The row-scaled residual (the largest Jacobi correction over the largest pressure):
     /// underestimates the error of smooth modes by up to about `2 (n_axial / pi)²`.
     Residual,
     /// The estimated pressure error (max-norm, over the largest pressure), from the
     /// contraction of the conjugate-gradient corrections ([`crate::multigrid::Stop::Error`]).
+    #[default]
     Error,
 }
 
@@ -343,6 +344,7 @@ pub struct Numerics {
     pub pressure_solver: PressureSolverKind,
     /// Bound of the multigrid pressure solves' `pressure_stop` measure.
     pub pressure_tol: f64,
+    #[serde(default)]
     pub pressure_stop: PressureStop,
 }
 

@@ -927,7 +927,6 @@ impl ReynoldsSolver {
         &self.active
     }
 
-    /// Sets the cavitated cells the next solve starts from (a restored state).
     /// Sets the cavitated cells the next solve starts from (a restored state's, or any
     /// other history).
     pub fn set_active_set(&mut self, active: &[bool]) {

@@ -676,16 +676,17 @@ fn compressible_film_relaxes_like_the_diffusion_equation() {
     assert!(mid(&p).abs() < 1e-6 * p0);
 }
 
-/// Translational squeeze: a film shape fixed to the spinning piston (a three-lobe feature)
-/// changes at every grid point as it slides past. In the piston's frame the same film is
-/// steady with the bore sliding the other way, so the bore-frame solution with the
-/// translational term must equal the steady solution with the surface velocity reversed.
-#[test]
-fn translational_squeeze_equals_the_steady_problem_in_the_piston_frame() {
-    use pistongap::reynolds::ReynoldsTerms;
+/// A film with a three-lobe feature fixed to the piston (`Film::moving`), on a 96 × 24 grid,
+/// and the flow conditions for a surface speed `u` (no stroke, 50 / 1 bar, no cavitation).
+fn sliding_lobes() -> (
+    GapGrid,
+    Film,
+    CellProperties,
+    impl Fn(f64) -> FlowConditions,
+) {
     let grid = GapGrid::new(96, 24, 10e-3, 20e-3);
     let (c, a) = (20e-6, 8e-6);
-    let lobes = |theta: f64, y: f64| a * (3.0 * theta).cos() * (1.0 + 0.3 * y / 20e-3);
+    let lobes = move |theta: f64, y: f64| a * (3.0 * theta).cos() * (1.0 + 0.3 * y / 20e-3);
     let mut film = Film::from_fn(&grid, |t, y| c + lobes(t, y));
     film.moving = Some(Box::new(Film::from_fn(&grid, lobes)));
     let props = CellProperties::uniform(&grid, 0.02, 870.0);
@@ -698,6 +699,17 @@ fn translational_squeeze_equals_the_steady_problem_in_the_piston_frame() {
         collapse_band: 0.0,
         p_cav: None,
     };
+    (grid, film, props, cond)
+}
+
+/// Translational squeeze: a film shape fixed to the spinning piston (a three-lobe feature)
+/// changes at every grid point as it slides past. In the piston's frame the same film is
+/// steady with the bore sliding the other way, so the bore-frame solution with the
+/// translational term must equal the steady solution with the surface velocity reversed.
+#[test]
+fn translational_squeeze_equals_the_steady_problem_in_the_piston_frame() {
+    use pistongap::reynolds::ReynoldsTerms;
+    let (grid, film, props, cond) = sliding_lobes();
     let solve = |film: &Film, u: f64, terms: &ReynoldsTerms| {
         let mut s = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
         s.prepare_with(&grid, film, &props, &cond(u), terms, None);
@@ -797,22 +809,8 @@ fn the_collapse_band_makes_the_load_continuous_at_h_min() {
 #[test]
 fn shang_form_converges_to_the_gradient_form_with_the_step() {
     use pistongap::reynolds::{ReynoldsTerms, Transient};
-    let grid = GapGrid::new(96, 24, 10e-3, 20e-3);
-    let (c, a) = (20e-6, 8e-6);
-    let lobes = |theta: f64, y: f64| a * (3.0 * theta).cos() * (1.0 + 0.3 * y / 20e-3);
-    let mut film = Film::from_fn(&grid, |t, y| c + lobes(t, y));
-    film.moving = Some(Box::new(Film::from_fn(&grid, lobes)));
-    let props = CellProperties::uniform(&grid, 0.02, 870.0);
+    let (grid, film, props, cond) = sliding_lobes();
     let u = 3.0;
-    let cond = |u: f64| FlowConditions {
-        u,
-        v: 0.0,
-        p_dc: 50e5,
-        p_case: 1e5,
-        h_min: 1e-9,
-        collapse_band: 0.0,
-        p_cav: None,
-    };
     let zeros = vec![0.0; grid.len()];
     let solve = |film: &Film, u: f64, terms: &ReynoldsTerms, dt: f64| {
         let mut s = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
