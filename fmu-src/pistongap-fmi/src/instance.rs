@@ -1,56 +1,18 @@
-//! One FMU instance, independent of the FMI version: the call-sequence state machine, the
-//! mapping of variables onto the model's parameters, inputs and outputs, value checks, and
-//! stepping. The exported C functions (`fmi2.rs`) only convert arguments and call in here.
+//! One FMU instance, independent of the FMI version: the model binding (variables onto the
+//! model's parameters, inputs and outputs through the generated [`vars::slot`] and
+//! [`vars::output`]), value checks, FMU states, and stepping, driven through the phases of
+//! [`crate::machine`]. The exported C functions (`fmi2.rs`, `fmi3/`) only convert arguments
+//! and call in here.
 
-use crate::vars::{Causality, Kind, LOG_CATEGORIES, Var, VarInfo, Variability, lookup};
+use crate::vars::{self, Causality, Kind, LOG_CATEGORIES, Slot, Var, VarInfo, Variability, lookup};
 use pistongap::fluid::OilTable;
 use pistongap::model::{State, StepReport};
-use pistongap::params::{BushingSupport, FluidModel, PressureSolverKind, PressureStop};
+use pistongap::params::{BushingSupport, FluidModel};
 use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
 
-/// Where the instance is in the FMI call sequence.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Phase {
-    Instantiated,
-    InitializationMode,
-    StepComplete,
-    Terminated,
-    Error,
-}
-
-/// FMI's return status, in its order of severity.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Status {
-    Ok,
-    Warning,
-    Discard,
-    Error,
-    Fatal,
-}
-
-/// Log categories of modelDescription.xml, by index into [`LOG_CATEGORIES`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Category {
-    Error = 0,
-    Warning = 1,
-    Solver = 2,
-    Calls = 3,
-}
-
-/// Why a call failed. A refused call leaves the instance as it was; a failure puts it into
-/// the error phase (only reset, free and reading values remain).
-#[derive(Debug, Clone, PartialEq)]
-pub enum CallError {
-    Refused(String),
-    Failed(String),
-}
-
-pub type CallResult<T = Status> = Result<T, CallError>;
-
-fn refuse<T>(msg: impl Into<String>) -> CallResult<T> {
-    Err(CallError::Refused(msg.into()))
-}
+pub use crate::machine::{CallError, CallResult, Category, Phase, Status};
+use crate::machine::{check_phase, refuse};
 
 /// All of an instance but its logger: what `fmi2GetFMUstate` saves and
 /// `fmi2SetFMUstate` restores, and what `fmi2SerializeFMUstate` writes.
@@ -168,14 +130,7 @@ impl Instance {
     /// Refuses a call made in the wrong phase, naming the phase.
     pub fn require(&self, function: &str, allowed: &[Phase]) -> CallResult<()> {
         self.log(Category::Calls, Status::Ok, function);
-        if allowed.contains(&self.phase) {
-            Ok(())
-        } else {
-            refuse(format!(
-                "not allowed in phase {:?} (allowed: {allowed:?})",
-                self.phase
-            ))
-        }
+        check_phase(self.phase, allowed)
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> CallResult {
@@ -431,34 +386,7 @@ impl Instance {
             let Some(model) = &self.model else {
                 return refuse(format!("{} is not computed yet", info.name));
             };
-            let o = model.outputs();
-            return Ok(match info.var {
-                Var::F_friction => o.f_friction,
-                Var::M_friction => o.m_friction,
-                Var::Q_leak => o.q_leak,
-                Var::Q_leak_DC => o.q_leak_dc,
-                Var::P_loss => o.p_loss,
-                Var::P_loss_mech => o.p_loss_mech,
-                Var::P_loss_vol => o.p_loss_vol,
-                Var::Q_leak_mean => o.q_leak_mean,
-                Var::P_loss_mean => o.p_loss_mean,
-                Var::F_friction_mean => o.f_friction_mean,
-                Var::V_leak => o.v_leak,
-                Var::E_loss => o.e_loss,
-                Var::h_min_film => o.h_min_film,
-                Var::p_max_film => o.p_max_film,
-                Var::e_DC_x => o.e_dc_x,
-                Var::e_DC_y => o.e_dc_y,
-                Var::e_case_x => o.e_case_x,
-                Var::e_case_y => o.e_case_y,
-                Var::F_correction_ratio => o.f_correction_ratio,
-                Var::shaft_angle => o.shaft_angle,
-                Var::l_gap => o.l_gap,
-                Var::F_side => o.f_side,
-                Var::balance_residual => o.balance_residual,
-                Var::deformation_max => o.deformation_max,
-                other => unreachable!("{other:?} is not an output"),
-            });
+            return Ok(vars::output(info.var, model.outputs()).expect("an output"));
         }
         Ok(self.slot(info.var).map_err(CallError::Refused)?.value())
     }
@@ -549,9 +477,10 @@ impl Instance {
             ));
         }
         let old = self.slot(info.var).map_err(CallError::Refused)?.value();
-        self.slot(info.var)
-            .map_err(CallError::Refused)?
-            .assign(value);
+        let var = info.var;
+        if !self.slot(var).map_err(CallError::Refused)?.assign(value) {
+            return refuse(format!("{var:?} = {value} is the value of no item"));
+        }
         if self.phase == Phase::StepComplete && info.causality == Causality::Parameter {
             // A tunable parameter during the run: the model validates and takes it.
             let params = self.params;
@@ -569,157 +498,9 @@ impl Instance {
         Ok(Status::Ok)
     }
 
-    /// The storage of a parameter or input.
+    /// The storage of a parameter or input (generated from `variables.toml`).
     fn slot(&mut self, var: Var) -> Result<Slot<'_>, String> {
-        let p = &mut self.params;
-        let g = &mut p.geometry;
-        let f = &mut p.fluid;
-        let m = &mut p.materials;
-        let n = &mut p.numerics;
-        let i = &mut self.inputs;
-        Ok(match var {
-            Var::shaft_speed => Slot::Real(&mut i.shaft_speed),
-            Var::p_DC => Slot::Real(&mut i.p_dc),
-            Var::swash_angle => Slot::Real(&mut i.swash_angle),
-            Var::p_case => Slot::Real(&mut p.p_case),
-            Var::p_cav => Slot::Real(&mut p.p_cav),
-            Var::cavitation => Slot::Bool(&mut p.cavitation),
-            Var::compressibility => Slot::Bool(&mut p.terms.compressibility),
-            Var::deformation => Slot::Bool(&mut p.deformation.enabled),
-            Var::mass_conserving => Slot::Bool(&mut p.mass_conserving),
-            Var::piston_deformation => Slot::Bool(&mut p.deformation.piston),
-            Var::ehd_squeeze => Slot::Bool(&mut p.terms.ehd_squeeze),
-            Var::shang_form => Slot::Bool(&mut p.terms.shang_form),
-            Var::piston_deformation_in_hK => Slot::Bool(&mut p.deformation.piston_in_h_k),
-            Var::d_piston_bore => Slot::Real(&mut p.deformation.d_piston_bore),
-            Var::d_bushing_outer => Slot::Real(&mut p.deformation.d_outer),
-            Var::h_min => Slot::Real(&mut p.h_min),
-            Var::beta_max => Slot::Real(&mut p.beta_max),
-            Var::phi0 => Slot::Real(&mut p.phi0),
-            Var::slipper_friction => Slot::Bool(&mut p.slipper_friction),
-            Var::h_G => Slot::Real(&mut p.h_g),
-            Var::fluid_model => Slot::Fluid(&mut f.model),
-            Var::mu_const => Slot::Real(&mut f.mu_const),
-            Var::rho_const => Slot::Real(&mut f.rho_const),
-            Var::K_const => Slot::Real(&mut f.k_const),
-            Var::T_film => Slot::Real(&mut f.t_film),
-            Var::roelands_G0 => Slot::Real(&mut f.roelands_g0),
-            Var::roelands_S0 => Slot::Real(&mut f.roelands_s0),
-            Var::roelands_Z => Slot::Real(&mut f.roelands_z),
-            Var::rho0 => Slot::Real(&mut f.rho0),
-            Var::c_rho_T => Slot::Real(&mut f.c_rho_t),
-            Var::T_ref => Slot::Real(&mut f.t_ref),
-            Var::d_B => Slot::Real(&mut g.d_b),
-            Var::d_K => Slot::Real(&mut g.d_k),
-            Var::d_Z => Slot::Real(&mut g.d_z),
-            Var::l_K => Slot::Real(&mut g.l_k),
-            Var::l_KG => Slot::Real(&mut g.l_kg),
-            Var::l_ch => Slot::Real(&mut g.l_ch),
-            Var::l_F => Slot::Real(&mut g.l_f),
-            Var::l_e => Slot::Real(&mut g.l_e),
-            Var::l_Z0 => Slot::Real(&mut g.l_z0),
-            Var::length_B => Slot::Real(&mut g.length_b),
-            Var::length_canal_B => Slot::Real(&mut g.length_canal_b),
-            Var::l_SK => Slot::Real(&mut g.l_sk),
-            Var::m_K => Slot::Real(&mut g.m_k),
-            Var::l_G => Slot::Real(&mut g.l_g),
-            Var::d_outG => Slot::Real(&mut g.d_out_g),
-            Var::d_inG => Slot::Real(&mut g.d_in_g),
-            Var::speed_K => Slot::Real(&mut g.speed_k),
-            Var::E_K => Slot::Real(&mut m.e_k),
-            Var::nu_K => Slot::Real(&mut m.nu_k),
-            Var::E_B => Slot::Real(&mut m.e_b),
-            Var::nu_B => Slot::Real(&mut m.nu_b),
-            Var::n_circ => Slot::Count(&mut n.n_circ),
-            Var::n_axial => Slot::Count(&mut n.n_axial),
-            Var::angle_step => Slot::Real(&mut n.angle_step),
-            Var::angle_step_dead_centre => Slot::Real(&mut n.angle_step_dead_centre),
-            Var::dead_centre_zone => Slot::Real(&mut n.dead_centre_zone),
-            Var::time_step_max => Slot::Real(&mut n.time_step_max),
-            Var::newton_tol => Slot::Real(&mut n.newton_tol),
-            Var::newton_max_iter => Slot::Count(&mut n.newton_max_iter),
-            Var::delta_v => Slot::Real(&mut n.delta_v),
-            Var::pressure_solver => Slot::Solver(&mut n.pressure_solver),
-            Var::pressure_tol => Slot::Real(&mut n.pressure_tol),
-            Var::pressure_stop => Slot::Stop(&mut n.pressure_stop),
-            Var::collapse_band => Slot::Real(&mut p.deformation.collapse_band),
-            Var::bushing_support => Slot::Support(&mut p.deformation.bushing_support),
-            other => return Err(format!("{other:?} is an output or the time")),
-        })
-    }
-}
-
-/// A mutable view of one parameter or input, whatever its Rust type.
-enum Slot<'a> {
-    Real(&'a mut f64),
-    Count(&'a mut usize),
-    Bool(&'a mut bool),
-    Fluid(&'a mut FluidModel),
-    Solver(&'a mut PressureSolverKind),
-    Stop(&'a mut PressureStop),
-    Support(&'a mut BushingSupport),
-}
-
-impl Slot<'_> {
-    fn value(&self) -> f64 {
-        match self {
-            Slot::Real(x) => **x,
-            Slot::Count(n) => **n as f64,
-            Slot::Bool(b) => f64::from(u8::from(**b)),
-            Slot::Fluid(m) => match **m {
-                FluidModel::Constant => 1.0,
-                FluidModel::RoelandsDowsonHigginson => 2.0,
-                FluidModel::Tabulated => 3.0,
-            },
-            Slot::Solver(m) => match **m {
-                PressureSolverKind::Direct => 1.0,
-                PressureSolverKind::Multigrid => 2.0,
-                PressureSolverKind::Auto => 3.0,
-            },
-            Slot::Stop(s) => match **s {
-                PressureStop::Residual => 1.0,
-                PressureStop::Error => 2.0,
-            },
-            Slot::Support(s) => match **s {
-                BushingSupport::HeldTube => 1.0,
-                BushingSupport::BlockSector => 2.0,
-                BushingSupport::Mesh => 3.0,
-            },
-        }
-    }
-
-    fn assign(self, v: f64) {
-        match self {
-            Slot::Real(x) => *x = v,
-            Slot::Count(n) => *n = v as usize,
-            Slot::Bool(b) => *b = v != 0.0,
-            Slot::Fluid(m) => {
-                *m = match v as u8 {
-                    2 => FluidModel::RoelandsDowsonHigginson,
-                    3 => FluidModel::Tabulated,
-                    _ => FluidModel::Constant,
-                }
-            }
-            Slot::Solver(m) => {
-                *m = match v as u8 {
-                    1 => PressureSolverKind::Direct,
-                    2 => PressureSolverKind::Multigrid,
-                    _ => PressureSolverKind::Auto,
-                }
-            }
-            Slot::Stop(s) => {
-                *s = match v as u8 {
-                    1 => PressureStop::Residual,
-                    _ => PressureStop::Error,
-                }
-            }
-            Slot::Support(s) => {
-                *s = match v as u8 {
-                    2 => BushingSupport::BlockSector,
-                    3 => BushingSupport::Mesh,
-                    _ => BushingSupport::HeldTube,
-                }
-            }
-        }
+        vars::slot(var, &mut self.params, &mut self.inputs)
+            .ok_or_else(|| format!("{var:?} is an output or the time"))
     }
 }

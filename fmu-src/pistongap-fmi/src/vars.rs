@@ -43,4 +43,44 @@ pub struct VarInfo {
     pub max: Option<f64>,
 }
 
+/// A mutable view of one parameter or input, whatever its Rust type.
+pub enum Slot<'a> {
+    Real(&'a mut f64),
+    Count(&'a mut usize),
+    Bool(&'a mut bool),
+    Enum(&'a mut dyn EnumSlot),
+}
+
+/// A Rust enum that is an FMI Enumeration: its item values (generated from the
+/// enumeration's items).
+pub trait EnumSlot {
+    fn get(&self) -> i32;
+    /// Takes an item's value; `false` (and unchanged) for a value of no item.
+    fn set(&mut self, value: i32) -> bool;
+}
+
+impl Slot<'_> {
+    /// The value as FMI carries it in a double.
+    pub fn value(&self) -> f64 {
+        match self {
+            Slot::Real(x) => **x,
+            Slot::Count(n) => **n as f64,
+            Slot::Bool(b) => f64::from(u8::from(**b)),
+            Slot::Enum(e) => f64::from(e.get()),
+        }
+    }
+
+    /// Stores a value already checked against the variable's range; `false` if an
+    /// Enumeration has no item of that value.
+    pub fn assign(self, v: f64) -> bool {
+        match self {
+            Slot::Real(x) => *x = v,
+            Slot::Count(n) => *n = v as usize,
+            Slot::Bool(b) => *b = v != 0.0,
+            Slot::Enum(e) => return e.set(v as i32),
+        }
+        true
+    }
+}
+
 include!(concat!(env!("OUT_DIR"), "/variables.rs"));

@@ -49,11 +49,15 @@ pub struct Unit {
 pub struct EnumItem {
     pub name: String,
     pub value: i32,
+    /// The Rust variant it maps to (in the enumeration's `rust` type).
+    pub rust: String,
     pub description: String,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 pub struct Enumeration {
+    /// The Rust type it maps to, a path from the FMU crate.
+    pub rust: String,
     pub items: Vec<EnumItem>,
 }
 
@@ -102,6 +106,10 @@ pub struct Variable {
     pub unit: Option<String>,
     pub display: Option<String>,
     pub declared_type: Option<String>,
+    /// Where a parameter or input lives in the model binding: `params.<path>` (a field of
+    /// `pistongap::Parameters`) or `inputs.<field>` (of `pistongap::Inputs`). String
+    /// parameters are kept by the FMU shell itself and have none.
+    pub bind: Option<String>,
     pub start: Option<Start>,
     pub min: Option<f64>,
     pub max: Option<f64>,
@@ -194,6 +202,21 @@ impl ModelVariables {
             }
             if v.description.trim().is_empty() {
                 return err("needs a description");
+            }
+            let prefixes: &[&str] = match (v.causality.as_str(), v.kind) {
+                (_, Type::String) | ("independent", _) => &[],
+                ("output", _) => &["outputs."],
+                _ => &["params.", "inputs."],
+            };
+            match &v.bind {
+                None if !prefixes.is_empty() => return err("needs `bind`: where it lives"),
+                Some(_) if prefixes.is_empty() => {
+                    return err("the time and String parameters are kept by the shell: no `bind`");
+                }
+                Some(b) if !prefixes.iter().any(|p| b.starts_with(p)) => {
+                    return err(&format!("bind must start with one of {prefixes:?}"));
+                }
+                _ => {}
             }
             if !["independent", "input", "output", "parameter"].contains(&v.causality.as_str()) {
                 return err("causality must be independent, input, output or parameter");
@@ -622,7 +645,64 @@ impl ModelVariables {
         for (i, v) in self.variables.iter().enumerate() {
             s.push_str(&format!("        {} => Some(&VARIABLES[{i}]),\n", v.vr));
         }
+        s.push_str("        _ => None,\n    }\n}\n\n");
+        s.push_str(&self.binding_rust());
+        s
+    }
+
+    /// The model binding: the storage of every parameter and input, and the FMI values of
+    /// the enumerations' Rust types.
+    fn binding_rust(&self) -> String {
+        let mut s = String::from(
+            "/// The storage of a parameter or input in the model binding (`None`: an output, the\n\
+             /// time, or a String parameter, which the shell keeps).\n\
+             pub fn slot<'a>(\n    var: Var,\n    params: &'a mut pistongap::Parameters,\n    \
+             inputs: &'a mut pistongap::Inputs,\n) -> Option<Slot<'a>> {\n    match var {\n",
+        );
+        for v in &self.variables {
+            let Some(bind) = v.bind.as_ref().filter(|b| !b.starts_with("outputs.")) else {
+                continue;
+            };
+            let slot = match v.kind {
+                Type::Real => "Real",
+                Type::Integer => "Count",
+                Type::Boolean => "Bool",
+                Type::Enumeration => "Enum",
+                Type::String => continue,
+            };
+            s.push_str(&format!(
+                "        Var::{} => Some(Slot::{slot}(&mut {bind})),\n",
+                v.name
+            ));
+        }
+        s.push_str("        _ => None,\n    }\n}\n\n");
+        s.push_str(
+            "/// The value of an output (`None`: not an output).\n\
+             pub fn output(var: Var, outputs: &pistongap::Outputs) -> Option<f64> {\n    match var {\n",
+        );
+        for v in &self.variables {
+            if let Some(field) = v.bind.as_ref().and_then(|b| b.strip_prefix("outputs.")) {
+                s.push_str(&format!(
+                    "        Var::{} => Some(outputs.{field}),\n",
+                    v.name
+                ));
+            }
+        }
         s.push_str("        _ => None,\n    }\n}\n");
+        for (name, e) in &self.enumerations {
+            s.push_str(&format!(
+                "\n/// FMI values of `{name}`.\nimpl EnumSlot for {} {{\n    fn get(&self) -> i32 {{\n        match self {{\n",
+                e.rust
+            ));
+            for it in &e.items {
+                s.push_str(&format!("            Self::{} => {},\n", it.rust, it.value));
+            }
+            s.push_str("        }\n    }\n\n    fn set(&mut self, value: i32) -> bool {\n        *self = match value {\n");
+            for it in &e.items {
+                s.push_str(&format!("            {} => Self::{},\n", it.value, it.rust));
+            }
+            s.push_str("            _ => return false,\n        };\n        true\n    }\n}\n");
+        }
         s
     }
 

@@ -16,9 +16,9 @@ use faer::Mat;
 use faer::prelude::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use pistongap::Vec4;
-use pistongap::multigrid::{FivePoint, MgStats, Multigrid};
+use pistongap::film::multigrid::{FivePoint, MgStats, Multigrid};
+use pistongap::film::reynolds::{PressureSolver, ReynoldsSolver, SolveStats, reference_state};
 use pistongap::params::PressureSolverKind;
-use pistongap::reynolds::{PressureSolver, ReynoldsSolver, SolveStats, reference_state};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::time::Instant;
 
@@ -98,7 +98,12 @@ fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
             // The set-up for new operator values, as in a time step (storage reused).
             mg.rebuild(a.clone()).unwrap();
             x.iter_mut().for_each(|v| *v = 0.0);
-            mg_stats = mg.solve(&b, &mut x, pistongap::multigrid::Stop::Residual(tol), 100);
+            mg_stats = mg.solve(
+                &b,
+                &mut x,
+                pistongap::film::multigrid::Stop::Residual(tol),
+                100,
+            );
         });
 
         // 2. The complementarity solve with multigrid, cold (uniform start, no cavitated
@@ -106,7 +111,7 @@ fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
         let mut mg = ReynoldsSolver::new(
             &grid,
             PressureSolver::Multigrid {
-                stop: pistongap::multigrid::Stop::Residual(tol),
+                stop: pistongap::film::multigrid::Stop::Residual(tol),
                 gamma: 2,
             },
         )
@@ -317,9 +322,9 @@ fn tolerances() {
 /// build and the response to 300 bar over the gap and in the neighbouring bores (24 × 12
 /// surface cells; no cache).
 fn sector_meshes() {
-    use pistongap::block_mesh::BlockSector;
-    use pistongap::fe::Material;
-    use pistongap::mesh_influence::{MeshInfluence, MeshModel};
+    use pistongap::solids::block_mesh::BlockSector;
+    use pistongap::solids::fe::Material;
+    use pistongap::solids::mesh_influence::{MeshInfluence, MeshModel};
     println!(
         "| mesh | cells around, layers (reference / neighbours), along the bushing, below | dofs | build | mean opening | outwards (mid-length) | towards the shaft | from 300 bar in the neighbours (mean) | from 300 bar in the chamber (mean at the gap's chamber end) | peak RSS so far |"
     );
@@ -422,8 +427,8 @@ fn compare_revolutions(option: &str, variants: &[Variant]) {
 /// Influence matrices of the bushing and the piston: generation time and memory, and the cost
 /// of applying them (one deformation field from one pressure field) against one pressure solve.
 fn influence(grids: &[(usize, usize, usize)]) {
-    use pistongap::fe::Material;
-    use pistongap::influence::{TubeKind, TubeModel};
+    use pistongap::solids::fe::Material;
+    use pistongap::solids::influence::{TubeKind, TubeModel};
     println!(
         "| body | surface grid | wall layers | dofs | build (assembly, factorisation, solves) | matrices | apply once: dense | apply once: FFT | pressure solve, cold (multigrid, same grid) | peak RSS so far |"
     );
@@ -463,7 +468,7 @@ fn influence(grids: &[(usize, usize, usize)]) {
         let mut solver = ReynoldsSolver::new(
             &grid,
             PressureSolver::Multigrid {
-                stop: pistongap::multigrid::Stop::Residual(1e-9),
+                stop: pistongap::film::multigrid::Stop::Residual(1e-9),
                 gamma: 2,
             },
         )

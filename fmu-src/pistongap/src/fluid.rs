@@ -5,6 +5,7 @@
 //! in Pa (gauge `p - 1 atm` in the correlations, clamped to `[0, 1 GPa]`, their range of
 //! validity), temperatures in K.
 
+use crate::numerics::interp::monotone_hermite;
 use crate::params::{FluidModel, FluidParams};
 
 /// Atmospheric pressure, the zero of the gauge pressure in the correlations, Pa.
@@ -260,8 +261,8 @@ impl OilTable {
                     if log { v.ln() } else { v }
                 }
             };
-            let (v0, d0) = hermite(&self.p, column(j), p);
-            let (v1, d1) = hermite(&self.p, column(j1), p);
+            let (v0, d0) = monotone_hermite(&self.p, column(j), p);
+            let (v1, d1) = monotone_hermite(&self.p, column(j1), p);
             (v0 + wt * (v1 - v0), d0 + wt * (d1 - d0))
         };
         let (ln_mu, _) = at(&self.mu, true);
@@ -306,44 +307,6 @@ impl OilTable {
             bulk_modulus: rho / drho,
         }
     }
-}
-
-/// Monotone piecewise cubic Hermite interpolation of `(x[k], y(k))` at `x0` (inside the
-/// range): value and derivative.
-fn hermite(x: &[f64], y: impl Fn(usize) -> f64, x0: f64) -> (f64, f64) {
-    let n = x.len();
-    let i = x.partition_point(|&v| v <= x0).clamp(1, n - 1) - 1;
-    let h = |k: usize| x[k + 1] - x[k];
-    let delta = |k: usize| (y(k + 1) - y(k)) / h(k);
-    let slope = |k: usize| {
-        if k == 0 {
-            delta(0)
-        } else if k == n - 1 {
-            delta(n - 2)
-        } else {
-            let (d0, d1) = (delta(k - 1), delta(k));
-            if d0 * d1 <= 0.0 {
-                0.0
-            } else {
-                let (w1, w2) = (2.0 * h(k) + h(k - 1), h(k) + 2.0 * h(k - 1));
-                (w1 + w2) / (w1 / d0 + w2 / d1)
-            }
-        }
-    };
-    let (hi, s) = (h(i), (x0 - x[i]) / h(i));
-    let (m0, m1) = (slope(i) * hi, slope(i + 1) * hi);
-    let (s2, s3) = (s * s, s * s * s);
-    let (y0, y1) = (y(i), y(i + 1));
-    let value = (2.0 * s3 - 3.0 * s2 + 1.0) * y0
-        + (s3 - 2.0 * s2 + s) * m0
-        + (-2.0 * s3 + 3.0 * s2) * y1
-        + (s3 - s2) * m1;
-    let deriv = ((6.0 * s2 - 6.0 * s) * y0
-        + (3.0 * s2 - 4.0 * s + 1.0) * m0
-        + (-6.0 * s2 + 6.0 * s) * y1
-        + (3.0 * s2 - 2.0 * s) * m1)
-        / hi;
-    (value, deriv)
 }
 
 /// Roelands (thesis 5.3): `log10(1000 mu) = G0 (1 + p/p0)^Z (1 + T/135)^(-S0) - 1.2`, with

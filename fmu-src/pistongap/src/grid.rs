@@ -86,7 +86,19 @@ impl GapGrid {
     /// Circumferential neighbour to the east (increasing angle), periodic.
     #[inline]
     pub fn east(&self, i: usize) -> usize {
-        if i + 1 == self.n_circ { 0 } else { i + 1 }
+        self.topology().east_column(i)
+    }
+
+    /// Circumferential neighbour to the west, periodic.
+    #[inline]
+    pub fn west(&self, i: usize) -> usize {
+        self.topology().west_column(i)
+    }
+
+    /// The cells' neighbourhood, without the geometry.
+    #[inline]
+    pub fn topology(&self) -> Topology {
+        Topology::new(self.n_circ, self.n_axial)
     }
 
     /// Weights that reduce a radial surface load at row `j` to the four generalised
@@ -137,5 +149,93 @@ impl Field {
 
     pub fn min(&self) -> f64 {
         self.values.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Who neighbours whom on an `nx × ny` cell grid that is periodic around (`i`) and bounded
+/// along the axis (`j`), cells numbered `k = j * nx + i`: the one place the periodic wrap is
+/// written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Topology {
+    pub nx: usize,
+    pub ny: usize,
+}
+
+impl Topology {
+    #[inline]
+    pub fn new(nx: usize, ny: usize) -> Self {
+        Self { nx, ny }
+    }
+
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// `(i, j)` of cell `k`.
+    #[inline]
+    pub fn coords(&self, k: usize) -> (usize, usize) {
+        (k % self.nx, k / self.nx)
+    }
+
+    /// Column east of column `i` (periodic).
+    #[inline]
+    pub fn east_column(&self, i: usize) -> usize {
+        if i + 1 == self.nx { 0 } else { i + 1 }
+    }
+
+    /// Column west of column `i` (periodic).
+    #[inline]
+    pub fn west_column(&self, i: usize) -> usize {
+        if i == 0 { self.nx - 1 } else { i - 1 }
+    }
+
+    /// Column `i` shifted by `di` columns (periodic; `di` may be negative).
+    #[inline]
+    pub fn wrap_column(&self, i: isize) -> usize {
+        i.rem_euclid(self.nx as isize) as usize
+    }
+
+    /// Cell east of cell `k` (periodic).
+    #[inline]
+    pub fn east(&self, k: usize) -> usize {
+        if k % self.nx + 1 == self.nx {
+            k + 1 - self.nx
+        } else {
+            k + 1
+        }
+    }
+
+    /// Cell west of cell `k` (periodic).
+    #[inline]
+    pub fn west(&self, k: usize) -> usize {
+        if k.is_multiple_of(self.nx) {
+            k + self.nx - 1
+        } else {
+            k - 1
+        }
+    }
+
+    /// Cell towards the case end (`None` in the last row).
+    #[inline]
+    pub fn north(&self, k: usize) -> Option<usize> {
+        (k + self.nx < self.len()).then_some(k + self.nx)
+    }
+
+    /// Cell towards the DC end (`None` in the first row).
+    #[inline]
+    pub fn south(&self, k: usize) -> Option<usize> {
+        k.checked_sub(self.nx)
+    }
+
+    /// Row `j` clamped to the grid (for stencils that repeat the end rows beyond the ends).
+    #[inline]
+    pub fn clamp_row(&self, j: isize) -> usize {
+        j.clamp(0, self.ny as isize - 1) as usize
     }
 }

@@ -5,33 +5,25 @@
 //! Interface of Axial Piston Machines*). This crate knows nothing of FMI: the FMU crate
 //! `pistongap-fmi` is a thin shell over [`PistonGapModel`].
 //!
-//! One time step (see `ARCHITECTURE.md`): the [`kinematics`] give stroke, speed and the
-//! current gap extent; [`film`] builds the film on the [`grid`] fixed to the bore; [`loads`]
-//! reduces the external loads to the 4-vector at the gap ends; [`balance`] finds the squeeze
-//! velocities of the piston axis for which fluid ([`reynolds`]), external and correction
-//! ([`contact`]) forces balance; [`gap`] integrates friction, leakage and power loss; the
-//! [`model`] advances the piston axis explicitly and keeps the running means.
+//! Grouped by concept (see `ARCHITECTURE.md` for the data flow of one time step):
+//! - [`motion`]: kinematics, external loads, contact, the force balance of the piston;
+//! - [`film`]: film thickness, the Reynolds equation with its cavitation strategies, the
+//!   multigrid solver, and the forces, leakage and losses of the film;
+//! - [`solids`]: finite elements, influence matrices, meshers, and the pressure–deformation
+//!   coupling;
+//! - [`fluid`]: oil properties to 1 GPa; [`grid`]: the unwrapped gap and its topology;
+//!   [`numerics`]: the direct solver, interpolation, Anderson acceleration;
+//! - [`model`]: [`PistonGapModel`], the state and the time stepping.
 
-pub mod anderson;
-pub mod balance;
-pub mod block_mesh;
-pub mod contact;
 pub mod error;
-pub mod fe;
 pub mod film;
 pub mod fluid;
-pub mod gap;
 pub mod grid;
-pub mod influence;
-pub mod kinematics;
-pub mod linsolve;
-pub mod loads;
-pub mod mass_conserving;
-pub mod mesh_influence;
 pub mod model;
-pub mod multigrid;
+pub mod motion;
+pub mod numerics;
 pub mod params;
-pub mod reynolds;
+pub mod solids;
 
 pub use error::{ModelError, ParamError};
 pub use model::{Inputs, Outputs, PistonGapModel};

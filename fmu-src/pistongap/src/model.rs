@@ -10,23 +10,21 @@
 //! state is solved again with the new inputs before the first internal step.
 
 use crate::Vec4;
-use crate::balance::{self, Balance, BalanceProblem, NewtonSettings};
-use crate::block_mesh::BlockSector;
-use crate::contact::ContactLaw;
 use crate::error::{ModelError, ParamError};
-use crate::fe::Material;
+use crate::film::multigrid::Stop;
+use crate::film::reynolds::{
+    CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, Transient,
+};
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
-use crate::influence::{TubeDeformation, TubeKind, TubeModel};
-use crate::kinematics::{GapExtent, gap_length_range, piston_motion};
-use crate::loads::{LoadCase, external_loads};
-use crate::mesh_influence::MeshModel;
-use crate::multigrid::Stop;
-use crate::params::BushingSupport;
+use crate::motion::balance::{self, Balance, BalanceProblem, NewtonSettings};
+use crate::motion::contact::ContactLaw;
+use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
+use crate::motion::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind, PressureStop};
 use crate::params::{Parameters, in_range};
-use crate::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, Transient};
+use crate::solids::coupling::{CouplingSettings, Placement, Solids};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -57,7 +55,7 @@ impl Inputs {
     pub fn reference_pump(phi: f64) -> Self {
         Self {
             shaft_speed: 2500.0 * PI / 30.0,
-            p_dc: crate::kinematics::ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians()),
+            p_dc: crate::motion::kinematics::ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians()),
             swash_angle: 14f64.to_radians(),
         }
     }
@@ -147,52 +145,6 @@ pub struct State {
     pub void_fraction: Vec<f64>,
 }
 
-/// The elastic bodies around the gap: their influence matrices, applied.
-#[derive(Debug)]
-struct Solids {
-    bushing: TubeDeformation,
-    piston: Option<TubeDeformation>,
-}
-
-/// Removes from a deformation field its rigid motion of the axis over the gap (the
-/// least-squares fit of the four modes of the reduction weights): a film change of that shape
-/// is an eccentricity change, which the force balance finds anyway (the film, its pressure and
-/// the forces come out the same), so only the reported eccentricities would differ — and the
-/// loop would fight the balance over it. It matters: held at the ball, the piston deflects as a
-/// cantilever under the side load by tens of microns, and the block sector leans under the
-/// chamber pressure by ten; both are a tilt and shift of an axis.
-fn remove_axis_motion(grid: &GapGrid, u: &mut [f64]) {
-    let trig = grid.column_trig();
-    let mut normal = nalgebra::Matrix4::<f64>::zeros();
-    let mut rhs = Vec4::zeros();
-    for j in 0..grid.n_axial {
-        for (i, &column) in trig.iter().enumerate() {
-            let w = Vec4::from(grid.weights(column, j));
-            normal += w * w.transpose();
-            rhs += w * u[grid.index(i, j)];
-        }
-    }
-    let Some(a) = normal.cholesky().map(|c| c.solve(&rhs)) else {
-        return;
-    };
-    for j in 0..grid.n_axial {
-        for (i, &column) in trig.iter().enumerate() {
-            let w = Vec4::from(grid.weights(column, j));
-            u[grid.index(i, j)] -= w.dot(&a);
-        }
-    }
-}
-
-/// One iterate of the pressure–deformation loop, kept while it is the best.
-struct Iterate {
-    change: f64,
-    def: Vec<f64>,
-    piston_part: Vec<f64>,
-    film: Film,
-    result: Balance,
-    state: BalanceState,
-}
-
 /// The parts of the state a balance writes.
 struct BalanceState {
     pressure: Vec<f64>,
@@ -202,8 +154,10 @@ struct BalanceState {
     last_balance: Option<Balance>,
 }
 
-/// History of the pressure–deformation loop's Anderson acceleration.
-const ANDERSON_DEPTH: usize = 10;
+/// The pressure a balance left, for the deformation it causes.
+fn pressure_of((_, state): &(Balance, BalanceState)) -> &[f64] {
+    &state.pressure
+}
 
 /// The film at the start of an internal step: what the time derivatives difference against.
 #[derive(Debug, Default)]
@@ -282,7 +236,7 @@ impl PistonGapModel {
     }
 
     /// As [`Self::new`], with the bushing's support meshed (`deformation.bushing_support =
-    /// Mesh`): the text of a Gmsh MSH 4.1 file with the groups of [`crate::mesh_influence`],
+    /// Mesh`): the text of a Gmsh MSH 4.1 file with the groups of [`crate::solids::mesh_influence`],
     /// the reference bore's axis at `(d_B / 2, 0)` parallel to `z`, `y` along the direction of
     /// rotation, the block's top face towards `+z`. One material, the bushing's.
     pub fn with_bushing_mesh(params: Parameters, msh: &str) -> Result<Self, ModelError> {
@@ -324,65 +278,14 @@ impl PistonGapModel {
         } else {
             ReynoldsSolver::new(&grid, method)?
         };
-        let d = &params.deformation;
-        let deformation = if d.enabled {
-            let bushing = TubeModel {
-                kind: TubeKind::Bushing,
-                r_inner: 0.5 * g.d_z,
-                r_outer: 0.5 * d.d_outer,
-                length: g.l_f,
-                material: Material {
-                    e: params.materials.e_b,
-                    nu: params.materials.nu_b,
-                },
-                n_circ: n.n_circ,
-                n_axial: d.n_axial,
-                n_radial: d.n_radial,
-            };
-            let piston = TubeModel {
-                kind: TubeKind::Piston,
-                r_inner: 0.5 * d.d_piston_bore,
-                r_outer: 0.5 * g.d_k,
-                length: g.l_k,
-                material: Material {
-                    e: params.materials.e_k,
-                    nu: params.materials.nu_k,
-                },
-                n_axial: d.n_axial_piston,
-                ..bushing
-            };
-            let cache = std::env::var_os("PISTONGAP_CACHE_DIR")
-                .map(std::path::PathBuf::from)
-                .unwrap_or_else(|| std::env::temp_dir().join("pistongap-cache"));
-            let build = |m: &TubeModel| TubeDeformation::new(m, &cache);
-            let meshed = MeshModel {
-                axis: [0.5 * g.d_b, 0.0],
-                held: &["support", "cut"],
-                material: bushing.material,
-                n_circ: n.n_circ,
-                n_axial: d.n_axial,
-            };
-            let bushing = match (d.bushing_support, bushing_mesh) {
-                (BushingSupport::HeldTube, _) => build(&bushing),
-                (BushingSupport::BlockSector, _) => meshed
-                    .load_or_build_sector(&BlockSector::for_grid(g, n.n_circ, d.n_axial), &cache)
-                    .map(TubeDeformation::from_mesh),
-                (BushingSupport::Mesh, Some(msh)) => meshed
-                    .load_or_build(msh, &cache)
-                    .map(TubeDeformation::from_mesh),
-                (BushingSupport::Mesh, None) => Err(
-                    "bushing_support = Mesh needs the mesh (PistonGapModel::with_bushing_mesh)"
-                        .into(),
-                ),
-            };
-            Some(Solids {
-                bushing: bushing.map_err(ModelError::Deformation)?,
-                piston: if d.piston {
-                    Some(build(&piston).map_err(ModelError::Deformation)?)
-                } else {
-                    None
-                },
-            })
+        let deformation = if params.deformation.enabled {
+            Some(Solids::build(
+                g,
+                &params.materials,
+                &params.deformation,
+                n.n_circ,
+                bushing_mesh,
+            )?)
         } else {
             None
         };
@@ -610,98 +513,66 @@ impl PistonGapModel {
         step_start: &StepStart,
     ) -> Result<Balance, ModelError> {
         let d = self.params.deformation;
-        let (n, ny) = (inst.grid.len(), inst.grid.n_axial);
+        let n = inst.grid.len();
         let start = if self.state.deformation.len() == n {
             self.state.deformation.clone()
         } else {
             vec![0.0; n]
         };
-        let mut def = start.clone();
-        let mut new = vec![0.0; n];
-        let mut iterations = 0;
-        let mut acceleration = crate::anderson::Anderson::new(ANDERSON_DEPTH, d.relaxation);
-        let mut best: Option<Iterate> = None;
-        // The piston's part of the last evaluated deformation.
-        let mut piston_part = if d.piston_in_h_k && self.state.piston_deformation.len() == n {
+        let piston_start = if d.piston_in_h_k && self.state.piston_deformation.len() == n {
             self.state.piston_deformation.clone()
         } else {
             vec![0.0; n]
         };
-        loop {
-            iterations += 1;
-            let mut film = inst.film.clone();
-            film.add_cell_field(&inst.grid, &def);
-            if let (true, Some(dtb)) = (self.params.terms.ehd_squeeze, dt_back) {
-                film.rate = Some(def.iter().zip(&start).map(|(a, b)| (a - b) / dtb).collect());
-            }
-            if d.piston_in_h_k && self.params.terms.translational_squeeze {
-                // The thesis' variant: the piston's pressure deformation (of the last
-                // evaluation) counted in h_K, so it slides past the grid with the piston.
-                let mut moving = Film::from_fn(&inst.grid, |_, _| 0.0);
-                moving.add_cell_field(&inst.grid, &piston_part);
-                film.moving = Some(Box::new(moving));
-            }
-            let result = self.balance_on(inputs, inst, &film, dt, dt_back, step_start)?;
-            let solids = self.deformation.as_mut().expect("deformation switched on");
-            let (g, ext) = (&self.params.geometry, &inst.extent);
-            new.iter_mut().for_each(|v| *v = 0.0);
-            let p = &self.state.pressure;
-            let (p_dc, p_case, l) = (inputs.p_dc, self.params.p_case, inst.grid.length);
-            // Where the gap's DC end is on each body: the bushing's axis runs from its chamber
-            // end, the piston's from its flat end.
-            let on_bushing = g.l_e + g.l_f - ext.zeta_dc;
-            solids
-                .bushing
-                .add_deformation(on_bushing, l, ny, p, p_dc, p_case, &mut new);
-            if let Some(piston) = solids.piston.as_mut() {
-                let on_piston = ext.zeta_flat - ext.zeta_dc;
-                let part = &mut piston_part;
-                part.iter_mut().for_each(|v| *v = 0.0);
-                piston.add_deformation(on_piston, l, ny, p, p_dc, p_case, part);
-                remove_axis_motion(&inst.grid, part);
-            }
-            remove_axis_motion(&inst.grid, &mut new);
-            new.iter_mut().zip(&piston_part).for_each(|(a, b)| *a += b);
-            let change = def
-                .iter()
-                .zip(&new)
-                .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
-            if !change.is_finite() {
-                return Err(ModelError::NonFinite("bore deformation"));
-            }
-            let r: Vec<f64> = new.iter().zip(&def).map(|(a, b)| a - b).collect();
-            let converged = change <= d.tol;
-            if converged || best.as_ref().is_none_or(|b| change < b.change) {
-                best = Some(Iterate {
-                    change,
-                    def: def.clone(),
-                    piston_part: piston_part.clone(),
-                    film: film.clone(),
-                    result: result.clone(),
-                    state: self.balance_state(),
-                });
-            }
-            if converged || iterations >= d.max_iter {
-                self.counters.deformation_iterations += iterations;
-                let best = best.expect("one iterate at least");
-                if !converged {
-                    self.counters.unconverged_deformation += 1;
-                    self.counters.worst_deformation_change =
-                        self.counters.worst_deformation_change.max(best.change);
-                }
-                // The best iterate, which is the last one when the loop converged.
-                self.restore_balance_state(best.state);
-                self.state.deformation = best.def;
-                if d.piston_in_h_k {
-                    self.state.piston_deformation = best.piston_part;
-                }
-                inst.film = best.film;
-                return Ok(best.result);
-            }
-            // Anderson acceleration (IQN-ILS): the few cells where the film pressure reacts
-            // strongly to the deformation make a plain or Aitken-relaxed iteration oscillate.
-            def = acceleration.next(&def, &r);
+        let settings = CouplingSettings {
+            relaxation: d.relaxation,
+            tol: d.tol,
+            max_iter: d.max_iter,
+            ehd_squeeze: self.params.terms.ehd_squeeze,
+            piston_in_h_k: d.piston_in_h_k && self.params.terms.translational_squeeze,
+        };
+        let (g, ext) = (&self.params.geometry, &inst.extent);
+        // Where the gap's DC end is on each body: the bushing's axis runs from its chamber
+        // end, the piston's from its flat end.
+        let at = Placement {
+            on_bushing: g.l_e + g.l_f - ext.zeta_dc,
+            on_piston: ext.zeta_flat - ext.zeta_dc,
+            length: inst.grid.length,
+            p_dc: inputs.p_dc,
+            p_case: self.params.p_case,
+        };
+        let mut solids = self.deformation.take().expect("deformation switched on");
+        let inst_now: &Instant = inst;
+        let coupled = solids.couple(
+            &settings,
+            &inst_now.grid,
+            &inst_now.film,
+            &at,
+            &start,
+            &piston_start,
+            dt_back,
+            |film| {
+                let balance = self.balance_on(inputs, inst_now, film, dt, dt_back, step_start)?;
+                Ok((balance, self.balance_state()))
+            },
+            pressure_of,
+        );
+        self.deformation = Some(solids);
+        let best = coupled?;
+        self.counters.deformation_iterations += best.iterations;
+        if !best.converged {
+            self.counters.unconverged_deformation += 1;
+            self.counters.worst_deformation_change =
+                self.counters.worst_deformation_change.max(best.change);
         }
+        let (balance, state) = best.value;
+        self.restore_balance_state(state);
+        self.state.deformation = best.deformation;
+        if d.piston_in_h_k {
+            self.state.piston_deformation = best.piston_part;
+        }
+        inst.film = best.film;
+        Ok(balance)
     }
 
     /// What a balance leaves in the state (for going back to a better iterate).
@@ -777,10 +648,10 @@ impl PistonGapModel {
         self.counters.balances += 1;
         self.counters.newton_iterations += result.iterations;
         self.counters.pressure_solves += result.pressure_solves;
-        self.counters.factorizations = self.solver.total_factorizations;
-        self.counters.cycles = self.solver.total_cycles;
-        self.counters.work_units = self.solver.total_work_units;
-        self.counters.fallbacks = self.solver.total_fallbacks;
+        self.counters.factorizations = self.solver.totals.factorizations;
+        self.counters.cycles = self.solver.totals.cycles;
+        self.counters.work_units = self.solver.totals.work_units;
+        self.counters.fallbacks = self.solver.totals.fallbacks;
         self.counters.warm_work_units += result.first_solve.work_units;
         if !result.converged {
             self.counters.unconverged_balances += 1;

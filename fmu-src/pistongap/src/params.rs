@@ -252,10 +252,10 @@ pub enum BushingSupport {
     /// A tube out to `d_outer` whose outer surface is held.
     #[default]
     HeldTube,
-    /// A meshed body (Gmsh MSH 4.1 with the groups of [`crate::mesh_influence`]).
+    /// A meshed body (Gmsh MSH 4.1 with the groups of [`crate::solids::mesh_influence`]).
     Mesh,
     /// The cylinder block's sector around the bore with its two neighbours, meshed by the
-    /// program ([`crate::block_mesh::BlockSector::for_grid`]; bottom face and cut faces
+    /// program ([`crate::solids::block_mesh::BlockSector::for_grid`]; bottom face and cut faces
     /// held).
     BlockSector,
 }
@@ -317,7 +317,7 @@ pub enum PressureStop {
     /// underestimates the error of smooth modes by up to about `2 (n_axial / pi)²`.
     Residual,
     /// The estimated pressure error (max-norm, over the largest pressure), from the
-    /// contraction of the conjugate-gradient corrections ([`crate::multigrid::Stop::Error`]).
+    /// contraction of the conjugate-gradient corrections ([`crate::film::multigrid::Stop::Error`]).
     #[default]
     Error,
 }

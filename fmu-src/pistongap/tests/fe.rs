@@ -1,6 +1,6 @@
 //! The finite-element solid model against the closed forms of validation.md.
 
-use pistongap::fe::{Body, Material, cylinder_sector};
+use pistongap::solids::fe::{Body, Material, cylinder_sector};
 use std::f64::consts::FRAC_PI_2;
 
 /// Thick-walled cylinder (Lamé), internal pressure, open ends: `u(a) = p a / E ((a² + b²) /
@@ -96,7 +96,7 @@ fn small_loaded_patch_matches_the_half_space() {
         .filter(|&z| z <= 0.0)
         .collect();
     zs.dedup();
-    let mut mesh = pistongap::fe::structured(&xs, &xs, &zs, false, |q| q);
+    let mut mesh = pistongap::solids::fe::structured(&xs, &xs, &zs, false, |q| q);
     mesh.retag(|tag, c| (tag == 4 && c[0].abs() < s / 2.0 && c[1].abs() < s / 2.0).then_some(7));
     let mut fixed = vec![false; 3 * mesh.nodes.len()];
     for (k, x) in mesh.nodes.iter().enumerate() {
@@ -125,9 +125,9 @@ fn small_loaded_patch_matches_the_half_space() {
     assert!(err < 0.05, "{w} vs {exact}");
 }
 
-fn bushing(n_circ: usize, n_axial: usize) -> pistongap::influence::TubeModel {
-    pistongap::influence::TubeModel {
-        kind: pistongap::influence::TubeKind::Bushing,
+fn bushing(n_circ: usize, n_axial: usize) -> pistongap::solids::influence::TubeModel {
+    pistongap::solids::influence::TubeModel {
+        kind: pistongap::solids::influence::TubeKind::Bushing,
         r_inner: 9.752e-3,
         r_outer: 16e-3,
         length: 40e-3,
@@ -143,15 +143,15 @@ fn bushing(n_circ: usize, n_axial: usize) -> pistongap::influence::TubeModel {
 #[test]
 fn superposed_influence_columns_equal_a_direct_solve() {
     superposition(bushing(24, 10));
-    superposition(pistongap::influence::TubeModel {
-        kind: pistongap::influence::TubeKind::Piston,
+    superposition(pistongap::solids::influence::TubeModel {
+        kind: pistongap::solids::influence::TubeKind::Piston,
         r_inner: 3e-3,
         r_outer: 9.732e-3,
         ..bushing(24, 10)
     });
 }
 
-fn superposition(model: pistongap::influence::TubeModel) {
+fn superposition(model: pistongap::solids::influence::TubeModel) {
     let inf = model.build().unwrap();
     let (mut body, centre) = model.body().unwrap();
     // A reproducible pseudo-random field (xorshift), 0 … 300 bar.
@@ -203,7 +203,7 @@ fn superposition(model: pistongap::influence::TubeModel) {
         .unwrap()
         .0;
     assert!(col[5 * 24] > 0.0);
-    if model.kind == pistongap::influence::TubeKind::Bushing {
+    if model.kind == pistongap::solids::influence::TubeKind::Bushing {
         assert_eq!(at, 5 * 24, "largest response at the loaded cell");
     } else {
         assert_eq!(at % 24, 0, "largest response on the loaded side");
@@ -242,7 +242,7 @@ fn gmsh_quarter_bushing_meets_lame() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../example-systems/geometry/quarter_bushing.msh"
     );
-    let g = pistongap::fe::read_msh41(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let g = pistongap::solids::fe::read_msh41(&std::fs::read_to_string(path).unwrap()).unwrap();
     let (a, b) = (9.75e-3, 20e-3);
     let steel = Material { e: 210e9, nu: 0.3 };
     let p = 300e5;
@@ -278,7 +278,7 @@ fn gmsh_quarter_bushing_meets_lame() {
     );
     assert!((mean / exact - 1.0).abs() < 0.01);
     assert!(worst < 0.02, "{worst}");
-    assert!(pistongap::fe::read_msh41("$MeshFormat\n2.2 0 8\n$EndMeshFormat").is_err());
+    assert!(pistongap::solids::fe::read_msh41("$MeshFormat\n2.2 0 8\n$EndMeshFormat").is_err());
 }
 
 /// The piston as a hollow tube under a uniform external pressure, free at the head and held
@@ -286,7 +286,7 @@ fn gmsh_quarter_bushing_meets_lame() {
 /// surface) is Lamé's for open ends, `p r_o / E ((r_o² + r_i²)/(r_o² - r_i²) - nu)`.
 #[test]
 fn piston_under_external_pressure_follows_lame_away_from_its_support() {
-    use pistongap::influence::{TubeKind, TubeModel};
+    use pistongap::solids::influence::{TubeKind, TubeModel};
     let (r_i, r_o, e, nu, p) = (3e-3, 9.732e-3, 210e9, 0.3, 300e5);
     let model = TubeModel {
         kind: TubeKind::Piston,
@@ -326,7 +326,7 @@ fn piston_under_external_pressure_follows_lame_away_from_its_support() {
 /// the bore are long and thin.
 #[test]
 fn a_piston_with_a_hair_thin_bore_is_the_solid_piston() {
-    use pistongap::influence::{TubeKind, TubeModel};
+    use pistongap::solids::influence::{TubeKind, TubeModel};
     let (r_o, e, nu, p) = (9.732e-3, 210e9, 0.3, 300e5);
     let model = TubeModel {
         kind: TubeKind::Piston,
@@ -360,8 +360,8 @@ fn a_piston_with_a_hair_thin_bore_is_the_solid_piston() {
 /// near ±110°).
 #[test]
 fn block_sector_from_gmsh_gives_influence_matrices() {
-    use pistongap::influence::{TubeKind, TubeModel};
-    use pistongap::mesh_influence::MeshModel;
+    use pistongap::solids::influence::{TubeKind, TubeModel};
+    use pistongap::solids::mesh_influence::MeshModel;
     let msh = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../example-systems/geometry/block_sector.msh"
@@ -370,7 +370,7 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
     // The groups are what they say: the reference bore's walls and the neighbours' have no
     // resultant across the axis (the first version of the script put the block's outer
     // surface into "chamber": 68 cm² of it); the chamber's floor pushes down with its area.
-    let gmsh = pistongap::fe::read_msh41(&msh).unwrap();
+    let gmsh = pistongap::solids::fe::read_msh41(&msh).unwrap();
     for name in ["gap", "bore_top", "chamber", "neighbour"] {
         let r = gmsh.mesh.resultant(gmsh.groups[name], 1.0);
         assert!(r[0].abs() < 1e-9 && r[1].abs() < 1e-9, "{name}: {r:?} m²");
@@ -467,8 +467,8 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
 /// mesh's bores run through the block, the Gmsh one has a floor under them) and meshes.
 #[test]
 fn own_block_sector_mesh_agrees_with_the_gmsh_one() {
-    use pistongap::block_mesh::BlockSector;
-    use pistongap::mesh_influence::MeshModel;
+    use pistongap::solids::block_mesh::BlockSector;
+    use pistongap::solids::mesh_influence::MeshModel;
     let msh = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../example-systems/geometry/block_sector.msh"
@@ -490,7 +490,7 @@ fn own_block_sector_mesh_agrees_with_the_gmsh_one() {
     let own = model.load_or_build_sector(&sector, &dir).unwrap();
     let _ = std::fs::remove_dir_all(&dir);
     assert!((own.length - gmsh.length).abs() < 1e-9 && (own.radius - gmsh.radius).abs() < 1e-5);
-    let response = |inf: &pistongap::mesh_influence::MeshInfluence| {
+    let response = |inf: &pistongap::solids::mesh_influence::MeshInfluence| {
         let mut u = vec![0.0; nc * na];
         inf.apply(&vec![p; nc * na], 0.0, 0.0, &mut u);
         let mid = (na / 2) * nc;

@@ -1,7 +1,7 @@
 //! The time-stepping model through its public interface.
 
 use pistongap::fluid::Fluid;
-use pistongap::kinematics::ideal_valve_plate;
+use pistongap::motion::kinematics::ideal_valve_plate;
 use pistongap::params::{FluidModel, PressureSolverKind};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::f64::consts::PI;

@@ -2,7 +2,7 @@
 //! discrete solution, free boundary included, from cold and warm starts.
 
 use pistongap::Vec4;
-use pistongap::reynolds::{PressureSolver, ReynoldsSolver, reference_state};
+use pistongap::film::reynolds::{PressureSolver, ReynoldsSolver, reference_state};
 
 #[test]
 fn multigrid_and_direct_solutions_agree_with_cavitation() {
@@ -16,7 +16,7 @@ fn multigrid_and_direct_solutions_agree_with_cavitation() {
         let mut mg = ReynoldsSolver::new(
             &grid,
             PressureSolver::Multigrid {
-                stop: pistongap::multigrid::Stop::Residual(1e-10),
+                stop: pistongap::film::multigrid::Stop::Residual(1e-10),
                 gamma: 2,
             },
         )
@@ -42,6 +42,6 @@ fn multigrid_and_direct_solutions_agree_with_cavitation() {
             err <= 1e-7 * scale,
             "{nx} x {ny}: pressure difference {err} of {scale}"
         );
-        assert_eq!(mg.total_fallbacks, 0);
+        assert_eq!(mg.totals.fallbacks, 0);
     }
 }

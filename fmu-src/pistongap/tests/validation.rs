@@ -7,9 +7,9 @@
 
 use pistongap::Vec4;
 use pistongap::film::Film;
-use pistongap::gap::{self, GapResult};
+use pistongap::film::forces::{self, GapResult};
+use pistongap::film::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
 use pistongap::grid::GapGrid;
-use pistongap::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
 use std::f64::consts::PI;
 
 struct Case {
@@ -74,7 +74,7 @@ fn solve(c: &Case) -> GapResult {
         "residual {}",
         solver.relative_residual(&e_dot, &p)
     );
-    gap::evaluate(&grid, &film, &props, &cond, c.u / c.radius, &solver, &p)
+    forces::evaluate(&grid, &film, &props, &cond, c.u / c.radius, &solver, &p)
 }
 
 /// Total radial fluid force (x, y) from the 4-vector.
@@ -396,7 +396,7 @@ fn spinning_in_a_starved_bore(u: f64) -> FlowConditions {
 /// the film ruptures on the diverging side and reforms on the converging one.
 #[test]
 fn mass_conserving_cavitation_closes_the_mass_balance() {
-    use pistongap::mass_conserving;
+    use pistongap::film::mass_conserving;
     let (radius, length, c, u, rho) = (10e-3, 20e-3, 10e-6, 5.0, 870.0);
     let grid = GapGrid::new(128, 32, radius, length);
     let e = 0.6 * c;
@@ -421,8 +421,10 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
         .map(|i| grid.theta(i).to_degrees())
         .collect();
     let load = |q: &[f64]| {
-        let f =
-            pistongap::gap::reduce_pressure(&grid, &q.iter().map(|x| x - 1e5).collect::<Vec<_>>());
+        let f = pistongap::film::forces::reduce_pressure(
+            &grid,
+            &q.iter().map(|x| x - 1e5).collect::<Vec<_>>(),
+        );
         ((f[0] + f[2]).powi(2) + (f[1] + f[3]).powi(2)).sqrt()
     };
     let (w_jfo, w_floor) = (load(&jfo.p), load(&p));
@@ -454,7 +456,7 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
         let mut p = vec![0.0; grid.len()];
         floor.solve(&Vec4::zeros(), &mut p).unwrap();
         let load = |q: &[f64]| {
-            let f = pistongap::gap::reduce_pressure(
+            let f = pistongap::film::forces::reduce_pressure(
                 &grid,
                 &q.iter().map(|x| x - p_end).collect::<Vec<_>>(),
             );
@@ -477,7 +479,7 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
 /// creates and destroys oil.
 #[test]
 fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
-    use pistongap::reynolds::{ReynoldsTerms, Transient};
+    use pistongap::film::reynolds::{ReynoldsTerms, Transient};
     let (radius, length, c, u, rho) = (10e-3, 20e-3, 10e-6, 5.0, 870.0);
     let grid = GapGrid::new(64, 16, radius, length);
     let props = CellProperties::uniform(&grid, 0.02, rho);
@@ -544,7 +546,7 @@ fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
         worst_floor = worst_floor.max(((new_floor - floor_content) / dt - inflow).abs() / couette);
         floor_content = new_floor;
         let load = |q: &[f64]| {
-            let f = pistongap::gap::reduce_pressure(
+            let f = pistongap::film::forces::reduce_pressure(
                 &grid,
                 &q.iter().map(|x| x - 1e5).collect::<Vec<_>>(),
             );
@@ -570,7 +572,7 @@ fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
 
 #[test]
 fn mass_conserving_and_floor_models_agree_in_a_full_film() {
-    use pistongap::mass_conserving;
+    use pistongap::film::mass_conserving;
     let grid = GapGrid::new(64, 16, 10e-3, 20e-3);
     let film = Film::rigid(&grid, 10e-6, &Vec4::new(2e-6, 0.0, 1e-6, 1e-6));
     let props = CellProperties::uniform(&grid, 0.02, 870.0);
@@ -600,7 +602,7 @@ fn mass_conserving_and_floor_models_agree_in_a_full_film() {
 /// `p / p0 = sum over odd n of 4/(n pi) sin(n pi / 2) exp(-D n² pi² t / L²)`.
 #[test]
 fn compressible_film_relaxes_like_the_diffusion_equation() {
-    use pistongap::reynolds::{ReynoldsTerms, Transient};
+    use pistongap::film::reynolds::{ReynoldsTerms, Transient};
     let (length, h, mu, rho, k) = (30e-3, 20e-6, 0.0185, 870.0, 1.6e9);
     let grid = GapGrid::new(8, 120, 10e-3, length);
     let film = Film::rigid(&grid, h, &Vec4::zeros());
@@ -708,7 +710,7 @@ fn sliding_lobes() -> (
 /// translational term must equal the steady solution with the surface velocity reversed.
 #[test]
 fn translational_squeeze_equals_the_steady_problem_in_the_piston_frame() {
-    use pistongap::reynolds::ReynoldsTerms;
+    use pistongap::film::reynolds::ReynoldsTerms;
     let (grid, film, props, cond) = sliding_lobes();
     let solve = |film: &Film, u: f64, terms: &ReynoldsTerms| {
         let mut s = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
@@ -777,7 +779,7 @@ fn the_collapse_band_makes_the_load_continuous_at_h_min() {
         solver.prepare(&grid, &film, &props, &cond);
         let mut p = vec![1e5; grid.len()];
         solver.solve(&Vec4::zeros(), &mut p).unwrap();
-        let (fx, fy) = force(&gap::evaluate(
+        let (fx, fy) = force(&forces::evaluate(
             &grid,
             &film,
             &props,
@@ -808,7 +810,7 @@ fn the_collapse_band_makes_the_load_continuous_at_h_min() {
 /// distance `U dt` upstream, by Catmull–Rom interpolation).
 #[test]
 fn shang_form_converges_to_the_gradient_form_with_the_step() {
-    use pistongap::reynolds::{ReynoldsTerms, Transient};
+    use pistongap::film::reynolds::{ReynoldsTerms, Transient};
     let (grid, film, props, cond) = sliding_lobes();
     let u = 3.0;
     let zeros = vec![0.0; grid.len()];

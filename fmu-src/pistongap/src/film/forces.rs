@@ -7,8 +7,8 @@
 
 use crate::Vec4;
 use crate::film::Film;
+use crate::film::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
 use crate::grid::GapGrid;
-use crate::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
 
 /// Integrals of one pressure solution.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -99,7 +99,7 @@ pub fn evaluate(
             let h = film.h.values[k].max(cond.h_min);
             let mu = props.mu[k];
             let dpdy = (p_north(i, j) - p_south(i, j)) / dy;
-            let (iw, ie) = (if i == 0 { nx - 1 } else { i - 1 }, grid.east(i));
+            let (iw, ie) = (grid.west(i), grid.east(i));
             let dpdx = (p[grid.index(ie, j)] - p[grid.index(iw, j)]) / (2.0 * dx);
             // Shear of the oil where the film is partial (mass-conserving cavitation): the
             // Couette part acts on the film fraction only.

@@ -6,7 +6,7 @@
 //! **Blocks.** The sector is the annular sector `r_shaft <= R <= r_outer` of three pitch
 //! angles around the reference bore, one block per bore: the annular sector of one pitch
 //! angle around it. Each block is an **O-grid** around its bore, a structured mesh
-//! ([`crate::fe::structured`]) in `(t, phi, z)`: `phi` the angle around the bore, `t` from the
+//! ([`crate::solids::fe::structured`]) in `(t, phi, z)`: `phi` the angle around the bore, `t` from the
 //! bore (`t = 0`) along the ray at `phi` to the block's boundary (`t = 1`), `z` along the
 //! axis. The boundary's four sides (outer arc, radial cut, shaft arc, radial cut) get cells in
 //! proportion to the angle they span as seen from the bore centre, uniform in angle within a
@@ -25,7 +25,7 @@
 //! (the kidney canal below the chamber bottom, `length_canal_B`, is taken as a bore at
 //! chamber pressure instead of the narrower canal under a solid floor); one material (no
 //! separate bushing sleeve); the bottom face (valve plate side) held, the cut faces as the
-//! caller chooses ([`crate::mesh_influence::MeshModel::held`]).
+//! caller chooses ([`crate::solids::mesh_influence::MeshModel::held`]).
 //!
 //! Physical groups, as in the Gmsh example: `gap` (the reference bore over the bushing),
 //! `chamber` (the reference bore below it), `bore_top` (the reference bore above it, at case
@@ -34,8 +34,8 @@
 //! Coordinates: `z = 0` at the block's top face, `z < 0` into the block; the reference bore's
 //! axis through `(r_pitch, 0)`.
 
-use crate::fe::{GmshMesh, Mesh, structured};
 use crate::params::Geometry;
+use crate::solids::fe::{GmshMesh, Mesh, structured};
 use std::collections::HashMap;
 use std::f64::consts::{PI, TAU};
 
@@ -111,7 +111,7 @@ impl BlockSector {
     }
 
     /// [`Self::reference`] with cells enough for a surface grid of `n_circ × n_axial` cells
-    /// (the bushing's rings): the bilinear transfer of [`crate::mesh_influence`] needs a
+    /// (the bushing's rings): the bilinear transfer of [`crate::solids::mesh_influence`] needs a
     /// boundary triangle within every cell's hat, so at least one element per two cells
     /// around and along; and at least 24 around and 6 along.
     pub fn for_grid(geometry: &Geometry, n_circ: usize, n_axial: usize) -> Self {

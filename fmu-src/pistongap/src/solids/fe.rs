@@ -18,7 +18,7 @@
 // Element matrices are small dense arrays written with explicit indices, as in the formulas.
 #![allow(clippy::needless_range_loop)]
 
-use crate::linsolve::SparseSpd;
+use crate::numerics::linsolve::SparseSpd;
 use std::collections::HashMap;
 
 /// Isotropic linear-elastic material.

@@ -2,7 +2,7 @@
 //! the gap ends.
 //!
 //! Axial balance (positive out of the bore): `F_SK cos(beta) = F_DK + F_TK + m_K a_K`, with the
-//! stroke acceleration `a_K` positive into the bore as in [`crate::kinematics`]. (physics.md
+//! stroke acceleration `a_K` positive into the bore as in [`crate::motion::kinematics`]. (physics.md
 //! writes the inertia as `F_aK = -m_K a_K` for an acceleration counted out of the bore; it is
 //! the same force.) The swash-plate reaction's side component `F_SK sin(beta)` has a fixed
 //! direction in the housing (towards ODC): in the piston frame it is
@@ -13,7 +13,7 @@
 //! balance, as in the thesis).
 
 use crate::Vec4;
-use crate::kinematics::{GapExtent, PistonMotion};
+use crate::motion::kinematics::{GapExtent, PistonMotion};
 use crate::params::Geometry;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -98,7 +98,7 @@ pub fn external_loads(geometry: &Geometry, case: &LoadCase, f_tk: f64) -> Extern
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::piston_motion;
+    use crate::motion::kinematics::piston_motion;
 
     #[test]
     fn reduction_keeps_force_and_moment() {

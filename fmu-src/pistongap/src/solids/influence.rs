@@ -4,7 +4,7 @@
 //! sides). Displacements count positive where they open the gap.
 //!
 //! Both bodies are thick-walled tubes ([`TubeModel`]: inner and outer radius, length) meshed
-//! with 10-node tetrahedra ([`crate::fe`]) so that each surface cell is one quadrilateral of
+//! with 10-node tetrahedra ([`crate::solids::fe`]) so that each surface cell is one quadrilateral of
 //! the mesh (two triangles); its centre is the mid-node of the quadrilateral's diagonal, where
 //! the displacement is read. [`TubeKind`] says which surface faces the gap and how the body is
 //! supported:
@@ -24,7 +24,8 @@
 //! Matrices are cached on disk, keyed by a hash of geometry, mesh, material and grid
 //! ([`Influence::load_or_build`]).
 
-use crate::fe::{Body, Material, structured};
+use crate::solids::cache::{Fnv, write_cache};
+use crate::solids::fe::{Body, Material, structured};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 use std::f64::consts::TAU;
@@ -72,35 +73,6 @@ pub struct Influence {
     pub case_end: Vec<f64>,
     /// Seconds it took to build (0 when loaded from the cache).
     pub build_seconds: f64,
-}
-
-/// FNV-1a, 64 bits: the cache keys (stable across builds and platforms, unlike `Hash`).
-pub(crate) struct Fnv(pub u64);
-
-impl Fnv {
-    pub(crate) fn new(salt: &[u8]) -> Self {
-        let mut h = Self(0xcbf2_9ce4_8422_2325);
-        h.eat(salt);
-        h
-    }
-
-    pub(crate) fn eat(&mut self, bytes: &[u8]) {
-        for b in bytes {
-            self.0 ^= u64::from(*b);
-            self.0 = self.0.wrapping_mul(0x0100_0000_01b3);
-        }
-    }
-}
-
-/// Writes `bytes` to `path` through a temporary file (a reader never sees half a file).
-pub(crate) fn write_cache(path: &Path, bytes: &[u8]) -> Result<(), String> {
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cache {}: {e}", dir.display()))?;
-    }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes)
-        .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| format!("cache {}: {e}", path.display()))
 }
 
 /// Face tags of the bushing mesh: the bore cells get `FIRST_CELL_TAG + cell`.
@@ -483,114 +455,6 @@ impl SpectralInfluence {
             *o = self.out_hat[k].re * scale
                 + p_chamber * self.chamber_end[k]
                 + p_case * self.case_end[k];
-        }
-    }
-}
-
-/// A body's deformation seen by the film: pressures of the fluid grid moved onto the body's
-/// surface grid (force-conserving overlap averages), the influence matrices applied, and the
-/// gap opening interpolated linearly along the axis back to the fluid cells. The fluid grid
-/// covers `offset <= z <= offset + gap_length` of the body's axial coordinate `z` (from its
-/// chamber end); the surface before it sees the chamber pressure, beyond it the case pressure.
-/// The surface grid has the fluid grid's cells around the circumference; a spinning piston is
-/// axisymmetric, so its response is the same in the bore's angular frame.
-#[derive(Debug)]
-pub struct TubeDeformation {
-    influence: Applied,
-    n_circ: usize,
-    n_rings: usize,
-    length: f64,
-    surface_p: Vec<f64>,
-    surface_u: Vec<f64>,
-}
-
-/// How a body's influence matrices are applied: by FFT (axisymmetric tubes) or densely (a
-/// meshed body).
-#[derive(Debug)]
-enum Applied {
-    Spectral(SpectralInfluence),
-    Dense(crate::mesh_influence::MeshInfluence),
-}
-
-impl TubeDeformation {
-    pub fn new(model: &TubeModel, cache: &Path) -> Result<Self, String> {
-        let inf = model.load_or_build(cache)?;
-        Ok(Self {
-            influence: Applied::Spectral(inf.spectral()),
-            n_circ: model.n_circ,
-            n_rings: model.n_axial,
-            length: model.length,
-            surface_p: vec![0.0; model.n_circ * model.n_axial],
-            surface_u: vec![0.0; model.n_circ * model.n_axial],
-        })
-    }
-
-    /// The deformation of a meshed body (the block sector around the bore), whose surface grid
-    /// has the fluid grid's cells around the circumference and spans the gap group's length.
-    pub fn from_mesh(inf: crate::mesh_influence::MeshInfluence) -> Self {
-        let (nc, na, length) = (inf.n_circ, inf.n_axial, inf.length);
-        Self {
-            influence: Applied::Dense(inf),
-            n_circ: nc,
-            n_rings: na,
-            length,
-            surface_p: vec![0.0; nc * na],
-            surface_u: vec![0.0; nc * na],
-        }
-    }
-
-    /// Gap opening (m) at the fluid cells of an `n_circ × n_axial` grid of length
-    /// `gap_length` starting at `offset` on the body, for the film pressure `p` and the
-    /// chamber and case pressures; added to `out` (so both bodies can sum into one field).
-    #[allow(clippy::too_many_arguments)]
-    pub fn add_deformation(
-        &mut self,
-        offset: f64,
-        gap_length: f64,
-        n_axial: usize,
-        p: &[f64],
-        p_chamber: f64,
-        p_case: f64,
-        out: &mut [f64],
-    ) {
-        let (nc, ns) = (self.n_circ, self.n_rings);
-        let (dz_s, dz_f) = (self.length / ns as f64, gap_length / n_axial as f64);
-        for s in 0..ns {
-            // The ring in fluid coordinates y = z - offset.
-            let (y0, y1) = (s as f64 * dz_s - offset, (s + 1) as f64 * dz_s - offset);
-            let before = (y1.min(0.0) - y0).max(0.0);
-            let beyond = (y1 - y0.max(gap_length)).max(0.0);
-            for i in 0..nc {
-                let mut force = before * p_chamber + beyond * p_case;
-                // Fluid cells overlapping the ring.
-                let j0 = ((y0.max(0.0) / dz_f) as usize).min(n_axial);
-                let j1 = ((y1.max(0.0) / dz_f).ceil() as usize).min(n_axial);
-                for j in j0..j1 {
-                    let (a, b) = (j as f64 * dz_f, (j + 1) as f64 * dz_f);
-                    let overlap = (b.min(y1) - a.max(y0)).max(0.0);
-                    force += overlap * p[j * nc + i];
-                }
-                self.surface_p[s * nc + i] = force / dz_s;
-            }
-        }
-        match &mut self.influence {
-            Applied::Spectral(inf) => {
-                inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
-            }
-            Applied::Dense(inf) => {
-                inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
-            }
-        }
-        for j in 0..n_axial {
-            // Ring coordinate of the fluid cell's centre, between ring centres.
-            let z = (offset + (j as f64 + 0.5) * dz_f) / dz_s - 0.5;
-            let s0 = (z.floor().max(0.0) as usize).min(ns - 1);
-            let s1 = (s0 + 1).min(ns - 1);
-            let w = (z - s0 as f64).clamp(0.0, 1.0);
-            for i in 0..nc {
-                out[j * nc + i] +=
-                    (1.0 - w) * self.surface_u[s0 * nc + i] + w * self.surface_u[s1 * nc + i];
-            }
         }
     }
 }

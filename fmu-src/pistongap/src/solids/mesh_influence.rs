@@ -1,11 +1,11 @@
 //! Influence matrices from a user's mesh (physics.md §7; issue 5): a Gmsh MSH 4.1 file of
-//! 10-node tetrahedra ([`crate::fe::read_msh41`]) with physical surface groups — `gap` (the
+//! 10-node tetrahedra ([`crate::solids::fe::read_msh41`]) with physical surface groups — `gap` (the
 //! reference bore where the film is), the groups held ([`MeshModel::held`]), and optionally
 //! `chamber` (chamber
 //! pressure), `neighbour` (the neighbouring bores: half the chamber pressure, physics.md §7),
 //! `case` and `bore_top` (case pressure). The example is the cylinder block's sector around a
 //! bore with its two neighbours (`example-systems/geometry/block_sector.py`), the better model
-//! of the bushing's support than [`crate::influence::TubeModel`]'s held outer surface.
+//! of the bushing's support than [`crate::solids::influence::TubeModel`]'s held outer surface.
 //!
 //! The bore's axis is parallel to `z` through `axis`; the gap's axial coordinate `s` runs from
 //! its deepest point (the chamber end, as the tube models' `z`) up, and its angle is
@@ -18,9 +18,10 @@
 //! adjoint). Such a body has no rotational symmetry, so every cell costs one solve, and the
 //! matrix is dense.
 
-use crate::block_mesh::BlockSector;
-use crate::fe::{Body, GmshMesh, Material, read_msh41};
-use crate::influence::{Fnv, write_cache};
+use crate::numerics::interp::bilinear_periodic;
+use crate::solids::block_mesh::BlockSector;
+use crate::solids::cache::{Fnv, write_cache};
+use crate::solids::fe::{Body, GmshMesh, Material, read_msh41};
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
 
@@ -70,7 +71,7 @@ impl MeshModel {
     }
 
     /// Builds the matrices of a mesh with the groups above (read from a file or generated,
-    /// as [`crate::block_mesh::BlockSector::mesh`]).
+    /// as [`crate::solids::block_mesh::BlockSector::mesh`]).
     pub fn build_mesh(&self, gmsh: GmshMesh) -> Result<MeshInfluence, String> {
         let start = std::time::Instant::now();
         let (nc, na) = (self.n_circ, self.n_axial);
@@ -103,19 +104,8 @@ impl MeshModel {
         let hats = |p: [f64; 3]| -> [(usize, f64); 4] {
             let theta = (p[1] - y0).atan2(p[0] - x0).rem_euclid(TAU);
             let x = theta / TAU * nc as f64 - 0.5;
-            let y = ((p[2] - z_lo) / length * na as f64 - 0.5).clamp(0.0, (na - 1) as f64);
-            let (fx, fy) = (x.floor(), y.floor().min((na as f64 - 2.0).max(0.0)));
-            let (wx, wy) = (x - fx, (y - fy).min(1.0));
-            let i0 = (fx as isize).rem_euclid(nc as isize) as usize;
-            let i1 = (i0 + 1) % nc;
-            let j0 = fy as usize;
-            let j1 = (j0 + 1).min(na - 1);
-            [
-                (j0 * nc + i0, (1.0 - wx) * (1.0 - wy)),
-                (j0 * nc + i1, wx * (1.0 - wy)),
-                (j1 * nc + i0, (1.0 - wx) * wy),
-                (j1 * nc + i1, wx * wy),
-            ]
+            let y = (p[2] - z_lo) / length * na as f64 - 0.5;
+            bilinear_periodic(x, y, nc, na)
         };
         let mut mesh = gmsh.mesh;
         // Every gap triangle gets a tag of its own, and its hat weights.

@@ -1,7 +1,7 @@
 //! Geometric multigrid for the cell-centred Reynolds operator on the unwrapped gap.
 //!
 //! The operator ([`FivePoint`]) is the symmetric positive definite five-point matrix of
-//! [`crate::reynolds`] with the cavitated cells taken out (fixed cells, identity rows). Its
+//! [`crate::film::reynolds`] with the cavitated cells taken out (fixed cells, identity rows). Its
 //! conductances `rho h³/(12 mu)` vary by eight orders of magnitude between the contact
 //! region (`h = h_min`) and the open side of an eccentric piston, and the cells are wider
 //! around the circumference than tall along the axis, so the axial coupling is the strong
@@ -35,10 +35,11 @@
 //!
 //! One work unit is one relaxation sweep over the fine grid; a W(1,1) cycle costs about 4
 //! (a V(1,1) cycle about 2.7).
-//! The cavitation floor: [`crate::reynolds`] fixes the cavitated cells (its primal–dual
+//! The cavitation floor: [`crate::film::reynolds`] fixes the cavitated cells (its primal–dual
 //! active-set loop) and asks for one linear solve per active set; for a cold start,
 //! [`Multigrid::projected_cycles`] (monotone multigrid) find the free boundary first.
 
+use crate::grid::Topology;
 use nalgebra::DMatrix;
 
 /// How far below the largest correction of a warm start the local relaxation before the
@@ -91,20 +92,20 @@ impl FivePoint {
         self.len() == 0
     }
 
-    fn west(&self, k: usize) -> usize {
-        if k.is_multiple_of(self.nx) {
-            k + self.nx - 1
-        } else {
-            k - 1
-        }
+    /// The grid's neighbourhood (periodic around).
+    #[inline]
+    pub fn topology(&self) -> Topology {
+        Topology::new(self.nx, self.ny)
     }
 
+    #[inline]
+    fn west(&self, k: usize) -> usize {
+        self.topology().west(k)
+    }
+
+    #[inline]
     fn east_of(&self, k: usize) -> usize {
-        if k % self.nx + 1 == self.nx {
-            k + 1 - self.nx
-        } else {
-            k + 1
-        }
+        self.topology().east(k)
     }
 
     pub fn diagonal(&self, k: usize) -> f64 {
@@ -396,6 +397,7 @@ impl Level {
     /// values).
     fn smooth_axial(&mut self, colour: usize) {
         let (nx, ny) = (self.a.nx, self.a.ny);
+        let topo = self.a.topology();
         let a = &self.a;
         let (x, y) = (&mut self.x, &mut self.res);
         // Forward elimination of all lines of this colour, row by row.
@@ -406,10 +408,7 @@ impl Level {
             let (done, rest) = y.split_at_mut(j * nx);
             let yr = &mut rest[..nx];
             let coupling = |i: usize| {
-                let (w, e) = (
-                    if i == 0 { nx - 1 } else { i - 1 },
-                    if i + 1 == nx { 0 } else { i + 1 },
-                );
+                let (w, e) = (topo.west_column(i), topo.east_column(i));
                 br[i] + er[i] * xr[e] + er[w] * xr[w]
             };
             if j == 0 {
@@ -478,6 +477,10 @@ impl Level {
     /// problem solved with the other lines (and a periodic line's wrap-around neighbour) at
     /// their current values, by a small active-set iteration on the line (each step one
     /// tridiagonal solve with the cells at the bound held there).
+    ///
+    /// Long on purpose: the sweep over lines, the line's active set and its tridiagonal
+    /// solve share the line's scratch arrays in one loop; split, they would be re-borrowed
+    /// per line in the innermost loop of the cold start.
     fn smooth_projected(&mut self, forward: bool) {
         let (n_lines, len) = self.shape();
         let nx = self.a.nx;
@@ -501,9 +504,7 @@ impl Level {
                 let mut rhs = self.b[k];
                 match self.lines {
                     Lines::Axial => {
-                        let i = k % nx;
-                        let w = if i == 0 { k + nx - 1 } else { k - 1 };
-                        let e = if i + 1 == nx { k + 1 - nx } else { k + 1 };
+                        let (w, e) = (a.west(k), a.east_of(k));
                         rhs += a.east[k] * self.x[e] + a.east[w] * self.x[w];
                     }
                     Lines::Circumferential => {
@@ -844,6 +845,10 @@ impl Multigrid {
 
     /// Solves `A x = b` from the guess in `x` by conjugate gradients preconditioned with
     /// cycles, until `stop` (or `max_iter` cycles; `MgStats::converged` says which).
+    ///
+    /// Long on purpose: the conjugate-gradient recurrence and the two stops (residual, and
+    /// the error estimate from the contraction of the corrections) read the same running
+    /// quantities, and are easiest to check against each other in one place.
     pub fn solve(&mut self, b: &[f64], x: &mut [f64], stop: Stop, max_iter: usize) -> MgStats {
         let (tol, error_based) = match stop {
             Stop::Residual(tol) => (tol, false),
@@ -1168,328 +1173,4 @@ fn scaled_residual_inv(inv_diag: &[f64], b: &[f64], r: &[f64], x: &[f64]) -> f64
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Periodic-in-x operator with Dirichlet ends in y and cell conductance `cond`.
-    pub(super) fn operator(
-        nx: usize,
-        ny: usize,
-        aspect: f64,
-        cond: impl Fn(usize, usize) -> f64,
-    ) -> FivePoint {
-        let face = |a: f64, b: f64| 2.0 * a * b / (a + b);
-        let mut a = FivePoint::empty(nx, ny, aspect);
-        for k in 0..nx * ny {
-            let (i, j) = (k % nx, k / nx);
-            let c = cond(i, j);
-            a.east[k] = face(c, cond((i + 1) % nx, j)) / aspect;
-            if j + 1 < ny {
-                a.north[k] = face(c, cond(i, j + 1)) * aspect;
-            }
-            if j == 0 || j + 1 == ny {
-                a.boundary[k] = 2.0 * c * aspect;
-            }
-        }
-        a
-    }
-
-    fn check(a: FivePoint) -> MgStats {
-        let n = a.len();
-        let x_true: Vec<f64> = (0..n)
-            .map(|k| ((k % a.nx) as f64 * 0.37).sin() + (k / a.nx) as f64 * 0.01)
-            .collect();
-        let mut b = vec![0.0; n];
-        a.apply(&x_true, &mut b);
-        let mut mg = Multigrid::new(a).unwrap();
-        let mut x = vec![0.0; n];
-        let stats = mg.solve(&b, &mut x, Stop::Residual(1e-12), 100);
-        assert!(stats.relative_residual <= 1e-12, "{stats:?}");
-        let err = x
-            .iter()
-            .zip(&x_true)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(err < 1e-8, "error {err}");
-        stats
-    }
-
-    #[test]
-    fn solves_poisson_in_a_nearly_grid_independent_number_of_cycles() {
-        let its: Vec<usize> = [(35, 25), (70, 50), (140, 100), (280, 200)]
-            .iter()
-            .map(|&(nx, ny)| check(operator(nx, ny, 1.3, |_, _| 1.0)).iterations)
-            .collect();
-        eprintln!("Poisson: cycles {its:?}");
-        assert!(its.iter().all(|&i| i <= 25), "{its:?}");
-        assert!(its[3] <= its[0] + 6, "{its:?}");
-    }
-
-    #[test]
-    fn copes_with_cubic_film_jumps_both_line_directions_and_fixed_cells() {
-        // Conductance h³ of an eccentric journal (eps 0.995): ratio 6e7 around the circumference.
-        let (nx, ny) = (140, 100);
-        let journal = |i: usize, _| {
-            let th = (i as f64 + 0.5) * std::f64::consts::TAU / nx as f64;
-            (1.0 + 0.995 * th.cos()).powi(3)
-        };
-        for aspect in [1.3, 0.3] {
-            let stats = check(operator(nx, ny, aspect, journal));
-            eprintln!("journal, aspect {aspect}: {stats:?}");
-            assert!(stats.iterations <= 30, "aspect {aspect}: {stats:?}");
-        }
-        // A block of fixed cells (a cavitated zone): identity rows, faces moved to the
-        // neighbours' boundary part.
-        let mut a = operator(nx, ny, 1.3, journal);
-        for k in 0..a.len() {
-            let (i, j) = (k % nx, k / nx);
-            if (60..90).contains(&i) && (20..70).contains(&j) {
-                a.fixed[k] = true;
-            }
-        }
-        for k in 0..a.len() {
-            let e = a.east_of(k);
-            if a.fixed[k] != a.fixed[e] {
-                let free = if a.fixed[k] { e } else { k };
-                a.boundary[free] += a.east[k];
-            }
-            if a.fixed[k] || a.fixed[e] {
-                a.east[k] = 0.0;
-            }
-            if k + nx < a.len() {
-                if a.fixed[k] != a.fixed[k + nx] {
-                    let free = if a.fixed[k] { k + nx } else { k };
-                    a.boundary[free] += a.north[k];
-                }
-                if a.fixed[k] || a.fixed[k + nx] {
-                    a.north[k] = 0.0;
-                }
-            }
-            if a.fixed[k] {
-                a.boundary[k] = 0.0;
-            }
-        }
-        let stats = check(a);
-        eprintln!("journal with a fixed block: {stats:?}");
-        assert!(stats.iterations <= 30, "{stats:?}");
-    }
-}
-
-#[cfg(test)]
-mod local_relaxation {
-    use super::*;
-
-    /// A converged field disturbed in one cell of a thin-film pocket (conductance 1e-6 of the
-    /// rest, as a contact zone): the local relaxation removes the disturbance with far fewer
-    /// updates than one sweep, and keeps `r = b - A x`.
-    #[test]
-    fn a_local_error_is_fixed_locally() {
-        let (nx, ny) = (64, 40);
-        let pocket = |i: usize, j: usize| (30..34).contains(&i) && (18..22).contains(&j);
-        let a = super::tests::operator(nx, ny, 1.0, |i, j| if pocket(i, j) { 1e-6 } else { 1.0 });
-        let n = a.len();
-        let x_true: Vec<f64> = (0..n)
-            .map(|k| 1.0 + ((k % nx) as f64 * 0.2).sin())
-            .collect();
-        let mut b = vec![0.0; n];
-        a.apply(&x_true, &mut b);
-        let mg = Multigrid::new(a.clone()).unwrap();
-        let mut x = x_true.clone();
-        x[20 * nx + 31] += 0.5;
-        let mut r = vec![0.0; n];
-        mg.fine_residual(&x, &b, &mut r);
-        let inv_diag: Vec<f64> = (0..n).map(|k| 1.0 / a.diagonal(k)).collect();
-        let updates = mg.local_relax(&mut x, &mut r, &inv_diag, 1e-6, n);
-        let scaled = |r: &[f64]| (0..n).fold(0.0f64, |m, k| m.max((r[k] * inv_diag[k]).abs()));
-        assert!(scaled(&r) <= 1e-6 && updates < n / 5, "{updates} updates");
-        let mut r_true = vec![0.0; n];
-        mg.fine_residual(&x, &b, &mut r_true);
-        let drift = (0..n).fold(0.0f64, |m, k| {
-            m.max(((r[k] - r_true[k]) * inv_diag[k]).abs())
-        });
-        assert!(drift < 1e-14, "the updated residual drifted by {drift}");
-        let err = x
-            .iter()
-            .zip(&x_true)
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        assert!(err < 1e-5, "error {err} of a disturbance of 0.5");
-    }
-}
-
-#[cfg(test)]
-mod profile {
-    use super::*;
-
-    #[test]
-    #[ignore = "profiling helper: cargo test --profile profiling -- --ignored profile_cycles"]
-    fn profile_cycles() {
-        let (nx, ny) = (280, 200);
-        let n = nx * ny;
-        let th = |i: usize| (i as f64 + 0.5) * std::f64::consts::TAU / nx as f64;
-        let a = super::tests::operator(nx, ny, 1.3, |i, _| (1.0 + 0.9 * th(i).cos()).powi(3));
-        let b = vec![1.0; n];
-        for _ in 0..20 {
-            let mut mg = Multigrid::new(a.clone()).unwrap();
-            let mut x = vec![0.0; n];
-            mg.solve(&b, &mut x, Stop::Residual(1e-10), 100);
-        }
-    }
-}
-
-#[cfg(test)]
-mod error_stop {
-    use super::*;
-
-    /// The error-based stop meets its bound on the true error where the residual stop does
-    /// not: a long, thin gap (16 × 200 cells, the slowest axial mode's residual is about
-    /// `(pi / 200)² / 2` of its error), cold and warm-started with a smooth error, V- and
-    /// W-cycles, uniform and eccentric films.
-    #[test]
-    fn the_error_stop_bounds_the_true_error() {
-        let (nx, ny) = (16, 200);
-        let journal = |i: usize, _| {
-            let th = (i as f64 + 0.5) * std::f64::consts::TAU / nx as f64;
-            (1.0 + 0.9 * th.cos()).powi(3)
-        };
-        for (film, a) in [
-            ("uniform", super::tests::operator(nx, ny, 8.0, |_, _| 1.0)),
-            ("eccentric", super::tests::operator(nx, ny, 8.0, journal)),
-        ] {
-            let n = a.len();
-            let x_true: Vec<f64> = (0..n)
-                .map(|k| 1.0 + (k / nx) as f64 / ny as f64 + 0.1 * ((k % nx) as f64).cos())
-                .collect();
-            let mut b = vec![0.0; n];
-            a.apply(&x_true, &mut b);
-            let x_max = x_true.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let mut mg = Multigrid::new(a).unwrap();
-            for gamma in [1, 2] {
-                mg.gamma = gamma;
-                for warm in [false, true] {
-                    let start = |k: usize| {
-                        let y = ((k / nx) as f64 + 0.5) / ny as f64;
-                        if warm {
-                            x_true[k] + 1e-3 * (std::f64::consts::PI * y).sin()
-                        } else {
-                            0.0
-                        }
-                    };
-                    let mut errors = Vec::new();
-                    for stop in [Stop::Residual(1e-6), Stop::Error(1e-6)] {
-                        let mut x: Vec<f64> = (0..n).map(start).collect();
-                        let stats = mg.solve(&b, &mut x, stop, 100);
-                        let err = x
-                            .iter()
-                            .zip(&x_true)
-                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
-                            / x_max;
-                        assert!(stats.converged, "{film} {stop:?}: {stats:?}");
-                        errors.push((err, stats.iterations));
-                    }
-                    eprintln!(
-                        "{film}, gamma {gamma}, warm {warm}: error (cycles) with the residual \
-                         stop {:.1e} ({}), with the error stop {:.1e} ({})",
-                        errors[0].0, errors[0].1, errors[1].0, errors[1].1
-                    );
-                    assert!(
-                        errors[1].0 <= 1e-6,
-                        "{film} gamma {gamma} warm {warm}: {errors:?}"
-                    );
-                }
-            }
-        }
-    }
-}
-
-#[cfg(test)]
-mod projected {
-    use super::*;
-
-    /// The obstacle problem `x >= 0`, `A x - b >= 0`, complementary, solved exactly by a
-    /// primal–dual active set with dense solves (small grids only).
-    fn reference(a: &FivePoint, b: &[f64]) -> Vec<f64> {
-        let n = a.len();
-        let mut dense = DMatrix::<f64>::zeros(n, n);
-        for (r, c, v) in a.triplets() {
-            dense[(r, c)] = v;
-        }
-        let mut active = vec![false; n];
-        let mut x = vec![0.0; n];
-        for _ in 0..100 {
-            let mut m = dense.clone();
-            let mut rhs = nalgebra::DVector::from_column_slice(b);
-            for k in (0..n).filter(|&k| active[k]) {
-                m.row_mut(k).fill(0.0);
-                m[(k, k)] = 1.0;
-                rhs[k] = 0.0;
-            }
-            let sol = m.lu().solve(&rhs).expect("regular");
-            x.copy_from_slice(sol.as_slice());
-            let lambda = &dense * &sol - nalgebra::DVector::from_column_slice(b);
-            let next: Vec<bool> = (0..n)
-                .map(|k| {
-                    if active[k] {
-                        lambda[k] > 0.0
-                    } else {
-                        x[k] < 0.0
-                    }
-                })
-                .collect();
-            if next == active {
-                return x;
-            }
-            active = next;
-        }
-        panic!("the reference active set did not settle");
-    }
-
-    /// A journal bearing's film (conductance h³ around the circumference, the wedge as the
-    /// right-hand side): the pressure falls below the floor on the diverging side. The
-    /// projected cycles find the free boundary: after a few cycles the cavitated set is the
-    /// exact one, and the error falls by a steady factor (about 0.3 per cycle).
-    #[test]
-    fn projected_cycles_find_the_free_boundary() {
-        let (nx, ny) = (48, 24);
-        let h = |i: usize| 1.0 + 0.8 * ((i as f64 + 0.5) * std::f64::consts::TAU / nx as f64).cos();
-        let a = super::tests::operator(nx, ny, 1.3, |i, _| h(i).powi(3));
-        // Wedge source (d h / d x), positive where the film converges.
-        let b: Vec<f64> = (0..a.len())
-            .map(|k| {
-                let i = k % nx;
-                h(i) - h((i + 1) % nx)
-            })
-            .collect();
-        let exact = reference(&a, &b);
-        let scale = exact.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let cavitated = exact.iter().filter(|v| **v <= 1e-12 * scale).count();
-        assert!(
-            cavitated > a.len() / 5,
-            "a real free boundary: {cavitated} cells"
-        );
-        let mut mg = Multigrid::new(a.clone()).unwrap();
-        let mut x = vec![0.0; a.len()];
-        let mut errors = Vec::new();
-        for _ in 0..12 {
-            mg.projected_cycles(&b, 0.0, &mut x, 1);
-            let err = x
-                .iter()
-                .zip(&exact)
-                .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
-                / scale;
-            errors.push(err);
-        }
-        let wrong = (0..a.len())
-            .filter(|&k| (x[k] <= 0.0) != (exact[k] <= 1e-12 * scale))
-            .count();
-        eprintln!(
-            "projected cycles: errors {:?}; {wrong} of {cavitated} cavitated cells wrong",
-            errors
-                .iter()
-                .map(|e| format!("{e:.1e}"))
-                .collect::<Vec<_>>()
-        );
-        assert!(x.iter().all(|v| *v >= 0.0));
-        assert!(errors[11] < 1e-5, "{errors:?}");
-        assert_eq!(wrong, 0);
-    }
-}
+mod tests;

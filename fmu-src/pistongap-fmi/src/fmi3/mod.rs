@@ -604,4 +604,4 @@ unsafe fn no_variables_of(
     }
 }
 
-include!("fmi3_unsupported.rs");
+mod unsupported;

@@ -13,13 +13,13 @@
 //! is one pressure solve with the operator of the current film.
 
 use crate::Vec4;
-use crate::contact::ContactLaw;
 use crate::error::ModelError;
 use crate::film::Film;
-use crate::gap::{self, GapResult};
+use crate::film::forces::{self, GapResult};
+use crate::film::reynolds::{CellProperties, FlowConditions, ReynoldsSolver, SolveStats};
 use crate::grid::GapGrid;
-use crate::loads::ExternalLoads;
-use crate::reynolds::{CellProperties, FlowConditions, ReynoldsSolver, SolveStats};
+use crate::motion::contact::ContactLaw;
+use crate::motion::loads::ExternalLoads;
 
 /// One instant's balance problem. The external loads depend on the gap friction (through
 /// the swash-plate reaction), so they are a function of it.
@@ -92,7 +92,7 @@ fn evaluate_at(
     e_dot: &Vec4,
     p: &[f64],
 ) -> Result<Evaluation, ModelError> {
-    let gap = gap::evaluate(
+    let gap = forces::evaluate(
         problem.grid,
         problem.film,
         problem.props,

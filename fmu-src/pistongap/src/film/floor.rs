@@ -1,0 +1,474 @@
+//! The Swift–Stieber (Reynolds) cavitation condition `p >= p_cav` (physics.md §4), solved as
+//! the linear complementarity problem
+//! `A p - b = lambda >= 0, p - p_cav >= 0, lambda (p - p_cav) = 0`
+//! by a primal–dual active-set method. Every iteration is an exact solve of the system with
+//! the active cells fixed (sparse Cholesky, or multigrid to its tolerance), so the free
+//! boundary is found exactly, not by a clamp after the fact. The active set of the previous
+//! solve is the start of the next; with multigrid and no previous set, projected (monotone)
+//! multigrid cycles find the first one.
+
+use crate::error::ModelError;
+use crate::film::Film;
+use crate::film::assembly::{CellProperties, Operator, Transient};
+use crate::film::cavitation::{Cavitation, SolveStats, SolverTotals};
+use crate::film::multigrid::{FivePoint, Multigrid, Stop};
+use crate::grid::{GapGrid, Topology};
+use crate::numerics::linsolve::SparseSpd;
+
+/// How the linear systems of a pressure solve are solved.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PressureSolver {
+    /// Sparse Cholesky factorisation (`faer`): exact to round-off; the reference.
+    Direct,
+    /// Multigrid-preconditioned conjugate gradients ([`crate::film::multigrid`]) until `stop`,
+    /// warm-started from the pressure passed in; cycles visiting each coarser level `gamma`
+    /// times (1: V, 2: W).
+    Multigrid { stop: Stop, gamma: usize },
+}
+
+/// Cycles after which a multigrid solve gives up and the direct solver takes over.
+const MAX_CYCLES: usize = 60;
+
+/// Most projected cycles of a cold start (they stop when the cavitated set repeats).
+const PROJECTED_CYCLES: usize = 30;
+
+/// Tolerance of the multigrid solves while the cavitation boundary is still moving.
+const PDAS_LOOSE_TOL: f64 = 3e-5;
+
+/// Most active-set iterations of one solve.
+const MAX_ACTIVE_SET_ITERATIONS: usize = 200;
+
+const NONE: usize = usize::MAX;
+
+/// The floor's solver: the factorisation (or multigrid hierarchy) of the last active set, and
+/// that set.
+#[derive(Debug)]
+pub struct Floor {
+    topology: Topology,
+    method: PressureSolver,
+    spd: SparseSpd,
+    mg: Option<Multigrid>,
+    /// No active set from a previous solve yet (see [`Cavitation::forget_active_set`]).
+    cold: bool,
+    /// Positions in the value array: diagonal, east neighbour, north neighbour (`NONE` if
+    /// none), per cell.
+    pos_diag: Vec<usize>,
+    pos_east: Vec<usize>,
+    pos_north: Vec<usize>,
+    values: Vec<f64>,
+    /// Active (cavitated) cells of the last solve, and the set the factorisation holds.
+    active: Vec<bool>,
+    factored_active: Option<Vec<bool>>,
+    reduced_rhs: Vec<f64>,
+}
+
+impl Floor {
+    pub fn new(grid: &GapGrid, method: PressureSolver) -> Result<Self, ModelError> {
+        let topology = grid.topology();
+        let n = topology.len();
+        let mut entries = Vec::with_capacity(3 * n);
+        for k in 0..n {
+            entries.push((k, k));
+            let e = topology.east(k);
+            entries.push((k.max(e), k.min(e)));
+            if let Some(kn) = topology.north(k) {
+                entries.push((kn, k));
+            }
+        }
+        let spd = SparseSpd::new(n, &entries).map_err(ModelError::LinearSolver)?;
+        let pos_diag = (0..n).map(|k| spd.position(k, k)).collect();
+        let pos_east = (0..n).map(|k| spd.position(k, topology.east(k))).collect();
+        let pos_north = (0..n)
+            .map(|k| topology.north(k).map_or(NONE, |kn| spd.position(kn, k)))
+            .collect();
+        Ok(Self {
+            topology,
+            method,
+            values: vec![0.0; spd.nnz()],
+            spd,
+            mg: None,
+            cold: true,
+            pos_diag,
+            pos_east,
+            pos_north,
+            active: vec![false; n],
+            factored_active: None,
+            reduced_rhs: vec![0.0; n],
+        })
+    }
+
+    /// Non-zeros of the operator's lower triangle and of its Cholesky factor.
+    pub fn nnz(&self) -> (usize, usize) {
+        (self.spd.nnz(), self.spd.factor_nnz())
+    }
+
+    fn factorize(&mut self, op: &Operator, totals: &mut SolverTotals) -> Result<(), ModelError> {
+        match self.method {
+            PressureSolver::Direct => self.factorize_direct(op)?,
+            PressureSolver::Multigrid { gamma, .. } => {
+                let a = self.reduced_operator(op);
+                let mg = match self.mg.as_mut() {
+                    Some(mg) => mg.rebuild(a).map(|()| mg),
+                    None => Multigrid::new(a).map(|mg| self.mg.insert(mg)),
+                }
+                .map_err(ModelError::LinearSolver)?;
+                mg.gamma = gamma;
+            }
+        }
+        self.factored_active = Some(self.active.clone());
+        totals.factorizations += 1;
+        Ok(())
+    }
+
+    /// The factorisation of the current active set, made if stale; `true` if it was made.
+    fn ensure_factorized(
+        &mut self,
+        op: &Operator,
+        totals: &mut SolverTotals,
+    ) -> Result<bool, ModelError> {
+        if self.factored_active.as_deref() == Some(&self.active[..]) {
+            return Ok(false);
+        }
+        self.factorize(op, totals)?;
+        Ok(true)
+    }
+
+    /// The operator with the active cells taken out (identity rows; their couplings move to
+    /// the neighbours' diagonal, as the floor value moves to their right-hand side).
+    pub fn reduced_operator(&self, op: &Operator) -> FivePoint {
+        let topo = self.topology;
+        let mut a = FivePoint::empty(topo.nx, topo.ny, op.aspect);
+        a.fixed.copy_from_slice(&self.active);
+        for k in 0..topo.len() {
+            let (i, j) = topo.coords(k);
+            a.boundary[k] += op.c_storage[k];
+            if j == 0 {
+                a.boundary[k] += op.c_dc[i];
+            }
+            if j + 1 == topo.ny {
+                a.boundary[k] += op.c_case[i];
+            }
+            let face = |other: usize, c: f64, slot: &mut f64, boundary: &mut Vec<f64>| match (
+                self.active[k],
+                self.active[other],
+            ) {
+                (false, false) => *slot = c,
+                (false, true) => boundary[k] += c,
+                (true, false) => boundary[other] += c,
+                (true, true) => {}
+            };
+            face(topo.east(k), op.c_east[k], &mut a.east[k], &mut a.boundary);
+            if let Some(kn) = topo.north(k) {
+                face(kn, op.c_north[k], &mut a.north[k], &mut a.boundary);
+            }
+        }
+        for k in 0..topo.len() {
+            if self.active[k] {
+                a.boundary[k] = 0.0;
+            }
+        }
+        a
+    }
+
+    fn factorize_direct(&mut self, op: &Operator) -> Result<(), ModelError> {
+        self.values.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..self.topology.len() {
+            if self.active[k] {
+                self.values[self.pos_diag[k]] = 1.0;
+                continue;
+            }
+            self.values[self.pos_diag[k]] = op.diagonal(k);
+            if !self.active[self.topology.east(k)] {
+                self.values[self.pos_east[k]] = -op.c_east[k];
+            }
+            if let Some(kn) = self.topology.north(k)
+                && !self.active[kn]
+            {
+                self.values[self.pos_north[k]] = -op.c_north[k];
+            }
+        }
+        self.spd
+            .factorize(&self.values)
+            .map_err(ModelError::LinearSolver)
+    }
+
+    /// The stop of the final solves (`Residual(0)` with the direct solver: exact).
+    fn final_stop(&self) -> Stop {
+        match self.method {
+            PressureSolver::Direct => Stop::Residual(0.0),
+            PressureSolver::Multigrid { stop, .. } => stop,
+        }
+    }
+
+    /// No active set to start from: projected (monotone) multigrid cycles on the full
+    /// operator find the free boundary, the active-set iterations then converge on it.
+    fn projected_start(
+        &mut self,
+        op: &Operator,
+        b: &[f64],
+        p_cav: f64,
+        p: &mut [f64],
+        stats: &mut SolveStats,
+        totals: &mut SolverTotals,
+    ) -> Result<(), ModelError> {
+        self.active.iter_mut().for_each(|a| *a = false);
+        self.factorize(op, totals)?;
+        stats.factorizations += 1;
+        let mg = self.mg.as_mut().expect("multigrid built by factorize");
+        let mut previous = self.active.clone();
+        for _ in 0..PROJECTED_CYCLES {
+            stats.work_units += mg.projected_cycles(b, p_cav, p, 1);
+            stats.cycles += 1;
+            for (a, pk) in self.active.iter_mut().zip(p.iter()) {
+                *a = *pk <= p_cav;
+            }
+            if self.active == previous {
+                break;
+            }
+            previous.copy_from_slice(&self.active);
+        }
+        Ok(())
+    }
+
+    /// Switches the cells whose complementarity `p` and the multiplier `lambda = A p` (of
+    /// the full right-hand side `b`) violate; `true` if any changed.
+    ///
+    /// The tolerance lies far below any physical pressure or flow but above the linear
+    /// solver's error, so that neither round-off nor an iterative solve's residual can make a
+    /// cell at the free boundary flip back and forth.
+    #[allow(clippy::too_many_arguments)]
+    fn update_active_set(
+        &mut self,
+        op: &Operator,
+        b: &[f64],
+        p: &[f64],
+        lambda: &[f64],
+        p_cav: f64,
+        inner_tol: f64,
+        final_tol: f64,
+    ) -> bool {
+        let cond = op.conditions();
+        let p_scale = cond.p_dc.abs().max(cond.p_case.abs()).max(1e5);
+        let accuracy = 10.0 * inner_tol.max(1e-11);
+        let tol_p = accuracy * p_scale;
+        let tol_l = 1e-12 * b.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+        let mut changed = false;
+        for k in 0..self.topology.len() {
+            let now = if self.active[k] {
+                let tol_k = if final_tol > 0.0 {
+                    tol_l.max(accuracy * p_scale * op.diagonal(k))
+                } else {
+                    tol_l
+                };
+                lambda[k] - b[k] > -tol_k
+            } else {
+                p[k] < p_cav - tol_p
+            };
+            changed |= now != self.active[k];
+            self.active[k] = now;
+        }
+        changed
+    }
+
+    /// The right-hand side of the system with the active cells held at `p_cav`.
+    pub fn reduced_rhs_into(
+        &self,
+        op: &Operator,
+        b: &[f64],
+        p_cav: f64,
+        floor: bool,
+        out: &mut [f64],
+    ) {
+        let topo = self.topology;
+        for (k, o) in out.iter_mut().enumerate() {
+            if self.active[k] {
+                *o = p_cav;
+                continue;
+            }
+            *o = b[k];
+            if !floor {
+                continue;
+            }
+            let (west, east) = (topo.west(k), topo.east(k));
+            let mut coupling = 0.0;
+            if self.active[east] {
+                coupling += op.c_east[k];
+            }
+            if self.active[west] {
+                coupling += op.c_east[west];
+            }
+            if let Some(kn) = topo.north(k)
+                && self.active[kn]
+            {
+                coupling += op.c_north[k];
+            }
+            if let Some(ks) = topo.south(k)
+                && self.active[ks]
+            {
+                coupling += op.c_north[ks];
+            }
+            *o += coupling * p_cav;
+        }
+    }
+
+    /// One linear solve of the reduced system (active cells fixed) into `p`, which holds the
+    /// warm start on entry.
+    fn linear_solve(
+        &mut self,
+        op: &Operator,
+        rb: &[f64],
+        p: &mut [f64],
+        stats: &mut SolveStats,
+        totals: &mut SolverTotals,
+        stop: Stop,
+    ) -> Result<(), ModelError> {
+        if let (PressureSolver::Multigrid { .. }, Some(mg)) = (self.method, self.mg.as_mut()) {
+            for (k, pk) in p.iter_mut().enumerate() {
+                if self.active[k] || !pk.is_finite() {
+                    *pk = rb[k];
+                }
+            }
+            let mg_stats = mg.solve(rb, p, stop, MAX_CYCLES);
+            if stats.iterations <= 1 && stats.cycles == 0 {
+                stats.initial_residual = mg_stats.initial_residual;
+            }
+            stats.cycles += mg_stats.iterations;
+            stats.work_units += mg_stats.work_units;
+            totals.cycles += mg_stats.iterations;
+            totals.work_units += mg_stats.work_units;
+            if mg_stats.converged {
+                stats.relative_residual = stats.relative_residual.max(mg_stats.relative_residual);
+                return Ok(());
+            }
+            // Not converged (a film far outside what the smoother was designed for): the
+            // exact solve instead, counted.
+            totals.fallbacks += 1;
+            self.factorize_direct(op)?;
+            stats.factorizations += 1;
+        }
+        p.copy_from_slice(rb);
+        self.spd.solve_in_place(p);
+        Ok(())
+    }
+}
+
+impl Cavitation for Floor {
+    fn prepare(
+        &mut self,
+        _op: &mut Operator,
+        _grid: &GapGrid,
+        _film: &Film,
+        _props: &CellProperties,
+        _transient: Option<Transient>,
+    ) {
+        self.factored_active = None;
+    }
+
+    fn solve(
+        &mut self,
+        op: &Operator,
+        b: &[f64],
+        p: &mut [f64],
+        update_active: bool,
+        totals: &mut SolverTotals,
+    ) -> Result<SolveStats, ModelError> {
+        let cond = op.conditions();
+        let mut stats = SolveStats::default();
+        let mut lambda = vec![0.0; self.topology.len()];
+        if cond.p_cav.is_none() {
+            self.active.iter_mut().for_each(|a| *a = false);
+        }
+        // With multigrid, the active-set iterations before the free boundary settles are
+        // solved only to a loose tolerance (inexact semismooth Newton), the last one fully.
+        let final_stop = self.final_stop();
+        let final_tol = final_stop.tol();
+        let loose = update_active && cond.p_cav.is_some() && final_tol < PDAS_LOOSE_TOL;
+        let mut inner_stop = if loose {
+            Stop::Residual(PDAS_LOOSE_TOL)
+        } else {
+            final_stop
+        };
+        if let (true, true, Some(p_cav), PressureSolver::Multigrid { .. }) =
+            (self.cold, update_active, cond.p_cav, self.method)
+        {
+            self.projected_start(op, b, p_cav, p, &mut stats, totals)?;
+        }
+        self.cold = false;
+        loop {
+            stats.iterations += 1;
+            if self.ensure_factorized(op, totals)? {
+                stats.factorizations += 1;
+            }
+            // Reduced right-hand side: active cells fixed at p_cav, their coupling moved over.
+            let p_cav = cond.p_cav.unwrap_or(0.0);
+            let mut rb = std::mem::take(&mut self.reduced_rhs);
+            self.reduced_rhs_into(op, b, p_cav, cond.p_cav.is_some(), &mut rb);
+            let inner_tol = inner_stop.tol();
+            let solved = self.linear_solve(op, &rb, p, &mut stats, totals, inner_stop);
+            self.reduced_rhs = rb;
+            solved?;
+            totals.solves += 1;
+            let Some(p_cav) = cond.p_cav.filter(|_| update_active) else {
+                break;
+            };
+            op.apply(p, &mut lambda);
+            if !self.update_active_set(op, b, p, &lambda, p_cav, inner_tol, final_tol) {
+                if inner_stop != final_stop {
+                    // The free boundary has settled with loose solves: converge on it.
+                    inner_stop = final_stop;
+                    continue;
+                }
+                break;
+            }
+            if stats.iterations >= MAX_ACTIVE_SET_ITERATIONS {
+                return Err(ModelError::LinearSolver(format!(
+                    "cavitation active set did not settle in {MAX_ACTIVE_SET_ITERATIONS} iterations"
+                )));
+            }
+        }
+        stats.cavitated = self.active.iter().filter(|a| **a).count();
+        Ok(stats)
+    }
+
+    fn squeeze_response(
+        &mut self,
+        op: &Operator,
+        q: usize,
+        out: &mut [f64],
+        totals: &mut SolverTotals,
+    ) -> Result<SolveStats, ModelError> {
+        let mut stats = SolveStats::default();
+        if self.ensure_factorized(op, totals)? {
+            stats.factorizations += 1;
+        }
+        let mut rb = std::mem::take(&mut self.reduced_rhs);
+        for (k, r) in rb.iter_mut().enumerate() {
+            *r = if self.active[k] {
+                0.0
+            } else {
+                op.b_squeeze[q][k]
+            };
+        }
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let solved = self.linear_solve(op, &rb, out, &mut stats, totals, self.final_stop());
+        self.reduced_rhs = rb;
+        solved?;
+        totals.solves += 1;
+        stats.iterations = 1;
+        Ok(stats)
+    }
+
+    fn active_set(&self) -> &[bool] {
+        &self.active
+    }
+
+    fn set_active_set(&mut self, active: &[bool]) {
+        self.active.copy_from_slice(active);
+        self.cold = false;
+    }
+
+    fn forget_active_set(&mut self) {
+        self.active.iter_mut().for_each(|a| *a = false);
+        self.cold = true;
+    }
+}

@@ -1,0 +1,8 @@
+//! The piston's motion (physics.md §1, §2, §10): the swash-plate [`kinematics`], the external
+//! [`loads`] reduced to the gap ends, the correction stress of a collapsing film
+//! ([`contact`]), and the force [`balance`] that finds the axis velocities.
+
+pub mod balance;
+pub mod contact;
+pub mod kinematics;
+pub mod loads;

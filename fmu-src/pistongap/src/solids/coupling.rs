@@ -1,0 +1,394 @@
+//! The pressure–deformation coupling (physics.md §7; thesis §3.2): the film pressure, with the
+//! chamber and case pressures, deforms the bushing (or the block around the bore) and the
+//! piston through their influence matrices; the deformed film changes the pressure. At every
+//! instant [`Solids::couple`] iterates the two to a fixed point.
+//!
+//! The rigid motion of the piston axis over the gap is removed from the deformation
+//! ([`remove_axis_motion`]): the force balance finds that motion itself.
+
+use crate::Vec4;
+use crate::error::ModelError;
+use crate::film::Film;
+use crate::grid::GapGrid;
+use crate::numerics::anderson::Anderson;
+use crate::numerics::interp::linear_bracket;
+use crate::params::{BushingSupport, DeformationParams, Geometry, Materials};
+use crate::solids::block_mesh::BlockSector;
+use crate::solids::fe::Material;
+use crate::solids::influence::{SpectralInfluence, TubeKind, TubeModel};
+use crate::solids::mesh_influence::{MeshInfluence, MeshModel};
+use std::path::{Path, PathBuf};
+
+/// History of the loop's Anderson acceleration.
+const ANDERSON_DEPTH: usize = 10;
+
+/// The elastic bodies around the gap: their influence matrices, applied.
+#[derive(Debug)]
+pub struct Solids {
+    bushing: BodyDeformation,
+    piston: Option<BodyDeformation>,
+}
+
+/// Where the gap lies on the two bodies at an instant, and the pressures beyond its ends.
+#[derive(Debug, Clone, Copy)]
+pub struct Placement {
+    /// Axial position of the gap's DC end on the bushing (from its chamber end) and on the
+    /// piston (from its flat end), m.
+    pub on_bushing: f64,
+    pub on_piston: f64,
+    /// The gap's length, m.
+    pub length: f64,
+    pub p_dc: f64,
+    pub p_case: f64,
+}
+
+/// The loop's switches.
+#[derive(Debug, Clone, Copy)]
+pub struct CouplingSettings {
+    pub relaxation: f64,
+    /// Largest change of the deformation at convergence, m.
+    pub tol: f64,
+    pub max_iter: usize,
+    /// The deformation's change since the last step enters the film as its rate (EHD
+    /// squeeze), over `dt_back`.
+    pub ehd_squeeze: bool,
+    /// The thesis' variant: the piston's pressure deformation counted in `h_K` (it slides past
+    /// the grid with the piston).
+    pub piston_in_h_k: bool,
+}
+
+/// The outcome of one instant's loop: the balance `T` on the best iterate and what it stood on.
+#[derive(Debug)]
+pub struct Coupled<T> {
+    pub value: T,
+    /// Deformation of both bodies per fluid cell (positive opens the gap), m.
+    pub deformation: Vec<f64>,
+    /// The piston's part of it.
+    pub piston_part: Vec<f64>,
+    /// The deformed film the balance stood on.
+    pub film: Film,
+    pub iterations: usize,
+    pub converged: bool,
+    /// Largest change of the deformation in the last iteration, m.
+    pub change: f64,
+}
+
+/// The folder of the influence matrices' disk cache: `PISTONGAP_CACHE_DIR`, else a folder in
+/// the system's temporary folder.
+pub fn cache_dir() -> PathBuf {
+    std::env::var_os("PISTONGAP_CACHE_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| std::env::temp_dir().join("pistongap-cache"))
+}
+
+impl Solids {
+    /// The bodies of the parameters, their influence matrices loaded from the cache or built:
+    /// the bushing as the held tube, the block sector, or the mesh `bushing_mesh` (the text of
+    /// a Gmsh MSH 4.1 file); the piston as a tube held at the ball centre, if switched on.
+    pub fn build(
+        g: &Geometry,
+        materials: &Materials,
+        d: &DeformationParams,
+        n_circ: usize,
+        bushing_mesh: Option<&str>,
+    ) -> Result<Self, ModelError> {
+        let bushing = TubeModel {
+            kind: TubeKind::Bushing,
+            r_inner: 0.5 * g.d_z,
+            r_outer: 0.5 * d.d_outer,
+            length: g.l_f,
+            material: Material {
+                e: materials.e_b,
+                nu: materials.nu_b,
+            },
+            n_circ,
+            n_axial: d.n_axial,
+            n_radial: d.n_radial,
+        };
+        let piston = TubeModel {
+            kind: TubeKind::Piston,
+            r_inner: 0.5 * d.d_piston_bore,
+            r_outer: 0.5 * g.d_k,
+            length: g.l_k,
+            material: Material {
+                e: materials.e_k,
+                nu: materials.nu_k,
+            },
+            n_axial: d.n_axial_piston,
+            ..bushing
+        };
+        let cache = cache_dir();
+        let build = |m: &TubeModel| BodyDeformation::new(m, &cache);
+        let meshed = MeshModel {
+            axis: [0.5 * g.d_b, 0.0],
+            held: &["support", "cut"],
+            material: bushing.material,
+            n_circ,
+            n_axial: d.n_axial,
+        };
+        let bushing = match (d.bushing_support, bushing_mesh) {
+            (BushingSupport::HeldTube, _) => build(&bushing),
+            (BushingSupport::BlockSector, _) => meshed
+                .load_or_build_sector(&BlockSector::for_grid(g, n_circ, d.n_axial), &cache)
+                .map(BodyDeformation::from_mesh),
+            (BushingSupport::Mesh, Some(msh)) => meshed
+                .load_or_build(msh, &cache)
+                .map(BodyDeformation::from_mesh),
+            (BushingSupport::Mesh, None) => Err(
+                "bushing_support = Mesh needs the mesh (PistonGapModel::with_bushing_mesh)".into(),
+            ),
+        };
+        Ok(Self {
+            bushing: bushing.map_err(ModelError::Deformation)?,
+            piston: if d.piston {
+                Some(build(&piston).map_err(ModelError::Deformation)?)
+            } else {
+                None
+            },
+        })
+    }
+
+    /// The deformation of both bodies under the film pressure `p`, without their rigid axis
+    /// motion, into `out`; the piston's part also into `piston_part` (left as it is without
+    /// a piston body).
+    pub fn deformation(
+        &mut self,
+        grid: &GapGrid,
+        at: &Placement,
+        p: &[f64],
+        out: &mut [f64],
+        piston_part: &mut [f64],
+    ) {
+        let ny = grid.n_axial;
+        out.iter_mut().for_each(|v| *v = 0.0);
+        self.bushing
+            .add_deformation(at.on_bushing, at.length, ny, p, at.p_dc, at.p_case, out);
+        if let Some(piston) = self.piston.as_mut() {
+            piston_part.iter_mut().for_each(|v| *v = 0.0);
+            piston.add_deformation(
+                at.on_piston,
+                at.length,
+                ny,
+                p,
+                at.p_dc,
+                at.p_case,
+                piston_part,
+            );
+            remove_axis_motion(grid, piston_part);
+        }
+        remove_axis_motion(grid, out);
+        out.iter_mut()
+            .zip(piston_part.iter())
+            .for_each(|(a, b)| *a += b);
+    }
+
+    /// The pressure–deformation loop of one instant: `balance` on the `rigid` film deformed by
+    /// the current deformation, the deformation of the pressure it leaves (`pressure`), the
+    /// next deformation by Anderson acceleration (IQN-ILS: the few cells where the film
+    /// pressure reacts strongly to the deformation make a plain or relaxed iteration
+    /// oscillate), until it changes by less than `settings.tol`. Returns the best iterate: the
+    /// last one when the loop converged.
+    ///
+    /// `start` is the deformation of the last step (the loop's first guess and the reference
+    /// of the EHD squeeze over `dt_back`), `piston_start` the piston's part of it (the `h_K`
+    /// variant).
+    #[allow(clippy::too_many_arguments)]
+    pub fn couple<T>(
+        &mut self,
+        settings: &CouplingSettings,
+        grid: &GapGrid,
+        rigid: &Film,
+        at: &Placement,
+        start: &[f64],
+        piston_start: &[f64],
+        dt_back: Option<f64>,
+        mut balance: impl FnMut(&Film) -> Result<T, ModelError>,
+        pressure: impl Fn(&T) -> &[f64],
+    ) -> Result<Coupled<T>, ModelError> {
+        let n = grid.len();
+        let mut def = start.to_vec();
+        let mut new = vec![0.0; n];
+        let mut piston_part = piston_start.to_vec();
+        let mut acceleration = Anderson::new(ANDERSON_DEPTH, settings.relaxation);
+        let mut best: Option<Coupled<T>> = None;
+        let mut iterations = 0;
+        loop {
+            iterations += 1;
+            let mut film = rigid.clone();
+            film.add_cell_field(grid, &def);
+            if let (true, Some(dtb)) = (settings.ehd_squeeze, dt_back) {
+                film.rate = Some(def.iter().zip(start).map(|(a, b)| (a - b) / dtb).collect());
+            }
+            if settings.piston_in_h_k {
+                // The piston's pressure deformation (of the last evaluation) slides past the
+                // grid with the piston.
+                let mut moving = Film::from_fn(grid, |_, _| 0.0);
+                moving.add_cell_field(grid, &piston_part);
+                film.moving = Some(Box::new(moving));
+            }
+            let value = balance(&film)?;
+            self.deformation(grid, at, pressure(&value), &mut new, &mut piston_part);
+            let change = def
+                .iter()
+                .zip(&new)
+                .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
+            if !change.is_finite() {
+                return Err(ModelError::NonFinite("bore deformation"));
+            }
+            let r: Vec<f64> = new.iter().zip(&def).map(|(a, b)| a - b).collect();
+            let converged = change <= settings.tol;
+            if converged || best.as_ref().is_none_or(|b| change < b.change) {
+                best = Some(Coupled {
+                    value,
+                    deformation: def.clone(),
+                    piston_part: piston_part.clone(),
+                    film,
+                    iterations,
+                    converged,
+                    change,
+                });
+            }
+            if converged || iterations >= settings.max_iter {
+                let mut best = best.expect("one iterate at least");
+                best.iterations = iterations;
+                return Ok(best);
+            }
+            def = acceleration.next(&def, &r);
+        }
+    }
+}
+
+/// Removes from a deformation field its rigid motion of the axis over the gap (the
+/// least-squares fit of the four modes of the reduction weights): a film change of that shape
+/// is an eccentricity change, which the force balance finds anyway (the film, its pressure and
+/// the forces come out the same), so only the reported eccentricities would differ — and the
+/// loop would fight the balance over it. It matters: held at the ball, the piston deflects as a
+/// cantilever under the side load by tens of microns, and the block sector leans under the
+/// chamber pressure by ten; both are a tilt and shift of an axis.
+pub fn remove_axis_motion(grid: &GapGrid, u: &mut [f64]) {
+    let trig = grid.column_trig();
+    let mut normal = nalgebra::Matrix4::<f64>::zeros();
+    let mut rhs = Vec4::zeros();
+    for j in 0..grid.n_axial {
+        for (i, &column) in trig.iter().enumerate() {
+            let w = Vec4::from(grid.weights(column, j));
+            normal += w * w.transpose();
+            rhs += w * u[grid.index(i, j)];
+        }
+    }
+    let Some(a) = normal.cholesky().map(|c| c.solve(&rhs)) else {
+        return;
+    };
+    for j in 0..grid.n_axial {
+        for (i, &column) in trig.iter().enumerate() {
+            let w = Vec4::from(grid.weights(column, j));
+            u[grid.index(i, j)] -= w.dot(&a);
+        }
+    }
+}
+
+/// One body's deformation seen by the film: pressures of the fluid grid moved onto the body's
+/// surface grid (force-conserving overlap averages), the influence matrices applied, and the
+/// gap opening interpolated linearly along the axis back to the fluid cells. The fluid grid
+/// covers `offset <= z <= offset + gap_length` of the body's axial coordinate `z` (from its
+/// chamber end); the surface before it sees the chamber pressure, beyond it the case pressure.
+/// The surface grid has the fluid grid's cells around the circumference; a spinning piston is
+/// axisymmetric, so its response is the same in the bore's angular frame.
+#[derive(Debug)]
+pub struct BodyDeformation {
+    influence: Applied,
+    n_circ: usize,
+    n_rings: usize,
+    length: f64,
+    surface_p: Vec<f64>,
+    surface_u: Vec<f64>,
+}
+
+/// How a body's influence matrices are applied: by FFT (axisymmetric tubes) or densely (a
+/// meshed body).
+#[derive(Debug)]
+enum Applied {
+    Spectral(SpectralInfluence),
+    Dense(MeshInfluence),
+}
+
+impl BodyDeformation {
+    pub fn new(model: &TubeModel, cache: &Path) -> Result<Self, String> {
+        let inf = model.load_or_build(cache)?;
+        Ok(Self {
+            influence: Applied::Spectral(inf.spectral()),
+            n_circ: model.n_circ,
+            n_rings: model.n_axial,
+            length: model.length,
+            surface_p: vec![0.0; model.n_circ * model.n_axial],
+            surface_u: vec![0.0; model.n_circ * model.n_axial],
+        })
+    }
+
+    /// The deformation of a meshed body (the block sector around the bore), whose surface grid
+    /// has the fluid grid's cells around the circumference and spans the gap group's length.
+    pub fn from_mesh(inf: MeshInfluence) -> Self {
+        let (nc, na, length) = (inf.n_circ, inf.n_axial, inf.length);
+        Self {
+            influence: Applied::Dense(inf),
+            n_circ: nc,
+            n_rings: na,
+            length,
+            surface_p: vec![0.0; nc * na],
+            surface_u: vec![0.0; nc * na],
+        }
+    }
+
+    /// Gap opening (m) at the fluid cells of an `n_circ × n_axial` grid of length
+    /// `gap_length` starting at `offset` on the body, for the film pressure `p` and the
+    /// chamber and case pressures; added to `out` (so both bodies can sum into one field).
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_deformation(
+        &mut self,
+        offset: f64,
+        gap_length: f64,
+        n_axial: usize,
+        p: &[f64],
+        p_chamber: f64,
+        p_case: f64,
+        out: &mut [f64],
+    ) {
+        let (nc, ns) = (self.n_circ, self.n_rings);
+        let (dz_s, dz_f) = (self.length / ns as f64, gap_length / n_axial as f64);
+        for s in 0..ns {
+            // The ring in fluid coordinates y = z - offset.
+            let (y0, y1) = (s as f64 * dz_s - offset, (s + 1) as f64 * dz_s - offset);
+            let before = (y1.min(0.0) - y0).max(0.0);
+            let beyond = (y1 - y0.max(gap_length)).max(0.0);
+            for i in 0..nc {
+                let mut force = before * p_chamber + beyond * p_case;
+                // Fluid cells overlapping the ring.
+                let j0 = ((y0.max(0.0) / dz_f) as usize).min(n_axial);
+                let j1 = ((y1.max(0.0) / dz_f).ceil() as usize).min(n_axial);
+                for j in j0..j1 {
+                    let (a, b) = (j as f64 * dz_f, (j + 1) as f64 * dz_f);
+                    let overlap = (b.min(y1) - a.max(y0)).max(0.0);
+                    force += overlap * p[j * nc + i];
+                }
+                self.surface_p[s * nc + i] = force / dz_s;
+            }
+        }
+        match &mut self.influence {
+            Applied::Spectral(inf) => {
+                inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
+            }
+            Applied::Dense(inf) => {
+                inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
+            }
+        }
+        for j in 0..n_axial {
+            // Ring coordinate of the fluid cell's centre, between ring centres.
+            let z = (offset + (j as f64 + 0.5) * dz_f) / dz_s - 0.5;
+            let (s0, s1, w) = linear_bracket(z, ns);
+            for i in 0..nc {
+                out[j * nc + i] +=
+                    (1.0 - w) * self.surface_u[s0 * nc + i] + w * self.surface_u[s1 * nc + i];
+            }
+        }
+    }
+}
