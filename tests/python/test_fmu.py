@@ -55,10 +55,24 @@ def revolution(fmu):
     return simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 360, input=sig, output=OUTPUTS)
 
 
-def test_one_revolution_gives_finite_outputs(revolution):
+def test_one_revolution_is_consistent_with_its_kinematics_and_integrals(revolution):
     for name in OUTPUTS:
         assert np.all(np.isfinite(revolution[name])), name
+    t, deg = revolution["time"], np.degrees(revolution["shaft_angle"])
     assert revolution["shaft_angle"][-1] == pytest.approx(2 * np.pi, rel=1e-9)
+    # The gap is longest at ODC and shortest at IDC (reference-pump.md: 34.1 and 27.1 mm).
+    l_gap = revolution["l_gap"]
+    assert l_gap[0] == pytest.approx(L_MAX, rel=1e-9)
+    assert l_gap[np.argmin(abs(deg - 180))] == pytest.approx(L_MIN, rel=1e-3)
+    # The volume and energy outputs are the integrals of the leakage and the loss.
+    assert revolution["V_leak"][-1] == pytest.approx(np.trapezoid(revolution["Q_leak"], t), rel=0.02)
+    assert revolution["E_loss"][-1] == pytest.approx(np.trapezoid(revolution["P_loss"], t), rel=0.02)
+    # The eccentricities stay within the clearance (plus the correction's overlap).
+    for name in ["e_DC_x", "e_DC_y", "e_case_x", "e_case_y"]:
+        assert np.all(abs(revolution[name]) < C + 2e-6), name
+    # The film pressure reaches at least the chamber pressure in the high-pressure stroke.
+    hp = (deg > 30) & (deg < 150)
+    assert np.all(revolution["p_max_film"][hp] >= 320e5 * 0.999)
 
 
 def test_leakage_lies_within_the_closed_form_bounds(revolution):
@@ -74,11 +88,13 @@ def test_leakage_lies_within_the_closed_form_bounds(revolution):
     # Suction stroke: no pressure difference; the piston moving out drags oil to the case.
     lp = (deg > 200) & (deg < 340)
     assert np.all((q[lp] > 0) & (q[lp] < 2 * Q_COUETTE)), (q[lp].min(), q[lp].max(), Q_COUETTE)
-    # Over the revolution the Couette flows in and out nearly cancel: the mean leakage is of
-    # the order of the half-revolution concentric Poiseuille flow.
+    # Over the revolution the Couette flows in and out nearly cancel, and the chamber is at
+    # high pressure half of the time: the mean leakage lies between the concentric flow of
+    # the longest gap (an eccentric piston leaks more, never less) and the fully eccentric
+    # flow (2.5x) of the shortest, over half a revolution.
     mean = revolution["V_leak"][-1] / revolution["time"][-1]
-    ref = 0.5 * q_concentric(0.5 * (L_MAX + L_MIN))
-    assert 0.3 * ref < mean < 2.7 * ref, (mean, ref)
+    lo, hi = 0.5 * q_concentric(L_MAX), 0.5 * 2.5 * q_concentric(L_MIN)
+    assert lo < mean < hi, (mean, lo, hi)
 
 
 def test_friction_lies_within_the_closed_form_bounds(revolution):
@@ -106,8 +122,16 @@ def test_valve_plate_pressure_is_the_ideal_profile():
 def test_nan_input_is_refused_with_an_error_status(fmu):
     sig, t_end = reference_inputs(0.05)
     sig["p_DC"][len(sig) // 2:] = np.nan
-    with pytest.raises(Exception, match="fmi2SetReal|Error|status"):
-        simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 18, input=sig, output=["Q_leak"])
+    messages = []
+
+    def logger(env, instance, status, category, message):
+        messages.append((status, category.decode(), message.decode()))
+
+    with pytest.raises(Exception, match=r"fmi2SetReal failed with status 3 \(error\)"):
+        simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 18, input=sig, output=["Q_leak"],
+                     debug_logging=True, logger=logger)
+    errors = [m for s, c, m in messages if c == "logStatusError"]
+    assert any("p_DC = NaN is not a finite number" in m for m in errors), errors
 
 
 def test_two_instances_in_one_process_give_identical_results(fmu, tmp_path):

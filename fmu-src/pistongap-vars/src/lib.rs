@@ -931,13 +931,14 @@ mod tests {
     #[test]
     fn readme_table_is_the_generated_one() {
         let mv = source();
-        let readme =
-            std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../README.md"))
-                .unwrap();
+        let readme = std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/variables.md"),
+        )
+        .unwrap();
         let expected = replace_readme_table(&readme, &mv.to_markdown_table()).unwrap();
         assert!(
             readme == expected,
-            "README's variable table is stale: run `cargo run -p pistongap-vars -- readme modelDescription/variables.toml README.md`"
+            "docs/variables.md is stale: run `cargo run -p pistongap-vars -- readme modelDescription/variables.toml docs/variables.md`"
         );
     }
 }

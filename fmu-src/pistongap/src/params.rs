@@ -197,7 +197,7 @@ impl Default for ReynoldsTerms {
     }
 }
 
-/// Elastic deformation of the bushing and the piston (issue 5): influence matrices of a tube
+/// Elastic deformation of the bushing and the piston: influence matrices of a tube
 /// around the bore whose outer surface is held, and of the hollow piston held at its ball.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DeformationParams {

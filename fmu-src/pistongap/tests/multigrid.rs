@@ -1,4 +1,4 @@
-//! The multigrid pressure solver against the direct one (physics.md §4, issue 3): the same
+//! The multigrid pressure solver against the direct one (physics.md §4): the same
 //! discrete solution, free boundary included, from cold and warm starts.
 
 use pistongap::Vec4;

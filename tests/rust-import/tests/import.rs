@@ -8,22 +8,37 @@ use fmi::fmi3::{CoSimulation as _, Common as Common3, Fmi3Model as _, GetSet as 
 use fmi::traits::FmiImport;
 use std::path::PathBuf;
 
-fn fmu(name: &str) -> PathBuf {
-    let dir = std::env::var("PISTONGAP_FMU_DIR")
+/// The built FMU, or `None` (the test is skipped with a message) when it has not been built
+/// and `PISTONGAP_FMU_DIR` does not ask for it: a bare `cargo test --workspace` on a clean
+/// clone passes. With `PISTONGAP_FMU_DIR` set (as `./run-tests` does) a missing FMU fails.
+fn fmu(name: &str) -> Option<PathBuf> {
+    let asked = std::env::var("PISTONGAP_FMU_DIR").ok();
+    let dir = asked
+        .clone()
         .map(PathBuf::from)
-        .unwrap_or_else(|_| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../out"));
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../out"));
     let path = dir.join(name);
+    if path.exists() {
+        return Some(path);
+    }
     assert!(
-        path.exists(),
+        asked.is_none(),
         "{} not found: run ./build-fmu first",
         path.display()
     );
-    path
+    eprintln!(
+        "skipped: {} not found; run ./build-fmu to build the FMUs",
+        path.display()
+    );
+    None
 }
 
 #[test]
 fn fmi2_fmu_loads_and_steps_in_the_fmi_crate() {
-    let import: Fmi2Import = fmi::import::from_path(fmu("PistonGap.fmu")).unwrap();
+    let Some(path) = fmu("PistonGap.fmu") else {
+        return;
+    };
+    let import: Fmi2Import = fmi::import::from_path(path).unwrap();
     let md = import.model_description();
     assert_eq!(md.fmi_version, "2.0");
     let find = |n: &str| {
@@ -89,8 +104,10 @@ fn with_lowercase_kelvin(path: &std::path::Path) -> PathBuf {
 
 #[test]
 fn fmi3_fmu_loads_and_steps_in_the_fmi_crate() {
-    let import: Fmi3Import =
-        fmi::import::from_path(with_lowercase_kelvin(&fmu("PistonGap-fmi3.fmu"))).unwrap();
+    let Some(path) = fmu("PistonGap-fmi3.fmu") else {
+        return;
+    };
+    let import: Fmi3Import = fmi::import::from_path(with_lowercase_kelvin(&path)).unwrap();
     let md = import.model_description();
     assert_eq!(md.fmi_version, "3.0");
     let mut cs = import

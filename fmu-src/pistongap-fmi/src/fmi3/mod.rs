@@ -605,3 +605,4 @@ unsafe fn no_variables_of(
 }
 
 mod unsupported;
+pub use unsupported::*;

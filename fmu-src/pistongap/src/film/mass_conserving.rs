@@ -1,6 +1,6 @@
 //! Mass-conserving cavitation (Jakobsson–Floberg–Olsson) as a linear complementarity problem
 //! (physics.md §4): a cavitation strategy ([`MassConserving`], chosen by
-//! [`ReynoldsSolver::mass_conserving`]) and its steady use ([`solve_steady`]).
+//! [`crate::film::reynolds::ReynoldsSolver::mass_conserving`]) and its steady use ([`solve_steady`]).
 //!
 //! Unknowns per cell: the pressure `p >= p_cav` and the void fraction `r >= 0` (the film fills
 //! `1 - r` of the gap), with `(p - p_cav) r = 0`. The mass flux through a face is the
@@ -31,9 +31,8 @@
 use crate::Vec4;
 use crate::error::ModelError;
 use crate::film::Film;
-use crate::film::assembly::{CellProperties, FlowConditions, Operator, Transient};
+use crate::film::assembly::{CellProperties, FlowConditions, Operator, ReynoldsTerms, Transient};
 use crate::film::cavitation::{Cavitation, SolveStats, SolverTotals};
-use crate::film::reynolds::ReynoldsSolver;
 use crate::grid::{GapGrid, Topology};
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
@@ -69,13 +68,17 @@ pub fn solve_steady(
             "the mass-conserving model needs p_cav".into(),
         ));
     }
-    let mut solver = ReynoldsSolver::mass_conserving(grid)?;
-    solver.prepare(grid, film, props, cond);
+    let mut op = Operator::new(grid.topology());
+    op.assemble(grid, film, props, cond, &ReynoldsTerms::default(), None);
+    let mut solver = MassConserving::new(grid)?;
+    solver.prepare(&mut op, grid, film, props, None);
+    let mut b = vec![0.0; grid.len()];
+    op.rhs_for(&Vec4::zeros(), &mut b);
     let mut p = vec![cond.p_case; grid.len()];
-    let stats = solver.solve(&Vec4::zeros(), &mut p)?;
-    let (dc, case) = solver.end_mass_flows(&p);
+    let stats = solver.solve(&op, &b, &mut p, true, &mut SolverTotals::default())?;
+    let (dc, case) = op.end_mass_flows(&p, |k| solver.film_fraction(k));
     Ok(JfoSolution {
-        void: solver.void_fraction().expect("mass-conserving").to_vec(),
+        void: solver.void.clone(),
         p,
         mass_in_dc: dc.iter().sum(),
         mass_out_case: case.iter().sum(),

@@ -24,22 +24,22 @@ use crate::grid::GapGrid;
 /// The cavitation strategy of a solver.
 #[derive(Debug)]
 enum Strategy {
-    Floor(Floor),
-    MassConserving(MassConserving),
+    Floor(Box<Floor>),
+    MassConserving(Box<MassConserving>),
 }
 
 impl Strategy {
     fn get(&self) -> &dyn Cavitation {
         match self {
-            Strategy::Floor(s) => s,
-            Strategy::MassConserving(s) => s,
+            Strategy::Floor(s) => s.as_ref(),
+            Strategy::MassConserving(s) => s.as_ref(),
         }
     }
 
     fn get_mut(&mut self) -> &mut dyn Cavitation {
         match self {
-            Strategy::Floor(s) => s,
-            Strategy::MassConserving(s) => s,
+            Strategy::Floor(s) => s.as_mut(),
+            Strategy::MassConserving(s) => s.as_mut(),
         }
     }
 }
@@ -59,7 +59,10 @@ pub struct ReynoldsSolver {
 impl ReynoldsSolver {
     /// A solver with the Swift–Stieber cavitation floor, its linear systems solved by `method`.
     pub fn new(grid: &GapGrid, method: PressureSolver) -> Result<Self, ModelError> {
-        Ok(Self::with(grid, Strategy::Floor(Floor::new(grid, method)?)))
+        Ok(Self::with(
+            grid,
+            Strategy::Floor(Box::new(Floor::new(grid, method)?)),
+        ))
     }
 
     /// A solver with mass-conserving (JFO) cavitation instead of the Swift–Stieber floor:
@@ -67,7 +70,7 @@ impl ReynoldsSolver {
     pub fn mass_conserving(grid: &GapGrid) -> Result<Self, ModelError> {
         Ok(Self::with(
             grid,
-            Strategy::MassConserving(MassConserving::new(grid)?),
+            Strategy::MassConserving(Box::new(MassConserving::new(grid)?)),
         ))
     }
 

@@ -5,7 +5,8 @@
 //! at points fixed to the bore (the choice physics.md §4 offers), so the rigid film changes at
 //! a grid point only through the axis velocity `de/dt`: spin and stroke of a perfect cylinder
 //! leave it unchanged and there is no translational squeeze of the rigid film.
-//! Surface profiles and deformations (physics.md §3, §6–§8) are not yet part of the film.
+//! Deformations enter through [`Film::add_cell_field`] and features fixed to the piston through
+//! [`Film::moving`]; surface profiles (physics.md §8) are not modelled.
 
 use crate::Vec4;
 use crate::grid::{Field, GapGrid};

@@ -3,7 +3,8 @@
 //! `sigma = C (h_min - h)` where `h <= h_min`, `C = 2 E' / R_K`. The *linear* method is
 //! used: the stress is evaluated at the end-of-step film `h + dt dh/dt`, which depends on the
 //! unknown axis velocities, so it enters the force balance implicitly and stops a thin film
-//! from closing. The velocity-correction and iterative methods are not yet implemented.
+//! from closing. Of the thesis' three methods only this one is implemented (the velocity
+//! correction and the iterative method are not).
 
 use crate::Vec4;
 use crate::film::Film;

@@ -1,5 +1,5 @@
 //! The program's own mesh of the cylinder block's sector around the reference bore, with its
-//! two neighbouring bores (physics.md §7; issue 5): the better model of the bushing's support
+//! two neighbouring bores (physics.md §7): the better model of the bushing's support
 //! than a tube with its outer surface held, and the same body as the Gmsh example
 //! (`example-systems/geometry/block_sector.py`), made without Gmsh.
 //!

@@ -1,4 +1,4 @@
-//! Linear elasticity by finite elements (physics.md §7; issue 5, first piece).
+//! Linear elasticity by finite elements (physics.md §7).
 //!
 //! **Element: the quadratic 10-node tetrahedron** (isoparametric, Gmsh's node order). Linear
 //! tetrahedra lock in bending — a bushing wall or a hollow piston bending under a one-sided

@@ -1,4 +1,4 @@
-//! Influence matrices of the bushing and the piston (physics.md §7; issue 5): the radial
+//! Influence matrices of the bushing and the piston (physics.md §7): the radial
 //! displacement of the gap surface, at the centre of every cell of a surface grid, under a
 //! unit pressure on one cell — and under unit pressures on the end faces (chamber and case
 //! sides). Displacements count positive where they open the gap.

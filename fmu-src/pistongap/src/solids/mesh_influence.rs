@@ -1,4 +1,4 @@
-//! Influence matrices from a user's mesh (physics.md §7; issue 5): a Gmsh MSH 4.1 file of
+//! Influence matrices from a user's mesh (physics.md §7): a Gmsh MSH 4.1 file of
 //! 10-node tetrahedra ([`crate::solids::fe::read_msh41`]) with physical surface groups — `gap` (the
 //! reference bore where the film is), the groups held ([`MeshModel::held`]), and optionally
 //! `chamber` (chamber
