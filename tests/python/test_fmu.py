@@ -119,19 +119,16 @@ def test_valve_plate_pressure_is_the_ideal_profile():
     np.testing.assert_allclose(p, [160.5, 320, 320, 320, 240.25, 160.5, 1, 1, 1, 80.75, 160.5])
 
 
-def test_nan_input_is_refused_with_an_error_status(fmu):
+def test_nan_input_is_refused_with_an_error_status(fmu, capfd):
     sig, t_end = reference_inputs(0.05)
     sig["p_DC"][len(sig) // 2:] = np.nan
-    messages = []
-
-    def logger(env, instance, status, category, message):
-        messages.append((status, category.decode(), message.decode()))
-
     with pytest.raises(Exception, match=r"fmi2SetReal failed with status 3 \(error\)"):
         simulate_fmu(fmu, stop_time=t_end, output_interval=t_end / 18, input=sig, output=["Q_leak"],
-                     debug_logging=True, logger=logger)
-    errors = [m for s, c, m in messages if c == "logStatusError"]
-    assert any("p_DC = NaN is not a finite number" in m for m in errors), errors
+                     debug_logging=True)
+    # fmpy's default logger prints the FMU's messages: the refusal names the variable and the
+    # value. (fmpy's `logger=` option keeps the callback in a process-wide proxy, where a
+    # test's own callback would dangle after the test: later tests crash.)
+    assert "p_DC = NaN is not a finite number" in capfd.readouterr().out
 
 
 def test_two_instances_in_one_process_give_identical_results(fmu, tmp_path):
