@@ -135,3 +135,21 @@ def test_nine_piston_pump_in_libcosim_matches_fmpy(fmu, tmp_path):
     # Multigrid solves to pressure_tol = 1e-6 from the previous pressure, so two masters that
     # call the FMU in a slightly different order agree to about 1e-7, not to round-off.
     np.testing.assert_allclose(b, a, rtol=1e-5, atol=1e-18)
+
+
+def test_libcosim_loads_the_fmi2_fmu_without_complaints(fmu, capfd):
+    """libcosim (through libcosimpy, FMI 2.0 only) reads the modelDescription with the FMI
+    Library: no error and no ignored variable in its log."""
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.INFO)
+    ex = CosimExecution.from_step_size(step_size=int(round(STEP * 1e9)))
+    for k in range(2):
+        assert ex.add_local_slave(CosimLocalSlave(fmu_path=fmu, instance_name=f"p{k}")) == k
+    log_output_level(CosimLogLevel.WARNING)
+    captured = capfd.readouterr()
+    log = captured.out + captured.err
+    assert "[error]" not in log and "[warning]" not in log, log

@@ -286,13 +286,37 @@ impl ModelVariables {
     }
 
     /// Index (1-based, as ModelStructure counts) of each output.
-    fn output_indices(&self) -> Vec<usize> {
-        self.variables
+    fn output_indices(&self, variables: &[&Variable]) -> Vec<usize> {
+        variables
             .iter()
             .enumerate()
             .filter(|(_, v)| v.causality == "output")
             .map(|(i, _)| i + 1)
             .collect()
+    }
+
+    /// The variables of the FMI 2.0 description: all but the independent one. FMI 2.0 defines
+    /// `time` implicitly when none is declared, and the FMI Library (libcosim) reports a
+    /// declared independent variable without a start value as an error.
+    fn fmi2_variables(&self) -> Vec<&Variable> {
+        self.variables
+            .iter()
+            .filter(|v| v.causality != "independent")
+            .collect()
+    }
+
+    /// An Enumeration variable's description with its items, for FMI 2.0 (where it is an
+    /// Integer).
+    fn described_items(&self, v: &Variable) -> String {
+        let Some(e) = v.declared_type.as_ref().and_then(|t| self.enumerations.get(t)) else {
+            return v.description.clone();
+        };
+        let items: Vec<String> = e
+            .items
+            .iter()
+            .map(|it| format!("{} = {}", it.value, it.name))
+            .collect();
+        format!("{} ({})", v.description, items.join(", "))
     }
 
     /// The FMI 2.0 co-simulation modelDescription.xml.
@@ -339,39 +363,36 @@ impl ModelVariables {
                 x.end("SimpleType");
             }
         }
-        for (name, e) in &self.enumerations {
-            x.start("SimpleType", &[("name", name)]);
-            x.start("Enumeration", &[]);
-            write_enum_items(&mut x, e);
-            x.end("Enumeration");
-            x.end("SimpleType");
-        }
         x.end("TypeDefinitions");
         self.write_log_categories_and_experiment(&mut x);
         x.start("ModelVariables", &[]);
-        for v in &self.variables {
+        let variables = self.fmi2_variables();
+        for v in &variables {
             let vr = v.vr.to_string();
+            // Enumerations are Integers in FMI 2.0 (set and got by fmi2SetInteger either
+            // way), their items in the description: libcosim ignores FMI 2.0 Enumerations,
+            // so that its users could not choose them. FMI 3.0 keeps the Enumerations.
+            let description = self.described_items(v);
             x.start(
                 "ScalarVariable",
                 &[
                     ("name", &v.name),
                     ("valueReference", &vr),
-                    ("description", &v.description),
+                    ("description", &description),
                     ("causality", &v.causality),
                     ("variability", v.variability()),
                 ],
             );
             let mut attrs: Vec<(&str, String)> = Vec::new();
-            if let Some(t) = v.type_name() {
+            if let Some(t) = v.type_name().filter(|_| v.kind == Type::Real) {
                 attrs.push(("declaredType", t));
             }
             attrs.extend(self.value_attributes(v));
             let attrs: Vec<(&str, &str)> = attrs.iter().map(|(k, v)| (*k, v.as_str())).collect();
             let elem = match v.kind {
                 Type::Real => "Real",
-                Type::Integer => "Integer",
+                Type::Integer | Type::Enumeration => "Integer",
                 Type::Boolean => "Boolean",
-                Type::Enumeration => "Enumeration",
                 Type::String => "String",
             };
             x.empty(elem, &attrs);
@@ -381,7 +402,7 @@ impl ModelVariables {
         x.start("ModelStructure", &[]);
         for section in ["Outputs", "InitialUnknowns"] {
             x.start(section, &[]);
-            for i in self.output_indices() {
+            for i in self.output_indices(&variables) {
                 x.empty("Unknown", &[("index", &i.to_string())]);
             }
             x.end(section);
@@ -900,12 +921,18 @@ mod tests {
                 _ => {}
             }
         }
+        // Every variable but the implicit time.
         let expected: Vec<_> = mv
             .variables
             .iter()
+            .filter(|v| v.causality != "independent")
             .map(|v| (v.name.clone(), v.vr, v.causality.clone()))
             .collect();
         assert_eq!(found, expected);
+        // Enumerations are Integers with their items described.
+        assert!(!xml.contains("<Enumeration"));
+        assert!(xml.contains("(1 = constant, 2 = roelands, 3 = tabulated)"));
+        assert!(mv.to_fmi3_xml().contains("<Enumeration"));
     }
 
     #[test]
