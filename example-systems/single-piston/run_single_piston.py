@@ -3,6 +3,11 @@ ideal valve-plate pressure (reference-pump.md) and writes a CSV and a PNG plot o
 leakage, power loss and the smallest film over the shaft angle.
 
     python run_single_piston.py [--fmu out/PistonGap.fmu] [--revolutions 2] [--out DIR]
+                                [--fields-every DEG]
+
+With --fields-every the FMU also writes the gap's fields (VTK, for ParaView) into
+DIR/fields/ every DEG of shaft angle, and the script plots maps of pressure, film and
+contact stress at four angles of the last revolution into DIR/fields_map.png.
 """
 
 import argparse
@@ -23,6 +28,7 @@ def main():
     ap.add_argument("--revolutions", type=float, default=2.0)
     ap.add_argument("--out", default=str(HERE / "output"))
     ap.add_argument("--step-deg", type=float, default=1.0, help="communication step, degrees of shaft angle")
+    ap.add_argument("--fields-every", type=float, default=0.0, help="write the fields every DEG (0: none)")
     args = ap.parse_args()
 
     import matplotlib
@@ -35,7 +41,11 @@ def main():
     sig, t_end = reference_inputs(args.revolutions)
     omega = REFERENCE["speed_rpm"] * np.pi / 30
     t0 = time.perf_counter()
-    res = simulate_fmu(args.fmu, stop_time=t_end, output_interval=np.radians(args.step_deg) / omega, input=sig, output=OUTPUTS)
+    start = {}
+    if args.fields_every > 0:
+        start = {"fields_folder": str(out / "fields"), "fields_every": np.radians(args.fields_every)}
+    res = simulate_fmu(args.fmu, stop_time=t_end, output_interval=np.radians(args.step_deg) / omega, input=sig,
+                       output=OUTPUTS, start_values=start)
     wall = time.perf_counter() - t0
 
     deg = np.degrees(res["shaft_angle"])
@@ -92,6 +102,42 @@ def main():
           f"mean power loss {np.mean(res['P_loss'][-n:]):.1f} W, friction {res['F_friction'][-n:].min():.1f} .. {res['F_friction'][-n:].max():.1f} N, "
           f"smallest film {res['h_min_film'][-n:].min() * 1e6:.3f} µm")
     print(f"wrote {csv} and {png}")
+    if args.fields_every > 0:
+        print(f"wrote {plot_fields(out, omega, args.revolutions)} and the fields in {out / 'fields'} (fields.pvd for ParaView)")
+
+
+def plot_fields(out, omega, revolutions):
+    """Maps of the unwrapped gap (angle around, axial position) at four angles of the last
+    revolution, read back from the VTK files."""
+    import re
+    import matplotlib.pyplot as plt
+    import meshio
+
+    pvd = (out / "fields" / "fields.pvd").read_text()
+    series = [(float(t), f) for t, f in re.findall(r'timestep="([^"]+)"[^>]*file="([^"]+)"', pvd)]
+    t0 = (revolutions - 1) * 2 * np.pi / omega
+    wanted = [t0 + np.radians(a) / omega for a in (0, 90, 180, 270)]
+    picks = [min(series, key=lambda s: abs(s[0] - t)) for t in wanted]
+    fields = [("pressure_Pa", 1e-5, "pressure [bar]"), ("film_m", 1e6, "film [µm]"),
+              ("contact_stress_Pa", 1e-6, "contact stress [MPa]")]
+    fig, ax = plt.subplots(len(fields), len(picks), figsize=(13, 8), squeeze=False)
+    for c, (t, name) in enumerate(picks):
+        m = meshio.read(out / "fields" / name)
+        cells = {k: np.concatenate(v) for k, v in m.cell_data.items()}
+        nq = len(cells["pressure_Pa"])
+        corner = m.points[np.concatenate([b.data for b in m.cells]).astype(int)].reshape(nq, 4, 3).mean(axis=1)
+        theta = np.degrees(np.arctan2(corner[:, 1], corner[:, 0])) % 360
+        zeta = corner[:, 2] * 1e3
+        for r, (key, scale, label) in enumerate(fields):
+            sc = ax[r][c].tricontourf(theta, zeta, cells[key] * scale, levels=20)
+            fig.colorbar(sc, ax=ax[r][c], label=label)
+            ax[r][c].set_xlabel("angle around the piston [deg]")
+            ax[r][c].set_ylabel("zeta [mm]")
+        ax[0][c].set_title(f"shaft angle {np.degrees(omega * t) % 360:.0f}°")
+    fig.tight_layout()
+    png = out / "fields_map.png"
+    fig.savefig(png, dpi=90)
+    return png
 
 
 if __name__ == "__main__":

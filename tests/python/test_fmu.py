@@ -301,3 +301,36 @@ def test_oil_table_from_a_csv_file_through_the_string_parameter(fmu, tmp_path):
     broken.write_text("\n".join(rows[:-1]) + "\n")
     with pytest.raises(Exception):
         run(broken)
+
+
+def test_fields_are_written_for_paraview_and_read_back(fmu, tmp_path):
+    """The fields written every 10° (fields_folder, fields_every) read back with meshio: a
+    structured grid on the piston surface whose pressure and film are those the outputs
+    report at the same instant."""
+    meshio = pytest.importorskip("meshio")
+    step = np.radians(10.0) / OMEGA
+    sig, _ = reference_inputs(0.25)
+    folder = tmp_path / "fields"
+    res = simulate_fmu(fmu, stop_time=9 * step, output_interval=step, input=sig,
+                       start_values={"n_circ": 24, "n_axial": 12, "fields_folder": str(folder),
+                                     "fields_every": np.radians(10.0)},
+                       output=["p_max_film", "h_min_film", "shaft_angle", "l_gap"])
+    pvd = (folder / "fields.pvd").read_text()
+    files = sorted(folder.glob("fields_*.vtu"))
+    assert len(files) == 10 and pvd.count("<DataSet") == 10, (len(files), pvd)
+    last = meshio.read(files[-1])
+    cells = {name: np.concatenate(v) for name, v in last.cell_data.items()}
+    assert cells["pressure_Pa"].size == 24 * 12
+    # On the piston surface, over the current gap.
+    r = np.hypot(last.points[:, 0], last.points[:, 1])
+    np.testing.assert_allclose(r, D_K / 2, rtol=1e-12)
+    assert np.ptp(last.points[:, 2]) == pytest.approx(res["l_gap"][-1], rel=1e-12)
+    # The same instant as the last outputs.
+    assert cells["pressure_Pa"].max() == pytest.approx(res["p_max_film"][-1], rel=1e-12)
+    assert cells["film_m"].min() == pytest.approx(res["h_min_film"][-1], rel=1e-12)
+    # Rigid model: the film is the rigid film, no deformation; contact where h < h_min.
+    np.testing.assert_array_equal(cells["film_m"], cells["film_rigid_m"])
+    assert not cells["deformation_bushing_m"].any()
+    assert np.all((cells["contact_stress_Pa"] > 0) == (cells["film_m"] < 0.1e-6))
+    cav = cells["cavitated"] > 0
+    assert np.all(cells["pressure_Pa"][cav] == pytest.approx(0.2e5))

@@ -6,7 +6,7 @@
 
 use crate::vars::{self, Causality, Kind, LOG_CATEGORIES, Slot, Var, VarInfo, Variability, lookup};
 use pistongap::fluid::OilTable;
-use pistongap::model::{State, StepReport};
+use pistongap::model::{State, StepReport, p_dc_min, swash_angle_max};
 use pistongap::params::{BushingSupport, FluidModel};
 use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
@@ -22,6 +22,7 @@ pub struct Snapshot {
     params: Parameters,
     bushing_mesh: String,
     oil_table: String,
+    fields_folder: String,
     inputs: Inputs,
     model: Option<State>,
     model_stale: bool,
@@ -60,10 +61,11 @@ pub struct Instance {
     sink: Option<LogSink>,
     enabled: [bool; LOG_CATEGORIES.len()],
     params: Parameters,
-    /// The String parameters: paths of the bushing's mesh (empty: the held tube) and of the
-    /// oil table (empty: the reference oil's).
+    /// The String parameters: paths of the bushing's mesh (empty: the held tube), of the oil
+    /// table (empty: the reference oil's) and of the fields' folder (empty: none).
     bushing_mesh: String,
     oil_table: String,
+    fields_folder: String,
     /// The texts the last String getter handed out (valid until the next call, as FMI says).
     string_buffer: Vec<std::ffi::CString>,
     inputs: Inputs,
@@ -89,6 +91,7 @@ impl Instance {
             params: Parameters::default(),
             bushing_mesh: String::new(),
             oil_table: String::new(),
+            fields_folder: String::new(),
             string_buffer: Vec::new(),
             inputs: Inputs::default(),
             model: None,
@@ -216,6 +219,12 @@ impl Instance {
                 .map_err(|e| named("oil_table", path, e))?;
             model.set_oil_table(table);
         }
+        if !self.fields_folder.is_empty() && params.fields_every > 0.0 {
+            let folder = std::path::PathBuf::from(&self.fields_folder);
+            std::fs::create_dir_all(&folder)
+                .map_err(|e| named("fields_folder", &self.fields_folder, e.to_string()))?;
+            model.set_field_output(Some(folder), params.fields_every);
+        }
         Ok(model)
     }
 
@@ -321,6 +330,7 @@ impl Instance {
             params: self.params,
             bushing_mesh: self.bushing_mesh.clone(),
             oil_table: self.oil_table.clone(),
+            fields_folder: self.fields_folder.clone(),
             inputs: self.inputs,
             model: self.model.as_ref().map(|m| m.state().clone()),
             model_stale: self.model_stale,
@@ -335,9 +345,12 @@ impl Instance {
         if s.phase == Phase::Error {
             return refuse("a state saved in the error phase cannot be restored");
         }
-        let same_files = self.bushing_mesh == s.bushing_mesh && self.oil_table == s.oil_table;
+        let same_files = self.bushing_mesh == s.bushing_mesh
+            && self.oil_table == s.oil_table
+            && self.fields_folder == s.fields_folder;
         self.bushing_mesh.clone_from(&s.bushing_mesh);
         self.oil_table.clone_from(&s.oil_table);
+        self.fields_folder.clone_from(&s.fields_folder);
         let model = match &s.model {
             None => None,
             Some(state) => {
@@ -399,6 +412,7 @@ impl Instance {
             texts.push(match info.var {
                 Var::bushing_mesh => self.bushing_mesh.clone(),
                 Var::oil_table => self.oil_table.clone(),
+                Var::fields_folder => self.fields_folder.clone(),
                 other => unreachable!("{other:?} is not a String"),
             });
         }
@@ -424,6 +438,7 @@ impl Instance {
                 }
             }
             Var::oil_table => self.oil_table = text.to_string(),
+            Var::fields_folder => self.fields_folder = text.to_string(),
             other => unreachable!("{other:?} is not a String"),
         }
         self.model_stale = true;
@@ -464,13 +479,13 @@ impl Instance {
                 info.max.unwrap_or(f64::MAX)
             ));
         }
-        if info.var == Var::swash_angle && value.abs() > self.params.beta_max {
+        if info.var == Var::swash_angle && value.abs() > swash_angle_max(&self.params) {
             return refuse(format!(
                 "swash_angle = {value} rad exceeds beta_max = {} rad",
                 self.params.beta_max
             ));
         }
-        if info.var == Var::p_DC && value < self.params.p_cav {
+        if info.var == Var::p_DC && value < p_dc_min(&self.params) {
             return refuse(format!(
                 "p_DC = {value} Pa is below p_cav = {} Pa",
                 self.params.p_cav

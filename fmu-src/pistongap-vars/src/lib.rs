@@ -308,7 +308,11 @@ impl ModelVariables {
     /// An Enumeration variable's description with its items, for FMI 2.0 (where it is an
     /// Integer).
     fn described_items(&self, v: &Variable) -> String {
-        let Some(e) = v.declared_type.as_ref().and_then(|t| self.enumerations.get(t)) else {
+        let Some(e) = v
+            .declared_type
+            .as_ref()
+            .and_then(|t| self.enumerations.get(t))
+        else {
             return v.description.clone();
         };
         let items: Vec<String> = e
@@ -706,6 +710,26 @@ impl ModelVariables {
                 s.push_str(&format!(
                     "        Var::{} => Some(outputs.{field}),\n",
                     v.name
+                ));
+            }
+        }
+        s.push_str("        _ => None,\n    }\n}\n\n");
+        s.push_str(
+            "/// The value of an Enumeration variable's item, by the item's name.\n\
+             pub fn enumeration_value(var: Var, item: &str) -> Option<i32> {\n    match (var, item) {\n",
+        );
+        for v in &self.variables {
+            let Some(e) = v
+                .declared_type
+                .as_ref()
+                .and_then(|t| self.enumerations.get(t))
+            else {
+                continue;
+            };
+            for it in &e.items {
+                s.push_str(&format!(
+                    "        (Var::{}, {:?}) => Some({}),\n",
+                    v.name, it.name, it.value
                 ));
             }
         }

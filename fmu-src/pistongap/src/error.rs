@@ -44,6 +44,8 @@ pub enum ModelError {
     LinearSolver(String),
     /// The solution contains a non-finite number; the state is unchanged.
     NonFinite(&'static str),
+    /// Writing the fields failed (the folder, the disk).
+    Output(String),
 }
 
 impl fmt::Display for ModelError {
@@ -53,6 +55,7 @@ impl fmt::Display for ModelError {
             ModelError::LinearSolver(m) => write!(f, "pressure solver failed: {m}"),
             ModelError::Deformation(m) => write!(f, "solid model failed: {m}"),
             ModelError::NonFinite(what) => write!(f, "non-finite value in {what}"),
+            ModelError::Output(m) => write!(f, "field output failed: {m}"),
         }
     }
 }

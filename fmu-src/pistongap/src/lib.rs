@@ -13,9 +13,11 @@
 //!   coupling;
 //! - [`fluid`]: oil properties to 1 GPa; [`grid`]: the unwrapped gap and its topology;
 //!   [`numerics`]: the direct solver, interpolation, Anderson acceleration;
-//! - [`model`]: [`PistonGapModel`], the state and the time stepping.
+//! - [`model`]: [`PistonGapModel`], the state and the time stepping; [`fields`]: the gap's
+//!   fields as VTK files for ParaView.
 
 pub mod error;
+pub mod fields;
 pub mod film;
 pub mod fluid;
 pub mod grid;

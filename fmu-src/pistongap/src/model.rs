@@ -11,6 +11,7 @@
 
 use crate::Vec4;
 use crate::error::{ModelError, ParamError};
+use crate::fields::{FieldSeries, GapFields};
 use crate::film::multigrid::Stop;
 use crate::film::reynolds::{
     CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, Transient,
@@ -27,6 +28,7 @@ use crate::params::{Parameters, in_range};
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+use std::path::PathBuf;
 
 /// The three inputs of the contract (fmi.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -70,15 +72,25 @@ impl Inputs {
     /// Refuses NaN, infinities and values outside the contract, naming the variable.
     pub fn validate(&self, params: &Parameters) -> Result<(), ParamError> {
         in_range("shaft_speed", self.shaft_speed, 0.0, SHAFT_SPEED_MAX)?;
-        in_range("p_DC", self.p_dc, params.p_cav, P_DC_MAX)?;
-        in_range(
-            "swash_angle",
-            self.swash_angle,
-            -params.beta_max,
-            params.beta_max,
-        )?;
+        in_range("p_DC", self.p_dc, p_dc_min(params), P_DC_MAX)?;
+        let beta = swash_angle_max(params);
+        in_range("swash_angle", self.swash_angle, -beta, beta)?;
         Ok(())
     }
+}
+
+/// Relative slack of the input limits that depend on parameters: an importer that
+/// interpolates a constant signal as `(1 - w) a + w a` may land an ulp beyond `a`.
+const INPUT_SLACK: f64 = 1e-12;
+
+/// The largest `|swash_angle|` accepted: `beta_max`, up to round-off.
+pub fn swash_angle_max(params: &Parameters) -> f64 {
+    params.beta_max * (1.0 + INPUT_SLACK)
+}
+
+/// The smallest `p_DC` accepted: `p_cav`, up to round-off.
+pub fn p_dc_min(params: &Parameters) -> f64 {
+    params.p_cav * (1.0 - INPUT_SLACK)
 }
 
 /// Everything the FMU reports (fmi.md), SI units.
@@ -159,6 +171,15 @@ fn pressure_of((_, state): &(Balance, BalanceState)) -> &[f64] {
     &state.pressure
 }
 
+/// Where and how often the fields are written.
+#[derive(Debug)]
+struct FieldOutput {
+    series: FieldSeries,
+    /// Shaft angle between two writes, and the next one, rad.
+    every: f64,
+    next: f64,
+}
+
 /// The film at the start of an internal step: what the time derivatives difference against.
 #[derive(Debug, Default)]
 struct StepStart {
@@ -215,6 +236,8 @@ pub struct PistonGapModel {
     start: StepStart,
     /// The bushing's elastic deformation, if switched on.
     deformation: Option<Solids>,
+    /// Field files to write while stepping, if asked for.
+    field_output: Option<FieldOutput>,
     last_balance: Option<Balance>,
     pub counters: Counters,
 }
@@ -315,6 +338,7 @@ impl PistonGapModel {
             state,
             start: StepStart::default(),
             deformation,
+            field_output: None,
             last_balance: None,
             counters: Counters::default(),
         })
@@ -531,16 +555,7 @@ impl PistonGapModel {
             ehd_squeeze: self.params.terms.ehd_squeeze,
             piston_in_h_k: d.piston_in_h_k && self.params.terms.translational_squeeze,
         };
-        let (g, ext) = (&self.params.geometry, &inst.extent);
-        // Where the gap's DC end is on each body: the bushing's axis runs from its chamber
-        // end, the piston's from its flat end.
-        let at = Placement {
-            on_bushing: g.l_e + g.l_f - ext.zeta_dc,
-            on_piston: ext.zeta_flat - ext.zeta_dc,
-            length: inst.grid.length,
-            p_dc: inputs.p_dc,
-            p_case: self.params.p_case,
-        };
+        let at = self.placement(inputs, inst);
         let mut solids = self.deformation.take().expect("deformation switched on");
         let inst_now: &Instant = inst;
         let coupled = solids.couple(
@@ -573,6 +588,104 @@ impl PistonGapModel {
         }
         inst.film = best.film;
         Ok(balance)
+    }
+
+    /// Where the gap lies on the two bodies: the bushing's axis runs from its chamber end,
+    /// the piston's from its flat end.
+    fn placement(&self, inputs: &Inputs, inst: &Instant) -> Placement {
+        let (g, ext) = (&self.params.geometry, &inst.extent);
+        Placement {
+            on_bushing: g.l_e + g.l_f - ext.zeta_dc,
+            on_piston: ext.zeta_flat - ext.zeta_dc,
+            length: inst.grid.length,
+            p_dc: inputs.p_dc,
+            p_case: self.params.p_case,
+        }
+    }
+
+    /// The fields of the current state, per fluid cell: pressure, the rigid and the deformed
+    /// film (the film the last balance stood on), each body's deformation under the current
+    /// pressure, the correction stress of the deformed film, the cavitated cells and the void
+    /// fraction (mass-conserving cavitation).
+    pub fn fields(&mut self) -> GapFields {
+        let inputs = self.state.inputs;
+        let inst = self.instant(&inputs);
+        let n = inst.grid.len();
+        let rigid = inst.film.h.values.clone();
+        let deformation = if self.state.deformation.len() == n {
+            self.state.deformation.clone()
+        } else {
+            vec![0.0; n]
+        };
+        let film: Vec<f64> = rigid.iter().zip(&deformation).map(|(h, d)| h + d).collect();
+        let at = self.placement(&inputs, &inst);
+        let (bushing, piston) = match self.deformation.as_mut() {
+            Some(solids) => solids.parts(&inst.grid, &at, &self.state.pressure),
+            None => (vec![0.0; n], vec![0.0; n]),
+        };
+        let contact = film.iter().map(|&h| self.contact.stress(h)).collect();
+        let cavitated = self
+            .state
+            .cavitated
+            .iter()
+            .map(|&c| f64::from(u8::from(c)))
+            .collect();
+        let void = if self.state.void_fraction.len() == n {
+            self.state.void_fraction.clone()
+        } else {
+            vec![0.0; n]
+        };
+        GapFields {
+            grid: inst.grid,
+            zeta_dc: inst.extent.zeta_dc,
+            time: self.state.time,
+            shaft_angle: self.state.phi,
+            cells: vec![
+                ("pressure_Pa", self.state.pressure.clone()),
+                ("film_m", film),
+                ("film_rigid_m", rigid),
+                ("deformation_bushing_m", bushing),
+                ("deformation_piston_m", piston),
+                ("contact_stress_Pa", contact),
+                ("cavitated", cavitated),
+                ("void_fraction", void),
+            ],
+        }
+    }
+
+    /// Writes the fields into `folder` every `every` radians of shaft angle from the current
+    /// one (at the first internal step at or past each), as a `.pvd` series; `None` stops.
+    pub fn set_field_output(&mut self, folder: Option<PathBuf>, every: f64) {
+        self.field_output = folder.filter(|_| every > 0.0).map(|f| FieldOutput {
+            series: FieldSeries::new(f),
+            every,
+            next: self.state.phi,
+        });
+    }
+
+    /// The field files written so far (time, file name in the folder).
+    pub fn field_files(&self) -> &[(f64, String)] {
+        self.field_output
+            .as_ref()
+            .map_or(&[], |o| o.series.written())
+    }
+
+    /// Writes the fields if the shaft angle has reached the next output angle.
+    fn write_fields_if_due(&mut self) -> Result<(), ModelError> {
+        let due = self
+            .field_output
+            .as_ref()
+            .is_some_and(|o| self.state.phi >= o.next - 1e-9 * o.every);
+        if !due {
+            return Ok(());
+        }
+        let fields = self.fields();
+        let out = self.field_output.as_mut().expect("due");
+        out.series.write(&fields).map_err(ModelError::Output)?;
+        while out.next <= self.state.phi + 1e-9 * out.every {
+            out.next += out.every;
+        }
+        Ok(())
     }
 
     /// What a balance leaves in the state (for going back to a better iterate).
@@ -781,6 +894,7 @@ impl PistonGapModel {
             self.state.v_leak += q;
             self.state.e_loss += e;
             self.set_outputs(&b, &inst);
+            self.write_fields_if_due()?;
             self.counters.steps += 1;
             n_steps += 1;
             if last {

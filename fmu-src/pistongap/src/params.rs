@@ -396,6 +396,10 @@ pub struct Parameters {
     pub slipper_friction: bool,
     /// Slipper film thickness of the Couette estimate of `F_TG`, m.
     pub h_g: f64,
+    /// Output, not physics: the shaft angle between two writes of the gap's fields (VTK
+    /// files, [`crate::fields`]), rad; 0 writes none.
+    #[serde(default)]
+    pub fields_every: f64,
 }
 
 impl Default for Parameters {
@@ -416,6 +420,7 @@ impl Default for Parameters {
             phi0: 0.0,
             slipper_friction: true,
             h_g: 10e-6,
+            fields_every: 0.0,
         }
     }
 }
@@ -492,6 +497,12 @@ impl Parameters {
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
         in_range("collapse_band", self.deformation.collapse_band, 0.0, 100.0)?;
+        in_range(
+            "fields_every",
+            self.fields_every,
+            0.0,
+            2.0 * std::f64::consts::TAU,
+        )?;
         if self.deformation.enabled {
             let d = &self.deformation;
             in_range("d_bushing_outer", d.d_outer, 1.05 * g.d_z, 1.0)?;

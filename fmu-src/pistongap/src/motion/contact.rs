@@ -27,6 +27,15 @@ impl ContactLaw {
         }
     }
 
+    /// The correction stress at a film `h`, Pa (0 where `h >= h_min`).
+    pub fn stress(&self, h: f64) -> f64 {
+        if h < self.h_min {
+            self.stiffness * (self.h_min - h)
+        } else {
+            0.0
+        }
+    }
+
     /// Correction force 4-vector for the film `h + dt dh/dt`, with `dh/dt` the rigid squeeze
     /// of axis velocities `e_dot`. Also returns the number of cells in contact.
     pub fn force(&self, grid: &GapGrid, film: &Film, e_dot: &Vec4, dt: f64) -> (Vec4, usize) {

@@ -182,6 +182,36 @@ impl Solids {
             .for_each(|(a, b)| *a += b);
     }
 
+    /// Each body's deformation under the film pressure `p`, without its rigid axis motion:
+    /// `(bushing, piston)` per fluid cell (the piston's zero without a piston body).
+    pub fn parts(&mut self, grid: &GapGrid, at: &Placement, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let (n, ny) = (grid.len(), grid.n_axial);
+        let (mut bushing, mut piston) = (vec![0.0; n], vec![0.0; n]);
+        self.bushing.add_deformation(
+            at.on_bushing,
+            at.length,
+            ny,
+            p,
+            at.p_dc,
+            at.p_case,
+            &mut bushing,
+        );
+        remove_axis_motion(grid, &mut bushing);
+        if let Some(body) = self.piston.as_mut() {
+            body.add_deformation(
+                at.on_piston,
+                at.length,
+                ny,
+                p,
+                at.p_dc,
+                at.p_case,
+                &mut piston,
+            );
+            remove_axis_motion(grid, &mut piston);
+        }
+        (bushing, piston)
+    }
+
     /// The pressure–deformation loop of one instant: `balance` on the `rigid` film deformed by
     /// the current deformation, the deformation of the pressure it leaves (`pressure`), the
     /// next deformation by Anderson acceleration (IQN-ILS: the few cells where the film
