@@ -334,3 +334,41 @@ def test_fields_are_written_for_paraview_and_read_back(fmu, tmp_path):
     assert np.all((cells["contact_stress_Pa"] > 0) == (cells["film_m"] < 0.1e-6))
     cav = cells["cavitated"] > 0
     assert np.all(cells["pressure_Pa"][cav] == pytest.approx(0.2e5))
+
+
+def test_string_parameters_take_regular_files_only(fmu, tmp_path, capfd):
+    """A device (endless) or a FIFO (would block) named by a String parameter is refused at
+    initialisation, naming the parameter, at once."""
+    import os
+    import signal
+
+    fifo = tmp_path / "fifo.msh"
+    os.mkfifo(fifo)
+    signal.alarm(60)  # fail rather than hang if a read blocks
+    try:
+        for value in ["/dev/zero", str(fifo), str(tmp_path)]:
+            with pytest.raises(Exception):
+                _standstill(fmu, bushing_mesh=value)
+            out = capfd.readouterr().out
+            assert f'bushing_mesh = "{value}": not a regular file' in out, out
+        with pytest.raises(Exception):
+            _standstill(fmu, fluid_model=3, oil_table="/dev/urandom")
+        assert 'oil_table = "/dev/urandom": not a regular file' in capfd.readouterr().out
+    finally:
+        signal.alarm(0)
+
+
+def test_impossible_films_are_warned_and_counted(fmu, capfd):
+    """The rigid film penetrates the bore on the suction stroke at the reference point: each
+    communication step reports it as a Warning and counts it."""
+    step = np.radians(10.0) / OMEGA
+    sig, _ = reference_inputs(0.75)
+    res = simulate_fmu(fmu, stop_time=27 * step, output_interval=step, input=sig, debug_logging=True,
+                       start_values={"n_circ": 24, "n_axial": 12},
+                       output=["h_min_film", "penetrating_steps", "F_correction_ratio", "overloaded_steps"])
+    out = capfd.readouterr().out
+    assert np.any(res["h_min_film"] < 0)
+    # A step whose end penetrates counts at least that internal step.
+    assert np.all(res["penetrating_steps"][res["h_min_film"] < 0] >= 1)
+    assert np.all(res["overloaded_steps"][res["F_correction_ratio"] > 1] >= 1)
+    assert "the film penetrates the bore in" in out and "[WARNING]" in out, out[-2000:]

@@ -52,6 +52,83 @@ impl Snapshot {
     }
 }
 
+/// Largest files the String parameters may name: a Gmsh mesh, an oil table.
+const MESH_FILE_LIMIT: u64 = 256 << 20;
+const TABLE_FILE_LIMIT: u64 = 16 << 20;
+
+/// Reads a regular file of at most `limit` bytes as text. Anything else (a folder, a device
+/// such as /dev/zero, a FIFO that would block) is refused before it is opened.
+fn read_regular_file(path: &str, limit: u64) -> Result<String, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > limit {
+        return Err(format!(
+            "{} bytes, more than the limit of {limit} bytes",
+            meta.len()
+        ));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(limit + 1).read_to_string(&mut text))
+        .map_err(|e| e.to_string())?;
+    if text.len() as u64 > limit {
+        return Err(format!("more than the limit of {limit} bytes"));
+    }
+    Ok(text)
+}
+
+/// Checks a value for a variable as every setter does: finite, within the variable's range,
+/// and the input limits that depend on parameters.
+fn check_value(info: &VarInfo, value: f64, params: &Parameters) -> CallResult<()> {
+    if !value.is_finite() {
+        return refuse(format!("{} = {value} is not a finite number", info.name));
+    }
+    if info.min.is_some_and(|m| value < m) || info.max.is_some_and(|m| value > m) {
+        return refuse(format!(
+            "{} = {value} is outside [{}, {}]",
+            info.name,
+            info.min.unwrap_or(f64::MIN),
+            info.max.unwrap_or(f64::MAX)
+        ));
+    }
+    if info.var == Var::swash_angle && value.abs() > swash_angle_max(params) {
+        return refuse(format!(
+            "swash_angle = {value} rad exceeds beta_max = {} rad",
+            params.beta_max
+        ));
+    }
+    if info.var == Var::p_DC && value < p_dc_min(params) {
+        return refuse(format!(
+            "p_DC = {value} Pa is below p_cav = {} Pa",
+            params.p_cav
+        ));
+    }
+    Ok(())
+}
+
+/// Checks every parameter and input of a snapshot as the setters would, then the
+/// parameters together as the model does.
+fn check_values(params: &Parameters, inputs: &Inputs) -> CallResult<()> {
+    let (mut p, mut i) = (*params, *inputs);
+    for info in vars::VARIABLES {
+        if let Some(slot) = vars::slot(info.var, &mut p, &mut i) {
+            let value = slot.value();
+            check_value(info, value, params).map_err(|e| match e {
+                CallError::Refused(m) | CallError::Failed(m) => {
+                    CallError::Refused(format!("the state's {m}"))
+                }
+            })?;
+        }
+    }
+    params
+        .validate()
+        .map_err(|e| CallError::Refused(format!("the state's {e}")))?;
+    Ok(())
+}
+
 /// The host's logger, called only for enabled categories.
 pub type LogSink = Box<dyn Fn(Status, &str, &str) + Send>;
 
@@ -204,8 +281,8 @@ impl Instance {
                     "bushing_support = mesh needs a mesh file: bushing_mesh is empty".into(),
                 ));
             }
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| named("bushing_mesh", path, e.to_string()))?;
+            let text = read_regular_file(path, MESH_FILE_LIMIT)
+                .map_err(|e| named("bushing_mesh", path, e))?;
             PistonGapModel::with_bushing_mesh(params, &text)
                 .map_err(|e| named("bushing_mesh", path, e.to_string()))?
         } else {
@@ -213,8 +290,7 @@ impl Instance {
         };
         if params.fluid.model == FluidModel::Tabulated && !self.oil_table.is_empty() {
             let path = &self.oil_table;
-            let table = std::fs::read_to_string(path)
-                .map_err(|e| e.to_string())
+            let table = read_regular_file(path, TABLE_FILE_LIMIT)
                 .and_then(|text| OilTable::from_csv(&text))
                 .map_err(|e| named("oil_table", path, e))?;
             model.set_oil_table(table);
@@ -247,24 +323,55 @@ impl Instance {
         Ok(Status::Ok)
     }
 
+    /// Logs what the step's report holds as Warnings (each with its worst instant), and
+    /// gives the step's status.
     fn step_status(&self, report: &StepReport) -> Status {
-        if report.unconverged.is_empty() {
+        if report.is_clean() {
             return Status::Ok;
         }
-        let (t, r) =
-            report.unconverged.iter().fold(
-                (0.0, 0.0),
-                |acc, &(t, r)| if r > acc.1 { (t, r) } else { acc },
-            );
-        self.log(
-            Category::Warning,
-            Status::Warning,
-            &format!(
+        // The instant with the largest `size` of a list of (time, value).
+        let worst = |list: &[(f64, f64)], size: fn(f64) -> f64| {
+            list.iter().copied().fold((0.0, f64::NAN), |acc, (t, v)| {
+                if acc.1.is_nan() || size(v) > size(acc.1) {
+                    (t, v)
+                } else {
+                    acc
+                }
+            })
+        };
+        let warn = |msg: String| self.log(Category::Warning, Status::Warning, &msg);
+        if !report.unconverged.is_empty() {
+            let (t, r) = worst(&report.unconverged, |r| r);
+            warn(format!(
                 "force balance not converged in {} of the internal steps (worst residual {r:.3e} at t = {t:.6e} s, tolerance {}); the step continued with the best velocities found",
                 report.unconverged.len(),
                 self.params.numerics.newton_tol
-            ),
-        );
+            ));
+        }
+        if !report.penetrating.is_empty() {
+            let (t, h) = worst(&report.penetrating, |h| -h);
+            warn(format!(
+                "the film penetrates the bore in {} of the internal steps (smallest film {:.3} um at t = {t:.6e} s): the correction stress does not keep the surfaces apart",
+                report.penetrating.len(),
+                h * 1e6
+            ));
+        }
+        if !report.overloaded.is_empty() {
+            let (t, r) = worst(&report.overloaded, |r| r);
+            warn(format!(
+                "the correction force exceeds the external load in {} of the internal steps (F_correction_ratio {r:.3} at t = {t:.6e} s)",
+                report.overloaded.len()
+            ));
+        }
+        if !report.unconverged_coupling.is_empty() {
+            let (t, c) = worst(&report.unconverged_coupling, |c| c);
+            warn(format!(
+                "the pressure-deformation loop did not converge in {} of the internal steps (last change {:.3e} um at t = {t:.6e} s, tolerance {:.3e} um); the best iterate was used",
+                report.unconverged_coupling.len(),
+                c * 1e6,
+                self.params.deformation.tol * 1e6
+            ));
+        }
         Status::Warning
     }
 
@@ -340,28 +447,66 @@ impl Instance {
         }
     }
 
-    /// Makes this instance what the snapshot saved (any instance of this FMU).
+    /// Makes this instance what the snapshot saved (any instance of this FMU). Every value
+    /// is checked as `set` and initialisation check it; a refused snapshot changes nothing.
     pub fn restore(&mut self, s: &Snapshot) -> CallResult {
         if s.phase == Phase::Error {
             return refuse("a state saved in the error phase cannot be restored");
         }
-        let same_files = self.bushing_mesh == s.bushing_mesh
-            && self.oil_table == s.oil_table
-            && self.fields_folder == s.fields_folder;
-        self.bushing_mesh.clone_from(&s.bushing_mesh);
-        self.oil_table.clone_from(&s.oil_table);
-        self.fields_folder.clone_from(&s.fields_folder);
-        let model = match &s.model {
-            None => None,
+        check_values(&s.params, &s.inputs)?;
+        for (name, t) in [("start time", s.start_time), ("time", s.time)] {
+            if !t.is_finite() {
+                return refuse(format!("the state's {name} {t} is not finite"));
+            }
+        }
+        let files = |i: &Self| {
+            (
+                i.bushing_mesh.clone(),
+                i.oil_table.clone(),
+                i.fields_folder.clone(),
+            )
+        };
+        let old_files = files(self);
+        let same_files = old_files
+            == (
+                s.bushing_mesh.clone(),
+                s.oil_table.clone(),
+                s.fields_folder.clone(),
+            );
+        (self.bushing_mesh, self.oil_table, self.fields_folder) = (
+            s.bushing_mesh.clone(),
+            s.oil_table.clone(),
+            s.fields_folder.clone(),
+        );
+        let rebuilt = match &s.model {
+            None => Ok(None),
             Some(state) => {
-                let mut model = match self.model.take() {
-                    Some(m) if *m.params() == s.params && same_files => m,
-                    _ => self.build_model(s.params)?,
+                let reuse = matches!(&self.model, Some(m) if *m.params() == s.params && same_files);
+                let built = if reuse {
+                    Ok(None)
+                } else {
+                    self.build_model(s.params).map(Some)
                 };
-                model
-                    .set_state(state.clone())
-                    .map_err(|e| CallError::Refused(e.to_string()))?;
-                Some(model)
+                built.and_then(|built| {
+                    let mut model =
+                        built.unwrap_or_else(|| self.model.take().expect("reused model exists"));
+                    match model.set_state(state.clone()) {
+                        Ok(()) => Ok(Some(model)),
+                        Err(e) => {
+                            if reuse {
+                                self.model = Some(model);
+                            }
+                            Err(CallError::Refused(e.to_string()))
+                        }
+                    }
+                })
+            }
+        };
+        let model = match rebuilt {
+            Ok(model) => model,
+            Err(e) => {
+                (self.bushing_mesh, self.oil_table, self.fields_folder) = old_files;
+                return Err(e);
             }
         };
         self.model = model;
@@ -468,29 +613,7 @@ impl Instance {
     pub fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult {
         let info = Self::info(vr, kinds)?;
         self.check_settable(info)?;
-        if !value.is_finite() {
-            return refuse(format!("{} = {value} is not a finite number", info.name));
-        }
-        if info.min.is_some_and(|m| value < m) || info.max.is_some_and(|m| value > m) {
-            return refuse(format!(
-                "{} = {value} is outside [{}, {}]",
-                info.name,
-                info.min.unwrap_or(f64::MIN),
-                info.max.unwrap_or(f64::MAX)
-            ));
-        }
-        if info.var == Var::swash_angle && value.abs() > swash_angle_max(&self.params) {
-            return refuse(format!(
-                "swash_angle = {value} rad exceeds beta_max = {} rad",
-                self.params.beta_max
-            ));
-        }
-        if info.var == Var::p_DC && value < p_dc_min(&self.params) {
-            return refuse(format!(
-                "p_DC = {value} Pa is below p_cav = {} Pa",
-                self.params.p_cav
-            ));
-        }
+        check_value(info, value, &self.params)?;
         let old = self.slot(info.var).map_err(CallError::Refused)?.value();
         let var = info.var;
         if !self.slot(var).map_err(CallError::Refused)?.assign(value) {
@@ -517,5 +640,65 @@ impl Instance {
     fn slot(&mut self, var: Var) -> Result<Slot<'_>, String> {
         vars::slot(var, &mut self.params, &mut self.inputs)
             .ok_or_else(|| format!("{var:?} is an output or the time"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An instance at 24 × 12 cells after one step, and its snapshot.
+    fn stepped() -> (Instance, Snapshot) {
+        let mut fmu = Instance::new("test", None, false);
+        fmu.set(lookup_name("n_circ"), &[Kind::Integer], 24.0)
+            .unwrap();
+        fmu.set(lookup_name("n_axial"), &[Kind::Integer], 12.0)
+            .unwrap();
+        fmu.setup_experiment(0.0, None).unwrap();
+        fmu.enter_initialization_mode().unwrap();
+        fmu.exit_initialization_mode().unwrap();
+        fmu.do_step(0.0, 1e-4).unwrap();
+        let snapshot = fmu.snapshot();
+        (fmu, snapshot)
+    }
+
+    fn lookup_name(name: &str) -> u32 {
+        vars::VARIABLES.iter().find(|v| v.name == name).unwrap().vr
+    }
+
+    fn refused(fmu: &mut Instance, s: &Snapshot) -> String {
+        match fmu.restore(s) {
+            Err(CallError::Refused(m)) => m,
+            other => panic!("restored: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_restored_state_is_checked_as_the_setters_check() {
+        let (mut fmu, good) = stepped();
+        let mut s = good.clone();
+        s.params.geometry.m_k = 1000.0;
+        assert!(refused(&mut fmu, &s).contains("m_K = 1000 is outside"));
+        let mut s = good.clone();
+        s.params.materials.e_k = 1e14;
+        assert!(refused(&mut fmu, &s).contains("E_K = 100000000000000 is outside"));
+        let mut s = good.clone();
+        s.params.numerics.time_step_max = 1e-300;
+        assert!(refused(&mut fmu, &s).contains("time_step_max"));
+        let mut s = good.clone();
+        s.inputs.p_dc = f64::NAN;
+        assert!(refused(&mut fmu, &s).contains("p_DC = NaN is not a finite number"));
+        let mut s = good.clone();
+        s.model.as_mut().unwrap().pressure[0] = f64::NAN;
+        assert!(refused(&mut fmu, &s).contains("non-finite"));
+        let mut s = good.clone();
+        s.bushing_mesh = "/somewhere".into();
+        s.params.numerics.n_circ = 0;
+        refused(&mut fmu, &s);
+        // A refused snapshot changed nothing: the instance goes on, and the good one restores.
+        assert!(fmu.bushing_mesh.is_empty());
+        fmu.do_step(1e-4, 1e-4).unwrap();
+        fmu.restore(&good).unwrap();
+        assert_eq!(fmu.snapshot(), good);
     }
 }

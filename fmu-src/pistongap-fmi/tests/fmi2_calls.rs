@@ -390,7 +390,8 @@ fn two_instances_in_one_process_are_independent_and_identical() {
         // Interleaved calls: a step of a, a step of b.
         for f in [&a, &b] {
             assert_eq!(f.set("p_DC", p), 0);
-            assert_eq!(f.step(k as f64 * h, h), 0);
+            // OK, or Warning when the rigid film penetrates the bore (reported, see README).
+            assert!(f.step(k as f64 * h, h) <= 1);
         }
         for name in ["F_friction", "Q_leak", "P_loss", "e_DC_x", "h_min_film"] {
             assert_eq!(a.get(name).to_bits(), b.get(name).to_bits(), "{name}");

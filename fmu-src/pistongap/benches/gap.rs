@@ -11,6 +11,10 @@
 //! Single studies instead: `--tolerances` (multigrid tolerance against the outputs, 70 × 50),
 //! `--cavitation` (floor against mass-conserving, 35 × 25), `--deformation`, `--influence`,
 //! `--compressibility`, `--fine-revolutions`; `--solves-only [--grid NxM]`, `--revolutions-only`.
+//!
+//! `--docs docs/performance.md` also writes the run's report into that document's section of
+//! the study (`<!-- bench:NAME -->` … `<!-- /bench:NAME -->`), so the tables there are what
+//! the benchmark measured.
 
 use faer::Mat;
 use faer::prelude::Solve;
@@ -21,6 +25,24 @@ use pistongap::film::reynolds::{PressureSolver, ReynoldsSolver, SolveStats, refe
 use pistongap::params::PressureSolverKind;
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::time::Instant;
+
+thread_local! {
+    /// What the studies printed, for `--docs`.
+    static REPORT: std::cell::RefCell<String> = const { std::cell::RefCell::new(String::new()) };
+}
+
+/// Prints a line of the report and keeps it for `--docs`.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        let line = format!($($t)*);
+        println!("{line}");
+        REPORT.with(|r| {
+            let mut r = r.borrow_mut();
+            r.push_str(&line);
+            r.push('\n');
+        });
+    }};
+}
 
 fn peak_rss_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
@@ -59,10 +81,10 @@ fn to_faer(a: &FivePoint) -> SparseColMat<usize, f64> {
 /// faer's sparse LU, faer's sparse Cholesky and multigrid side by side at the same grid; and
 /// the whole complementarity solve (cavitation boundary found anew) cold and warm.
 fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
-    println!(
+    out!(
         "| grid | cells | cavitated | sparse LU | Cholesky (numeric + solve) | multigrid (set-up + cycles) | MG cycles | MG work units | MG residual | LU / MG | MG ns per cell | complementarity solve: Cholesky | MG cold (active-set it., cycles, WU) | MG warm (cycles, WU) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    out!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let grids: Vec<(usize, usize)> = match (only, quick) {
         (Some(g), _) => vec![g],
         (None, true) => vec![(35, 25), (70, 50), (140, 100)],
@@ -142,7 +164,7 @@ fn pressure_solves(quick: bool, only: Option<(usize, usize)>) {
             direct.solve(&e_dot, &mut q).unwrap();
         });
         let ms = |t: f64| format!("{:.3} ms", t * 1e3);
-        println!(
+        out!(
             "| {nx} x {ny} | {n} | {} | {} | {} | {} | {} | {:.1} | {:.1e} | {:.1} | {:.0} | {} | {} ({} PDAS it., {} cycles, {:.1} WU) | {} ({}, {:.1}) |",
             stats.cavitated,
             ms(t_lu),
@@ -250,7 +272,7 @@ fn revolution_with(
     params.numerics.angle_step = angle_step_deg.to_radians();
     let r = run_revolution(params);
     let c = r.counters;
-    println!(
+    out!(
         "| {n_circ} x {n_axial} | {solver:?}{} | {angle_step_deg}° | {:.2} s | {} | {:.2} | {:.1} | {:.2} | {:.1} | {:.1} | {:.1} | {} | {} | {:.5} l/min | {:.2} W |",
         if compressibility {
             ""
@@ -276,10 +298,10 @@ fn revolution_with(
 /// direct solver: what the tolerance buys in the outputs, and the warm solves' work.
 fn tolerances() {
     use pistongap::params::PressureStop::{Error, Residual};
-    println!(
+    out!(
         "| pressure solver | stop | `pressure_tol` | `newton_tol` | wall time | mean leakage | mean power loss | mean friction | work units of the warm first solve | work units per solve |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    out!("|---|---|---|---|---|---|---|---|---|---|");
     let runs = [
         (PressureSolverKind::Direct, Residual, 0.0f64, 0.01),
         (PressureSolverKind::Direct, Residual, 0.0, 0.001),
@@ -308,7 +330,7 @@ fn tolerances() {
                 format!("{:.1}", c.work_units / c.pressure_solves as f64),
             ],
         };
-        println!(
+        out!(
             "| {solver:?} | {stop} | {tol} | {newton_tol} | {:.2} s | {:.7} l/min | {:.5} W | {:.5} N | {warm} | {per_solve} |",
             r.wall,
             r.q * 6e4,
@@ -325,10 +347,10 @@ fn sector_meshes() {
     use pistongap::solids::block_mesh::BlockSector;
     use pistongap::solids::fe::Material;
     use pistongap::solids::mesh_influence::{MeshInfluence, MeshModel};
-    println!(
+    out!(
         "| mesh | cells around, layers (reference / neighbours), along the bushing, below | dofs | build | mean opening | outwards (mid-length) | towards the shaft | from 300 bar in the neighbours (mean) | from 300 bar in the chamber (mean at the gap's chamber end) | peak RSS so far |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    out!("|---|---|---|---|---|---|---|---|---|---|");
     let (nc, na, p) = (24, 12, 300e5);
     let model = MeshModel {
         axis: [42.08e-3, 0.0],
@@ -344,7 +366,7 @@ fn sector_meshes() {
         let mean = u.iter().sum::<f64>() / u.len() as f64;
         let neighbours = inf.neighbour.iter().sum::<f64>() * p / (nc * na) as f64;
         let chamber = inf.chamber[..nc].iter().sum::<f64>() * p / nc as f64;
-        println!(
+        out!(
             "| {label} | {density} | {} | {:.1} s | {:.3} µm | {:.3} µm | {:.3} µm | {:.3} µm | {:.3} µm | {:.0} MiB |",
             inf.dofs,
             inf.build_seconds,
@@ -394,10 +416,10 @@ type Variant<'a> = (&'a str, &'a dyn Fn(&mut Parameters));
 
 /// The reference revolution at 35 × 25 in model variants.
 fn compare_revolutions(option: &str, variants: &[Variant]) {
-    println!(
+    out!(
         "| grid | {option} | wall time | mean leakage | mean power loss | mean friction | smallest film | largest correction ratio | mean cavitated share | dry cells per balance | largest deformation | loop iterations per instant | unconverged instants | their largest last change |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    out!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (label, set) in variants {
         let mut params = Parameters::default();
         params.numerics.n_circ = 35;
@@ -405,7 +427,7 @@ fn compare_revolutions(option: &str, variants: &[Variant]) {
         set(&mut params);
         let r = run_revolution(params);
         let c = r.counters;
-        println!(
+        out!(
             "| 35 x 25 | {label} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {} | {:.1} nm |",
             r.wall,
             r.q * 6e4,
@@ -429,10 +451,10 @@ fn compare_revolutions(option: &str, variants: &[Variant]) {
 fn influence(grids: &[(usize, usize, usize)]) {
     use pistongap::solids::fe::Material;
     use pistongap::solids::influence::{TubeKind, TubeModel};
-    println!(
+    out!(
         "| body | surface grid | wall layers | dofs | build (assembly, factorisation, solves) | matrices | apply once: dense | apply once: FFT | pressure solve, cold (multigrid, same grid) | peak RSS so far |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    out!("|---|---|---|---|---|---|---|---|---|---|");
     let bodies = |nc, na, nr| {
         let bushing = TubeModel {
             kind: TubeKind::Bushing,
@@ -483,7 +505,7 @@ fn influence(grids: &[(usize, usize, usize)]) {
             solver.prepare(&grid, &film, &props, &cond);
             solver.solve(&Vec4::zeros(), &mut q).unwrap();
         });
-        println!(
+        out!(
             "| {:?} | {nc} x {na} | {nr} | {dofs} | {:.2} s | {:.1} MiB | {:.3} ms | {:.3} ms | {:.3} ms | {:.0} MiB |",
             model.kind,
             inf.build_seconds,
@@ -496,8 +518,8 @@ fn influence(grids: &[(usize, usize, usize)]) {
     }
 }
 
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
+/// Runs the studies the flags ask for; returns the name of the document section they fill.
+fn studies(args: &[String]) -> &'static str {
     let has = |flag: &str| args.iter().any(|a| a == flag);
     let quick = has("--quick");
     use PressureSolverKind::{Direct, Multigrid};
@@ -529,7 +551,7 @@ fn main() {
                 }),
             ],
         );
-        return;
+        return "deformation";
     }
     if has("--cavitation") {
         compare_revolutions(
@@ -539,43 +561,43 @@ fn main() {
                 ("mass-conserving (JFO)", &|p| p.mass_conserving = true),
             ],
         );
-        return;
+        return "cavitation";
     }
     if has("--sector") {
         sector_meshes();
-        return;
+        return "sector";
     }
     if has("--tolerances") {
         tolerances();
-        return;
+        return "tolerances";
     }
     if has("--influence") {
-        println!("## Influence matrices\n");
+        out!("## Influence matrices\n");
         if quick {
             influence(&[(35, 25, 2)]);
         } else {
             influence(&[(35, 25, 2), (70, 50, 2)]);
         }
-        return;
+        return "influence";
     }
     if has("--compressibility") {
         revolution_with(70, 50, 0.25, Direct, false);
         revolution_with(70, 50, 0.25, Direct, true);
-        return;
+        return "compressibility";
     }
     if has("--fine-revolutions") {
         revolution(140, 100, 0.25, Multigrid);
         if !quick {
             revolution(140, 100, 0.25, Direct);
         }
-        return;
+        return "fine-revolutions";
     }
     if !has("--solves-only") {
-        println!("## One revolution of the reference pump (one core)\n");
-        println!(
+        out!("## One revolution of the reference pump (one core)\n");
+        out!(
             "| grid | pressure solver | angle step | wall time | internal steps | Newton it./balance | solves/balance | set-ups/balance | MG cycles/solve | MG work units/solve | MG work units of the warm first solve | fallbacks | unconverged | mean leakage | mean power loss |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        out!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         revolution(35, 25, 0.25, Direct);
         revolution(35, 25, 0.25, Multigrid);
         revolution(70, 50, 0.25, Direct);
@@ -586,12 +608,12 @@ fn main() {
             revolution(140, 100, 0.25, Direct);
             revolution(140, 100, 0.25, Multigrid);
         }
-        println!(
+        out!(
             "\npeak resident memory of the process after the 70 x 50 revolutions: {reference_peak:.1} MiB"
         );
     }
     if !has("--revolutions-only") {
-        println!("\n## Pressure solve at the reference state\n");
+        out!("\n## Pressure solve at the reference state\n");
         let only = args
             .iter()
             .position(|a| a == "--grid")
@@ -600,8 +622,43 @@ fn main() {
             .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
         pressure_solves(quick, only);
     }
-    println!(
+    out!(
         "\npeak resident memory of the process at the end: {:.1} MiB",
         peak_rss_mib()
     );
+    match (has("--solves-only"), has("--revolutions-only")) {
+        (true, _) => "solves",
+        (_, true) => "revolutions",
+        _ => "default",
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let section = studies(&args);
+    let docs = args
+        .iter()
+        .position(|a| a == "--docs")
+        .and_then(|i| args.get(i + 1));
+    if let Some(path) = docs {
+        let report = REPORT.with(|r| r.borrow().clone());
+        write_section(path, section, &report);
+        eprintln!("wrote the {section} section of {path}");
+    }
+}
+
+/// Replaces the section `<!-- bench:NAME -->` … `<!-- /bench:NAME -->` of a document with
+/// this run's report (appended when the document has none yet).
+fn write_section(path: &str, name: &str, report: &str) {
+    let doc = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let (begin, end) = (
+        format!("<!-- bench:{name} -->"),
+        format!("<!-- /bench:{name} -->"),
+    );
+    let body = format!("{begin}\n{}\n", report.trim_end());
+    let updated = match (doc.find(&begin), doc.find(&end)) {
+        (Some(a), Some(b)) => format!("{}{body}{}", &doc[..a], &doc[b..]),
+        _ => format!("{}\n\n{body}{end}\n", doc.trim_end()),
+    };
+    std::fs::write(path, updated).unwrap_or_else(|e| panic!("{path}: {e}"));
 }

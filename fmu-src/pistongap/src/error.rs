@@ -46,6 +46,8 @@ pub enum ModelError {
     NonFinite(&'static str),
     /// Writing the fields failed (the folder, the disk).
     Output(String),
+    /// A state handed to the model does not fit it (grid, non-finite or impossible values).
+    InvalidState(String),
 }
 
 impl fmt::Display for ModelError {
@@ -56,6 +58,7 @@ impl fmt::Display for ModelError {
             ModelError::Deformation(m) => write!(f, "solid model failed: {m}"),
             ModelError::NonFinite(what) => write!(f, "non-finite value in {what}"),
             ModelError::Output(m) => write!(f, "field output failed: {m}"),
+            ModelError::InvalidState(m) => write!(f, "invalid state: {m}"),
         }
     }
 }

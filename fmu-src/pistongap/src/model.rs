@@ -79,6 +79,10 @@ impl Inputs {
     }
 }
 
+/// Communication steps shorter than this fraction of the internal step are absorbed: the time
+/// advances without a solve.
+pub const ROUND_OFF_STEP: f64 = 1e-9;
+
 /// Relative slack of the input limits that depend on parameters: an importer that
 /// interpolates a constant signal as `(1 - w) a + w a` may land an ulp beyond `a`.
 const INPUT_SLACK: f64 = 1e-12;
@@ -122,6 +126,16 @@ pub struct Outputs {
     /// Largest radial bore deformation, m (0 without deformation).
     #[serde(default)]
     pub deformation_max: f64,
+    /// Internal steps of the last communication step whose film penetrates the bore (smallest
+    /// film below 0), whose correction force exceeds the external load, and whose
+    /// pressure–deformation loop stopped unconverged: states that contradict physics or are
+    /// not solved, reported rather than hidden.
+    #[serde(default)]
+    pub penetrating_steps: f64,
+    #[serde(default)]
+    pub overloaded_steps: f64,
+    #[serde(default)]
+    pub unconverged_coupling_steps: f64,
 }
 
 /// The state that evolves (what a saved FMU state must hold).
@@ -219,8 +233,47 @@ pub struct Counters {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepReport {
     pub internal_steps: usize,
-    /// Balances that did not reach the tolerance (the step went on with the best found).
+    /// Balances that did not reach the tolerance (the step went on with the best found):
+    /// (time, residual).
     pub unconverged: Vec<(f64, f64)>,
+    /// Instants whose film penetrates the bore: (time, smallest film in m, below 0).
+    pub penetrating: Vec<(f64, f64)>,
+    /// Instants whose correction force exceeds the external load: (time, ratio above 1).
+    pub overloaded: Vec<(f64, f64)>,
+    /// Instants whose pressure–deformation loop stopped unconverged: (time, last change, m).
+    pub unconverged_coupling: Vec<(f64, f64)>,
+}
+
+impl StepReport {
+    /// Records what the balance at `time` contradicts or leaves unsolved.
+    fn check(&mut self, time: f64, b: &Balance, outputs: &Outputs, coupling: Option<(bool, f64)>) {
+        if !b.converged {
+            self.unconverged.push((time, b.residual));
+        }
+        if outputs.h_min_film < 0.0 {
+            self.penetrating.push((time, outputs.h_min_film));
+        }
+        if outputs.f_correction_ratio > 1.0 {
+            self.overloaded.push((time, outputs.f_correction_ratio));
+        }
+        if let Some((false, change)) = coupling {
+            self.unconverged_coupling.push((time, change));
+        }
+    }
+
+    /// Whether anything is to be reported.
+    pub fn is_clean(&self) -> bool {
+        self.unconverged.is_empty()
+            && self.penetrating.is_empty()
+            && self.overloaded.is_empty()
+            && self.unconverged_coupling.is_empty()
+    }
+
+    fn count_into(&self, o: &mut Outputs) {
+        o.penetrating_steps = self.penetrating.len() as f64;
+        o.overloaded_steps = self.overloaded.len() as f64;
+        o.unconverged_coupling_steps = self.unconverged_coupling.len() as f64;
+    }
 }
 
 /// One piston–bore pair with its state.
@@ -238,6 +291,8 @@ pub struct PistonGapModel {
     deformation: Option<Solids>,
     /// Field files to write while stepping, if asked for.
     field_output: Option<FieldOutput>,
+    /// Whether the last balance's pressure–deformation loop converged, and its last change.
+    last_coupling: Option<(bool, f64)>,
     last_balance: Option<Balance>,
     pub counters: Counters,
 }
@@ -339,6 +394,7 @@ impl PistonGapModel {
             start: StepStart::default(),
             deformation,
             field_output: None,
+            last_coupling: None,
             last_balance: None,
             counters: Counters::default(),
         })
@@ -365,11 +421,42 @@ impl PistonGapModel {
     /// with the same parameters.
     pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
         let n = self.params.numerics.n_circ * self.params.numerics.n_axial;
+        let bad = |m: String| Err(ModelError::InvalidState(m));
         if state.pressure.len() != n || state.cavitated.len() != n {
-            return Err(ModelError::LinearSolver(
-                "state does not fit the grid".into(),
+            return bad(format!(
+                "{} pressures and {} cavitation flags for a grid of {n} cells",
+                state.pressure.len(),
+                state.cavitated.len()
             ));
         }
+        for (name, field) in [
+            ("deformation", &state.deformation),
+            ("piston_deformation", &state.piston_deformation),
+            ("void_fraction", &state.void_fraction),
+        ] {
+            if !(field.is_empty() || field.len() == n) {
+                return bad(format!(
+                    "{} values of {name} for a grid of {n} cells",
+                    field.len()
+                ));
+            }
+        }
+        let scalars = [state.time, state.phi, state.v_leak, state.e_loss];
+        let finite = |v: &f64| v.is_finite();
+        if !(scalars.iter().all(finite)
+            && state.e_dot.iter().all(finite)
+            && state.axis.is_finite()
+            && state.pressure.iter().all(finite)
+            && state.deformation.iter().all(finite)
+            && state.piston_deformation.iter().all(finite)
+            && state.outputs.as_array().iter().all(finite))
+        {
+            return bad("a non-finite value".into());
+        }
+        if state.void_fraction.iter().any(|r| !(0.0..=1.0).contains(r)) {
+            return bad("a void fraction outside [0, 1]".into());
+        }
+        state.inputs.validate(&self.params)?;
         self.solver.set_active_set(&state.cavitated);
         self.state = state;
         Ok(())
@@ -400,13 +487,18 @@ impl PistonGapModel {
 
     /// Internal time step at shaft speed `omega` from the current shaft angle, s.
     pub fn internal_step(&self, omega: f64) -> f64 {
+        self.internal_step_at(self.state.phi, omega)
+    }
+
+    /// Internal time step at shaft speed `omega` from shaft angle `phi`, s.
+    fn internal_step_at(&self, phi: f64, omega: f64) -> f64 {
         let n = &self.params.numerics;
         if omega <= 0.0 {
             return n.time_step_max;
         }
         // Distance to the nearer dead centre (0 or 180°).
         let to_dead_centre = {
-            let a = self.state.phi.rem_euclid(PI);
+            let a = phi.rem_euclid(PI);
             a.min(PI - a)
         };
         let angle = if to_dead_centre < n.dead_centre_zone {
@@ -575,6 +667,7 @@ impl PistonGapModel {
         self.deformation = Some(solids);
         let best = coupled?;
         self.counters.deformation_iterations += best.iterations;
+        self.last_coupling = Some((best.converged, best.change));
         if !best.converged {
             self.counters.unconverged_deformation += 1;
             self.counters.worst_deformation_change =
@@ -824,12 +917,11 @@ impl PistonGapModel {
         let dt = self.internal_step(inputs.shaft_speed);
         let (b, inst) = self.balance(inputs, dt, None)?;
         self.set_outputs(&b, &inst);
+        let mut report = StepReport::default();
+        report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
-        let mut report = StepReport::default();
-        if !b.converged {
-            report.unconverged.push((self.state.time, b.residual));
-        }
+        report.count_into(o);
         Ok(report)
     }
 
@@ -841,6 +933,19 @@ impl PistonGapModel {
             );
         }
         inputs.validate(&self.params)?;
+        if h < ROUND_OFF_STEP * self.internal_step(inputs.shaft_speed) {
+            // A remainder of the importer's time arithmetic: the film cannot change measurably
+            // in it, and a solve over it would divide by almost nothing. The time advances,
+            // the state and the outputs stay (the step means are the current values).
+            self.state.time += h;
+            let o = &mut self.state.outputs;
+            (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
+            self.state.v_leak += o.q_leak * h;
+            self.state.e_loss += o.p_loss * h;
+            (o.v_leak, o.e_loss) = (self.state.v_leak, self.state.e_loss);
+            return Ok(StepReport::default());
+        }
+        self.check_work(h, inputs.shaft_speed)?;
         let saved = self.state.clone();
         let result = self.advance(h, inputs);
         if result.is_err() {
@@ -848,6 +953,30 @@ impl PistonGapModel {
             self.state = saved;
         }
         result
+    }
+
+    /// Refuses a step that needs more internal steps than `max_internal_steps`, counting them
+    /// as [`Self::advance`] will take them (no solve).
+    fn check_work(&self, h: f64, omega: f64) -> Result<(), ModelError> {
+        let limit = self.params.numerics.max_internal_steps;
+        let (mut t, mut phi) = (self.state.time, self.state.phi);
+        let t_end = t + h;
+        for _ in 0..limit {
+            let dt_nominal = self.internal_step_at(phi, omega);
+            if t_end - t <= dt_nominal * (1.0 + 1e-9) {
+                return Ok(());
+            }
+            t += dt_nominal;
+            phi += omega * dt_nominal;
+        }
+        Err(ParamError::new(
+            "communicationStepSize",
+            h,
+            format!(
+                "needs more than max_internal_steps = {limit} internal steps; split it into shorter steps or raise max_internal_steps"
+            ),
+        )
+        .into())
     }
 
     fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
@@ -880,9 +1009,6 @@ impl PistonGapModel {
             self.state.time = if last { t_end } else { self.state.time + dt };
             let dt_next = self.internal_step(inputs.shaft_speed);
             let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
-            if !b.converged {
-                report.unconverged.push((self.state.time, b.residual));
-            }
             // Trapezoidal integrals over the internal step.
             let now = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
             let q = 0.5 * (before.0 + now.0) * dt;
@@ -894,6 +1020,7 @@ impl PistonGapModel {
             self.state.v_leak += q;
             self.state.e_loss += e;
             self.set_outputs(&b, &inst);
+            report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
             self.write_fields_if_due()?;
             self.counters.steps += 1;
             n_steps += 1;
@@ -903,6 +1030,7 @@ impl PistonGapModel {
         }
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (int_q / h, int_p / h, int_f / h);
+        report.count_into(o);
         if o.as_array().iter().any(|v| !v.is_finite()) {
             return Err(ModelError::NonFinite("outputs"));
         }
@@ -913,7 +1041,7 @@ impl PistonGapModel {
 
 impl Outputs {
     /// All outputs, for checks that none is NaN.
-    pub fn as_array(&self) -> [f64; 24] {
+    pub fn as_array(&self) -> [f64; 27] {
         [
             self.f_friction,
             self.m_friction,
@@ -939,6 +1067,9 @@ impl Outputs {
             self.f_side,
             self.balance_residual,
             self.deformation_max,
+            self.penetrating_steps,
+            self.overloaded_steps,
+            self.unconverged_coupling_steps,
         ]
     }
 }

@@ -339,6 +339,10 @@ pub struct Numerics {
     /// Force-balance tolerance, relative to the external load.
     pub newton_tol: f64,
     pub newton_max_iter: usize,
+    /// Most internal steps of one communication step: a longer step is refused at once, so
+    /// that no call runs unbounded.
+    #[serde(default = "max_internal_steps")]
+    pub max_internal_steps: usize,
     /// Velocity perturbation of the finite-difference Jacobian, m/s.
     pub delta_v: f64,
     pub pressure_solver: PressureSolverKind,
@@ -359,12 +363,17 @@ impl Default for Numerics {
             time_step_max: 1e-4,
             newton_tol: 0.01,
             newton_max_iter: 20,
+            max_internal_steps: max_internal_steps(),
             delta_v: 1e-6,
             pressure_solver: PressureSolverKind::Auto,
             pressure_tol: 1e-5,
             pressure_stop: PressureStop::Error,
         }
     }
+}
+
+fn max_internal_steps() -> usize {
+    20_000
 }
 
 /// Everything that defines one piston–bore pair and how it is solved.

@@ -40,15 +40,13 @@ fn reference_revolution_matches_the_golden_file() {
         eprintln!("blessed {FILE}");
         return;
     }
-    let golden: Vec<Outputs> =
+    // The outputs the file holds (an output added later is not part of the regression).
+    let golden: Vec<serde_json::Value> =
         serde_json::from_str(&std::fs::read_to_string(FILE).expect("golden file")).unwrap();
     assert_eq!(golden.len(), now.len());
     let mut worst = (0.0, String::new());
-    for (k, (g, n)) in golden.iter().zip(&now).enumerate() {
-        let (gv, nv) = (
-            serde_json::to_value(g).unwrap(),
-            serde_json::to_value(n).unwrap(),
-        );
+    for (k, (gv, n)) in golden.iter().zip(&now).enumerate() {
+        let nv = serde_json::to_value(n).unwrap();
         for (name, a) in gv.as_object().unwrap() {
             let (a, b) = (a.as_f64().unwrap(), nv[name].as_f64().unwrap());
             // Relative to the value, with a floor for quantities that pass through zero.

@@ -503,3 +503,108 @@ fn mass_conserving_revolution_keeps_the_complementarity() {
     }
     assert!(most > 0 && least < most, "cavitated cells {least}..{most}");
 }
+
+/// The reference point at 24 × 12 cells, initialised at ODC and stepped 2°.
+fn reference_model() -> (PistonGapModel, f64) {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 12;
+    let mut model = PistonGapModel::new(params).unwrap();
+    model.initialize(&Inputs::reference_pump(0.0)).unwrap();
+    let h = 2f64.to_radians() / Inputs::reference_pump(0.0).shaft_speed;
+    model.do_step(h, &Inputs::reference_pump(0.01)).unwrap();
+    (model, h)
+}
+
+#[test]
+fn a_step_below_the_time_resolution_is_absorbed() {
+    let (mut model, h) = reference_model();
+    let before = *model.outputs();
+    let report = model.do_step(1e-20, &Inputs::reference_pump(0.02)).unwrap();
+    assert_eq!(report.internal_steps, 0);
+    assert_eq!(model.state().time, h + 1e-20);
+    assert_eq!(model.outputs().q_leak, before.q_leak);
+    assert_eq!(model.outputs().q_leak_mean, before.q_leak);
+    // And the next real step goes on as usual.
+    model.do_step(h, &Inputs::reference_pump(0.05)).unwrap();
+    assert!(model.outputs().q_leak.is_finite());
+}
+
+#[test]
+fn a_step_beyond_max_internal_steps_is_refused_at_once() {
+    let (mut model, _) = reference_model();
+    let state = model.state().clone();
+    let t0 = std::time::Instant::now();
+    for h in [1e300, 10.0] {
+        let err = model.do_step(h, &Inputs::reference_pump(0.02)).unwrap_err();
+        assert!(
+            err.to_string().contains("max_internal_steps = 20000"),
+            "{err}"
+        );
+    }
+    assert!(t0.elapsed().as_secs_f64() < 1.0, "{:?}", t0.elapsed());
+    assert_eq!(*model.state(), state);
+}
+
+#[test]
+fn a_state_with_impossible_values_is_refused() {
+    let (mut model, _) = reference_model();
+    let good = model.state().clone();
+    let mut bad = good.clone();
+    bad.pressure[3] = f64::NAN;
+    assert!(
+        model
+            .set_state(bad)
+            .unwrap_err()
+            .to_string()
+            .contains("non-finite")
+    );
+    let mut bad = good.clone();
+    bad.pressure.pop();
+    assert!(
+        model
+            .set_state(bad)
+            .unwrap_err()
+            .to_string()
+            .contains("287 pressures")
+    );
+    let mut bad = good.clone();
+    bad.inputs.swash_angle = 1.0;
+    assert!(
+        model
+            .set_state(bad)
+            .unwrap_err()
+            .to_string()
+            .contains("swash_angle")
+    );
+    model.set_state(good).unwrap();
+}
+
+#[test]
+fn impossible_films_are_reported_by_the_step() {
+    // The rigid film at the reference point penetrates the bore on the suction stroke (the
+    // correction stress is a penalty, the piston leans on it): each such internal step is
+    // reported and counted.
+    let (mut model, h) = reference_model();
+    let omega = Inputs::reference_pump(0.0).shaft_speed;
+    let mut penetrating = 0;
+    for k in 1..135 {
+        let phi = (k as f64 + 0.5) * h * omega;
+        let report = model.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+        let o = model.outputs();
+        assert_eq!(o.penetrating_steps, report.penetrating.len() as f64);
+        assert_eq!(o.overloaded_steps, report.overloaded.len() as f64);
+        assert!(report.penetrating.iter().all(|&(_, h)| h < 0.0));
+        assert!(report.overloaded.iter().all(|&(_, r)| r > 1.0));
+        // The step's end is its last internal step, whose smallest film is the output.
+        assert_eq!(
+            o.h_min_film < 0.0,
+            report
+                .penetrating
+                .last()
+                .is_some_and(|p| p.1 == o.h_min_film)
+        );
+        penetrating += report.penetrating.len();
+    }
+    assert!(penetrating > 0, "the rigid film stays in the bore here");
+}

@@ -12,6 +12,43 @@ use pistongap::film::reynolds::{CellProperties, FlowConditions, PressureSolver, 
 use pistongap::grid::GapGrid;
 use std::f64::consts::PI;
 
+/// Prints a measured figure and, with `PISTONGAP_DOCS` set, writes it into the test's block of
+/// `docs/validation.md` (between `<!-- validation:NAME -->` and `<!-- /validation:NAME -->`),
+/// so that the document's figures are what the tests measure.
+macro_rules! record {
+    ($test:expr, $($fmt:tt)*) => {
+        docs::record($test, format!($($fmt)*))
+    };
+}
+
+mod docs {
+    use std::collections::BTreeMap;
+    use std::sync::Mutex;
+
+    static LINES: Mutex<BTreeMap<&'static str, Vec<String>>> = Mutex::new(BTreeMap::new());
+
+    pub fn record(test: &'static str, line: String) {
+        eprintln!("{line}");
+        if std::env::var_os("PISTONGAP_DOCS").is_none() {
+            return;
+        }
+        let mut all = LINES.lock().unwrap_or_else(|e| e.into_inner());
+        all.entry(test).or_default().push(line);
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/validation.md");
+        let doc = std::fs::read_to_string(path).expect("docs/validation.md");
+        let (begin, end) = (
+            format!("<!-- validation:{test} -->"),
+            format!("<!-- /validation:{test} -->"),
+        );
+        let block: String = all[test].iter().map(|l| format!("    {l}\n")).collect();
+        let updated = match (doc.find(&begin), doc.find(&end)) {
+            (Some(a), Some(b)) => format!("{}{begin}\n{block}{}", &doc[..a], &doc[b..]),
+            _ => format!("{doc}\n`{test}`:\n\n{begin}\n{block}{end}\n"),
+        };
+        std::fs::write(path, updated).expect("docs/validation.md written");
+    }
+}
+
 struct Case {
     n_circ: usize,
     n_axial: usize,
@@ -99,7 +136,8 @@ fn eccentric_annulus_leakage_follows_one_plus_one_and_a_half_eps_squared() {
             ..Default::default()
         });
         let exact = PI * 20e-3 * 1e-15 * 300e5 / (12.0 * 0.02 * 30e-3) * (1.0 + 1.5 * eps * eps);
-        eprintln!(
+        record!(
+            "eccentric_annulus_leakage_follows_one_plus_one_and_a_half_eps_squared",
             "annulus leakage eps {eps}: rel. error {:.2e}",
             rel(r.q_case, exact)
         );
@@ -143,7 +181,8 @@ fn sliding_piston_adds_couette_flow_and_friction() {
         ..Default::default()
     });
     let exact = -0.02 * v * PI * 20e-3 * 30e-3 / 10e-6 + PI * 20e-3 * 10e-6 * dp / 2.0;
-    eprintln!(
+    record!(
+        "sliding_piston_adds_couette_flow_and_friction",
         "sliding piston friction: rel. error {:.2e}",
         rel(r.friction_force, exact)
     );
@@ -165,7 +204,11 @@ fn petroff_torque_of_a_concentric_spinning_piston() {
         u: omega * 25e-3,
         ..Default::default()
     });
-    eprintln!("Petroff torque: {:.6} N·m (0.61685)", -r.friction_torque);
+    record!(
+        "petroff_torque_of_a_concentric_spinning_piston",
+        "Petroff torque: {:.6} N·m (0.61685)",
+        -r.friction_torque
+    );
     assert!(
         (r.friction_torque + 0.61685).abs() < 1e-5,
         "{}",
@@ -207,7 +250,8 @@ fn short_bearing_load_and_attitude_angle() {
         (0.8, 5.731328, 30.500),
     ] {
         let (w, phi) = short_bearing(eps, 256, 32, 1.0 / 16.0);
-        eprintln!(
+        record!(
+            "short_bearing_load_and_attitude_angle",
             "short bearing eps {eps}, L/D 1/16: W {w:.5} ({w_exact}), phi {phi:.2}° ({phi_exact}°)"
         );
         // The short-bearing theory is the L/D -> 0 limit: at L/D = 1/16 it is met within 1.5 %
@@ -221,7 +265,10 @@ fn short_bearing_load_and_attitude_angle() {
     // ... and the error shrinks as L/D does.
     let err = |ld: f64| rel(short_bearing(0.8, 256, 32, ld).0, 5.731328);
     let (e4, e8, e16, e32) = (err(0.25), err(0.125), err(1.0 / 16.0), err(1.0 / 32.0));
-    eprintln!("short bearing eps 0.8: error {e4:.4} {e8:.4} {e16:.4} {e32:.4} at L/D 1/4 .. 1/32");
+    record!(
+        "short_bearing_load_and_attitude_angle",
+        "short bearing eps 0.8: error {e4:.4} {e8:.4} {e16:.4} {e32:.4} at L/D 1/4 .. 1/32"
+    );
     assert!(e32 < e16 && e16 < e8 && e8 < e4 && e4 < 0.2 && e32 < 0.005);
 }
 
@@ -243,7 +290,8 @@ fn long_bearing_approaches_full_sommerfeld() {
         let (fx, fy) = force(&r);
         let unit = 0.02 * u * radius * radius * length / (c * c);
         // End effects of a finite bearing lower the load by about D/L.
-        eprintln!(
+        record!(
+            "long_bearing_approaches_full_sommerfeld",
             "long bearing eps {eps}, L/D 20: W {:.4} ({w_exact}), attitude {:.3}°",
             fy / unit,
             fy.atan2(-fx).to_degrees()
@@ -277,7 +325,10 @@ fn long_bearing_approaches_full_sommerfeld() {
         1.0 - force(&r).1 / (0.02 * u * radius * radius * length / (c * c)) / 9.67360
     };
     let (s10, s20, s40) = (shortfall(10.0), shortfall(20.0), shortfall(40.0));
-    eprintln!("long bearing eps 0.5: shortfall {s10:.4} {s20:.4} {s40:.4} at L/D 10, 20, 40");
+    record!(
+        "long_bearing_approaches_full_sommerfeld",
+        "long bearing eps 0.5: shortfall {s10:.4} {s20:.4} {s40:.4} at L/D 10, 20, 40"
+    );
     assert!(
         (1.8..2.2).contains(&(s10 / s20)) && (1.8..2.2).contains(&(s20 / s40)),
         "{s10} {s20} {s40}"
@@ -303,7 +354,8 @@ fn radial_squeeze_film_long_and_short() {
         let exact = 12.0 * PI * 0.02 * radius.powi(3) * length * e_dot
             / (c.powi(3) * (1.0 - eps * eps).powf(1.5));
         let (fx, fy) = force(&r);
-        eprintln!(
+        record!(
+            "radial_squeeze_film_long_and_short",
             "squeeze long eps {eps}, L/D 20: rel. error {:.4}",
             rel(-fx, exact)
         );
@@ -330,7 +382,8 @@ fn radial_squeeze_film_long_and_short() {
         });
         let exact = PI * 0.02 * radius * length.powi(3) * e_dot * (1.0 + 2.0 * eps * eps)
             / (c.powi(3) * (1.0 - eps * eps).powf(2.5));
-        eprintln!(
+        record!(
+            "radial_squeeze_film_long_and_short",
             "squeeze short eps {eps}, L/D 1/8: rel. error {:.4}",
             rel(-force(&r).0, exact)
         );
@@ -366,13 +419,17 @@ fn grid_convergence_is_second_order() {
         finite_bearing_load(4),
     );
     let order = ((w1 - w2) / (w2 - w4)).log2();
-    eprintln!("full film eps 0.6, L/D 1: W = {w1:.6} {w2:.6} {w4:.6} N, observed order {order:.3}");
+    record!(
+        "grid_convergence_is_second_order",
+        "full film eps 0.6, L/D 1: W = {w1:.6} {w2:.6} {w4:.6} N, observed order {order:.3}"
+    );
     assert!((1.8..2.2).contains(&order), "observed order {order}");
     // With the cavitation floor the free boundary is resolved to a cell: order >= 1.
     let w = |n: usize| short_bearing(0.6, 32 * n, 8 * n, 0.25).0;
     let (c1, c2, c4) = (w(1), w(2), w(4));
     let order = ((c1 - c2) / (c2 - c4)).abs().log2();
-    eprintln!(
+    record!(
+        "grid_convergence_is_second_order",
         "cavitating eps 0.6, L/D 1/4: W = {c1:.6} {c2:.6} {c4:.6}, observed order {order:.3}"
     );
     assert!(order > 1.0, "observed order {order}");
@@ -428,7 +485,8 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
         ((f[0] + f[2]).powi(2) + (f[1] + f[3]).powi(2)).sqrt()
     };
     let (w_jfo, w_floor) = (load(&jfo.p), load(&p));
-    eprintln!(
+    record!(
+        "mass_conserving_cavitation_closes_the_mass_balance",
         "JFO: {} active-set iterations, mass imbalance {imbalance:.1e} of the Couette flow (floor model: {floor_imbalance:.2e}); \
          mid-plane film cavitated from {:.1}° to {:.1}° (rupture after the thinnest film at 0°, reformation before it); \
          load {w_jfo:.2} N vs {w_floor:.2} N with the floor ({:+.2} %)",
@@ -465,7 +523,10 @@ fn mass_conserving_cavitation_closes_the_mass_balance() {
         load(&jfo.p) / load(&p)
     };
     let (r1, r5, r20) = (w_jfo / w_floor, ratio(5e5), ratio(20e5));
-    eprintln!("JFO / floor load at end pressures 1, 5, 20 bar: {r1:.3}, {r5:.3}, {r20:.3}");
+    record!(
+        "mass_conserving_cavitation_closes_the_mass_balance",
+        "JFO / floor load at end pressures 1, 5, 20 bar: {r1:.3}, {r5:.3}, {r20:.3}"
+    );
     assert!(
         r1 < r5 && r5 < r20 && (r20 - 1.0).abs() < 0.05,
         "{r1} {r5} {r20}"
@@ -557,7 +618,8 @@ fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
             load_floor += load(&p_floor) / steps_per_period as f64;
         }
     }
-    eprintln!(
+    record!(
+        "transient_mass_conserving_cavitation_closes_the_mass_balance_every_step",
         "transient JFO: worst step mass imbalance {worst:.1e} of the Couette flow (floor model \
          {worst_floor:.2}); {ruptured} cell ruptures, {reformed} reformations over two periods; \
          mean load of the second period {load_jfo:.2} N vs {load_floor:.2} N with the floor"
@@ -654,7 +716,10 @@ fn compressible_film_relaxes_like_the_diffusion_equation() {
             errors.push((mid(&p) / p0 - exact(t)).abs() / exact(t));
         }
     }
-    eprintln!("compressible relaxation, mid-plane error at t/tau = 0.125 .. 0.5: {errors:?}");
+    record!(
+        "compressible_film_relaxes_like_the_diffusion_equation",
+        "compressible relaxation, mid-plane error at t/tau = 0.125 .. 0.5: {errors:?}"
+    );
     assert!(errors.iter().all(|e| *e < 5e-3), "{errors:?}");
     // Switched off (the incompressible variant), the pressure drops at once.
     let prev = vec![p0; grid.len()];
@@ -739,7 +804,8 @@ fn translational_squeeze_equals_the_steady_problem_in_the_piston_frame() {
             .fold(0.0, f64::max)
     };
     let scale = piston_frame.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
-    eprintln!(
+    record!(
+        "translational_squeeze_equals_the_steady_problem_in_the_piston_frame",
         "translational squeeze: bore vs piston frame {:.2e}, without the term {:.2e} (of {scale:.3e} Pa)",
         diff(&bore_frame, &piston_frame),
         diff(&without, &piston_frame)
@@ -798,7 +864,10 @@ fn the_collapse_band_makes_the_load_continuous_at_h_min() {
         (above - below).abs() / above
     };
     let (sharp, banded) = (jump(0.0), jump(3.0));
-    eprintln!("load jump across h_min: sharp switch {sharp:.2e}, band of 3 h_min {banded:.2e}");
+    record!(
+        "the_collapse_band_makes_the_load_continuous_at_h_min",
+        "load jump across h_min: sharp switch {sharp:.2e}, band of 3 h_min {banded:.2e}"
+    );
     assert!(banded < 1e-4, "{banded}");
     assert!(sharp > 100.0 * banded, "{sharp} vs {banded}");
 }
@@ -852,7 +921,8 @@ fn shang_form_converges_to_the_gradient_form_with_the_step() {
         .map(|&dt| error(&solve(&film, u, &shang, dt)))
         .collect();
     let gradient = error(&solve(&film, u, &steady, 1e-4));
-    eprintln!(
+    record!(
+        "shang_form_converges_to_the_gradient_form_with_the_step",
         "Shang form against the piston frame: {errors:?} for steps {steps:?} s; gradient form {gradient:.1e}"
     );
     for w in errors.windows(2) {

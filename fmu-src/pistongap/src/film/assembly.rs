@@ -345,7 +345,7 @@ impl Operator {
     }
 }
 
-/// Share of the open-film form in cell of film `h`: 0 collapsed (thesis 3.3), 1 open,
+/// Share of the open-film form in a cell of film `h`: 0 collapsed (thesis 3.3), 1 open,
 /// blended linearly over `collapse_band * h_min` above `h_min` (0: the sharp switch).
 #[inline]
 pub fn open_share(h: f64, h_min: f64, collapse_band: f64) -> f64 {

@@ -23,6 +23,14 @@ pub struct PistonAxis {
 }
 
 impl PistonAxis {
+    /// Whether every number of the axis is finite (and its two points distinct).
+    pub fn is_finite(&self) -> bool {
+        self.zeta_a.is_finite()
+            && self.zeta_b.is_finite()
+            && self.zeta_a != self.zeta_b
+            && self.e.iter().all(|v| v.is_finite())
+    }
+
     pub fn centred(zeta_a: f64, zeta_b: f64) -> Self {
         Self {
             zeta_a,
