@@ -649,8 +649,13 @@ fn main() {
 
 /// Replaces the section `<!-- bench:NAME -->` … `<!-- /bench:NAME -->` of a document with
 /// this run's report (appended when the document has none yet).
+/// A relative path is taken from the workspace root (cargo runs benches in the package).
 fn write_section(path: &str, name: &str, report: &str) {
-    let doc = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(path);
+    let path = path.display().to_string();
+    let doc = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
     let (begin, end) = (
         format!("<!-- bench:{name} -->"),
         format!("<!-- /bench:{name} -->"),
@@ -660,5 +665,5 @@ fn write_section(path: &str, name: &str, report: &str) {
         (Some(a), Some(b)) => format!("{}{body}{}", &doc[..a], &doc[b..]),
         _ => format!("{}\n\n{body}{end}\n", doc.trim_end()),
     };
-    std::fs::write(path, updated).unwrap_or_else(|e| panic!("{path}: {e}"));
+    std::fs::write(&path, updated).unwrap_or_else(|e| panic!("{path}: {e}"));
 }
