@@ -8,7 +8,7 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use pistongap::motion::kinematics::ideal_valve_plate;
 use pistongap_fmi::instance::{CallError, Instance, Status};
-use pistongap_fmi::vars::{self, Kind, VARIABLES, Var, VarInfo};
+use pistongap_fmi::vars::{self, Kind, VARIABLES, VarInfo};
 use std::f64::consts::{PI, TAU};
 use std::io::Write;
 use std::path::PathBuf;
@@ -195,13 +195,12 @@ impl OperatingPoint {
     }
 
     fn apply(&self, fmu: &mut Instance, phi: f64) -> Result<(), String> {
-        for (var, v) in [
-            (Var::shaft_speed, self.omega),
-            (Var::swash_angle, self.swash),
-            (Var::p_DC, (self.p_dc)(phi)),
+        for (name, v) in [
+            ("shaft_speed", self.omega),
+            ("swash_angle", self.swash),
+            ("p_DC", (self.p_dc)(phi)),
         ] {
-            let info = variable(&format!("{var:?}"))?;
-            fmu.set(info.vr, &[Kind::Real], v)
+            fmu.set(variable(name)?.vr, &[Kind::Real], v)
                 .map_err(|e| fmu_error("input", e))?;
         }
         Ok(())

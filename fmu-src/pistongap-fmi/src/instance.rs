@@ -8,7 +8,7 @@ use crate::vars::{self, Causality, Kind, LOG_CATEGORIES, Slot, Var, VarInfo, Var
 use pistongap::fluid::OilTable;
 use pistongap::model::{State, StepReport, p_dc_min, swash_angle_max};
 use pistongap::params::{BushingSupport, FluidModel};
-use pistongap::{Inputs, ModelError, Parameters, PistonGapModel};
+use pistongap::{Inputs, ModelError, Number, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
 
 pub use crate::machine::{CallError, CallResult, Category, Phase, Status};
@@ -83,26 +83,27 @@ fn read_regular_file(path: &str, limit: u64) -> Result<String, String> {
 /// Checks a value for a variable as every setter does: finite, within the variable's range,
 /// and the input limits that depend on parameters.
 fn check_value(info: &VarInfo, value: f64, params: &Parameters) -> CallResult<()> {
+    let shown = Number(value);
     if !value.is_finite() {
-        return refuse(format!("{} = {value} is not a finite number", info.name));
+        return refuse(format!("{} = {shown} is not a finite number", info.name));
     }
     if info.min.is_some_and(|m| value < m) || info.max.is_some_and(|m| value > m) {
         return refuse(format!(
-            "{} = {value} is outside [{}, {}]",
+            "{} = {shown} is outside [{}, {}]",
             info.name,
-            info.min.unwrap_or(f64::MIN),
-            info.max.unwrap_or(f64::MAX)
+            Number(info.min.unwrap_or(f64::MIN)),
+            Number(info.max.unwrap_or(f64::MAX))
         ));
     }
     if info.var == Var::swash_angle && value.abs() > swash_angle_max(params) {
         return refuse(format!(
-            "swash_angle = {value} rad exceeds beta_max = {} rad",
+            "swash_angle = {shown} rad exceeds beta_max = {} rad",
             params.beta_max
         ));
     }
     if info.var == Var::p_DC && value < p_dc_min(params) {
         return refuse(format!(
-            "p_DC = {value} Pa is below p_cav = {} Pa",
+            "p_DC = {shown} Pa is below p_cav = {} Pa",
             params.p_cav
         ));
     }
@@ -187,8 +188,9 @@ impl Instance {
         self.time
     }
 
+    /// Passes a message to the host's logger if its category is enabled; errors always.
     pub fn log(&self, category: Category, status: Status, msg: &str) {
-        if self.enabled[category as usize]
+        if (self.enabled[category as usize] || status >= Status::Error)
             && let Some(sink) = &self.sink
         {
             sink(status, LOG_CATEGORIES[category as usize], msg);
@@ -213,18 +215,25 @@ impl Instance {
         check_phase(self.phase, allowed)
     }
 
+    /// FMI's rule: no categories switch all; with categories, `on` logs only those and `off`
+    /// silences those. Errors are passed to the logger whatever is enabled.
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> CallResult {
-        if categories.is_empty() {
-            self.enabled = [on; LOG_CATEGORIES.len()];
-            return Ok(Status::Ok);
-        }
+        let mut listed = Vec::with_capacity(categories.len());
         for c in categories {
             let Some(i) = LOG_CATEGORIES.iter().position(|k| k == c) else {
                 return refuse(format!(
                     "unknown log category '{c}' (known: {LOG_CATEGORIES:?})"
                 ));
             };
-            self.enabled[i] = on;
+            listed.push(i);
+        }
+        if listed.is_empty() {
+            self.enabled = [on; LOG_CATEGORIES.len()];
+        } else {
+            if on {
+                self.enabled = [false; LOG_CATEGORIES.len()];
+            }
+            listed.iter().for_each(|&i| self.enabled[i] = on);
         }
         Ok(Status::Ok)
     }
@@ -700,5 +709,51 @@ mod tests {
         fmu.do_step(1e-4, 1e-4).unwrap();
         fmu.restore(&good).unwrap();
         assert_eq!(fmu.snapshot(), good);
+    }
+
+    /// An instance whose log lands in a shared list of (status, category, message).
+    fn logged() -> (
+        Instance,
+        std::sync::Arc<std::sync::Mutex<Vec<(Status, String)>>>,
+    ) {
+        let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let sink_log = log.clone();
+        let sink: LogSink = Box::new(move |status, category, _msg| {
+            sink_log
+                .lock()
+                .unwrap()
+                .push((status, category.to_string()));
+        });
+        (Instance::new("log", Some(sink), true), log)
+    }
+
+    #[test]
+    fn logging_follows_the_categories_and_errors_always_pass() {
+        let (mut fmu, log) = logged();
+        fmu.set_debug_logging(true, &["logStatusError".into()])
+            .unwrap();
+        fmu.log(Category::Warning, Status::Warning, "a warning");
+        fmu.log(Category::Calls, Status::Ok, "a call");
+        fmu.log(Category::Error, Status::Error, "an error");
+        assert_eq!(
+            *log.lock().unwrap(),
+            [(Status::Error, "logStatusError".to_string())]
+        );
+        fmu.set_debug_logging(false, &[]).unwrap();
+        fmu.log(Category::Warning, Status::Warning, "a warning");
+        fmu.log(Category::Error, Status::Error, "an error");
+        assert_eq!(log.lock().unwrap().len(), 2);
+        assert!(fmu.set_debug_logging(true, &["logNothing".into()]).is_err());
+    }
+
+    #[test]
+    fn refusals_show_numbers_short() {
+        let mut fmu = Instance::new("n", None, false);
+        let err = fmu
+            .set(lookup_name("h_min"), &[Kind::Real], -1e-300)
+            .unwrap_err();
+        let CallError::Refused(m) = err else { panic!() };
+        assert!(m.starts_with("h_min = -1e-300 is outside"), "{m}");
+        assert!(m.len() < 100, "{m}");
     }
 }

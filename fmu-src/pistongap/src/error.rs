@@ -26,8 +26,26 @@ impl fmt::Display for ParamError {
         write!(
             f,
             "{} = {} is not allowed: {}",
-            self.name, self.value, self.reason
+            self.name,
+            Number(self.value),
+            self.reason
         )
+    }
+}
+
+/// A number as messages show it: as Rust prints it, in exponent form when that would run to
+/// more than about 16 digits (Rust never uses an exponent itself: -1e-300 has 300 zeros).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Number(pub f64);
+
+impl fmt::Display for Number {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let v = self.0;
+        if v != 0.0 && v.is_finite() && !(1e-5..1e16).contains(&v.abs()) {
+            write!(f, "{v:e}")
+        } else {
+            write!(f, "{v}")
+        }
     }
 }
 

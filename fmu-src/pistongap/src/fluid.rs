@@ -177,7 +177,15 @@ impl OilTable {
         for (n, line) in lines.enumerate() {
             let v: Result<Vec<f64>, _> = line.split(',').map(|x| x.trim().parse::<f64>()).collect();
             match v {
-                Ok(v) if v.len() == 4 => rows.push([v[0], v[1], v[2], v[3]]),
+                Ok(v) if v.len() == 4 && v.iter().all(|x| x.is_finite()) => {
+                    rows.push([v[0], v[1], v[2], v[3]])
+                }
+                Ok(v) if v.len() == 4 => {
+                    return Err(format!(
+                        "oil table: row {} has a value that is not a finite number: {line}",
+                        n + 1
+                    ));
+                }
                 _ => {
                     return Err(format!(
                         "oil table: row {} is not four numbers: {line}",

@@ -27,7 +27,7 @@ pub mod numerics;
 pub mod params;
 pub mod solids;
 
-pub use error::{ModelError, ParamError};
+pub use error::{ModelError, Number, ParamError};
 pub use model::{Inputs, Outputs, PistonGapModel};
 pub use params::Parameters;
 

@@ -499,6 +499,26 @@ impl Parameters {
         ] {
             in_range(name, v, 0.0, f64::MAX)?;
         }
+        if g.d_b <= g.d_z {
+            return Err(ParamError::new(
+                "d_B",
+                g.d_b,
+                format!(
+                    "the pitch diameter must exceed the bore diameter d_Z = {} m",
+                    g.d_z
+                ),
+            ));
+        }
+        let chamber_bottom = g.length_b - g.length_canal_b;
+        if g.l_e + g.l_f > chamber_bottom {
+            return Err(ParamError::new(
+                "l_F",
+                g.l_f,
+                format!(
+                    "the bushing (l_e + l_F) must end above the chamber bottom (length_B - length_canal_B = {chamber_bottom} m)"
+                ),
+            ));
+        }
         in_range("nu_K", self.materials.nu_k, 0.0, 0.4999)?;
         in_range("nu_B", self.materials.nu_b, 0.0, 0.4999)?;
         in_range("p_case", self.p_case, 0.0, 1e9)?;

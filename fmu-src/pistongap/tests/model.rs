@@ -608,3 +608,31 @@ fn impossible_films_are_reported_by_the_step() {
     }
     assert!(penetrating > 0, "the rigid film stays in the bore here");
 }
+
+#[test]
+fn impossible_geometry_is_refused_naming_the_parameter() {
+    let mut p = Parameters::default();
+    p.geometry.d_b = 0.5 * p.geometry.d_k;
+    let err = PistonGapModel::new(p).err().unwrap().to_string();
+    assert!(
+        err.starts_with("d_B = ") && err.contains("bore diameter"),
+        "{err}"
+    );
+    let mut p = Parameters::default();
+    p.geometry.l_f = 1.0;
+    let err = PistonGapModel::new(p).err().unwrap().to_string();
+    assert!(
+        err.starts_with("l_F = 1 ") && err.contains("chamber bottom"),
+        "{err}"
+    );
+}
+
+#[test]
+fn an_oil_table_with_a_nan_is_refused_naming_the_row() {
+    let csv = "p_Pa,T_K,mu_Pa_s,rho_kg_m3\n1e5,300,0.03,870\n1e5,320,NaN,860\n";
+    let err = pistongap::fluid::OilTable::from_csv(csv).unwrap_err();
+    assert!(
+        err.contains("row 2 has a value that is not a finite number"),
+        "{err}"
+    );
+}
