@@ -270,9 +270,17 @@ impl Instance {
         let report = model
             .initialize(&self.inputs)
             .map_err(|e| CallError::Refused(e.to_string()))?;
+        for note in model.notes() {
+            self.log(Category::Warning, Status::Warning, note);
+        }
+        let status = if model.notes().is_empty() {
+            self.step_status(&report)
+        } else {
+            self.step_status(&report).max(Status::Warning)
+        };
         self.model = Some(model);
         self.model_stale = false;
-        Ok(self.step_status(&report))
+        Ok(status)
     }
 
     /// A model for `params`, with the bushing's mesh read from `bushing_mesh` when it is set.
@@ -711,12 +719,12 @@ mod tests {
         assert_eq!(fmu.snapshot(), good);
     }
 
-    /// An instance whose log lands in a shared list of (status, category, message).
-    fn logged() -> (
-        Instance,
-        std::sync::Arc<std::sync::Mutex<Vec<(Status, String)>>>,
-    ) {
-        let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    /// The log an instance wrote: (status, category) of each message.
+    type Log = std::sync::Arc<std::sync::Mutex<Vec<(Status, String)>>>;
+
+    /// An instance whose log lands in a shared list.
+    fn logged() -> (Instance, Log) {
+        let log = Log::default();
         let sink_log = log.clone();
         let sink: LogSink = Box::new(move |status, category, _msg| {
             sink_log

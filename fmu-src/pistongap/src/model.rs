@@ -400,6 +400,12 @@ impl PistonGapModel {
         })
     }
 
+    /// What building the model had to say that is not an error (cache entries that were
+    /// damaged or altered and rebuilt).
+    pub fn notes(&self) -> &[String] {
+        self.deformation.as_ref().map_or(&[], |s| &s.notes)
+    }
+
     pub fn params(&self) -> &Parameters {
         &self.params
     }

@@ -228,9 +228,27 @@ fn influence_matrices_are_cached_by_a_key_of_their_inputs() {
     other.material.e *= 2.0;
     assert_ne!(other.key(), model.key());
     assert!(!other.cache_path(&dir).exists());
-    // A damaged file is rebuilt, not trusted.
+    assert!(loaded.cache_note.is_none() && built.cache_note.is_none());
+    // A damaged file is rebuilt, not trusted, and says so.
     std::fs::write(model.cache_path(&dir), b"PGIM garbage").unwrap();
-    assert!(model.load_or_build(&dir).unwrap().build_seconds > 0.0);
+    let rebuilt = model.load_or_build(&dir).unwrap();
+    assert!(rebuilt.build_seconds > 0.0);
+    assert!(rebuilt.cache_note.unwrap().contains("damaged or altered"));
+    // So is an entry of the right size and header whose values were changed.
+    let mut bytes = std::fs::read(model.cache_path(&dir)).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0x40;
+    std::fs::write(model.cache_path(&dir), &bytes).unwrap();
+    let rebuilt = model.load_or_build(&dir).unwrap();
+    assert!(rebuilt.build_seconds > 0.0 && rebuilt.cache_note.is_some());
+    assert_eq!(rebuilt.ring, built.ring);
+    // The folder is its owner's only.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&dir).unwrap().permissions().mode();
+        assert_eq!(mode & 0o777, 0o700, "{mode:o}");
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

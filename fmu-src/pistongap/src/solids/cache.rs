@@ -1,7 +1,7 @@
-//! The disk cache of influence matrices: a stable key, and writes that no reader sees half
-//! done.
+//! The disk cache of influence matrices: a stable key, a checksum of every entry's payload,
+//! writes that no reader sees half done, and a per-user folder.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// FNV-1a, 64 bits: the cache keys (stable across builds and platforms, unlike `Hash`).
 pub struct Fnv(pub u64);
@@ -21,13 +21,69 @@ impl Fnv {
     }
 }
 
-/// Writes `bytes` to `path` through a temporary file (a reader never sees half a file).
-pub fn write_cache(path: &Path, bytes: &[u8]) -> Result<(), String> {
+/// The cache folder: `PISTONGAP_CACHE_DIR` if set (and not empty), else
+/// `$XDG_CACHE_HOME/pistongap`, else `~/.cache/pistongap`; the system's temporary folder only
+/// when there is no home. Made readable by its owner only: another local user can neither plant
+/// entries nor read them.
+pub fn cache_dir() -> PathBuf {
+    let from = |var: &str| {
+        std::env::var_os(var)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    from("PISTONGAP_CACHE_DIR")
+        .or_else(|| from("XDG_CACHE_HOME").map(|d| d.join("pistongap")))
+        .or_else(|| from("HOME").map(|d| d.join(".cache").join("pistongap")))
+        .unwrap_or_else(|| std::env::temp_dir().join("pistongap-cache"))
+}
+
+fn create_private_dir(dir: &Path) -> std::io::Result<()> {
+    let mut builder = std::fs::DirBuilder::new();
+    builder.recursive(true);
+    #[cfg(unix)]
+    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
+    builder.create(dir)
+}
+
+/// Checksum of a payload (FNV-1a over it, salted).
+fn checksum(payload: &[u8]) -> u64 {
+    let mut h = Fnv::new(b"pistongap-cache-payload");
+    h.eat(payload);
+    h.0
+}
+
+/// Writes `payload` to `path` with its checksum, through a temporary file (a reader never sees
+/// half a file), in a folder only its owner can read.
+pub fn write_cache(path: &Path, payload: &[u8]) -> Result<(), String> {
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cache {}: {e}", dir.display()))?;
+        create_private_dir(dir).map_err(|e| format!("cache {}: {e}", dir.display()))?;
     }
+    let mut bytes = payload.to_vec();
+    bytes.extend_from_slice(&checksum(payload).to_le_bytes());
     let tmp = path.with_extension("tmp");
     std::fs::write(&tmp, bytes)
         .and_then(|_| std::fs::rename(&tmp, path))
         .map_err(|e| format!("cache {}: {e}", path.display()))
+}
+
+/// Reads an entry: `Ok(None)` if there is none, `Err` with the reason if it is damaged or
+/// altered (its checksum does not match), else its payload.
+pub fn read_cache(path: &Path) -> Result<Option<Vec<u8>>, String> {
+    let Ok(mut bytes) = std::fs::read(path) else {
+        return Ok(None);
+    };
+    let bad = || {
+        format!(
+            "cache entry {} is damaged or altered: rebuilt",
+            path.display()
+        )
+    };
+    if bytes.len() < 8 {
+        return Err(bad());
+    }
+    let tail = bytes.split_off(bytes.len() - 8);
+    if u64::from_le_bytes(tail.try_into().expect("8 bytes")) != checksum(&bytes) {
+        return Err(bad());
+    }
+    Ok(Some(bytes))
 }

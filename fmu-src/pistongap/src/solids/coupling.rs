@@ -14,10 +14,11 @@ use crate::numerics::anderson::Anderson;
 use crate::numerics::interp::linear_bracket;
 use crate::params::{BushingSupport, DeformationParams, Geometry, Materials};
 use crate::solids::block_mesh::BlockSector;
+use crate::solids::cache::cache_dir;
 use crate::solids::fe::Material;
 use crate::solids::influence::{SpectralInfluence, TubeKind, TubeModel};
 use crate::solids::mesh_influence::{MeshInfluence, MeshModel};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// History of the loop's Anderson acceleration.
 const ANDERSON_DEPTH: usize = 10;
@@ -27,6 +28,8 @@ const ANDERSON_DEPTH: usize = 10;
 pub struct Solids {
     bushing: BodyDeformation,
     piston: Option<BodyDeformation>,
+    /// What building them had to say (cache entries that were damaged and rebuilt).
+    pub notes: Vec<String>,
 }
 
 /// Where the gap lies on the two bodies at an instant, and the pressures beyond its ends.
@@ -71,14 +74,6 @@ pub struct Coupled<T> {
     pub converged: bool,
     /// Largest change of the deformation in the last iteration, m.
     pub change: f64,
-}
-
-/// The folder of the influence matrices' disk cache: `PISTONGAP_CACHE_DIR`, else a folder in
-/// the system's temporary folder.
-pub fn cache_dir() -> PathBuf {
-    std::env::var_os("PISTONGAP_CACHE_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| std::env::temp_dir().join("pistongap-cache"))
 }
 
 impl Solids {
@@ -138,13 +133,20 @@ impl Solids {
                 "bushing_support = Mesh needs the mesh (PistonGapModel::with_bushing_mesh)".into(),
             ),
         };
+        let bushing = bushing.map_err(ModelError::Deformation)?;
+        let piston = if d.piston {
+            Some(build(&piston).map_err(ModelError::Deformation)?)
+        } else {
+            None
+        };
+        let notes = std::iter::once(&bushing)
+            .chain(piston.as_ref())
+            .filter_map(|b| b.cache_note.clone())
+            .collect();
         Ok(Self {
-            bushing: bushing.map_err(ModelError::Deformation)?,
-            piston: if d.piston {
-                Some(build(&piston).map_err(ModelError::Deformation)?)
-            } else {
-                None
-            },
+            bushing,
+            piston,
+            notes,
         })
     }
 
@@ -327,6 +329,8 @@ pub fn remove_axis_motion(grid: &GapGrid, u: &mut [f64]) {
 #[derive(Debug)]
 pub struct BodyDeformation {
     influence: Applied,
+    /// Why its cache entry was rebuilt, if it was damaged or altered.
+    cache_note: Option<String>,
     n_circ: usize,
     n_rings: usize,
     length: f64,
@@ -346,6 +350,7 @@ impl BodyDeformation {
     pub fn new(model: &TubeModel, cache: &Path) -> Result<Self, String> {
         let inf = model.load_or_build(cache)?;
         Ok(Self {
+            cache_note: inf.cache_note.clone(),
             influence: Applied::Spectral(inf.spectral()),
             n_circ: model.n_circ,
             n_rings: model.n_axial,
@@ -360,6 +365,7 @@ impl BodyDeformation {
     pub fn from_mesh(inf: MeshInfluence) -> Self {
         let (nc, na, length) = (inf.n_circ, inf.n_axial, inf.length);
         Self {
+            cache_note: inf.cache_note.clone(),
             influence: Applied::Dense(inf),
             n_circ: nc,
             n_rings: na,

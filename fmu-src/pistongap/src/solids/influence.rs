@@ -24,7 +24,7 @@
 //! Matrices are cached on disk, keyed by a hash of geometry, mesh, material and grid
 //! ([`Influence::load_or_build`]).
 
-use crate::solids::cache::{Fnv, write_cache};
+use crate::solids::cache::{Fnv, read_cache, write_cache};
 use crate::solids::fe::{Body, Material, structured};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
@@ -73,6 +73,8 @@ pub struct Influence {
     pub case_end: Vec<f64>,
     /// Seconds it took to build (0 when loaded from the cache).
     pub build_seconds: f64,
+    /// Why the cache entry was not used though it existed (damaged or altered), if so.
+    pub cache_note: Option<String>,
 }
 
 /// Face tags of the bushing mesh: the bore cells get `FIRST_CELL_TAG + cell`.
@@ -242,6 +244,7 @@ impl TubeModel {
             chamber_end,
             case_end,
             build_seconds: start.elapsed().as_secs_f64(),
+            cache_note: None,
         })
     }
 
@@ -268,11 +271,20 @@ impl TubeModel {
     /// and stores them. A damaged or foreign file is rebuilt.
     pub fn load_or_build(&self, dir: &Path) -> Result<Influence, String> {
         let path = self.cache_path(dir);
-        if let Some(inf) = std::fs::read(&path).ok().and_then(|b| self.decode(&b)) {
-            return Ok(inf);
-        }
-        let inf = self.build()?;
+        let note = match read_cache(&path) {
+            Ok(Some(b)) => match self.decode(&b) {
+                Some(inf) => return Ok(inf),
+                None => Some(format!(
+                    "cache entry {} does not decode: rebuilt",
+                    path.display()
+                )),
+            },
+            Ok(None) => None,
+            Err(note) => Some(note),
+        };
+        let mut inf = self.build()?;
         write_cache(&path, &self.encode(&inf))?;
+        inf.cache_note = note;
         Ok(inf)
     }
 
@@ -324,6 +336,7 @@ impl TubeModel {
             chamber_end: cols.next()?,
             case_end: cols.next()?,
             build_seconds: 0.0,
+            cache_note: None,
         })
     }
 }

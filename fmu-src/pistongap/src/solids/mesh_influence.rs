@@ -20,7 +20,7 @@
 
 use crate::numerics::interp::bilinear_periodic;
 use crate::solids::block_mesh::BlockSector;
-use crate::solids::cache::{Fnv, write_cache};
+use crate::solids::cache::{Fnv, read_cache, write_cache};
 use crate::solids::fe::{Body, GmshMesh, Material, read_msh41};
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
@@ -56,6 +56,8 @@ pub struct MeshInfluence {
     /// cache).
     pub dofs: usize,
     pub build_seconds: f64,
+    /// Why the cache entry was not used though it existed (damaged or altered), if so.
+    pub cache_note: Option<String>,
 }
 
 /// Tags of the gap triangles, one each, from here on.
@@ -196,6 +198,7 @@ impl MeshModel {
             case,
             dofs: body.dofs(),
             build_seconds: start.elapsed().as_secs_f64(),
+            cache_note: None,
         })
     }
 }
@@ -263,11 +266,20 @@ impl MeshModel {
     ) -> Result<MeshInfluence, String> {
         let key = self.key_of(source);
         let path = dir.join(format!("mesh-{key:016x}.bin"));
-        if let Some(inf) = std::fs::read(&path).ok().and_then(|b| self.decode(key, &b)) {
-            return Ok(inf);
-        }
-        let inf = build()?;
+        let note = match read_cache(&path) {
+            Ok(Some(b)) => match self.decode(key, &b) {
+                Some(inf) => return Ok(inf),
+                None => Some(format!(
+                    "cache entry {} does not decode: rebuilt",
+                    path.display()
+                )),
+            },
+            Ok(None) => None,
+            Err(note) => Some(note),
+        };
+        let mut inf = build()?;
         write_cache(&path, &encode(key, &inf))?;
+        inf.cache_note = note;
         Ok(inf)
     }
 
@@ -305,6 +317,7 @@ impl MeshModel {
             case,
             dofs,
             build_seconds: 0.0,
+            cache_note: None,
         })
     }
 }
