@@ -476,50 +476,17 @@ impl Instance {
                 return refuse(format!("the state's {name} {t} is not finite"));
             }
         }
-        let files = |i: &Self| {
-            (
-                i.bushing_mesh.clone(),
-                i.oil_table.clone(),
-                i.fields_folder.clone(),
-            )
-        };
-        let old_files = files(self);
-        let same_files = old_files
-            == (
-                s.bushing_mesh.clone(),
-                s.oil_table.clone(),
-                s.fields_folder.clone(),
-            );
-        (self.bushing_mesh, self.oil_table, self.fields_folder) = (
+        let files = (
             s.bushing_mesh.clone(),
             s.oil_table.clone(),
             s.fields_folder.clone(),
         );
-        let rebuilt = match &s.model {
-            None => Ok(None),
-            Some(state) => {
-                let reuse = matches!(&self.model, Some(m) if *m.params() == s.params && same_files);
-                let built = if reuse {
-                    Ok(None)
-                } else {
-                    self.build_model(s.params).map(Some)
-                };
-                built.and_then(|built| {
-                    let mut model =
-                        built.unwrap_or_else(|| self.model.take().expect("reused model exists"));
-                    match model.set_state(state.clone()) {
-                        Ok(()) => Ok(Some(model)),
-                        Err(e) => {
-                            if reuse {
-                                self.model = Some(model);
-                            }
-                            Err(CallError::Refused(e.to_string()))
-                        }
-                    }
-                })
-            }
-        };
-        let model = match rebuilt {
+        let old_files = (
+            std::mem::replace(&mut self.bushing_mesh, files.0),
+            std::mem::replace(&mut self.oil_table, files.1),
+            std::mem::replace(&mut self.fields_folder, files.2),
+        );
+        let model = match self.restored_model(s, &old_files) {
             Ok(model) => model,
             Err(e) => {
                 (self.bushing_mesh, self.oil_table, self.fields_folder) = old_files;
@@ -535,6 +502,35 @@ impl Instance {
         self.stop_time = s.stop_time;
         self.time = s.time;
         Ok(Status::Ok)
+    }
+
+    /// The model a snapshot needs, its state checked before anything is replaced: the
+    /// current one if parameters and files are the same (the snapshot's files are already
+    /// in place; `old_files` are the instance's before), else one built anew.
+    fn restored_model(
+        &mut self,
+        s: &Snapshot,
+        old_files: &(String, String, String),
+    ) -> CallResult<Option<PistonGapModel>> {
+        let Some(state) = &s.model else {
+            return Ok(None);
+        };
+        let refused = |e: ModelError| CallError::Refused(e.to_string());
+        let same_files = *old_files
+            == (
+                self.bushing_mesh.clone(),
+                self.oil_table.clone(),
+                self.fields_folder.clone(),
+            );
+        let mut model = match &self.model {
+            Some(m) if *m.params() == s.params && same_files => {
+                m.check_state(state).map_err(refused)?;
+                self.model.take().expect("checked above")
+            }
+            _ => self.build_model(s.params)?,
+        };
+        model.set_state(state.clone()).map_err(refused)?;
+        Ok(Some(model))
     }
 
     fn info(vr: u32, kinds: &[Kind]) -> CallResult<&'static VarInfo> {

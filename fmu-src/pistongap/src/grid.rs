@@ -195,7 +195,7 @@ impl Topology {
         if i == 0 { self.nx - 1 } else { i - 1 }
     }
 
-    /// Column `i` shifted by `di` columns (periodic; `di` may be negative).
+    /// Column `i` for any integer `i`, wrapped into the grid (periodic).
     #[inline]
     pub fn wrap_column(&self, i: isize) -> usize {
         i.rem_euclid(self.nx as isize) as usize

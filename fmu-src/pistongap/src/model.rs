@@ -426,6 +426,15 @@ impl PistonGapModel {
     /// Replaces the state (a restored FMU state). The caller guarantees it came from a model
     /// with the same parameters.
     pub fn set_state(&mut self, state: State) -> Result<(), ModelError> {
+        self.check_state(&state)?;
+        self.solver.set_active_set(&state.cavitated);
+        self.state = state;
+        Ok(())
+    }
+
+    /// Whether a state fits this model: its grid, finite values, void fractions in [0, 1],
+    /// valid inputs.
+    pub fn check_state(&self, state: &State) -> Result<(), ModelError> {
         let n = self.params.numerics.n_circ * self.params.numerics.n_axial;
         let bad = |m: String| Err(ModelError::InvalidState(m));
         if state.pressure.len() != n || state.cavitated.len() != n {
@@ -463,8 +472,6 @@ impl PistonGapModel {
             return bad("a void fraction outside [0, 1]".into());
         }
         state.inputs.validate(&self.params)?;
-        self.solver.set_active_set(&state.cavitated);
-        self.state = state;
         Ok(())
     }
 
@@ -961,6 +968,18 @@ impl PistonGapModel {
         result
     }
 
+    /// The next internal step from shaft angle `phi` with `remaining` seconds to the
+    /// communication point, and whether it is the last: the last one is shortened (or
+    /// stretched by round-off) to land on the point.
+    fn next_step(&self, phi: f64, remaining: f64, omega: f64) -> (f64, bool) {
+        let dt_nominal = self.internal_step_at(phi, omega);
+        if remaining <= dt_nominal * (1.0 + 1e-9) {
+            (remaining, true)
+        } else {
+            (dt_nominal, false)
+        }
+    }
+
     /// Refuses a step that needs more internal steps than `max_internal_steps`, counting them
     /// as [`Self::advance`] will take them (no solve).
     fn check_work(&self, h: f64, omega: f64) -> Result<(), ModelError> {
@@ -968,12 +987,12 @@ impl PistonGapModel {
         let (mut t, mut phi) = (self.state.time, self.state.phi);
         let t_end = t + h;
         for _ in 0..limit {
-            let dt_nominal = self.internal_step_at(phi, omega);
-            if t_end - t <= dt_nominal * (1.0 + 1e-9) {
+            let (dt, last) = self.next_step(phi, t_end - t, omega);
+            if last {
                 return Ok(());
             }
-            t += dt_nominal;
-            phi += omega * dt_nominal;
+            t += dt;
+            phi += omega * dt;
         }
         Err(ParamError::new(
             "communicationStepSize",
@@ -1001,11 +1020,8 @@ impl PistonGapModel {
         let t_end = self.state.time + h;
         let mut n_steps = 0;
         loop {
-            let remaining = t_end - self.state.time;
-            let dt_nominal = self.internal_step(inputs.shaft_speed);
-            // The last step is shortened (or stretched by round-off) to land on t_end.
-            let last = remaining <= dt_nominal * (1.0 + 1e-9);
-            let dt = if last { remaining } else { dt_nominal };
+            let (dt, last) =
+                self.next_step(self.state.phi, t_end - self.state.time, inputs.shaft_speed);
             let extent = self.extent(inputs);
             let e_dot = Vec4::from(self.state.e_dot);
             self.state

@@ -87,3 +87,28 @@ pub fn read_cache(path: &Path) -> Result<Option<Vec<u8>>, String> {
     }
     Ok(Some(bytes))
 }
+
+/// An entry of the cache at `path`: decoded if it is there and sound, else built and written.
+/// The note says why an entry that was there could not be used (damaged, altered, or not of
+/// this version).
+pub fn load_or_build<T>(
+    path: &Path,
+    decode: impl FnOnce(&[u8]) -> Option<T>,
+    build: impl FnOnce() -> Result<T, String>,
+    encode: impl FnOnce(&T) -> Vec<u8>,
+) -> Result<(T, Option<String>), String> {
+    let note = match read_cache(path) {
+        Ok(Some(bytes)) => match decode(&bytes) {
+            Some(value) => return Ok((value, None)),
+            None => Some(format!(
+                "cache entry {} does not decode: rebuilt",
+                path.display()
+            )),
+        },
+        Ok(None) => None,
+        Err(note) => Some(note),
+    };
+    let value = build()?;
+    write_cache(path, &encode(&value))?;
+    Ok((value, note))
+}

@@ -161,24 +161,10 @@ impl Solids {
         out: &mut [f64],
         piston_part: &mut [f64],
     ) {
-        let ny = grid.n_axial;
-        out.iter_mut().for_each(|v| *v = 0.0);
-        self.bushing
-            .add_deformation(at.on_bushing, at.length, ny, p, at.p_dc, at.p_case, out);
+        self.bushing.deform(grid, at.on_bushing, at, p, out);
         if let Some(piston) = self.piston.as_mut() {
-            piston_part.iter_mut().for_each(|v| *v = 0.0);
-            piston.add_deformation(
-                at.on_piston,
-                at.length,
-                ny,
-                p,
-                at.p_dc,
-                at.p_case,
-                piston_part,
-            );
-            remove_axis_motion(grid, piston_part);
+            piston.deform(grid, at.on_piston, at, p, piston_part);
         }
-        remove_axis_motion(grid, out);
         out.iter_mut()
             .zip(piston_part.iter())
             .for_each(|(a, b)| *a += b);
@@ -187,29 +173,12 @@ impl Solids {
     /// Each body's deformation under the film pressure `p`, without its rigid axis motion:
     /// `(bushing, piston)` per fluid cell (the piston's zero without a piston body).
     pub fn parts(&mut self, grid: &GapGrid, at: &Placement, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
-        let (n, ny) = (grid.len(), grid.n_axial);
+        let n = grid.len();
         let (mut bushing, mut piston) = (vec![0.0; n], vec![0.0; n]);
-        self.bushing.add_deformation(
-            at.on_bushing,
-            at.length,
-            ny,
-            p,
-            at.p_dc,
-            at.p_case,
-            &mut bushing,
-        );
-        remove_axis_motion(grid, &mut bushing);
+        self.bushing
+            .deform(grid, at.on_bushing, at, p, &mut bushing);
         if let Some(body) = self.piston.as_mut() {
-            body.add_deformation(
-                at.on_piston,
-                at.length,
-                ny,
-                p,
-                at.p_dc,
-                at.p_case,
-                &mut piston,
-            );
-            remove_axis_motion(grid, &mut piston);
+            body.deform(grid, at.on_piston, at, p, &mut piston);
         }
         (bushing, piston)
     }
@@ -373,6 +342,15 @@ impl BodyDeformation {
             surface_p: vec![0.0; nc * na],
             surface_u: vec![0.0; nc * na],
         }
+    }
+
+    /// This body's deformation at the fluid cells, the gap's DC end at `offset` on the body,
+    /// without its rigid axis motion, into `out` (overwritten).
+    fn deform(&mut self, grid: &GapGrid, offset: f64, at: &Placement, p: &[f64], out: &mut [f64]) {
+        out.iter_mut().for_each(|v| *v = 0.0);
+        let ny = grid.n_axial;
+        self.add_deformation(offset, at.length, ny, p, at.p_dc, at.p_case, out);
+        remove_axis_motion(grid, out);
     }
 
     /// Gap opening (m) at the fluid cells of an `n_circ × n_axial` grid of length

@@ -24,7 +24,7 @@
 //! Matrices are cached on disk, keyed by a hash of geometry, mesh, material and grid
 //! ([`Influence::load_or_build`]).
 
-use crate::solids::cache::{Fnv, read_cache, write_cache};
+use crate::solids::cache::{self, Fnv};
 use crate::solids::fe::{Body, Material, structured};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
@@ -270,20 +270,12 @@ impl TubeModel {
     /// Loads the matrices from `dir` if a file with this model's key is there, else builds
     /// and stores them. A damaged or foreign file is rebuilt.
     pub fn load_or_build(&self, dir: &Path) -> Result<Influence, String> {
-        let path = self.cache_path(dir);
-        let note = match read_cache(&path) {
-            Ok(Some(b)) => match self.decode(&b) {
-                Some(inf) => return Ok(inf),
-                None => Some(format!(
-                    "cache entry {} does not decode: rebuilt",
-                    path.display()
-                )),
-            },
-            Ok(None) => None,
-            Err(note) => Some(note),
-        };
-        let mut inf = self.build()?;
-        write_cache(&path, &self.encode(&inf))?;
+        let (mut inf, note) = cache::load_or_build(
+            &self.cache_path(dir),
+            |b| self.decode(b),
+            || self.build(),
+            |inf| self.encode(inf),
+        )?;
         inf.cache_note = note;
         Ok(inf)
     }

@@ -20,7 +20,7 @@
 
 use crate::numerics::interp::bilinear_periodic;
 use crate::solids::block_mesh::BlockSector;
-use crate::solids::cache::{Fnv, read_cache, write_cache};
+use crate::solids::cache::{self, Fnv};
 use crate::solids::fe::{Body, GmshMesh, Material, read_msh41};
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
@@ -265,20 +265,12 @@ impl MeshModel {
         build: impl FnOnce() -> Result<MeshInfluence, String>,
     ) -> Result<MeshInfluence, String> {
         let key = self.key_of(source);
-        let path = dir.join(format!("mesh-{key:016x}.bin"));
-        let note = match read_cache(&path) {
-            Ok(Some(b)) => match self.decode(key, &b) {
-                Some(inf) => return Ok(inf),
-                None => Some(format!(
-                    "cache entry {} does not decode: rebuilt",
-                    path.display()
-                )),
-            },
-            Ok(None) => None,
-            Err(note) => Some(note),
-        };
-        let mut inf = build()?;
-        write_cache(&path, &encode(key, &inf))?;
+        let (mut inf, note) = cache::load_or_build(
+            &dir.join(format!("mesh-{key:016x}.bin")),
+            |b| self.decode(key, b),
+            build,
+            |inf| encode(key, inf),
+        )?;
         inf.cache_note = note;
         Ok(inf)
     }
