@@ -19,12 +19,12 @@ use crate::film::reynolds::{
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
-use crate::motion::balance::{self, Balance, BalanceProblem, NewtonSettings};
+use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
 use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind, PressureStop};
-use crate::params::{Parameters, in_range};
+use crate::params::{CorrectionMethod, Parameters, in_range};
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -112,6 +112,7 @@ pub struct Outputs {
     pub f_friction_mean: f64,
     pub v_leak: f64,
     pub e_loss: f64,
+    /// Smallest film the balance stood on (deformed, with deformation), m.
     pub h_min_film: f64,
     pub p_max_film: f64,
     pub e_dc_x: f64,
@@ -136,6 +137,16 @@ pub struct Outputs {
     pub overloaded_steps: f64,
     #[serde(default)]
     pub unconverged_coupling_steps: f64,
+    /// Smallest film of the rigid surfaces at the piston's position, m.
+    #[serde(default)]
+    pub h_min_rigid: f64,
+    /// Internal steps of the last communication step whose force balance stopped above its
+    /// tolerance.
+    #[serde(default)]
+    pub unconverged_balance_steps: f64,
+    /// The correction force `|F_c|` (4-vector norm at the gap ends), N.
+    #[serde(default)]
+    pub f_correction: f64,
 }
 
 /// The state that evolves (what a saved FMU state must hold).
@@ -169,6 +180,14 @@ pub struct State {
     /// floor): the film content the next step starts from.
     #[serde(default)]
     pub void_fraction: Vec<f64>,
+    /// Iterative correction: the contact stress per cell of the last balance, Pa (empty
+    /// otherwise): the start of the next instant's stress update.
+    #[serde(default)]
+    pub contact_stress: Vec<f64>,
+    /// Velocity correction: the correction force of the last balance, N (the extra
+    /// displacement of the next step).
+    #[serde(default)]
+    pub correction_force: [f64; 4],
 }
 
 /// The parts of the state a balance writes.
@@ -270,6 +289,7 @@ impl StepReport {
     }
 
     fn count_into(&self, o: &mut Outputs) {
+        o.unconverged_balance_steps = self.unconverged.len() as f64;
         o.penetrating_steps = self.penetrating.len() as f64;
         o.overloaded_steps = self.overloaded.len() as f64;
         o.unconverged_coupling_steps = self.unconverged_coupling.len() as f64;
@@ -305,6 +325,8 @@ struct Instant {
     cond: FlowConditions,
     case: LoadCase,
     omega_k: f64,
+    /// Smallest film of the rigid surfaces, m.
+    h_min_rigid: f64,
 }
 
 impl PistonGapModel {
@@ -367,7 +389,12 @@ impl PistonGapModel {
         } else {
             None
         };
-        let contact = ContactLaw::new(params.h_min, params.materials.e_equivalent(), g.r_k());
+        let contact = ContactLaw::new(
+            params.h_min,
+            params.materials.e_equivalent(),
+            g.r_k(),
+            &params.contact,
+        );
         let state = State {
             time: 0.0,
             phi: params.phi0,
@@ -383,6 +410,8 @@ impl PistonGapModel {
             deformation: Vec::new(),
             void_fraction: Vec::new(),
             piston_deformation: Vec::new(),
+            contact_stress: Vec::new(),
+            correction_force: [0.0; 4],
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
@@ -448,6 +477,7 @@ impl PistonGapModel {
             ("deformation", &state.deformation),
             ("piston_deformation", &state.piston_deformation),
             ("void_fraction", &state.void_fraction),
+            ("contact_stress", &state.contact_stress),
         ] {
             if !(field.is_empty() || field.len() == n) {
                 return bad(format!(
@@ -464,12 +494,20 @@ impl PistonGapModel {
             && state.pressure.iter().all(finite)
             && state.deformation.iter().all(finite)
             && state.piston_deformation.iter().all(finite)
+            && state.correction_force.iter().all(finite)
             && state.outputs.as_array().iter().all(finite))
         {
             return bad("a non-finite value".into());
         }
         if state.void_fraction.iter().any(|r| !(0.0..=1.0).contains(r)) {
             return bad("a void fraction outside [0, 1]".into());
+        }
+        if state
+            .contact_stress
+            .iter()
+            .any(|s| !(s.is_finite() && *s >= 0.0))
+        {
+            return bad("a contact stress that is negative or not finite".into());
         }
         state.inputs.validate(&self.params)?;
         Ok(())
@@ -596,6 +634,7 @@ impl PistonGapModel {
         Instant {
             grid,
             extent,
+            h_min_rigid: film.h.min(),
             film,
             props,
             cond,
@@ -621,12 +660,18 @@ impl PistonGapModel {
         start.void.clone_from(&self.state.void_fraction);
         let result = if self.deformation.is_none() {
             let film = inst.film.clone();
-            self.balance_on(inputs, &inst, &film, dt, dt_back, &start)
+            self.balance_on(inputs, &inst, &film, None, dt, dt_back, &start)
         } else {
             self.pressure_deformation_loop(inputs, &mut inst, dt, dt_back, &start)
         };
         self.start = start;
-        Ok((result?, inst))
+        let result = result?;
+        self.state.correction_force = if self.contact.method == CorrectionMethod::Velocity {
+            result.contact_force.into()
+        } else {
+            [0.0; 4]
+        };
+        Ok((result, inst))
     }
 
     /// The pressure–deformation loop of one instant: balance on the film deformed by the
@@ -663,6 +708,14 @@ impl PistonGapModel {
         let at = self.placement(inputs, inst);
         let mut solids = self.deformation.take().expect("deformation switched on");
         let inst_now: &Instant = inst;
+        let law = self.contact;
+        let sigma_start = if self.state.contact_stress.len() == n {
+            self.state.contact_stress.clone()
+        } else {
+            vec![0.0; n]
+        };
+        let contact =
+            (law.method == CorrectionMethod::Iterative).then_some((&law, sigma_start.as_slice()));
         let coupled = solids.couple(
             &settings,
             &inst_now.grid,
@@ -670,9 +723,11 @@ impl PistonGapModel {
             &at,
             &start,
             &piston_start,
+            contact,
             dt_back,
-            |film| {
-                let balance = self.balance_on(inputs, inst_now, film, dt, dt_back, step_start)?;
+            |film, sigma| {
+                let balance =
+                    self.balance_on(inputs, inst_now, film, sigma, dt, dt_back, step_start)?;
                 Ok((balance, self.balance_state()))
             },
             pressure_of,
@@ -689,6 +744,7 @@ impl PistonGapModel {
         let (balance, state) = best.value;
         self.restore_balance_state(state);
         self.state.deformation = best.deformation;
+        self.state.contact_stress = best.contact_stress;
         if d.piston_in_h_k {
             self.state.piston_deformation = best.piston_part;
         }
@@ -729,7 +785,11 @@ impl PistonGapModel {
             Some(solids) => solids.parts(&inst.grid, &at, &self.state.pressure),
             None => (vec![0.0; n], vec![0.0; n]),
         };
-        let contact = film.iter().map(|&h| self.contact.stress(h)).collect();
+        let contact = if self.state.contact_stress.len() == n {
+            self.state.contact_stress.clone()
+        } else {
+            film.iter().map(|&h| self.contact.stress(h)).collect()
+        };
         let cavitated = self
             .state
             .cavitated
@@ -814,12 +874,15 @@ impl PistonGapModel {
         self.last_balance = b.last_balance;
     }
 
-    /// One force balance on a given film.
+    /// One force balance on a given film; `contact_stress` is the iterative method's stress
+    /// field (its force is given to the balance).
+    #[allow(clippy::too_many_arguments)]
     fn balance_on(
         &mut self,
         inputs: &Inputs,
         inst: &Instant,
         film: &Film,
+        contact_stress: Option<&[f64]>,
         dt: f64,
         dt_back: Option<f64>,
         start: &StepStart,
@@ -840,30 +903,48 @@ impl PistonGapModel {
         let geometry = self.params.geometry;
         let case = inst.case;
         let loads = move |f_tk: f64| external_loads(&geometry, &case, f_tk);
+        let contact = match (self.contact.method, contact_stress) {
+            (CorrectionMethod::Linear, _) => BalanceContact::Implicit {
+                law: &self.contact,
+                dt,
+            },
+            (CorrectionMethod::Iterative, Some(sigma)) => {
+                let (f, cells) = ContactLaw::force_of_stress(&inst.grid, sigma);
+                BalanceContact::Given(f, cells)
+            }
+            (CorrectionMethod::Velocity | CorrectionMethod::Iterative, _) => {
+                BalanceContact::Given(Vec4::zeros(), 0)
+            }
+        };
         let problem = BalanceProblem {
             grid: &inst.grid,
             film,
             props: &inst.props,
             cond: &inst.cond,
             omega_k: inst.omega_k,
-            contact: &self.contact,
-            dt,
+            contact,
             loads: &loads,
         };
         let n = &self.params.numerics;
         let settings = NewtonSettings {
+            solver: n.balance_solver,
             tol: n.newton_tol,
             max_iter: n.newton_max_iter,
             delta_v: n.delta_v,
         };
         let guess = Vec4::from(self.state.e_dot);
-        let result = balance::solve(
+        let mut result = balance::solve(
             &problem,
             &mut self.solver,
             &settings,
             guess,
             &mut self.state.pressure,
         )?;
+        if self.contact.method == CorrectionMethod::Velocity {
+            // Pelosi: the correction of the balanced film, after the balance.
+            (result.contact_force, result.contact_cells) =
+                self.contact.force(&inst.grid, film, &Vec4::zeros(), 0.0);
+        }
         self.counters.balances += 1;
         self.counters.newton_iterations += result.iterations;
         self.counters.pressure_solves += result.pressure_solves;
@@ -904,6 +985,8 @@ impl PistonGapModel {
         o.p_loss_vol = b.gap.p_loss_vol;
         o.p_loss = b.gap.p_loss();
         o.h_min_film = b.gap.h_min;
+        o.h_min_rigid = inst.h_min_rigid;
+        o.f_correction = b.contact_force.norm();
         o.deformation_max = self
             .state
             .deformation
@@ -1023,7 +1106,13 @@ impl PistonGapModel {
             let (dt, last) =
                 self.next_step(self.state.phi, t_end - self.state.time, inputs.shaft_speed);
             let extent = self.extent(inputs);
-            let e_dot = Vec4::from(self.state.e_dot);
+            // The velocity correction (2.6) adds `F_c dt^2 / (2 m_K)` to the displacement.
+            let e_dot = Vec4::from(self.state.e_dot)
+                + ContactLaw::velocity_correction(
+                    &Vec4::from(self.state.correction_force),
+                    self.params.geometry.m_k,
+                    dt,
+                ) / dt;
             self.state
                 .axis
                 .advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);
@@ -1063,7 +1152,7 @@ impl PistonGapModel {
 
 impl Outputs {
     /// All outputs, for checks that none is NaN.
-    pub fn as_array(&self) -> [f64; 27] {
+    pub fn as_array(&self) -> [f64; 30] {
         [
             self.f_friction,
             self.m_friction,
@@ -1092,6 +1181,9 @@ impl Outputs {
             self.penetrating_steps,
             self.overloaded_steps,
             self.unconverged_coupling_steps,
+            self.h_min_rigid,
+            self.unconverged_balance_steps,
+            self.f_correction,
         ]
     }
 }

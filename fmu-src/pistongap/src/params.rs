@@ -293,6 +293,59 @@ impl Default for DeformationParams {
     }
 }
 
+/// How film collapse is prevented (physics.md §10, thesis 2.2–2.6, 3.8–3.9): the correction
+/// stress `sigma = C (h_min - h)` of the cells thinner than `h_min`, `C = 2 E'/R_K` (2.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum CorrectionMethod {
+    /// The stress of the end-of-step film inside the force balance (implicit in the axis
+    /// velocities): a penalty the solids do not feel.
+    #[default]
+    Linear,
+    /// Pelosi's velocity correction (2.6): the balance without contact, then the axis moved
+    /// by `F_c dt^2 / (2 m_K)` on top of its velocity (cheap; breaks mass conservation).
+    Velocity,
+    /// The stress updated by `C (h_min - h)` (3.8), `sigma >= 0` (3.9), inside the
+    /// pressure–deformation loop until the deformed film is nowhere thinner than `h_min` by
+    /// more than `ContactParams::tol`; it loads both bodies with the film pressure and enters
+    /// the balance as a given force; the piston then moves explicitly. Needs deformation.
+    Iterative,
+}
+
+/// The correction (contact) stress.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ContactParams {
+    pub method: CorrectionMethod,
+    /// `C` over the thesis' `2 E'/R_K` (2.3): below 1 for thin walls (thesis §3.5.1). With the
+    /// iterative method it sets the speed of the stress update only, not the result.
+    pub stiffness_scale: f64,
+    /// Iterative method: how far the deformed film may stay below `h_min` (and the stress
+    /// press the surfaces apart beyond it) at convergence, m.
+    pub tol: f64,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        Self {
+            method: CorrectionMethod::Linear,
+            stiffness_scale: 1.0,
+            tol: 1e-8,
+        }
+    }
+}
+
+/// How the force balance is solved (physics.md §10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum BalanceSolver {
+    /// Newton with the exact Jacobian of the current cavitation piece and a backtracking line
+    /// search; where its step fails (a singular Jacobian: every cell on the cavitation floor),
+    /// one step of the line-search method.
+    #[default]
+    Newton,
+    /// Mizell's method (thesis 6.4–6.6): along the net force, the velocity change that
+    /// minimises `|dF|`, then a new direction, until `|dF|` is below the tolerance.
+    LineSearch,
+}
+
 /// Grid size from which `PressureSolverKind::Auto` uses multigrid: one revolution of the
 /// reference pump takes as long with both solvers at 35 × 25 = 875 cells, half as long with
 /// multigrid at 70 × 50 and a quarter at 140 × 100.
@@ -338,7 +391,10 @@ pub struct Numerics {
     pub time_step_max: f64,
     /// Force-balance tolerance, relative to the external load.
     pub newton_tol: f64,
+    /// Most iterations of one balance (Newton steps or line-search directions).
     pub newton_max_iter: usize,
+    #[serde(default)]
+    pub balance_solver: BalanceSolver,
     /// Most internal steps of one communication step: a longer step is refused at once, so
     /// that no call runs unbounded.
     #[serde(default = "max_internal_steps")]
@@ -363,6 +419,7 @@ impl Default for Numerics {
             time_step_max: 1e-4,
             newton_tol: 0.01,
             newton_max_iter: 20,
+            balance_solver: BalanceSolver::Newton,
             max_internal_steps: max_internal_steps(),
             delta_v: 1e-6,
             pressure_solver: PressureSolverKind::Auto,
@@ -397,6 +454,9 @@ pub struct Parameters {
     pub mass_conserving: bool,
     /// Minimum film (surface roughness), m.
     pub h_min: f64,
+    /// The correction stress below `h_min`.
+    #[serde(default)]
+    pub contact: ContactParams,
     /// Largest swash angle accepted as input, rad.
     pub beta_max: f64,
     /// Shaft angle at the start, rad (0 = ODC).
@@ -425,6 +485,7 @@ impl Default for Parameters {
             cavitation: true,
             mass_conserving: false,
             h_min: 0.1e-6,
+            contact: ContactParams::default(),
             beta_max: 14f64.to_radians(),
             phi0: 0.0,
             slipper_friction: true,
@@ -526,6 +587,21 @@ impl Parameters {
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
         in_range("collapse_band", self.deformation.collapse_band, 0.0, 100.0)?;
+        in_range(
+            "correction_stiffness_scale",
+            self.contact.stiffness_scale,
+            1e-6,
+            1e3,
+        )?;
+        in_range("contact_tol", self.contact.tol, 1e-12, 1e-5)?;
+        if self.contact.method == CorrectionMethod::Iterative && !self.deformation.enabled {
+            return Err(ParamError::new(
+                "correction_method",
+                3.0,
+                "iterative correction separates the surfaces by deforming them: it needs \
+                 deformation = true (the rigid model has linear or velocity)",
+            ));
+        }
         in_range(
             "fields_every",
             self.fields_every,

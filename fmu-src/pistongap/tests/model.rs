@@ -636,3 +636,175 @@ fn an_oil_table_with_a_nan_is_refused_naming_the_row() {
         "{err}"
     );
 }
+
+/// The spinning piston without stroke: chamber, case and cavitation at 1 bar, a steady
+/// side load; every cell starts on the cavitation floor.
+fn centred_spinning_piston(solver: pistongap::params::BalanceSolver) -> PistonGapModel {
+    let mut p = Parameters::default();
+    p.numerics.balance_solver = solver;
+    (p.p_case, p.p_cav) = (1e5, 1e5);
+    p.geometry.speed_k = 1.0;
+    p.fluid.mu_const = 0.02;
+    p.slipper_friction = false;
+    p.geometry.m_k = 0.2142;
+    p.geometry.l_sk = 34.1e-3;
+    p.geometry.l_f = 19.464e-3;
+    PistonGapModel::new(p).unwrap()
+}
+
+#[test]
+fn a_centred_fully_cavitated_piston_leaves_the_centre_and_settles() {
+    use pistongap::params::BalanceSolver;
+    for solver in [BalanceSolver::Newton, BalanceSolver::LineSearch] {
+        let mut model = centred_spinning_piston(solver);
+        let inputs = Inputs {
+            shaft_speed: 2500.0 * std::f64::consts::PI / 30.0,
+            p_dc: 1e5,
+            swash_angle: 0.0,
+        };
+        model.initialize(&inputs).unwrap();
+        let revolution = std::f64::consts::TAU / inputs.shaft_speed;
+        let mut unconverged = 0;
+        let mut eccentricity = Vec::new();
+        for _ in 0..3 {
+            for _ in 0..36 {
+                let report = model.do_step(revolution / 36.0, &inputs).unwrap();
+                unconverged += report.unconverged.len();
+            }
+            let o = model.outputs();
+            eccentricity.push(o.e_dc_x.hypot(o.e_dc_y).max(o.e_case_x.hypot(o.e_case_y)));
+        }
+        println!(
+            "{solver:?}: eccentricity per revolution {eccentricity:?}, unconverged {unconverged}"
+        );
+        assert!(
+            eccentricity[0] > 0.5e-6,
+            "{solver:?} stayed centred: {eccentricity:?}"
+        );
+        let settled = (eccentricity[2] - eccentricity[1]).abs();
+        assert!(
+            settled < 0.01 * eccentricity[2],
+            "{solver:?} not settled: {eccentricity:?}"
+        );
+        assert_eq!(unconverged, 0, "{solver:?}");
+    }
+}
+
+/// The reference pump from ODC into the high-pressure stroke with the held tube and the piston
+/// deforming, where the rigid surfaces overlap by microns: per method, for each 1° step, the
+/// smallest deformed and rigid films, the correction force and whether the loop converged.
+fn contact_run(method: pistongap::params::CorrectionMethod) -> Vec<(f64, f64, f64, bool)> {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    params.deformation.enabled = true;
+    params.contact.method = method;
+    let mut m = PistonGapModel::new(params).unwrap();
+    let inputs = Inputs::reference_pump;
+    m.initialize(&inputs(0.0)).unwrap();
+    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
+    (0..60)
+        .map(|_| {
+            let report = m.do_step(h, &inputs(m.state().phi)).unwrap();
+            let o = m.outputs();
+            let converged = report.unconverged_coupling.is_empty();
+            (o.h_min_film, o.h_min_rigid, o.f_correction, converged)
+        })
+        .collect()
+}
+
+#[test]
+fn the_iterative_correction_keeps_the_deformed_film_off_the_bore() {
+    use pistongap::params::CorrectionMethod;
+    let defaults = Parameters::default();
+    let (h_min, tol) = (defaults.h_min, defaults.contact.tol);
+    let linear = contact_run(CorrectionMethod::Linear);
+    let iterative = contact_run(CorrectionMethod::Iterative);
+    let smallest =
+        |run: &[(f64, f64, f64, bool)]| run.iter().fold(f64::INFINITY, |m, r| m.min(r.0));
+    eprintln!(
+        "smallest deformed film: linear {:.3} µm, iterative {:.3} µm; rigid {:.3} µm",
+        smallest(&linear) * 1e6,
+        smallest(&iterative) * 1e6,
+        iterative.iter().fold(f64::INFINITY, |m, r| m.min(r.1)) * 1e6
+    );
+    // The penalty lets the deformed film into the bore; the iterative stress does not.
+    assert!(smallest(&linear) < 0.0);
+    let converged: Vec<_> = iterative.iter().filter(|r| r.3).collect();
+    assert!(
+        converged.len() > iterative.len() / 2,
+        "{} converged",
+        converged.len()
+    );
+    for &&(h, h_rigid, f_c, _) in &converged {
+        assert!(
+            h >= h_min - tol - 1e-12,
+            "deformed film {h} below h_min - tol"
+        );
+        if f_c > 0.0 {
+            assert!(
+                h_rigid < h_min,
+                "contact force {f_c} N without rigid overlap"
+            );
+        }
+    }
+    assert!(
+        converged.iter().any(|r| r.2 > 1.0 && r.1 < 0.0),
+        "no contact met"
+    );
+}
+
+#[test]
+fn the_velocity_correction_displaces_the_axis_by_the_correction_force() {
+    use pistongap::params::CorrectionMethod;
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    params.contact.method = CorrectionMethod::Velocity;
+    let mut m = PistonGapModel::new(params).unwrap();
+    let inputs = Inputs::reference_pump;
+    m.initialize(&inputs(0.0)).unwrap();
+    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
+    // Into the suction stroke, where the rigid film touches the bore.
+    let mut checked = 0;
+    for _ in 0..300 {
+        let before = m.state().clone();
+        let dt = m.internal_step(inputs(before.phi).shaft_speed);
+        m.do_step(dt, &inputs(before.phi)).unwrap();
+        let f_c = pistongap::Vec4::from(before.correction_force);
+        if f_c.norm() == 0.0 {
+            m.do_step(h - dt, &inputs(m.state().phi)).unwrap();
+            continue;
+        }
+        // The axis ends where the step started, held in the bore (as the step moves them).
+        let ends = |axis: &pistongap::film::PistonAxis, phi: f64| {
+            let g = &m.params().geometry;
+            let stroke = pistongap::motion::kinematics::piston_motion(
+                g,
+                phi,
+                inputs(phi).shaft_speed,
+                inputs(phi).swash_angle,
+            )
+            .stroke;
+            let ext = pistongap::motion::kinematics::GapExtent::new(g, stroke);
+            axis.at_ends(ext.zeta_dc, ext.zeta_case)
+        };
+        let m_k = m.params().geometry.m_k;
+        let expected = f_c * (dt * dt / (2.0 * m_k));
+        // The axis moved by e_dot dt plus the correction (2.6).
+        let e_dot = pistongap::Vec4::from(before.e_dot);
+        let by_velocity = ends(&before.axis, before.phi) + e_dot * dt;
+        let correction = ends(&m.state().axis, before.phi) - by_velocity;
+        assert!(
+            (correction - expected).norm() <= 1e-9 * expected.norm() + 1e-18,
+            "{correction:?} vs {expected:?}"
+        );
+        assert!(expected.norm() > 0.0);
+        checked += 1;
+        if checked == 5 {
+            return;
+        }
+        m.do_step(h - dt, &inputs(m.state().phi)).unwrap();
+    }
+    panic!("no step with a correction force");
+}

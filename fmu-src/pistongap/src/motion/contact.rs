@@ -1,29 +1,42 @@
-//! Film-collapse prevention: the correction (contact) stress (physics.md §10, thesis 2.2–2.5).
+//! Film-collapse prevention: the correction (contact) stress (physics.md §10, thesis 2.2–2.6,
+//! 3.8–3.9).
 //!
-//! `sigma = C (h_min - h)` where `h <= h_min`, `C = 2 E' / R_K`. The *linear* method is
-//! used: the stress is evaluated at the end-of-step film `h + dt dh/dt`, which depends on the
-//! unknown axis velocities, so it enters the force balance implicitly and stops a thin film
-//! from closing. Of the thesis' three methods only this one is implemented (the velocity
-//! correction and the iterative method are not).
+//! `sigma = C (h_min - h)` where `h <= h_min`, `C = s 2 E' / R_K` (2.3, with the scale `s` of
+//! [`crate::params::ContactParams`]). The three methods ([`CorrectionMethod`]) differ in where
+//! the stress acts:
+//! - *linear*: the stress of the end-of-step film `h + dt dh/dt`, which depends on the unknown
+//!   axis velocities, inside the force balance ([`ContactLaw::force`]);
+//! - *velocity*: the stress of the balanced film, after the balance, as an extra displacement
+//!   of the axis ([`ContactLaw::velocity_correction`], 2.6);
+//! - *iterative*: a stress field updated by `C (h_min - h)` inside the pressure–deformation
+//!   loop ([`crate::solids::coupling`]), which loads the solids and enters the balance as a
+//!   given force ([`ContactLaw::force_of_stress`]).
 
 use crate::Vec4;
 use crate::film::Film;
 use crate::grid::GapGrid;
+use crate::params::{ContactParams, CorrectionMethod};
 
 /// The correction-stress law of one piston–bore pair.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactLaw {
     /// Minimum film (roughness), m.
     pub h_min: f64,
-    /// Stiffness `C = 2 E'/R_K`, Pa/m.
+    /// Stiffness `C`, Pa/m.
     pub stiffness: f64,
+    pub method: CorrectionMethod,
+    /// Iterative method: the allowed shortfall of the deformed film below `h_min`, m.
+    pub tol: f64,
 }
 
 impl ContactLaw {
-    pub fn new(h_min: f64, e_equivalent: f64, r_k: f64) -> Self {
+    /// The law of `h_min`, the equivalent modulus `E'` (2.4) and the piston radius.
+    pub fn new(h_min: f64, e_equivalent: f64, r_k: f64, params: &ContactParams) -> Self {
         Self {
             h_min,
-            stiffness: 2.0 * e_equivalent / r_k,
+            stiffness: params.stiffness_scale * 2.0 * e_equivalent / r_k,
+            method: params.method,
+            tol: params.tol,
         }
     }
 
@@ -37,26 +50,49 @@ impl ContactLaw {
     }
 
     /// Correction force 4-vector for the film `h + dt dh/dt`, with `dh/dt` the rigid squeeze
-    /// of axis velocities `e_dot`. Also returns the number of cells in contact.
+    /// of axis velocities `e_dot` (`dt = 0`: the film as it is). Also returns the number of
+    /// cells in contact.
     pub fn force(&self, grid: &GapGrid, film: &Film, e_dot: &Vec4, dt: f64) -> (Vec4, usize) {
-        let area = grid.cell_area();
-        let trig = grid.column_trig();
-        let mut f = Vec4::zeros();
         let mut cells = 0;
-        for j in 0..grid.n_axial {
-            for (i, &column) in trig.iter().enumerate() {
-                let w = grid.weights(column, j);
-                let dhdt = -(0..4).map(|q| e_dot[q] * w[q]).sum::<f64>();
-                let h = film.h.values[grid.index(i, j)] + dt * dhdt;
-                if h < self.h_min {
-                    let sigma = self.stiffness * (self.h_min - h);
-                    cells += 1;
-                    for q in 0..4 {
-                        f[q] -= sigma * w[q] * area;
-                    }
+        let f = integrate(grid, |k, w| {
+            let dhdt = -(0..4).map(|q| e_dot[q] * w[q]).sum::<f64>();
+            let sigma = self.stress(film.h.values[k] + dt * dhdt);
+            cells += usize::from(sigma > 0.0);
+            sigma
+        });
+        (f, cells)
+    }
+
+    /// The force 4-vector of a given stress field `sigma` (Pa per cell), and its cells in
+    /// contact.
+    pub fn force_of_stress(grid: &GapGrid, sigma: &[f64]) -> (Vec4, usize) {
+        let f = integrate(grid, |k, _| sigma[k]);
+        (f, sigma.iter().filter(|&&s| s > 0.0).count())
+    }
+
+    /// Pelosi's velocity correction (2.6): the displacement of the axis ends over `dt` that the
+    /// correction force `f_c` adds to `e_dot dt`, with half the piston's mass at each end.
+    pub fn velocity_correction(f_c: &Vec4, m_k: f64, dt: f64) -> Vec4 {
+        f_c * (dt * dt / (2.0 * m_k))
+    }
+}
+
+/// `F_q = -sum_k sigma_k w_q(k) A` over the cells (2.5): the stress pushes the piston away from
+/// the wall, against the eccentricity that closes the film.
+fn integrate(grid: &GapGrid, mut sigma: impl FnMut(usize, [f64; 4]) -> f64) -> Vec4 {
+    let area = grid.cell_area();
+    let trig = grid.column_trig();
+    let mut f = Vec4::zeros();
+    for j in 0..grid.n_axial {
+        for (i, &column) in trig.iter().enumerate() {
+            let w = grid.weights(column, j);
+            let s = sigma(grid.index(i, j), w);
+            if s > 0.0 {
+                for q in 0..4 {
+                    f[q] -= s * w[q] * area;
                 }
             }
         }
-        (f, cells)
     }
+    f
 }

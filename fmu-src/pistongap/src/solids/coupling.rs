@@ -10,6 +10,7 @@ use crate::Vec4;
 use crate::error::ModelError;
 use crate::film::Film;
 use crate::grid::GapGrid;
+use crate::motion::contact::ContactLaw;
 use crate::numerics::anderson::Anderson;
 use crate::numerics::interp::linear_bracket;
 use crate::params::{BushingSupport, DeformationParams, Geometry, Materials};
@@ -68,12 +69,16 @@ pub struct Coupled<T> {
     pub deformation: Vec<f64>,
     /// The piston's part of it.
     pub piston_part: Vec<f64>,
+    /// Iterative contact: the stress the balance stood on, Pa (empty otherwise).
+    pub contact_stress: Vec<f64>,
     /// The deformed film the balance stood on.
     pub film: Film,
     pub iterations: usize,
     pub converged: bool,
-    /// Largest change of the deformation in the last iteration, m.
+    /// Largest change of the deformation in the iteration of this iterate, m.
     pub change: f64,
+    /// Iterative contact: largest change of `sigma / C` in that iteration, m.
+    pub contact_change: f64,
 }
 
 impl Solids {
@@ -190,6 +195,14 @@ impl Solids {
     /// oscillate), until it changes by less than `settings.tol`. Returns the best iterate: the
     /// last one when the loop converged.
     ///
+    /// With `contact` (the iterative correction, thesis 3.8–3.9) the contact stress `sigma`
+    /// is part of the iterate: it loads both bodies together with the film pressure, its force
+    /// is given to `balance`, and it is updated by `C (h_min - h)` of the film it deforms,
+    /// `sigma >= 0`; the loop has converged when, besides the deformation, `sigma / C`
+    /// changes by less than the law's `tol` (the deformed film is nowhere thinner than
+    /// `h_min` by more, and nowhere pressed apart beyond it). The pair `(deformation,
+    /// sigma / C)`, both in metres, is accelerated as one vector.
+    ///
     /// `start` is the deformation of the last step (the loop's first guess and the reference
     /// of the EHD squeeze over `dt_back`), `piston_start` the piston's part of it (the `h_K`
     /// variant).
@@ -202,21 +215,29 @@ impl Solids {
         at: &Placement,
         start: &[f64],
         piston_start: &[f64],
+        contact: Option<(&ContactLaw, &[f64])>,
         dt_back: Option<f64>,
-        mut balance: impl FnMut(&Film) -> Result<T, ModelError>,
+        mut balance: impl FnMut(&Film, Option<&[f64]>) -> Result<T, ModelError>,
         pressure: impl Fn(&T) -> &[f64],
     ) -> Result<Coupled<T>, ModelError> {
         let n = grid.len();
-        let mut def = start.to_vec();
-        let mut new = vec![0.0; n];
+        let c = contact.map_or(1.0, |(law, _)| law.stiffness);
+        // The iterate: the deformation, then (iterative contact) sigma / C.
+        let mut x = start.to_vec();
+        if let Some((_, sigma)) = contact {
+            x.extend(sigma.iter().map(|s| s / c));
+        }
+        let mut new = vec![0.0; x.len()];
+        let mut load = vec![0.0; n];
         let mut piston_part = piston_start.to_vec();
         let mut acceleration = Anderson::new(ANDERSON_DEPTH, settings.relaxation);
-        let mut best: Option<Coupled<T>> = None;
+        let mut best: Option<(f64, Coupled<T>)> = None;
         let mut iterations = 0;
         loop {
             iterations += 1;
+            let (def, scaled) = x.split_at(n);
             let mut film = rigid.clone();
-            film.add_cell_field(grid, &def);
+            film.add_cell_field(grid, def);
             if let (true, Some(dtb)) = (settings.ehd_squeeze, dt_back) {
                 film.rate = Some(def.iter().zip(start).map(|(a, b)| (a - b) / dtb).collect());
             }
@@ -227,36 +248,61 @@ impl Solids {
                 moving.add_cell_field(grid, &piston_part);
                 film.moving = Some(Box::new(moving));
             }
-            let value = balance(&film)?;
-            self.deformation(grid, at, pressure(&value), &mut new, &mut piston_part);
-            let change = def
-                .iter()
-                .zip(&new)
-                .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
+            let sigma: Option<Vec<f64>> = contact.map(|_| scaled.iter().map(|s| s * c).collect());
+            let value = balance(&film, sigma.as_deref())?;
+            load.copy_from_slice(pressure(&value));
+            if let Some(sigma) = &sigma {
+                load.iter_mut().zip(sigma).for_each(|(l, s)| *l += s);
+            }
+            let (new_def, new_scaled) = new.split_at_mut(n);
+            self.deformation(grid, at, &load, new_def, &mut piston_part);
+            let change = max_change(def, new_def);
             if !change.is_finite() {
                 return Err(ModelError::NonFinite("bore deformation"));
             }
-            let r: Vec<f64> = new.iter().zip(&def).map(|(a, b)| a - b).collect();
-            let converged = change <= settings.tol;
-            if converged || best.as_ref().is_none_or(|b| change < b.change) {
-                best = Some(Coupled {
+            // The stress update (3.8–3.9) from the film the new deformation makes.
+            let (mut contact_change, mut ratio) = (0.0, change / settings.tol);
+            let mut converged = change <= settings.tol;
+            if let Some((law, _)) = contact {
+                for (k, (s_new, s)) in new_scaled.iter_mut().zip(scaled).enumerate() {
+                    let h = rigid.h.values[k] + new_def[k];
+                    *s_new = (s + law.h_min - h).max(0.0);
+                }
+                contact_change = max_change(scaled, new_scaled);
+                ratio = ratio.max(contact_change / law.tol);
+                converged &= contact_change <= law.tol;
+            }
+            let r: Vec<f64> = new.iter().zip(&x).map(|(a, b)| a - b).collect();
+            if converged || best.as_ref().is_none_or(|(b, _)| ratio < *b) {
+                let coupled = Coupled {
                     value,
-                    deformation: def.clone(),
+                    deformation: def.to_vec(),
                     piston_part: piston_part.clone(),
+                    contact_stress: sigma.unwrap_or_default(),
                     film,
                     iterations,
                     converged,
                     change,
-                });
+                    contact_change,
+                };
+                best = Some((ratio, coupled));
             }
             if converged || iterations >= settings.max_iter {
-                let mut best = best.expect("one iterate at least");
+                let (_, mut best) = best.expect("one iterate at least");
                 best.iterations = iterations;
                 return Ok(best);
             }
-            def = acceleration.next(&def, &r);
+            x = acceleration.next(&x, &r);
+            x[n..].iter_mut().for_each(|s| *s = s.max(0.0));
         }
     }
+}
+
+/// The largest difference of two fields.
+fn max_change(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()))
 }
 
 /// Removes from a deformation field its rigid motion of the axis over the gap (the
