@@ -5,6 +5,7 @@
 //! and call in here.
 
 use crate::vars::{self, Causality, Kind, LOG_CATEGORIES, Slot, Var, VarInfo, Variability, lookup};
+use pistongap::film::profile::SurfaceProfile;
 use pistongap::fluid::OilTable;
 use pistongap::model::{State, StepReport, p_dc_min, swash_angle_max};
 use pistongap::params::{BushingSupport, FluidModel};
@@ -20,9 +21,7 @@ use crate::machine::{check_phase, refuse};
 pub struct Snapshot {
     phase: Phase,
     params: Parameters,
-    bushing_mesh: String,
-    oil_table: String,
-    fields_folder: String,
+    files: Files,
     inputs: Inputs,
     model: Option<State>,
     model_stale: bool,
@@ -133,17 +132,25 @@ fn check_values(params: &Parameters, inputs: &Inputs) -> CallResult<()> {
 /// The host's logger, called only for enabled categories.
 pub type LogSink = Box<dyn Fn(Status, &str, &str) + Send>;
 
+/// The String parameters: paths of the bushing's mesh (empty: the held tube), of the oil
+/// table (empty: the reference oil's), of the fields' folder (empty: none) and of the piston's
+/// and the bore's surface profiles (empty: nominal).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+struct Files {
+    bushing_mesh: String,
+    oil_table: String,
+    fields_folder: String,
+    piston_profile: String,
+    bore_profile: String,
+}
+
 pub struct Instance {
     pub name: String,
     phase: Phase,
     sink: Option<LogSink>,
     enabled: [bool; LOG_CATEGORIES.len()],
     params: Parameters,
-    /// The String parameters: paths of the bushing's mesh (empty: the held tube), of the oil
-    /// table (empty: the reference oil's) and of the fields' folder (empty: none).
-    bushing_mesh: String,
-    oil_table: String,
-    fields_folder: String,
+    files: Files,
     /// The texts the last String getter handed out (valid until the next call, as FMI says).
     string_buffer: Vec<std::ffi::CString>,
     inputs: Inputs,
@@ -167,9 +174,7 @@ impl Instance {
             sink,
             enabled,
             params: Parameters::default(),
-            bushing_mesh: String::new(),
-            oil_table: String::new(),
-            fields_folder: String::new(),
+            files: Files::default(),
             string_buffer: Vec::new(),
             inputs: Inputs::default(),
             model: None,
@@ -283,16 +288,16 @@ impl Instance {
         Ok(status)
     }
 
-    /// A model for `params`, with the bushing's mesh read from `bushing_mesh` when it is set.
-    /// A model for `params`, with the bushing's mesh and the oil table read from the files the
-    /// String parameters name (when they are set and used); errors name the parameter.
+    /// A model for `params`, with the bushing's mesh, the oil table and the surface profiles
+    /// read from the files the String parameters name (when they are set and used); errors
+    /// name the parameter.
     fn build_model(&self, params: Parameters) -> CallResult<PistonGapModel> {
         let named = |name: &str, path: &str, e: String| {
             CallError::Refused(format!("{name} = \"{path}\": {e}"))
         };
         let d = &params.deformation;
         let mut model = if d.enabled && d.bushing_support == BushingSupport::Mesh {
-            let path = &self.bushing_mesh;
+            let path = &self.files.bushing_mesh;
             if path.is_empty() {
                 return Err(CallError::Refused(
                     "bushing_support = mesh needs a mesh file: bushing_mesh is empty".into(),
@@ -305,17 +310,32 @@ impl Instance {
         } else {
             PistonGapModel::new(params).map_err(|e| CallError::Refused(e.to_string()))?
         };
-        if params.fluid.model == FluidModel::Tabulated && !self.oil_table.is_empty() {
-            let path = &self.oil_table;
+        if params.fluid.model == FluidModel::Tabulated && !self.files.oil_table.is_empty() {
+            let path = &self.files.oil_table;
             let table = read_regular_file(path, TABLE_FILE_LIMIT)
                 .and_then(|text| OilTable::from_csv(&text))
                 .map_err(|e| named("oil_table", path, e))?;
             model.set_oil_table(table);
         }
-        if !self.fields_folder.is_empty() && params.fields_every > 0.0 {
-            let folder = std::path::PathBuf::from(&self.fields_folder);
+        let profile = |name: &str, path: &str| -> CallResult<Option<SurfaceProfile>> {
+            if path.is_empty() {
+                return Ok(None);
+            }
+            read_regular_file(path, TABLE_FILE_LIMIT)
+                .and_then(|text| SurfaceProfile::parse(&text))
+                .map(Some)
+                .map_err(|e| named(name, path, e))
+        };
+        let piston = profile("piston_profile", &self.files.piston_profile)?;
+        let bore = profile("bore_profile", &self.files.bore_profile)?;
+        if piston.is_some() || bore.is_some() {
+            model.set_profiles(piston, bore);
+        }
+        let fields_folder = &self.files.fields_folder;
+        if !fields_folder.is_empty() && params.fields_every > 0.0 {
+            let folder = std::path::PathBuf::from(fields_folder);
             std::fs::create_dir_all(&folder)
-                .map_err(|e| named("fields_folder", &self.fields_folder, e.to_string()))?;
+                .map_err(|e| named("fields_folder", fields_folder, e.to_string()))?;
             model.set_field_output(Some(folder), params.fields_every);
         }
         Ok(model)
@@ -452,9 +472,7 @@ impl Instance {
         Snapshot {
             phase: self.phase,
             params: self.params,
-            bushing_mesh: self.bushing_mesh.clone(),
-            oil_table: self.oil_table.clone(),
-            fields_folder: self.fields_folder.clone(),
+            files: self.files.clone(),
             inputs: self.inputs,
             model: self.model.as_ref().map(|m| m.state().clone()),
             model_stale: self.model_stale,
@@ -476,20 +494,11 @@ impl Instance {
                 return refuse(format!("the state's {name} {t} is not finite"));
             }
         }
-        let files = (
-            s.bushing_mesh.clone(),
-            s.oil_table.clone(),
-            s.fields_folder.clone(),
-        );
-        let old_files = (
-            std::mem::replace(&mut self.bushing_mesh, files.0),
-            std::mem::replace(&mut self.oil_table, files.1),
-            std::mem::replace(&mut self.fields_folder, files.2),
-        );
+        let old_files = std::mem::replace(&mut self.files, s.files.clone());
         let model = match self.restored_model(s, &old_files) {
             Ok(model) => model,
             Err(e) => {
-                (self.bushing_mesh, self.oil_table, self.fields_folder) = old_files;
+                self.files = old_files;
                 return Err(e);
             }
         };
@@ -510,18 +519,13 @@ impl Instance {
     fn restored_model(
         &mut self,
         s: &Snapshot,
-        old_files: &(String, String, String),
+        old_files: &Files,
     ) -> CallResult<Option<PistonGapModel>> {
         let Some(state) = &s.model else {
             return Ok(None);
         };
         let refused = |e: ModelError| CallError::Refused(e.to_string());
-        let same_files = *old_files
-            == (
-                self.bushing_mesh.clone(),
-                self.oil_table.clone(),
-                self.fields_folder.clone(),
-            );
+        let same_files = *old_files == self.files;
         let mut model = match &self.model {
             Some(m) if *m.params() == s.params && same_files => {
                 m.check_state(state).map_err(refused)?;
@@ -568,9 +572,11 @@ impl Instance {
         for &vr in vrs {
             let info = Self::info(vr, &[Kind::String])?;
             texts.push(match info.var {
-                Var::bushing_mesh => self.bushing_mesh.clone(),
-                Var::oil_table => self.oil_table.clone(),
-                Var::fields_folder => self.fields_folder.clone(),
+                Var::bushing_mesh => self.files.bushing_mesh.clone(),
+                Var::oil_table => self.files.oil_table.clone(),
+                Var::fields_folder => self.files.fields_folder.clone(),
+                Var::piston_profile => self.files.piston_profile.clone(),
+                Var::bore_profile => self.files.bore_profile.clone(),
                 other => unreachable!("{other:?} is not a String"),
             });
         }
@@ -587,7 +593,7 @@ impl Instance {
         self.check_settable(info)?;
         match info.var {
             Var::bushing_mesh => {
-                self.bushing_mesh = text.to_string();
+                self.files.bushing_mesh = text.to_string();
                 let support = &mut self.params.deformation.bushing_support;
                 if !text.is_empty() {
                     *support = BushingSupport::Mesh;
@@ -595,8 +601,10 @@ impl Instance {
                     *support = BushingSupport::HeldTube;
                 }
             }
-            Var::oil_table => self.oil_table = text.to_string(),
-            Var::fields_folder => self.fields_folder = text.to_string(),
+            Var::oil_table => self.files.oil_table = text.to_string(),
+            Var::fields_folder => self.files.fields_folder = text.to_string(),
+            Var::piston_profile => self.files.piston_profile = text.to_string(),
+            Var::bore_profile => self.files.bore_profile = text.to_string(),
             other => unreachable!("{other:?} is not a String"),
         }
         self.model_stale = true;
@@ -705,14 +713,74 @@ mod tests {
         s.model.as_mut().unwrap().pressure[0] = f64::NAN;
         assert!(refused(&mut fmu, &s).contains("non-finite"));
         let mut s = good.clone();
-        s.bushing_mesh = "/somewhere".into();
+        s.files.bushing_mesh = "/somewhere".into();
         s.params.numerics.n_circ = 0;
         refused(&mut fmu, &s);
         // A refused snapshot changed nothing: the instance goes on, and the good one restores.
-        assert!(fmu.bushing_mesh.is_empty());
+        assert!(fmu.files.bushing_mesh.is_empty());
         fmu.do_step(1e-4, 1e-4).unwrap();
         fmu.restore(&good).unwrap();
         assert_eq!(fmu.snapshot(), good);
+    }
+
+    #[test]
+    fn surface_profiles_are_read_at_initialisation_and_bad_ones_refused_naming_file_and_line() {
+        let folder = std::env::temp_dir().join(format!("pistongap-profile-{}", std::process::id()));
+        std::fs::create_dir_all(&folder).unwrap();
+        let write = |name: &str, text: &str| {
+            let path = folder.join(name);
+            std::fs::write(&path, text).unwrap();
+            path.to_string_lossy().into_owned()
+        };
+        let init = |vr_name: &str, path: &str| {
+            let mut fmu = Instance::new("profile", None, false);
+            fmu.set(lookup_name("n_circ"), &[Kind::Integer], 24.0)
+                .unwrap();
+            fmu.set(lookup_name("n_axial"), &[Kind::Integer], 12.0)
+                .unwrap();
+            fmu.set_string(lookup_name(vr_name), path).unwrap();
+            fmu.setup_experiment(0.0, None).unwrap();
+            fmu.enter_initialization_mode().unwrap();
+            fmu.exit_initialization_mode().map(|_| fmu)
+        };
+        let good = write(
+            "worn.csv",
+            "z_m,deviation_m\n0,3e-6\n0.01,0\n0.03,0\n0.0341,3e-6\n",
+        );
+        let mut fmu = init("bore_profile", &good).unwrap();
+        fmu.do_step(0.0, 1e-4).unwrap();
+        for (name, text, says) in [
+            (
+                "nan.csv",
+                "z_m,deviation_m\n0,0\n0.01,nan\n",
+                "line 3: deviation_m",
+            ),
+            (
+                "short.csv",
+                "z_m,angle_deg,deviation_m\n0,0\n",
+                "line 2: 2 values",
+            ),
+            (
+                "unsorted.csv",
+                "z_m,deviation_m\n0.01,0\n0,0\n",
+                "line 3: z_m = 0 does not increase",
+            ),
+        ] {
+            let path = write(name, text);
+            let Err(CallError::Refused(m)) = init("piston_profile", &path) else {
+                panic!("{name} accepted");
+            };
+            assert!(
+                m.contains("piston_profile") && m.contains(&path) && m.contains(says),
+                "{m}"
+            );
+        }
+        let dir = folder.to_string_lossy().into_owned();
+        let Err(CallError::Refused(m)) = init("bore_profile", &dir) else {
+            panic!("a folder accepted");
+        };
+        assert!(m.contains("not a regular file"), "{m}");
+        std::fs::remove_dir_all(&folder).ok();
     }
 
     /// The log an instance wrote: (status, category) of each message.

@@ -13,6 +13,7 @@ use crate::Vec4;
 use crate::error::{ModelError, ParamError};
 use crate::fields::{FieldSeries, GapFields};
 use crate::film::multigrid::Stop;
+use crate::film::profile::SurfaceProfile;
 use crate::film::reynolds::{
     CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, Transient,
 };
@@ -190,6 +191,13 @@ pub struct State {
     pub correction_force: [f64; 4],
 }
 
+/// Measured surface profiles.
+#[derive(Debug, Clone, Default)]
+struct Profiles {
+    piston: Option<SurfaceProfile>,
+    bore: Option<SurfaceProfile>,
+}
+
 /// The parts of the state a balance writes.
 struct BalanceState {
     pressure: Vec<f64>,
@@ -302,6 +310,8 @@ pub struct PistonGapModel {
     fluid: Fluid,
     /// The user's oil table, if one was given (else the reference oil's).
     oil_table: Option<crate::fluid::OilTable>,
+    /// Measured surface profiles of the piston and the bore, if given.
+    profiles: Profiles,
     contact: ContactLaw,
     solver: ReynoldsSolver,
     state: State,
@@ -416,6 +426,7 @@ impl PistonGapModel {
         Ok(Self {
             fluid: Fluid::new(params.fluid),
             oil_table: None,
+            profiles: Profiles::default(),
             params,
             contact,
             solver,
@@ -513,6 +524,13 @@ impl PistonGapModel {
         Ok(())
     }
 
+    /// Uses measured surface profiles (physics.md §8) of the piston (moving with it) and of the
+    /// bore; `None` keeps that surface nominal.
+    pub fn set_profiles(&mut self, piston: Option<SurfaceProfile>, bore: Option<SurfaceProfile>) {
+        self.profiles = Profiles { piston, bore };
+        self.state.needs_balance = true;
+    }
+
     /// Uses a table of one's own for the tabulated fluid model (measured oil data).
     pub fn set_oil_table(&mut self, table: crate::fluid::OilTable) {
         self.fluid = Fluid::with_table(self.params.fluid, table.clone());
@@ -580,7 +598,8 @@ impl PistonGapModel {
             extent.length(),
         );
         let e = self.state.axis.at_ends(extent.zeta_dc, extent.zeta_case);
-        let film = Film::rigid(&grid, g.clearance(), &e);
+        let mut film = Film::rigid(&grid, g.clearance(), &e);
+        self.add_profiles(&grid, &extent, &mut film);
         let props = if self.fluid.is_constant() {
             let s = self.fluid.state(p.p_case, p.fluid.t_film);
             CellProperties::uniform_compressible(&grid, s.mu, s.rho, s.bulk_modulus)
@@ -640,6 +659,24 @@ impl PistonGapModel {
             cond,
             case,
             omega_k,
+        }
+    }
+
+    /// Adds the surface profiles to the rigid film where the gap lies on each body: the bore's
+    /// at its place in the bore, the piston's where the piston has moved and spun to (the
+    /// spin angle `speed_K phi`), which is also the film's moving part `h_K`.
+    fn add_profiles(&self, grid: &GapGrid, extent: &GapExtent, film: &mut Film) {
+        let g = &self.params.geometry;
+        if let Some(bore) = &self.profiles.bore {
+            let on_bushing = g.l_e + g.l_f - extent.zeta_dc;
+            film.add(&bore.bore_film(grid, on_bushing));
+        }
+        if let Some(piston) = &self.profiles.piston {
+            let on_piston = extent.zeta_flat - extent.zeta_dc;
+            let spin = g.speed_k * self.state.phi;
+            let part = piston.piston_film(grid, on_piston, spin);
+            film.add(&part);
+            film.moving = Some(Box::new(part));
         }
     }
 

@@ -808,3 +808,70 @@ fn the_velocity_correction_displaces_the_axis_by_the_correction_force() {
     }
     panic!("no step with a correction force");
 }
+
+/// Leakage at standstill, centred, 300 bar, with the bore diameter widened by `2 extra` and
+/// the given profile texts, after the compressible start has settled; and the gap length.
+fn standstill_leakage(piston: Option<&str>, bore: Option<&str>, extra: f64) -> (f64, f64) {
+    use pistongap::film::profile::SurfaceProfile;
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 20;
+    params.geometry.d_z += 2.0 * extra;
+    let mut m = PistonGapModel::new(params).unwrap();
+    let parse = |t: Option<&str>| t.map(|t| SurfaceProfile::parse(t).unwrap());
+    m.set_profiles(parse(piston), parse(bore));
+    m.initialize(&STANDSTILL).unwrap();
+    for _ in 0..20 {
+        m.do_step(1e-3, &STANDSTILL).unwrap();
+    }
+    (m.outputs().q_leak, m.outputs().l_gap)
+}
+
+#[test]
+fn a_uniform_profile_equals_a_larger_clearance() {
+    let extra = 2e-6;
+    let (wide, length) = standstill_leakage(None, None, extra);
+    let (bore, _) = standstill_leakage(None, Some("z_m,deviation_m\n0,2e-6\n1,2e-6\n"), 0.0);
+    let (piston, _) = standstill_leakage(Some("z_m,deviation_m\n0,2e-6\n"), None, 0.0);
+    // The concentric annulus: Q = 2 pi R_K c^3 dp / (12 mu L).
+    let g = Parameters::default();
+    let c = g.geometry.clearance() + extra;
+    let exact =
+        2.0 * PI * g.geometry.r_k() * c.powi(3) * 300e5 / (12.0 * g.fluid.mu_const * length);
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    eprintln!(
+        "uniform profiles: bore {:.3e}, piston {:.3e} off the wider bore; that {:.2e} off the annulus",
+        rel(bore, wide),
+        rel(piston, wide),
+        rel(wide, exact)
+    );
+    assert!(rel(bore, wide) < 1e-9 && rel(piston, wide) < 1e-9);
+    assert!(rel(wide, exact) < 1e-3);
+    let (narrow, _) = standstill_leakage(None, None, 0.0);
+    assert!(
+        narrow < 0.8 * wide,
+        "the profile matters: {narrow} vs {wide}"
+    );
+}
+
+#[test]
+fn a_worn_bore_opens_the_gap_where_it_is_worn() {
+    use pistongap::film::profile::SurfaceProfile;
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../example-systems/profiles/worn_bore.csv"
+    ))
+    .unwrap();
+    let worn = SurfaceProfile::parse(&text).unwrap();
+    let g = Parameters::default().geometry;
+    // Deeper towards both ends of the bushing than in its middle.
+    let (end_dc, middle, end_case) = (
+        worn.deviation(0.0, 0.0),
+        worn.deviation(0.5 * g.l_f, 0.0),
+        worn.deviation(g.l_f, 0.0),
+    );
+    assert!(end_dc > middle && end_case > middle && middle >= 0.0);
+    let (nominal, _) = standstill_leakage(None, None, 0.0);
+    let (leak, _) = standstill_leakage(None, Some(&text), 0.0);
+    assert!(leak > nominal, "{leak} vs {nominal}");
+}

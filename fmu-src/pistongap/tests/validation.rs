@@ -934,3 +934,66 @@ fn shang_form_converges_to_the_gradient_form_with_the_step() {
     assert!(errors[3] < 2.0 * expected, "{errors:?} vs {expected}");
     assert!(gradient < 1e-9);
 }
+
+/// The translational-squeeze identity above with the feature given as a piston profile file
+/// (a 2D profile: traces every 1.875°, linear along the axis): sampled onto the grid, it is the
+/// film's moving part, and the bore-frame solution equals the steady piston-frame one.
+#[test]
+fn a_piston_profile_slides_with_the_piston() {
+    use pistongap::film::profile::SurfaceProfile;
+    use pistongap::film::reynolds::ReynoldsTerms;
+    let (grid, lobed, props, cond) = sliding_lobes();
+    let (c, a, l) = (20e-6, 8e-6, 20e-3);
+    let mut text = String::from("z_m,angle_deg,deviation_m\n");
+    for k in 0..192 {
+        let deg = k as f64 * 1.875;
+        for z in [0.0, l] {
+            // Material missing opens the gap: h_K = deviation.
+            let dev = a * (3.0 * deg.to_radians()).cos() * (1.0 + 0.3 * z / l);
+            text.push_str(&format!("{z},{deg},{dev:e}\n"));
+        }
+    }
+    let profile = SurfaceProfile::parse(&text).unwrap();
+    let part = profile.piston_film(&grid, 0.0, 0.0);
+    let mut film = Film::from_fn(&grid, |_, _| c);
+    film.add(&part);
+    film.moving = Some(Box::new(part));
+    let sampled = film
+        .h
+        .values
+        .iter()
+        .zip(&lobed.h.values)
+        .fold(0.0, |m: f64, (x, y)| m.max((x - y).abs()));
+    let solve = |film: &Film, u: f64| {
+        let mut s = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+        s.prepare_with(
+            &grid,
+            film,
+            &props,
+            &cond(u),
+            &ReynoldsTerms::default(),
+            None,
+        );
+        let mut p = vec![0.0; grid.len()];
+        s.solve(&Vec4::zeros(), &mut p).unwrap();
+        p
+    };
+    let u = 3.0;
+    let bore_frame = solve(&film, u);
+    let mut fixed = film.clone();
+    fixed.moving = None;
+    let piston_frame = solve(&fixed, -u);
+    let diff = bore_frame
+        .iter()
+        .zip(&piston_frame)
+        .fold(0.0, |m: f64, (x, y)| m.max((x - y).abs()));
+    let scale = piston_frame.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    record!(
+        "a_piston_profile_slides_with_the_piston",
+        "piston profile file: bore vs piston frame {:.2e} (of {scale:.3e} Pa); sampled film off the lobes by {:.2e} m (linear between traces)",
+        diff / scale,
+        sampled
+    );
+    assert!(diff < 1e-9 * scale);
+    assert!(sampled < 0.01 * a);
+}

@@ -2,7 +2,7 @@
 //! the pressure that builds up in it, and what it delivers.
 //!
 //! - [`thickness`]: the film `h` of the piston axis and the fields added to it (deformation,
-//!   features fixed to the piston).
+//!   features fixed to the piston); [`profile`]: measured surface profiles of piston and bore.
 //! - [`reynolds`]: the Reynolds equation by finite volumes. [`assembly`] discretises it term
 //!   by term into an [`assembly::Operator`]; the cavitation condition is a strategy behind
 //!   [`cavitation::Cavitation`]: the Swift–Stieber floor ([`floor`]) or mass-conserving JFO
@@ -16,6 +16,7 @@ pub mod floor;
 pub mod forces;
 pub mod mass_conserving;
 pub mod multigrid;
+pub mod profile;
 pub mod reynolds;
 pub mod thickness;
 

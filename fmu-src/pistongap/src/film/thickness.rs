@@ -6,7 +6,8 @@
 //! a grid point only through the axis velocity `de/dt`: spin and stroke of a perfect cylinder
 //! leave it unchanged and there is no translational squeeze of the rigid film.
 //! Deformations enter through [`Film::add_cell_field`] and features fixed to the piston through
-//! [`Film::moving`]; surface profiles (physics.md §8) are not modelled.
+//! [`Film::moving`]; surface profiles (physics.md §8, [`crate::film::profile`]) of the bore
+//! are added to the film and those of the piston are also its moving part.
 
 use crate::Vec4;
 use crate::grid::{Field, GapGrid};
@@ -142,6 +143,19 @@ impl Film {
                     0.5 * (d[grid.index(i, j - 1)] + d[grid.index(i, j)])
                 };
             }
+        }
+    }
+
+    /// Adds another film field (at centres and faces), e.g. a surface profile sampled on the
+    /// same grid.
+    pub fn add(&mut self, other: &Film) {
+        let pairs = [
+            (&mut self.h.values, &other.h.values),
+            (&mut self.h_east, &other.h_east),
+            (&mut self.h_north, &other.h_north),
+        ];
+        for (a, b) in pairs {
+            a.iter_mut().zip(b.iter()).for_each(|(x, y)| *x += y);
         }
     }
 

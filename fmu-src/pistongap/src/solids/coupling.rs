@@ -243,8 +243,11 @@ impl Solids {
             }
             if settings.piston_in_h_k {
                 // The piston's pressure deformation (of the last evaluation) slides past the
-                // grid with the piston.
-                let mut moving = Film::from_fn(grid, |_, _| 0.0);
+                // grid with the piston, with its surface profile if it has one.
+                let mut moving = match &rigid.moving {
+                    Some(profile) => (**profile).clone(),
+                    None => Film::from_fn(grid, |_, _| 0.0),
+                };
                 moving.add_cell_field(grid, &piston_part);
                 film.moving = Some(Box::new(moving));
             }
