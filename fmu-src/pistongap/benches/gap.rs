@@ -10,7 +10,8 @@
 //!
 //! Single studies instead: `--tolerances` (multigrid tolerance against the outputs, 70 × 50),
 //! `--cavitation` (floor against mass-conserving, 35 × 25), `--deformation`, `--influence`,
-//! `--compressibility`, `--fine-revolutions`; `--solves-only [--grid NxM]`, `--revolutions-only`.
+//! `--compressibility`, `--fine-revolutions`, `--contact [--grid NxM]` (correction methods,
+//! supports and balance solvers); `--solves-only [--grid NxM]`, `--revolutions-only`.
 //!
 //! `--docs docs/performance.md` also writes the run's report into that document's section of
 //! the study (`<!-- bench:NAME -->` … `<!-- /bench:NAME -->`), so the tables there are what
@@ -416,19 +417,24 @@ type Variant<'a> = (&'a str, &'a dyn Fn(&mut Parameters));
 
 /// The reference revolution at 35 × 25 in model variants.
 fn compare_revolutions(option: &str, variants: &[Variant]) {
+    compare_revolutions_on((35, 25), option, variants);
+}
+
+/// [`compare_revolutions`] on a given grid.
+fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Variant]) {
     out!(
         "| grid | {option} | wall time | mean leakage | mean power loss | mean friction | smallest film | largest correction ratio | mean cavitated share | dry cells per balance | largest deformation | loop iterations per instant | unconverged instants | their largest last change |"
     );
     out!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (label, set) in variants {
         let mut params = Parameters::default();
-        params.numerics.n_circ = 35;
-        params.numerics.n_axial = 25;
+        params.numerics.n_circ = nc;
+        params.numerics.n_axial = na;
         set(&mut params);
         let r = run_revolution(params);
         let c = r.counters;
         out!(
-            "| 35 x 25 | {label} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {} | {:.1} nm |",
+            "| {nc} x {na} | {label} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {} | {:.1} nm |",
             r.wall,
             r.q * 6e4,
             r.p,
@@ -552,6 +558,46 @@ fn studies(args: &[String]) -> &'static str {
             ],
         );
         return "deformation";
+    }
+    if has("--contact") {
+        use pistongap::params::{BalanceSolver, BushingSupport, CorrectionMethod};
+        let grid = args
+            .iter()
+            .position(|a| a == "--grid")
+            .and_then(|i| args.get(i + 1))
+            .and_then(|g| g.split_once('x'))
+            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
+            .unwrap_or((35, 25));
+        let with = |method, support| {
+            move |p: &mut Parameters| {
+                p.contact.method = method;
+                if let Some(support) = support {
+                    p.deformation.enabled = true;
+                    p.deformation.bushing_support = support;
+                }
+            }
+        };
+        use CorrectionMethod::{Iterative, Linear, Velocity};
+        let tube = Some(BushingSupport::HeldTube);
+        let sector = Some(BushingSupport::BlockSector);
+        compare_revolutions_on(
+            grid,
+            "correction method, support, balance solver",
+            &[
+                ("rigid, linear", &with(Linear, None)),
+                ("rigid, velocity", &with(Velocity, None)),
+                ("rigid, linear, line search", &|p| {
+                    p.numerics.balance_solver = BalanceSolver::LineSearch
+                }),
+                ("held tube, linear", &with(Linear, tube)),
+                ("held tube, velocity", &with(Velocity, tube)),
+                ("held tube, iterative", &with(Iterative, tube)),
+                ("block sector, linear", &with(Linear, sector)),
+                ("block sector, velocity", &with(Velocity, sector)),
+                ("block sector, iterative", &with(Iterative, sector)),
+            ],
+        );
+        return "contact";
     }
     if has("--cavitation") {
         compare_revolutions(
