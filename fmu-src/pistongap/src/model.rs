@@ -940,18 +940,18 @@ impl PistonGapModel {
         let geometry = self.params.geometry;
         let case = inst.case;
         let loads = move |f_tk: f64| external_loads(&geometry, &case, f_tk);
+        // The velocity method corrects after the balance (below); the iterative method always
+        // runs inside the pressure–deformation loop, which gives its stress.
         let contact = match (self.contact.method, contact_stress) {
             (CorrectionMethod::Linear, _) => BalanceContact::Implicit {
                 law: &self.contact,
                 dt,
             },
-            (CorrectionMethod::Iterative, Some(sigma)) => {
+            (_, Some(sigma)) => {
                 let (f, cells) = ContactLaw::force_of_stress(&inst.grid, sigma);
                 BalanceContact::Given(f, cells)
             }
-            (CorrectionMethod::Velocity | CorrectionMethod::Iterative, _) => {
-                BalanceContact::Given(Vec4::zeros(), 0)
-            }
+            (_, None) => BalanceContact::Given(Vec4::zeros(), 0),
         };
         let problem = BalanceProblem {
             grid: &inst.grid,
@@ -1143,13 +1143,13 @@ impl PistonGapModel {
             let (dt, last) =
                 self.next_step(self.state.phi, t_end - self.state.time, inputs.shaft_speed);
             let extent = self.extent(inputs);
-            // The velocity correction (2.6) adds `F_c dt^2 / (2 m_K)` to the displacement.
+            // The velocity correction (2.6; zero force with the other methods).
             let e_dot = Vec4::from(self.state.e_dot)
                 + ContactLaw::velocity_correction(
                     &Vec4::from(self.state.correction_force),
                     self.params.geometry.m_k,
                     dt,
-                ) / dt;
+                );
             self.state
                 .axis
                 .advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);

@@ -58,17 +58,6 @@ impl Trace {
 }
 
 impl SurfaceProfile {
-    /// A 1D profile of the points `(z, deviation)` (already checked).
-    pub fn axial(z: Vec<f64>, deviation: Vec<f64>) -> Self {
-        Self {
-            traces: vec![Trace {
-                angle: 0.0,
-                z,
-                deviation,
-            }],
-        }
-    }
-
     /// Reads the CSV text of a profile; an error names the line and what is wrong with it.
     pub fn parse(text: &str) -> Result<Self, String> {
         let mut lines = text

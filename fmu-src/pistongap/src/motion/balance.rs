@@ -152,6 +152,7 @@ pub fn solve(
         solver,
         settings,
         work: p.to_vec(),
+        response: vec![0.0; p.len()],
         solves: 1,
         x: e_dot,
         cur,
@@ -199,8 +200,9 @@ struct Iteration<'p, 'a, 's> {
     cur: Evaluation,
     /// The pressure of `cur`.
     p: &'p mut [f64],
-    /// Scratch pressure of a trial point.
+    /// Scratch pressure of a trial point, and a squeeze response.
     work: Vec<f64>,
+    response: Vec<f64>,
     solves: usize,
 }
 
@@ -233,12 +235,11 @@ impl Iteration<'_, '_, '_> {
     fn newton_step(&mut self) -> Result<bool, ModelError> {
         let delta_v = self.settings.delta_v;
         let mut jac = nalgebra::Matrix4::<f64>::zeros();
-        let mut response = vec![0.0; self.p.len()];
         for q in 0..4 {
             let mut xq = self.x;
             xq[q] += delta_v;
-            self.solver.squeeze_response(q, &mut response)?;
-            for ((w, pk), rk) in self.work.iter_mut().zip(self.p.iter()).zip(&response) {
+            self.solver.squeeze_response(q, &mut self.response)?;
+            for ((w, pk), rk) in self.work.iter_mut().zip(self.p.iter()).zip(&self.response) {
                 *w = pk + delta_v * rk;
             }
             let ev = evaluate_at(self.problem, self.solver, &xq, &self.work)?;
@@ -290,7 +291,8 @@ impl Iteration<'_, '_, '_> {
                 return Ok(true);
             }
             t *= if s2 > 0.0 { 0.5 } else { 4.0 };
-            if t < probe {
+            if t <= probe {
+                // The probe itself was tried first.
                 break;
             }
         }

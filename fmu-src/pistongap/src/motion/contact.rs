@@ -7,7 +7,7 @@
 //! - *linear*: the stress of the end-of-step film `h + dt dh/dt`, which depends on the unknown
 //!   axis velocities, inside the force balance ([`ContactLaw::force`]);
 //! - *velocity*: the stress of the balanced film, after the balance, as an extra displacement
-//!   of the axis ([`ContactLaw::velocity_correction`], 2.6);
+//!   of the axis in the next step ([`ContactLaw::velocity_correction`], 2.6);
 //! - *iterative*: a stress field updated by `C (h_min - h)` inside the pressure–deformation
 //!   loop ([`crate::solids::coupling`]), which loads the solids and enters the balance as a
 //!   given force ([`ContactLaw::force_of_stress`]).
@@ -70,10 +70,11 @@ impl ContactLaw {
         (f, sigma.iter().filter(|&&s| s > 0.0).count())
     }
 
-    /// Pelosi's velocity correction (2.6): the displacement of the axis ends over `dt` that the
-    /// correction force `f_c` adds to `e_dot dt`, with half the piston's mass at each end.
+    /// Pelosi's velocity correction (2.6), as the velocity of the axis ends to add to `e_dot`
+    /// over a step `dt`: it moves them by `F_c dt² / (2 m_K)` more (half the piston's mass at
+    /// each end).
     pub fn velocity_correction(f_c: &Vec4, m_k: f64, dt: f64) -> Vec4 {
-        f_c * (dt * dt / (2.0 * m_k))
+        f_c * (dt / (2.0 * m_k))
     }
 }
 

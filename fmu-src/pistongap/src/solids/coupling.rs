@@ -75,10 +75,9 @@ pub struct Coupled<T> {
     pub film: Film,
     pub iterations: usize,
     pub converged: bool,
-    /// Largest change of the deformation in the iteration of this iterate, m.
+    /// Largest change of the deformation (and, with iterative contact, of `sigma / C`) in the
+    /// iteration of this iterate, m.
     pub change: f64,
-    /// Iterative contact: largest change of `sigma / C` in that iteration, m.
-    pub contact_change: f64,
 }
 
 impl Solids {
@@ -263,17 +262,19 @@ impl Solids {
             if !change.is_finite() {
                 return Err(ModelError::NonFinite("bore deformation"));
             }
-            // The stress update (3.8–3.9) from the film the new deformation makes.
-            let (mut contact_change, mut ratio) = (0.0, change / settings.tol);
+            // The stress update (3.8–3.9) from the film the new deformation makes. `ratio`
+            // ranks the iterates: the larger of the two changes over its tolerance.
+            let (mut change, mut ratio) = (change, change / settings.tol);
             let mut converged = change <= settings.tol;
             if let Some((law, _)) = contact {
                 for (k, (s_new, s)) in new_scaled.iter_mut().zip(scaled).enumerate() {
                     let h = rigid.h.values[k] + new_def[k];
                     *s_new = (s + law.h_min - h).max(0.0);
                 }
-                contact_change = max_change(scaled, new_scaled);
+                let contact_change = max_change(scaled, new_scaled);
                 ratio = ratio.max(contact_change / law.tol);
                 converged &= contact_change <= law.tol;
+                change = change.max(contact_change);
             }
             let r: Vec<f64> = new.iter().zip(&x).map(|(a, b)| a - b).collect();
             if converged || best.as_ref().is_none_or(|(b, _)| ratio < *b) {
@@ -286,7 +287,6 @@ impl Solids {
                     iterations,
                     converged,
                     change,
-                    contact_change,
                 };
                 best = Some((ratio, coupled));
             }
