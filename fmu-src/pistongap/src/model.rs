@@ -174,6 +174,10 @@ pub struct State {
     /// Radial bore deformation per cell of the last balance, m (empty without deformation):
     /// the start of the next pressure–deformation loop and the reference of the EHD squeeze.
     pub deformation: Vec<f64>,
+    /// Its rate over the last internal step, m/s (empty without deformation or before the
+    /// first step): the next loop's first guess extrapolates with it.
+    #[serde(default)]
+    pub deformation_rate: Vec<f64>,
     /// The piston's part of `deformation` (only kept for the variant that counts it in `h_K`).
     #[serde(default)]
     pub piston_deformation: Vec<f64>,
@@ -420,6 +424,7 @@ impl PistonGapModel {
             deformation: Vec::new(),
             void_fraction: Vec::new(),
             piston_deformation: Vec::new(),
+            deformation_rate: Vec::new(),
             contact_stress: Vec::new(),
             correction_force: [0.0; 4],
         };
@@ -487,6 +492,7 @@ impl PistonGapModel {
         for (name, field) in [
             ("deformation", &state.deformation),
             ("piston_deformation", &state.piston_deformation),
+            ("deformation_rate", &state.deformation_rate),
             ("void_fraction", &state.void_fraction),
             ("contact_stress", &state.contact_stress),
         ] {
@@ -505,6 +511,7 @@ impl PistonGapModel {
             && state.pressure.iter().all(finite)
             && state.deformation.iter().all(finite)
             && state.piston_deformation.iter().all(finite)
+            && state.deformation_rate.iter().all(finite)
             && state.correction_force.iter().all(finite)
             && state.outputs.as_array().iter().all(finite))
         {
@@ -730,6 +737,15 @@ impl PistonGapModel {
         } else {
             vec![0.0; n]
         };
+        // The first guess: the last deformation carried on at its last rate over this step.
+        let guess: Vec<f64> = match dt_back {
+            Some(dtb) if self.state.deformation_rate.len() == n => start
+                .iter()
+                .zip(&self.state.deformation_rate)
+                .map(|(d, r)| d + r * dtb)
+                .collect(),
+            _ => start.clone(),
+        };
         let piston_start = if d.piston_in_h_k && self.state.piston_deformation.len() == n {
             self.state.piston_deformation.clone()
         } else {
@@ -759,6 +775,7 @@ impl PistonGapModel {
             &inst_now.film,
             &at,
             &start,
+            &guess,
             &piston_start,
             contact,
             dt_back,
@@ -780,6 +797,14 @@ impl PistonGapModel {
         }
         let (balance, state) = best.value;
         self.restore_balance_state(state);
+        if let Some(dtb) = dt_back {
+            self.state.deformation_rate = best
+                .deformation
+                .iter()
+                .zip(&start)
+                .map(|(d, s)| (d - s) / dtb)
+                .collect();
+        }
         self.state.deformation = best.deformation;
         self.state.contact_stress = best.contact_stress;
         if d.piston_in_h_k {

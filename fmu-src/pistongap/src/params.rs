@@ -304,10 +304,11 @@ pub enum CorrectionMethod {
     /// Pelosi's velocity correction (2.6): the balance without contact, then the axis moved
     /// by `F_c dt^2 / (2 m_K)` on top of its velocity (cheap; breaks mass conservation).
     Velocity,
-    /// The stress updated by `C (h_min - h)` (3.8), `sigma >= 0` (3.9), inside the
-    /// pressure–deformation loop until the deformed film is nowhere thinner than `h_min` by
-    /// more than `ContactParams::tol`; it loads both bodies with the film pressure and enters
-    /// the balance as a given force; the piston then moves explicitly. Needs deformation.
+    /// The contact stress `sigma >= 0` (3.8–3.9) that keeps the deformed film nowhere thinner
+    /// than `h_min` by more than `ContactParams::tol`, solved exactly at every iterate of the
+    /// pressure–deformation loop (the limit of the thesis' update by `C (h_min - h)`); it
+    /// loads both bodies with the film pressure and enters the balance as a given force; the
+    /// piston then moves explicitly. Needs deformation.
     Iterative,
 }
 
@@ -315,11 +316,10 @@ pub enum CorrectionMethod {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ContactParams {
     pub method: CorrectionMethod,
-    /// `C` over the thesis' `2 E'/R_K` (2.3): below 1 for thin walls (thesis §3.5.1). With the
-    /// iterative method it sets the speed of the stress update only, not the result.
+    /// `C` over the thesis' `2 E'/R_K` (2.3): below 1 for thin walls (thesis §3.5.1). The
+    /// iterative method solves the contact exactly and does not use it.
     pub stiffness_scale: f64,
-    /// Iterative method: how far the deformed film may stay below `h_min` (and the stress
-    /// press the surfaces apart beyond it) at convergence, m.
+    /// Iterative method: how far the deformed film may stay below `h_min`, m.
     pub tol: f64,
 }
 

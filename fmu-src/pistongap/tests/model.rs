@@ -699,6 +699,7 @@ fn contact_run(method: pistongap::params::CorrectionMethod) -> Vec<(f64, f64, f6
     params.numerics.n_axial = 25;
     params.deformation.enabled = true;
     params.contact.method = method;
+    let (h_min, tol) = (params.h_min, params.contact.tol);
     let mut m = PistonGapModel::new(params).unwrap();
     let inputs = Inputs::reference_pump;
     m.initialize(&inputs(0.0)).unwrap();
@@ -706,6 +707,20 @@ fn contact_run(method: pistongap::params::CorrectionMethod) -> Vec<(f64, f64, f6
     (0..60)
         .map(|_| {
             let report = m.do_step(h, &inputs(m.state().phi)).unwrap();
+            if method == pistongap::params::CorrectionMethod::Iterative {
+                // Complementarity: stress only where the deformed film touches.
+                let fields = m.fields();
+                let (film, sigma) = (
+                    fields.get("film_m").unwrap(),
+                    fields.get("contact_stress_Pa").unwrap(),
+                );
+                for (h, s) in film.iter().zip(sigma) {
+                    assert!(*s >= 0.0);
+                    if *s > 0.0 {
+                        assert!((h - h_min).abs() <= tol, "stress {s} Pa on a film of {h} m");
+                    }
+                }
+            }
             let o = m.outputs();
             let converged = report.unconverged_coupling.is_empty();
             (o.h_min_film, o.h_min_rigid, o.f_correction, converged)
@@ -728,15 +743,12 @@ fn the_iterative_correction_keeps_the_deformed_film_off_the_bore() {
         smallest(&iterative) * 1e6,
         iterative.iter().fold(f64::INFINITY, |m, r| m.min(r.1)) * 1e6
     );
-    // The penalty lets the deformed film into the bore; the iterative stress does not.
+    // The penalty lets the deformed film into the bore; the iterative stress does not, at
+    // every step (the contact is solved at every iterate of the loop).
     assert!(smallest(&linear) < 0.0);
-    let converged: Vec<_> = iterative.iter().filter(|r| r.3).collect();
-    assert!(
-        converged.len() > iterative.len() / 2,
-        "{} converged",
-        converged.len()
-    );
-    for &&(h, h_rigid, f_c, _) in &converged {
+    let converged = iterative.iter().filter(|r| r.3).count();
+    assert!(converged >= 55, "{converged} of 60 steps converged");
+    for &(h, h_rigid, f_c, _) in &iterative {
         assert!(
             h >= h_min - tol - 1e-12,
             "deformed film {h} below h_min - tol"
@@ -749,7 +761,7 @@ fn the_iterative_correction_keeps_the_deformed_film_off_the_bore() {
         }
     }
     assert!(
-        converged.iter().any(|r| r.2 > 1.0 && r.1 < 0.0),
+        iterative.iter().any(|r| r.2 > 1.0 && r.1 < 0.0),
         "no contact met"
     );
 }

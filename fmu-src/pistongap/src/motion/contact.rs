@@ -8,9 +8,10 @@
 //!   axis velocities, inside the force balance ([`ContactLaw::force`]);
 //! - *velocity*: the stress of the balanced film, after the balance, as an extra displacement
 //!   of the axis in the next step ([`ContactLaw::velocity_correction`], 2.6);
-//! - *iterative*: a stress field updated by `C (h_min - h)` inside the pressure–deformation
-//!   loop ([`crate::solids::coupling`]), which loads the solids and enters the balance as a
-//!   given force ([`ContactLaw::force_of_stress`]).
+//! - *iterative*: the stress field that keeps the deformed film off the surfaces, solved
+//!   exactly inside the pressure–deformation loop ([`crate::solids::contact`], the limit of
+//!   the thesis' update by `C (h_min - h)`), which loads the solids and enters the balance as
+//!   a given force ([`ContactLaw::force_of_stress`]).
 
 use crate::Vec4;
 use crate::film::Film;

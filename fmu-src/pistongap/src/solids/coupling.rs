@@ -16,6 +16,7 @@ use crate::numerics::interp::linear_bracket;
 use crate::params::{BushingSupport, DeformationParams, Geometry, Materials};
 use crate::solids::block_mesh::BlockSector;
 use crate::solids::cache::cache_dir;
+use crate::solids::contact::ElasticContact;
 use crate::solids::fe::Material;
 use crate::solids::influence::{SpectralInfluence, TubeKind, TubeModel};
 use crate::solids::mesh_influence::{MeshInfluence, MeshModel};
@@ -75,8 +76,7 @@ pub struct Coupled<T> {
     pub film: Film,
     pub iterations: usize,
     pub converged: bool,
-    /// Largest change of the deformation (and, with iterative contact, of `sigma / C`) in the
-    /// iteration of this iterate, m.
+    /// Largest change of the deformation in the iteration of this iterate, m.
     pub change: f64,
 }
 
@@ -187,6 +187,22 @@ impl Solids {
         (bushing, piston)
     }
 
+    /// The opening at every fluid cell under a unit stress on cell `k` (both bodies, without
+    /// their rigid axis motion; no chamber or case pressure): a column of the compliance.
+    pub fn column(&mut self, grid: &GapGrid, at: &Placement, k: usize) -> Vec<f64> {
+        let n = grid.len();
+        let unloaded = Placement {
+            p_dc: 0.0,
+            p_case: 0.0,
+            ..*at
+        };
+        let mut unit = vec![0.0; n];
+        unit[k] = 1.0;
+        let (mut out, mut piston) = (vec![0.0; n], vec![0.0; n]);
+        self.deformation(grid, &unloaded, &unit, &mut out, &mut piston);
+        out
+    }
+
     /// The pressure–deformation loop of one instant: `balance` on the `rigid` film deformed by
     /// the current deformation, the deformation of the pressure it leaves (`pressure`), the
     /// next deformation by Anderson acceleration (IQN-ILS: the few cells where the film
@@ -194,17 +210,18 @@ impl Solids {
     /// oscillate), until it changes by less than `settings.tol`. Returns the best iterate: the
     /// last one when the loop converged.
     ///
-    /// With `contact` (the iterative correction, thesis 3.8–3.9) the contact stress `sigma`
-    /// is part of the iterate: it loads both bodies together with the film pressure, its force
-    /// is given to `balance`, and it is updated by `C (h_min - h)` of the film it deforms,
-    /// `sigma >= 0`; the loop has converged when, besides the deformation, `sigma / C`
-    /// changes by less than the law's `tol` (the deformed film is nowhere thinner than
-    /// `h_min` by more, and nowhere pressed apart beyond it). The pair `(deformation,
-    /// sigma / C)`, both in metres, is accelerated as one vector.
+    /// With `contact` (the iterative correction) the loop's iterate is the deformation by the
+    /// film pressure alone; at every iterate the contact stress `sigma` that keeps the film it
+    /// leaves off the surfaces is solved exactly ([`ElasticContact`]), loads both bodies
+    /// together with the film pressure, and its force is given to `balance`. The loop has
+    /// converged when, besides the deformation, the contact has: the deformed film is nowhere
+    /// below `h_min` by more than the law's `tol`, and carries stress only where it touches.
+    /// The second element of `contact` is the last step's stress, where the search for the
+    /// contact set starts.
     ///
-    /// `start` is the deformation of the last step (the loop's first guess and the reference
-    /// of the EHD squeeze over `dt_back`), `piston_start` the piston's part of it (the `h_K`
-    /// variant).
+    /// `start` is the deformation of the last step (the reference of the EHD squeeze over
+    /// `dt_back`), `guess` the loop's first iterate, `piston_start` the piston's part of the
+    /// last deformation (the `h_K` variant).
     #[allow(clippy::too_many_arguments)]
     pub fn couple<T>(
         &mut self,
@@ -213,6 +230,7 @@ impl Solids {
         rigid: &Film,
         at: &Placement,
         start: &[f64],
+        guess: &[f64],
         piston_start: &[f64],
         contact: Option<(&ContactLaw, &[f64])>,
         dt_back: Option<f64>,
@@ -220,25 +238,38 @@ impl Solids {
         pressure: impl Fn(&T) -> &[f64],
     ) -> Result<Coupled<T>, ModelError> {
         let n = grid.len();
-        let c = contact.map_or(1.0, |(law, _)| law.stiffness);
-        // The iterate: the deformation, then (iterative contact) sigma / C.
-        let mut x = start.to_vec();
-        if let Some((_, sigma)) = contact {
-            x.extend(sigma.iter().map(|s| s / c));
+        let mut elastic = contact.map(|(law, _)| ElasticContact::new(law.tol));
+        let mut warm = contact.map_or_else(Vec::new, |(_, sigma)| sigma.to_vec());
+        // The iterate: the deformation by the film pressure (the last step's contact opening
+        // taken off the guess).
+        let mut x = guess.to_vec();
+        if let Some(elastic) = elastic.as_mut() {
+            let opening = elastic.opening(&warm, &mut |k| self.column(grid, at, k));
+            x.iter_mut().zip(&opening).for_each(|(x, o)| *x -= o);
         }
-        let mut new = vec![0.0; x.len()];
         let mut load = vec![0.0; n];
+        let mut new = vec![0.0; n];
         let mut piston_part = piston_start.to_vec();
         let mut acceleration = Anderson::new(ANDERSON_DEPTH, settings.relaxation);
         let mut best: Option<(f64, Coupled<T>)> = None;
         let mut iterations = 0;
         loop {
             iterations += 1;
-            let (def, scaled) = x.split_at(n);
+            let solution = elastic.as_mut().map(|elastic| {
+                let q: Vec<f64> = (0..n)
+                    .map(|k| rigid.h.values[k] + x[k] - contact.map_or(0.0, |(l, _)| l.h_min))
+                    .collect();
+                elastic.solve(&q, &warm, &mut |k| self.column(grid, at, k))
+            });
+            let total: Vec<f64> = match &solution {
+                Some(s) => x.iter().zip(&s.opening).map(|(x, o)| x + o).collect(),
+                None => x.clone(),
+            };
             let mut film = rigid.clone();
-            film.add_cell_field(grid, def);
+            film.add_cell_field(grid, &total);
             if let (true, Some(dtb)) = (settings.ehd_squeeze, dt_back) {
-                film.rate = Some(def.iter().zip(start).map(|(a, b)| (a - b) / dtb).collect());
+                let rate = total.iter().zip(start).map(|(a, b)| (a - b) / dtb);
+                film.rate = Some(rate.collect());
             }
             if settings.piston_in_h_k {
                 // The piston's pressure deformation (of the last evaluation) slides past the
@@ -250,39 +281,37 @@ impl Solids {
                 moving.add_cell_field(grid, &piston_part);
                 film.moving = Some(Box::new(moving));
             }
-            let sigma: Option<Vec<f64>> = contact.map(|_| scaled.iter().map(|s| s * c).collect());
-            let value = balance(&film, sigma.as_deref())?;
+            let sigma = solution.as_ref().map(|s| s.sigma.as_slice());
+            let value = balance(&film, sigma)?;
             load.copy_from_slice(pressure(&value));
-            if let Some(sigma) = &sigma {
-                load.iter_mut().zip(sigma).for_each(|(l, s)| *l += s);
+            if let Some(s) = &solution {
+                load.iter_mut().zip(&s.sigma).for_each(|(l, s)| *l += s);
             }
-            let (new_def, new_scaled) = new.split_at_mut(n);
-            self.deformation(grid, at, &load, new_def, &mut piston_part);
-            let change = max_change(def, new_def);
+            self.deformation(grid, at, &load, &mut new, &mut piston_part);
+            if let Some(s) = &solution {
+                new.iter_mut().zip(&s.opening).for_each(|(x, o)| *x -= o);
+            }
+            let change = max_change(&x, &new);
             if !change.is_finite() {
                 return Err(ModelError::NonFinite("bore deformation"));
             }
-            // The stress update (3.8–3.9) from the film the new deformation makes. `ratio`
-            // ranks the iterates: the larger of the two changes over its tolerance.
-            let (mut change, mut ratio) = (change, change / settings.tol);
-            let mut converged = change <= settings.tol;
-            if let Some((law, _)) = contact {
-                for (k, (s_new, s)) in new_scaled.iter_mut().zip(scaled).enumerate() {
-                    let h = rigid.h.values[k] + new_def[k];
-                    *s_new = (s + law.h_min - h).max(0.0);
-                }
-                let contact_change = max_change(scaled, new_scaled);
-                ratio = ratio.max(contact_change / law.tol);
-                converged &= contact_change <= law.tol;
-                change = change.max(contact_change);
+            let contact_settled = solution.as_ref().is_none_or(|s| s.converged);
+            let converged = change <= settings.tol && contact_settled;
+            // Ranks the iterates: an unsettled contact counts by its shortfall.
+            let shortfall = solution
+                .as_ref()
+                .filter(|s| !s.converged)
+                .map_or(0.0, |s| s.shortfall / s_tol(contact));
+            let ratio = (change / settings.tol).max(shortfall);
+            if let Some(s) = &solution {
+                warm.clone_from(&s.sigma);
             }
-            let r: Vec<f64> = new.iter().zip(&x).map(|(a, b)| a - b).collect();
             if converged || best.as_ref().is_none_or(|(b, _)| ratio < *b) {
                 let coupled = Coupled {
                     value,
-                    deformation: def.to_vec(),
+                    deformation: total,
                     piston_part: piston_part.clone(),
-                    contact_stress: sigma.unwrap_or_default(),
+                    contact_stress: solution.map(|s| s.sigma).unwrap_or_default(),
                     film,
                     iterations,
                     converged,
@@ -295,10 +324,15 @@ impl Solids {
                 best.iterations = iterations;
                 return Ok(best);
             }
+            let r: Vec<f64> = new.iter().zip(&x).map(|(a, b)| a - b).collect();
             x = acceleration.next(&x, &r);
-            x[n..].iter_mut().for_each(|s| *s = s.max(0.0));
         }
     }
+}
+
+/// The contact law's tolerance (1 without contact).
+fn s_tol(contact: Option<(&ContactLaw, &[f64])>) -> f64 {
+    contact.map_or(1.0, |(law, _)| law.tol)
 }
 
 /// The largest difference of two fields.

@@ -5,6 +5,7 @@
 
 pub mod block_mesh;
 pub mod cache;
+pub mod contact;
 pub mod coupling;
 pub mod fe;
 pub mod influence;
