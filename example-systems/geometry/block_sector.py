@@ -13,9 +13,11 @@ the z axis through (R_B, 0).
 
 Physical groups: "gap" (the reference bore over the bushing, 0.5 … 34.6 mm deep), "chamber"
 (the reference bore deeper than the bushing, and its bottom), "bore_top" (the reference bore's
-first 0.5 mm, at case pressure), "neighbour" (the two neighbouring bores), "case" (top face and
-outer surfaces), "cut" (the sector's cut faces), "support" (the bottom face), and the volume
-"block". Regenerate with
+first 0.5 mm, at case pressure), for each neighbouring bore its part deeper than the bushing
+and its part over the bushing ("lead_chamber", "lead_gap" for the bore at +40°, ahead in the
+direction of rotation y; "trail_chamber", "trail_gap" for the one at -40°; their first 0.5 mm
+are "case"), "case" (top face and outer surfaces), "cut" (the sector's cut faces), "support"
+(the bottom face), and the volume "block". Regenerate with
 
     pip install gmsh==4.13.1
     python example-systems/geometry/block_sector.py
@@ -47,11 +49,13 @@ for top, bottom in pieces:
     tools.append((3, occ.addCylinder(R_B, 0, bottom, 0, 0, top - bottom + (1e-3 if top == 0 else 0), R_BORE)))
 for sign in (-1, 1):
     x, y = R_B * math.cos(sign * PITCH), R_B * math.sin(sign * PITCH)
-    tools.append((3, occ.addCylinder(x, y, -DEPTH, 0, 0, DEPTH + 1e-3, R_BORE)))
+    for top, bottom in pieces:
+        tools.append((3, occ.addCylinder(x, y, bottom, 0, 0, top - bottom + (1e-3 if top == 0 else 0), R_BORE)))
 body, _ = occ.cut([(3, ring)], tools)
 occ.synchronize()
 
-groups = {k: [] for k in ("gap", "chamber", "bore_top", "neighbour", "case", "cut", "support")}
+groups = {k: [] for k in ("gap", "chamber", "bore_top", "lead_chamber", "lead_gap", "trail_chamber", "trail_gap",
+                          "case", "cut", "support")}
 
 
 def inside_bore(tag, cx, cy):
@@ -78,7 +82,13 @@ for dim, tag in gmsh.model.getBoundary(body, oriented=False):
         else:
             groups["chamber"].append(tag)
     elif any(inside_bore(tag, R_B * math.cos(s * PITCH), R_B * math.sin(s * PITCH)) for s in (-1, 1)):
-        groups["neighbour"].append(tag)
+        side = "lead" if y > 0 else "trail"
+        if z > -L_E:
+            groups["case"].append(tag)
+        elif z > -L_E - L_F:
+            groups[f"{side}_gap"].append(tag)
+        else:
+            groups[f"{side}_chamber"].append(tag)
     elif abs(abs(math.atan2(y, x)) - HALF_ANGLE) < 1e-3:
         groups["cut"].append(tag)
     else:

@@ -1,8 +1,11 @@
 """The reference pump's nine pistons as nine PistonGap instances in one libcosim co-simulation
 (chamber pressures 40° apart, ideal valve plate): the pump's total gap leakage, the total gap
-power loss and the axial friction of each piston over the shaft angle.
+power loss and the axial friction of each piston over the shaft angle. Each piston gets its
+neighbours' chamber pressures (`p_DC_lead`, `p_DC_trail`, with `neighbour_pressure = inputs`),
+which a deformed block sector (`--deformation`) feels.
 
     python run_pump.py [--fmu out/PistonGap.fmu] [--revolutions 1] [--grid 35 25] [--out DIR]
+                       [--deformation]
 
 The default grid is coarser than the single-piston example (35 x 25) so that nine pistons run
 in about a quarter of a minute per revolution.
@@ -20,6 +23,10 @@ sys.path.insert(0, str(HERE.parent))
 from pistongap_sim import REFERENCE, valve_plate_pressure  # noqa: E402
 
 PISTONS = 9
+# The chamber pressures each piston takes, by their shaft-angle offset from its own (deg).
+CHAMBERS = {"p_DC": 0.0, "p_DC_lead": 360.0 / PISTONS, "p_DC_trail": -360.0 / PISTONS}
+# Enumeration values of modelDescription/variables.toml.
+NEIGHBOUR_INPUTS, BLOCK_SECTOR, ITERATIVE = 2, 2, 3
 
 
 def main():
@@ -29,6 +36,8 @@ def main():
     ap.add_argument("--grid", type=int, nargs=2, default=[35, 25], metavar=("N_CIRC", "N_AXIAL"))
     ap.add_argument("--step-deg", type=float, default=1.0)
     ap.add_argument("--out", default=str(HERE / "output"))
+    ap.add_argument("--deformation", action="store_true",
+                    help="elastic block sector and pistons, iterative correction (slower)")
     args = ap.parse_args()
 
     import matplotlib
@@ -56,7 +65,13 @@ def main():
         ex.integer_initial_value(i, vr["n_circ"], args.grid[0])
         ex.integer_initial_value(i, vr["n_axial"], args.grid[1])
         ex.real_initial_value(i, vr["phi0"], np.radians(40.0 * k))
-        ex.real_initial_value(i, vr["p_DC"], float(valve_plate_pressure(np.radians(40.0 * k))))
+        ex.integer_initial_value(i, vr["neighbour_pressure"], NEIGHBOUR_INPUTS)
+        for name, shift in CHAMBERS.items():
+            ex.real_initial_value(i, vr[name], float(valve_plate_pressure(np.radians(40.0 * k + shift))))
+        if args.deformation:
+            ex.boolean_initial_value(i, vr["deformation"], True)
+            ex.integer_initial_value(i, vr["bushing_support"], BLOCK_SECTOR)
+            ex.integer_initial_value(i, vr["correction_method"], ITERATIVE)
         pistons.append(i)
     manipulator = CosimManipulator.create_override()
     observer = CosimObserver.create_last_value()
@@ -69,7 +84,10 @@ def main():
         for k, i in enumerate(pistons):
             # Held over the step: the valve plate at the middle of the step.
             phi = omega * (n + 0.5) * h + np.radians(40.0 * k)
-            manipulator.slave_real_values(i, [vr["p_DC"]], [float(valve_plate_pressure(phi))])
+            # This piston's chamber and its neighbours': the pistons one pitch ahead and behind.
+            names = list(CHAMBERS)
+            values = [float(valve_plate_pressure(phi + np.radians(shift))) for shift in CHAMBERS.values()]
+            manipulator.slave_real_values(i, [vr[x] for x in names], values)
         ex.step()
         for k, i in enumerate(pistons):
             res[n, k] = observer.last_real_values(i, [vr[x] for x in outputs])

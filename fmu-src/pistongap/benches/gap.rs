@@ -362,10 +362,12 @@ fn sector_meshes() {
     };
     let row = |label: &str, density: &str, inf: &MeshInfluence| {
         let mut u = vec![0.0; nc * na];
-        inf.apply(&vec![p; nc * na], 0.0, 0.0, &mut u);
+        inf.apply(&vec![p; nc * na], 0.0, [0.0; 2], 0.0, &mut u);
         let mid = (na / 2) * nc;
         let mean = u.iter().sum::<f64>() / u.len() as f64;
-        let neighbours = inf.neighbour.iter().sum::<f64>() * p / (nc * na) as f64;
+        let mut from_neighbours = vec![0.0; nc * na];
+        inf.apply(&vec![0.0; nc * na], 0.0, [p; 2], 0.0, &mut from_neighbours);
+        let neighbours = from_neighbours.iter().sum::<f64>() / (nc * na) as f64;
         let chamber = inf.chamber[..nc].iter().sum::<f64>() * p / nc as f64;
         out!(
             "| {label} | {density} | {} | {:.1} s | {:.3} µm | {:.3} µm | {:.3} µm | {:.3} µm | {:.3} µm | {:.0} MiB |",

@@ -25,13 +25,14 @@ use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind, PressureStop};
-use crate::params::{CorrectionMethod, Parameters, in_range};
+use crate::params::{CorrectionMethod, NeighbourPressure, Parameters, in_range};
+use crate::solids::block_mesh::BORES;
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
-/// The three inputs of the contract (fmi.md).
+/// The inputs of the contract (fmi.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Inputs {
     /// Shaft speed, rad/s, >= 0.
@@ -40,6 +41,16 @@ pub struct Inputs {
     pub p_dc: f64,
     /// Swash-plate angle, rad.
     pub swash_angle: f64,
+    /// Pressures (absolute) of the leading and the trailing neighbouring chamber, Pa: used
+    /// with `NeighbourPressure::Inputs` only.
+    #[serde(default = "atmosphere")]
+    pub p_dc_lead: f64,
+    #[serde(default = "atmosphere")]
+    pub p_dc_trail: f64,
+}
+
+fn atmosphere() -> f64 {
+    1e5
 }
 
 impl Default for Inputs {
@@ -48,6 +59,8 @@ impl Default for Inputs {
             shaft_speed: 2500.0 * PI / 30.0,
             p_dc: 1e5,
             swash_angle: 14f64.to_radians(),
+            p_dc_lead: 1e5,
+            p_dc_trail: 1e5,
         }
     }
 }
@@ -60,6 +73,7 @@ impl Inputs {
             shaft_speed: 2500.0 * PI / 30.0,
             p_dc: crate::motion::kinematics::ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians()),
             swash_angle: 14f64.to_radians(),
+            ..Self::default()
         }
     }
 }
@@ -76,6 +90,8 @@ impl Inputs {
         in_range("p_DC", self.p_dc, p_dc_min(params), P_DC_MAX)?;
         let beta = swash_angle_max(params);
         in_range("swash_angle", self.swash_angle, -beta, beta)?;
+        in_range("p_DC_lead", self.p_dc_lead, 0.0, P_DC_MAX)?;
+        in_range("p_DC_trail", self.p_dc_trail, 0.0, P_DC_MAX)?;
         Ok(())
     }
 }
@@ -193,6 +209,20 @@ pub struct State {
     /// displacement of the next step).
     #[serde(default)]
     pub correction_force: [f64; 4],
+    /// The chamber pressure over the last revolution, Pa, in `CHAMBER_HISTORY_BINS` bins of
+    /// shaft angle (the last balance's in each; `None` where no balance has been): the
+    /// neighbouring chambers' pressures of `NeighbourPressure::History`.
+    #[serde(default)]
+    pub chamber_history: Vec<Option<f64>>,
+}
+
+/// Bins of the chamber-pressure history over one revolution (half a degree each).
+pub const CHAMBER_HISTORY_BINS: usize = 720;
+
+/// The bin of shaft angle `phi` (rad) in the chamber-pressure history.
+fn history_bin(phi: f64) -> usize {
+    let turn = phi.rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU;
+    ((turn * CHAMBER_HISTORY_BINS as f64) as usize).min(CHAMBER_HISTORY_BINS - 1)
 }
 
 /// Measured surface profiles.
@@ -426,6 +456,7 @@ impl PistonGapModel {
             piston_deformation: Vec::new(),
             deformation_rate: Vec::new(),
             contact_stress: Vec::new(),
+            chamber_history: Vec::new(),
             correction_force: [0.0; 4],
         };
         Ok(Self {
@@ -526,6 +557,22 @@ impl PistonGapModel {
             .any(|s| !(s.is_finite() && *s >= 0.0))
         {
             return bad("a contact stress that is negative or not finite".into());
+        }
+        if !(state.chamber_history.is_empty()
+            || state.chamber_history.len() == CHAMBER_HISTORY_BINS)
+        {
+            return bad(format!(
+                "{} bins of chamber_history (0 or {CHAMBER_HISTORY_BINS})",
+                state.chamber_history.len()
+            ));
+        }
+        if state
+            .chamber_history
+            .iter()
+            .flatten()
+            .any(|p| !(p.is_finite() && (0.0..=P_DC_MAX).contains(p)))
+        {
+            return bad("a chamber pressure in chamber_history out of range".into());
         }
         state.inputs.validate(&self.params)?;
         Ok(())
@@ -710,6 +757,9 @@ impl PistonGapModel {
         };
         self.start = start;
         let result = result?;
+        if self.deformation.is_some() {
+            self.record_chamber_pressure(inputs.p_dc);
+        }
         self.state.correction_force = if self.contact.method == CorrectionMethod::Velocity {
             result.contact_force.into()
         } else {
@@ -824,7 +874,40 @@ impl PistonGapModel {
             length: inst.grid.length,
             p_dc: inputs.p_dc,
             p_case: self.params.p_case,
+            neighbours: self.neighbour_pressures(inputs),
         }
+    }
+
+    /// The leading and the trailing neighbouring chamber's pressure (`[lead, trail]`) at the
+    /// current shaft angle.
+    pub fn neighbour_pressures(&self, inputs: &Inputs) -> [f64; 2] {
+        match self.params.deformation.neighbours {
+            NeighbourPressure::Own => [inputs.p_dc; 2],
+            NeighbourPressure::Inputs => [inputs.p_dc_lead, inputs.p_dc_trail],
+            NeighbourPressure::History => {
+                // The leading bore is one pitch angle ahead in shaft angle: it was where it
+                // is now at that angle of the last revolution; the trailing one a pitch ago.
+                let pitch = std::f64::consts::TAU / BORES as f64;
+                let phi = self.state.phi;
+                [phi + pitch, phi - pitch].map(|at| {
+                    self.state
+                        .chamber_history
+                        .get(history_bin(at))
+                        .copied()
+                        .flatten()
+                        .unwrap_or(inputs.p_dc)
+                })
+            }
+        }
+    }
+
+    /// Keeps the chamber pressure of a balance at the current shaft angle.
+    fn record_chamber_pressure(&mut self, p_dc: f64) {
+        let history = &mut self.state.chamber_history;
+        if history.len() != CHAMBER_HISTORY_BINS {
+            *history = vec![None; CHAMBER_HISTORY_BINS];
+        }
+        history[history_bin(self.state.phi)] = Some(p_dc);
     }
 
     /// The fields of the current state, per fluid cell: pressure, the rigid and the deformed

@@ -220,6 +220,10 @@ pub struct DeformationParams {
     /// [`crate::PistonGapModel::with_bushing_mesh`]).
     #[serde(default)]
     pub bushing_support: BushingSupport,
+    /// Where the pressures of the neighbouring chambers come from (a meshed block loads its
+    /// neighbouring bores with them).
+    #[serde(default)]
+    pub neighbours: NeighbourPressure,
     /// Inner bore diameter of the hollow piston, m (the reference data do not give it; a
     /// small bore approximates a solid piston).
     #[serde(default = "piston_bore")]
@@ -260,6 +264,22 @@ pub enum BushingSupport {
     BlockSector,
 }
 
+/// The pressures of the two neighbouring displacement chambers (thesis §3.4), which deform
+/// the block around the reference bore (a meshed block only; the tubes have no neighbours).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum NeighbourPressure {
+    /// This piston's own chamber pressure one pitch angle (`360°/9`) ahead and behind in
+    /// shaft angle, from its history over the last revolution: exact in periodic operation.
+    /// Until the history covers an angle, the current chamber pressure stands in for it.
+    #[default]
+    History,
+    /// The inputs `p_DC_lead` and `p_DC_trail` (a whole-pump model connects its chambers).
+    Inputs,
+    /// Both at this chamber's current pressure (Pelosi's model: all chambers at the
+    /// reference bore's pressure).
+    Own,
+}
+
 fn collapse_band() -> f64 {
     3.0
 }
@@ -283,6 +303,7 @@ impl Default for DeformationParams {
             piston: true,
             piston_in_h_k: false,
             bushing_support: BushingSupport::HeldTube,
+            neighbours: NeighbourPressure::History,
             d_piston_bore: piston_bore(),
             n_axial_piston: piston_rings(),
             relaxation: 0.2,

@@ -389,7 +389,12 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
     // resultant across the axis (the first version of the script put the block's outer
     // surface into "chamber": 68 cm² of it); the chamber's floor pushes down with its area.
     let gmsh = pistongap::solids::fe::read_msh41(&msh).unwrap();
-    for name in ["gap", "bore_top", "chamber", "neighbour"] {
+    for name in ["gap", "bore_top", "chamber", "lead_gap", "trail_gap"] {
+        let r = gmsh.mesh.resultant(gmsh.groups[name], 1.0);
+        assert!(r[0].abs() < 1e-9 && r[1].abs() < 1e-9, "{name}: {r:?} m²");
+    }
+    // Each neighbour's chamber part: its floor, pushing down.
+    for name in ["lead_chamber", "trail_chamber"] {
         let r = gmsh.mesh.resultant(gmsh.groups[name], 1.0);
         assert!(r[0].abs() < 1e-9 && r[1].abs() < 1e-9, "{name}: {r:?} m²");
     }
@@ -422,7 +427,7 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
     assert_ne!(softer.cache_path(&msh, &dir), model.cache_path(&msh, &dir));
     let _ = std::fs::remove_dir_all(&dir);
     let mut u = vec![0.0; nc * na];
-    inf.apply(&vec![p; nc * na], 0.0, 0.0, &mut u);
+    inf.apply(&vec![p; nc * na], 0.0, [0.0; 2], 0.0, &mut u);
     let mean = u.iter().sum::<f64>() / u.len() as f64;
     let tube = TubeModel {
         kind: TubeKind::Bushing,
@@ -450,7 +455,10 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
         / mean;
     let mid = (na / 2) * nc;
     let ring = &u[mid..mid + nc];
-    let neighbours: Vec<f64> = (0..nc).map(|i| p * inf.neighbour[mid + i]).collect();
+    // Both neighbouring chambers at 300 bar (their bores over the bushing at half of it).
+    let neighbours: Vec<f64> = (0..nc)
+        .map(|i| p * (inf.lead[mid + i] + inf.trail[mid + i]))
+        .collect();
     let ring_mean = neighbours.iter().sum::<f64>() / nc as f64;
     eprintln!(
         "block sector: {} dofs, {} solves in {:.1} s; mean opening {mean:.3e} m under 300 bar \
@@ -458,7 +466,7 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
          mid-length {:.2e} m outwards, {:.2e} m towards the shaft; RMS asymmetry {asymmetry:.1e}; \
          300 bar in the neighbours: mean {ring_mean:.2e} m, facing them {:.2e} and {:.2e} m",
         inf.dofs,
-        nc * na + 3,
+        nc * na + 5,
         inf.build_seconds,
         ring[0],
         ring[nc / 2],
@@ -510,10 +518,13 @@ fn own_block_sector_mesh_agrees_with_the_gmsh_one() {
     assert!((own.length - gmsh.length).abs() < 1e-9 && (own.radius - gmsh.radius).abs() < 1e-5);
     let response = |inf: &pistongap::solids::mesh_influence::MeshInfluence| {
         let mut u = vec![0.0; nc * na];
-        inf.apply(&vec![p; nc * na], 0.0, 0.0, &mut u);
+        inf.apply(&vec![p; nc * na], 0.0, [0.0; 2], 0.0, &mut u);
         let mid = (na / 2) * nc;
         let mean = u.iter().sum::<f64>() / u.len() as f64;
-        let neighbours = inf.neighbour.iter().sum::<f64>() * p / (nc * na) as f64;
+        // Both neighbouring chambers at p, as each mesh's groups load them.
+        let mut from_neighbours = vec![0.0; nc * na];
+        inf.apply(&vec![0.0; nc * na], 0.0, [p; 2], 0.0, &mut from_neighbours);
+        let neighbours = from_neighbours.iter().sum::<f64>() / (nc * na) as f64;
         // The chamber pressure's opening at the chamber end of the gap.
         let chamber = inf.chamber[..nc].iter().sum::<f64>() * p / nc as f64;
         [mean, u[mid], u[mid + nc / 2], neighbours, chamber]

@@ -11,6 +11,8 @@ const STANDSTILL: Inputs = Inputs {
     shaft_speed: 0.0,
     p_dc: 301e5,
     swash_angle: 0.0,
+    p_dc_lead: 1e5,
+    p_dc_trail: 1e5,
 };
 
 /// Piezoviscous oil in a concentric annulus (no speed, no swash angle, so no side load): the
@@ -63,6 +65,7 @@ fn communication_steps_of_any_size_land_on_the_communication_point() {
         shaft_speed: omega,
         p_dc: 200e5,
         swash_angle: 0.2,
+        ..Inputs::default()
     };
     let mut a = PistonGapModel::new(params).unwrap();
     a.initialize(&inputs).unwrap();
@@ -107,6 +110,7 @@ fn the_step_is_finer_near_the_dead_centres() {
         shaft_speed: omega,
         p_dc: 1e5,
         swash_angle: 0.2,
+        ..Inputs::default()
     };
     let mut m = PistonGapModel::new(params).unwrap();
     m.initialize(&inputs).unwrap();
@@ -130,6 +134,7 @@ fn bad_inputs_leave_the_state_unchanged() {
         shaft_speed: 100.0,
         p_dc: 100e5,
         swash_angle: 0.1,
+        ..Inputs::default()
     };
     m.initialize(&good).unwrap();
     let before = m.state().clone();
@@ -199,6 +204,7 @@ fn revolution_with_steps(step_deg: f64) -> (f64, f64, f64, f64) {
         shaft_speed: omega,
         p_dc: valve_plate(phi),
         swash_angle: 14f64.to_radians(),
+        ..Inputs::default()
     };
     m.initialize(&inputs(0.0)).unwrap();
     let n = (360.0 / step_deg).round() as usize;
@@ -661,6 +667,7 @@ fn a_centred_fully_cavitated_piston_leaves_the_centre_and_settles() {
             shaft_speed: 2500.0 * std::f64::consts::PI / 30.0,
             p_dc: 1e5,
             swash_angle: 0.0,
+            ..Inputs::default()
         };
         model.initialize(&inputs).unwrap();
         let revolution = std::f64::consts::TAU / inputs.shaft_speed;
@@ -886,4 +893,105 @@ fn a_worn_bore_opens_the_gap_where_it_is_worn() {
     let (nominal, _) = standstill_leakage(None, None, 0.0);
     let (leak, _) = standstill_leakage(None, Some(&text), 0.0);
     assert!(leak > nominal, "{leak} vs {nominal}");
+}
+
+/// The block around the bore deforms under each neighbouring chamber's own pressure: the
+/// leading bore (ahead in the direction of rotation, at +y) pressed alone closes the gap on
+/// its side, and the trailing one alone gives the mirror image.
+#[test]
+fn each_neighbouring_chamber_deforms_the_block_on_its_own_side() {
+    use pistongap::params::{BushingSupport, NeighbourPressure};
+    let nc = 24;
+    let run = |lead: f64, trail: f64| {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = nc;
+        params.numerics.n_axial = 20;
+        params.deformation.enabled = true;
+        params.deformation.piston = false;
+        params.deformation.n_axial = 10;
+        params.deformation.bushing_support = BushingSupport::BlockSector;
+        params.deformation.neighbours = NeighbourPressure::Inputs;
+        let mut m = PistonGapModel::new(params).unwrap();
+        let inputs = Inputs {
+            p_dc_lead: lead,
+            p_dc_trail: trail,
+            ..STANDSTILL
+        };
+        m.initialize(&inputs).unwrap();
+        for _ in 0..5 {
+            m.do_step(1e-4, &inputs).unwrap();
+        }
+        m.state().deformation.clone()
+    };
+    let low = run(1e5, 1e5);
+    let lead = run(300e5, 1e5);
+    let trail = run(1e5, 300e5);
+    let diff = |d: &[f64]| -> Vec<f64> { d.iter().zip(&low).map(|(a, b)| a - b).collect() };
+    let (by_lead, by_trail) = (diff(&lead), diff(&trail));
+    let largest = by_lead.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let own = low.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    // The chamber ring at mid-bushing; cell i at theta = (i + 0.5) 15°. The leading bore lies
+    // at about 110° from the reference bore's centre.
+    let ring = |d: &[f64]| d[10 * nc..11 * nc].to_vec();
+    let (a, b) = (ring(&by_lead), ring(&by_trail));
+    eprintln!(
+        "neighbour at 300 bar: largest change {largest:.3e} m (the own chamber's deformation {own:.3e} m); at 112.5°: {:.3e} m (lead), {:.3e} m (trail)",
+        a[7], b[7]
+    );
+    assert!(largest > 0.02 * own, "{largest} vs {own}");
+    assert!(
+        a[7] < 0.0,
+        "the leading bore's pressure closes the gap on its side"
+    );
+    assert!(a[7] < a[24 - 1 - 7], "more on its side than on the other");
+    for i in 0..nc {
+        let (x, y) = (a[i], b[nc - 1 - i]);
+        assert!(
+            (x - y).abs() < 0.05 * largest,
+            "cell {i}: {x} vs the mirror {y}"
+        );
+    }
+}
+
+/// In periodic operation the neighbours' pressures of `NeighbourPressure::History` are this
+/// chamber's own pressure one pitch angle ahead and behind.
+#[test]
+fn the_chamber_history_gives_the_neighbours_the_shifted_pressure() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 12;
+    params.numerics.n_axial = 8;
+    params.deformation.enabled = true;
+    params.deformation.piston = false;
+    let mut m = PistonGapModel::new(params).unwrap();
+    let inputs = Inputs::reference_pump;
+    m.initialize(&inputs(0.0)).unwrap();
+    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
+    let pitch = 40f64.to_radians();
+    let valve = |phi: f64| inputs(phi).p_dc;
+    let mut worst: f64 = 0.0;
+    for k in 0..720 {
+        let phi = m.state().phi;
+        let [lead, trail] = m.neighbour_pressures(&inputs(phi));
+        if k < 360 {
+            // The first revolution: the trailing angle is known after a pitch, the leading
+            // one only once it comes round (until then the chamber's own pressure stands in).
+            if phi > pitch + 1e-9 {
+                assert!((trail - valve(phi - pitch)).abs() < 20e5, "{phi}: {trail}");
+            }
+            if phi + pitch < std::f64::consts::TAU - 1e-9 {
+                assert_eq!(lead, inputs(phi).p_dc);
+            }
+        } else {
+            worst = worst.max((lead - valve(phi + pitch)).abs());
+            worst = worst.max((trail - valve(phi - pitch)).abs());
+        }
+        m.do_step(h, &inputs(phi)).unwrap();
+    }
+    // The history holds the inputs as the steps held them (constant over each 1° step), in
+    // bins of half a degree: within 1.5° of the transitions' slope (319 bar over 20°).
+    eprintln!(
+        "largest difference from the shifted valve plate: {:.2} bar",
+        worst / 1e5
+    );
+    assert!(worst <= 1.5 * 319e5 / 20.0, "{worst}");
 }

@@ -27,12 +27,15 @@
 //! separate bushing sleeve); the bottom face (valve plate side) held, the cut faces as the
 //! caller chooses ([`crate::solids::mesh_influence::MeshModel::held`]).
 //!
-//! Physical groups, as in the Gmsh example: `gap` (the reference bore over the bushing),
-//! `chamber` (the reference bore below it), `bore_top` (the reference bore above it, at case
-//! pressure), `neighbour` (both neighbouring bores), `case` (top face, outer surface, shaft
-//! bore), `cut` (the sector's radial cut faces), `support` (the bottom face).
-//! Coordinates: `z = 0` at the block's top face, `z < 0` into the block; the reference bore's
-//! axis through `(r_pitch, 0)`.
+//! Physical groups: `gap` (the reference bore over the bushing), `chamber` (the reference
+//! bore below it), `bore_top` (the reference bore above it, at case pressure), for each
+//! neighbouring bore its chamber part and its part over the bushing (`lead_chamber`,
+//! `lead_gap`, `trail_chamber`, `trail_gap`; above the bushing it is `case`), `case` (top
+//! face, outer surface, shaft bore), `cut` (the sector's radial cut faces), `support` (the
+//! bottom face). Coordinates: `z = 0` at the block's top face, `z < 0` into the block; the
+//! reference bore's axis through `(r_pitch, 0)`, `y` in the direction of rotation (physics.md
+//! §2), so the leading neighbour (the bore one pitch angle ahead, at shaft angle
+//! `phi + 360°/z`) is the one at `+y`. The Gmsh example has the same groups.
 
 use crate::params::Geometry;
 use crate::solids::fe::{GmshMesh, Mesh, structured};
@@ -63,14 +66,17 @@ pub struct BlockSector {
 }
 
 /// Group tags of the generated mesh.
-const GROUPS: [(&str, u32); 7] = [
+const GROUPS: [(&str, u32); 10] = [
     ("gap", 1),
     ("chamber", 2),
     ("bore_top", 3),
-    ("neighbour", 4),
     ("case", 5),
     ("cut", 6),
     ("support", 7),
+    ("lead_chamber", 8),
+    ("lead_gap", 9),
+    ("trail_chamber", 10),
+    ("trail_gap", 11),
 ];
 
 fn tag(name: &str) -> u32 {
@@ -176,7 +182,17 @@ impl BlockSector {
     /// structured mesh's tag (1 bore, 2 block boundary, 3 bottom, 4 top) and its centroid.
     fn group(&self, index: usize, face_tag: u32, c: [f64; 3]) -> u32 {
         match face_tag {
-            1 if index > 0 => tag("neighbour"),
+            // The neighbours: block 1 trails (at -y), block 2 leads.
+            1 if index > 0 && c[2] > -self.l_e => tag("case"),
+            1 if index > 0 => {
+                let over_bushing = c[2] > -self.l_e - self.l_f;
+                tag(match (index, over_bushing) {
+                    (2, true) => "lead_gap",
+                    (2, false) => "lead_chamber",
+                    (_, true) => "trail_gap",
+                    (_, false) => "trail_chamber",
+                })
+            }
             1 if c[2] > -self.l_e => tag("bore_top"),
             1 if c[2] > -self.l_e - self.l_f => tag("gap"),
             1 => tag("chamber"),
@@ -424,7 +440,7 @@ mod tests {
         for (name, t) in GROUPS {
             let r = m.resultant(t, 1.0);
             (0..3).for_each(|c| sum[c] += r[c]);
-            if ["gap", "chamber", "bore_top", "neighbour"].contains(&name) {
+            if name != "case" && name != "cut" && name != "support" {
                 assert!(r.iter().all(|v| v.abs() < 1e-12), "{name}: {r:?}");
             }
         }

@@ -45,6 +45,9 @@ pub struct Placement {
     pub length: f64,
     pub p_dc: f64,
     pub p_case: f64,
+    /// The neighbouring chambers' pressures, `[leading, trailing]` (a meshed block loads its
+    /// neighbouring bores with them; a tube has none), Pa.
+    pub neighbours: [f64; 2],
 }
 
 /// The loop's switches.
@@ -194,6 +197,7 @@ impl Solids {
         let unloaded = Placement {
             p_dc: 0.0,
             p_case: 0.0,
+            neighbours: [0.0; 2],
             ..*at
         };
         let mut unit = vec![0.0; n];
@@ -432,24 +436,22 @@ impl BodyDeformation {
     fn deform(&mut self, grid: &GapGrid, offset: f64, at: &Placement, p: &[f64], out: &mut [f64]) {
         out.iter_mut().for_each(|v| *v = 0.0);
         let ny = grid.n_axial;
-        self.add_deformation(offset, at.length, ny, p, at.p_dc, at.p_case, out);
+        self.add_deformation(offset, at, ny, p, out);
         remove_axis_motion(grid, out);
     }
 
-    /// Gap opening (m) at the fluid cells of an `n_circ × n_axial` grid of length
-    /// `gap_length` starting at `offset` on the body, for the film pressure `p` and the
-    /// chamber and case pressures; added to `out` (so both bodies can sum into one field).
-    #[allow(clippy::too_many_arguments)]
+    /// Gap opening (m) at the fluid cells of an `n_circ × n_axial` grid of the gap's length
+    /// starting at `offset` on the body, for the film pressure `p` and the pressures beyond
+    /// the gap of `at`; added to `out` (so both bodies can sum into one field).
     pub fn add_deformation(
         &mut self,
         offset: f64,
-        gap_length: f64,
+        at: &Placement,
         n_axial: usize,
         p: &[f64],
-        p_chamber: f64,
-        p_case: f64,
         out: &mut [f64],
     ) {
+        let (gap_length, p_chamber, p_case) = (at.length, at.p_dc, at.p_case);
         let (nc, ns) = (self.n_circ, self.n_rings);
         let (dz_s, dz_f) = (self.length / ns as f64, gap_length / n_axial as f64);
         for s in 0..ns {
@@ -474,9 +476,13 @@ impl BodyDeformation {
             Applied::Spectral(inf) => {
                 inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
             }
-            Applied::Dense(inf) => {
-                inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
-            }
+            Applied::Dense(inf) => inf.apply(
+                &self.surface_p,
+                p_chamber,
+                at.neighbours,
+                p_case,
+                &mut self.surface_u,
+            ),
         }
         for j in 0..n_axial {
             // Ring coordinate of the fluid cell's centre, between ring centres.

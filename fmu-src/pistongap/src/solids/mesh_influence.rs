@@ -1,9 +1,10 @@
 //! Influence matrices from a user's mesh (physics.md §7): a Gmsh MSH 4.1 file of
 //! 10-node tetrahedra ([`crate::solids::fe::read_msh41`]) with physical surface groups — `gap` (the
 //! reference bore where the film is), the groups held ([`MeshModel::held`]), and optionally
-//! `chamber` (chamber
-//! pressure), `neighbour` (the neighbouring bores: half the chamber pressure, physics.md §7),
-//! `case` and `bore_top` (case pressure). The example is the cylinder block's sector around a
+//! `chamber` (chamber pressure), the neighbouring bores (physics.md §7, thesis §3.4: each
+//! with its own chamber's pressure below the bushing and half of it over the bushing, where
+//! its gap is: `lead_chamber`, `lead_gap`, `trail_chamber`, `trail_gap`; or one group
+//! `neighbour` for both at half their mean pressure), `case` and `bore_top` (case pressure). The example is the cylinder block's sector around a
 //! bore with its two neighbours (`example-systems/geometry/block_sector.py`), the better model
 //! of the bushing's support than [`crate::solids::influence::TubeModel`]'s held outer surface.
 //!
@@ -47,11 +48,15 @@ pub struct MeshInfluence {
     pub radius: f64,
     /// `columns[m][k]`: opening at cell `k` from a unit pressure on cell `m`.
     pub columns: Vec<Vec<f64>>,
-    /// Opening at every cell from a unit pressure on the chamber, the neighbouring bores and
-    /// the case surfaces (zero where the mesh has no such group).
+    /// Opening at every cell from a unit pressure on the chamber, on both neighbouring bores
+    /// (the group `neighbour`), on the case surfaces, and from a unit pressure in the leading
+    /// and in the trailing neighbour's chamber (on its chamber part, half of it on its gap
+    /// part); zero where the mesh has no such group.
     pub chamber: Vec<f64>,
     pub neighbour: Vec<f64>,
     pub case: Vec<f64>,
+    pub lead: Vec<f64>,
+    pub trail: Vec<f64>,
     /// Degrees of freedom of the body, and seconds it took to build (0 when loaded from the
     /// cache).
     pub dofs: usize,
@@ -187,6 +192,14 @@ impl MeshModel {
         let chamber = column(&mut body, &unit(&["chamber"]));
         let neighbour = column(&mut body, &unit(&["neighbour"]));
         let case = column(&mut body, &unit(&["case", "bore_top"]));
+        let mut bore = |side: &str| {
+            let load: Vec<(u32, f64)> = [("chamber", 1.0), ("gap", 0.5)]
+                .iter()
+                .filter_map(|(part, w)| tag_of(&format!("{side}_{part}")).map(|t| (t, *w)))
+                .collect();
+            column(&mut body, &load)
+        };
+        let (lead, trail) = (bore("lead"), bore("trail"));
         Ok(MeshInfluence {
             n_circ: nc,
             n_axial: na,
@@ -196,6 +209,8 @@ impl MeshModel {
             chamber,
             neighbour,
             case,
+            lead,
+            trail,
             dofs: body.dofs(),
             build_seconds: start.elapsed().as_secs_f64(),
             cache_note: None,
@@ -211,7 +226,7 @@ impl MeshModel {
 
     /// The key for a mesh described by `source` (its text, or its generator's parameters).
     fn key_of(&self, source: &[u8]) -> u64 {
-        let mut h = Fnv::new(b"pistongap-mesh-influence-v1");
+        let mut h = Fnv::new(b"pistongap-mesh-influence-v2");
         h.eat(source);
         for v in [
             self.axis[0],
@@ -298,6 +313,7 @@ impl MeshModel {
         let mut column = || (0..n).map(|_| value()).collect::<Option<Vec<f64>>>();
         let columns = (0..n).map(|_| column()).collect::<Option<Vec<_>>>()?;
         let (chamber, neighbour, case) = (column()?, column()?, column()?);
+        let (lead, trail) = (column()?, column()?);
         Some(MeshInfluence {
             n_circ: nc,
             n_axial: na,
@@ -307,6 +323,8 @@ impl MeshModel {
             chamber,
             neighbour,
             case,
+            lead,
+            trail,
             dofs,
             build_seconds: 0.0,
             cache_note: None,
@@ -319,10 +337,13 @@ fn encode(key: u64, inf: &MeshInfluence) -> Vec<u8> {
     for w in [key, inf.n_circ as u64, inf.n_axial as u64, inf.dofs as u64] {
         out.extend_from_slice(&w.to_le_bytes());
     }
-    let cols = inf
-        .columns
-        .iter()
-        .chain([&inf.chamber, &inf.neighbour, &inf.case]);
+    let cols = inf.columns.iter().chain([
+        &inf.chamber,
+        &inf.neighbour,
+        &inf.case,
+        &inf.lead,
+        &inf.trail,
+    ]);
     for v in [inf.length, inf.radius]
         .into_iter()
         .chain(cols.flatten().copied())
@@ -333,11 +354,24 @@ fn encode(key: u64, inf: &MeshInfluence) -> Vec<u8> {
 }
 
 impl MeshInfluence {
-    /// Gap opening at every cell for a pressure per cell, the chamber pressure (the
-    /// neighbouring bores at half of it) and the case pressure.
-    pub fn apply(&self, p_cells: &[f64], p_chamber: f64, p_case: f64, out: &mut [f64]) {
+    /// Gap opening at every cell for a pressure per cell, the chamber pressure, the
+    /// neighbouring chambers' pressures `[leading, trailing]` and the case pressure.
+    pub fn apply(
+        &self,
+        p_cells: &[f64],
+        p_chamber: f64,
+        neighbours: [f64; 2],
+        p_case: f64,
+        out: &mut [f64],
+    ) {
+        let [lead, trail] = neighbours;
+        let both = 0.25 * (lead + trail);
         for (k, o) in out.iter_mut().enumerate() {
-            *o = p_chamber * (self.chamber[k] + 0.5 * self.neighbour[k]) + p_case * self.case[k];
+            *o = p_chamber * self.chamber[k]
+                + both * self.neighbour[k]
+                + lead * self.lead[k]
+                + trail * self.trail[k]
+                + p_case * self.case[k];
         }
         for (col, &p) in self.columns.iter().zip(p_cells) {
             if p != 0.0 {
