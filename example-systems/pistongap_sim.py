@@ -5,6 +5,12 @@ import numpy as np
 
 RPM = np.pi / 30.0
 
+#: The FMU's inputs, as a structured array's fields for fmpy.
+INPUTS = [("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float),
+          ("p_DC_lead", float), ("p_DC_trail", float)]
+#: The pitch angle of the reference pump's nine pistons, rad.
+PITCH = 2 * np.pi / 9
+
 #: The reference operating point (reference-pump.md).
 REFERENCE = dict(speed_rpm=2500.0, p_hp=320e5, p_lp=1e5, swash_deg=14.0)
 
@@ -20,14 +26,18 @@ def valve_plate_pressure(phi, p_hp=320e5, p_lp=1e5, transition_deg=20.0):
 
 
 def reference_inputs(revolutions=1.0, points_per_degree=4, speed_rpm=2500.0, p_hp=320e5, p_lp=1e5, swash_deg=14.0):
-    """Input signal (structured array for fmpy) over `revolutions` at constant speed."""
+    """Input signal (structured array for fmpy) over `revolutions` at constant speed; the
+    neighbouring chambers (`p_DC_lead`, `p_DC_trail`) on the same valve plate, one pitch angle
+    (40°) ahead and behind."""
     omega = speed_rpm * RPM
     t_end = revolutions * 2.0 * np.pi / omega
     t = np.linspace(0.0, t_end, int(round(revolutions * 360 * points_per_degree)) + 1)
-    sig = np.zeros(len(t), dtype=[("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float)])
+    sig = np.zeros(len(t), dtype=INPUTS)
     sig["time"] = t
     sig["shaft_speed"] = omega
     sig["p_DC"] = valve_plate_pressure(omega * t, p_hp, p_lp)
+    sig["p_DC_lead"] = valve_plate_pressure(omega * t + PITCH, p_hp, p_lp)
+    sig["p_DC_trail"] = valve_plate_pressure(omega * t - PITCH, p_hp, p_lp)
     sig["swash_angle"] = np.radians(swash_deg)
     return sig, t_end
 

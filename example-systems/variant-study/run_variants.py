@@ -18,7 +18,8 @@ Every run simulates `--revolutions` revolutions through fmpy at 1° steps and ke
 its results go to `DIR/<point>-<variant>.csv`, which a rerun reuses (delete them to run again).
 Writes one figure per point (friction over shaft angle, one panel per variant, as Fig. 4.7)
 and `DIR/variants.md` (the table); `--docs FILE` also puts the table into FILE between the
-markers `<!-- variants:table -->` and `<!-- /variants:table -->`.
+markers `<!-- variants:table -->` and `<!-- /variants:table -->`, and the figures into the
+folder `variant-study` next to it.
 """
 
 import argparse
@@ -31,7 +32,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
-from pistongap_sim import valve_plate_pressure  # noqa: E402
+from pistongap_sim import INPUTS, PITCH, valve_plate_pressure  # noqa: E402
 
 #: Tab. 4.1-4.4: name, speed (rpm), inlet and outlet pressure (bar), wear-profile scale.
 POINTS = [
@@ -87,9 +88,10 @@ def run(job):
     h = np.radians(1.0) / omega
     t_end = revolutions * 2 * np.pi / omega
     t = np.arange(0.0, t_end + 0.5 * h, 0.25 * h)
-    sig = np.zeros(len(t), dtype=[("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float)])
+    sig = np.zeros(len(t), dtype=INPUTS)
     sig["time"], sig["shaft_speed"] = t, omega
-    sig["p_DC"] = valve_plate_pressure(omega * t, p_out * 1e5, p_in * 1e5)
+    for name, shift in (("p_DC", 0.0), ("p_DC_lead", PITCH), ("p_DC_trail", -PITCH)):
+        sig[name] = valve_plate_pressure(omega * t + shift, p_out * 1e5, p_in * 1e5)
     sig["swash_angle"] = np.radians(SWASH_DEG)
     start = {
         "n_circ": grid[0], "n_axial": grid[1], "T_film": T_OIL, "deformation": True,
@@ -112,6 +114,8 @@ def summary(data: np.ndarray) -> dict:
         "leakage": col["Q_leak_mean"].mean() * 6e4,
         "loss": col["P_loss_mean"].mean(),
         "friction": np.abs(col["F_friction"]).max(),
+        # Unsteadiness: the RMS of the friction's change from one degree to the next.
+        "jitter": np.sqrt(np.mean(np.diff(col["F_friction"]) ** 2)),
         "h_min": col["h_min_film"].min() * 1e6,
         "ratio": col["F_correction_ratio"].max(),
         "unconverged": int(col["unconverged_coupling_steps"].sum() + col["unconverged_balance_steps"].sum()),
@@ -120,10 +124,10 @@ def summary(data: np.ndarray) -> dict:
 
 
 def table(results) -> str:
-    rows = ["| point | variant | mean leakage | mean power loss | peak friction | smallest film | largest correction ratio | unconverged steps | penetrating or overloaded steps |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| point | variant | mean leakage | mean power loss | peak friction | friction change per degree (RMS) | smallest film | largest correction ratio | unconverged steps | penetrating or overloaded steps |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
     for (point, label), s in results.items():
-        rows.append(f"| {point} | {label} | {s['leakage']:.5f} l/min | {s['loss']:.2f} W | {s['friction']:.1f} N | "
+        rows.append(f"| {point} | {label} | {s['leakage']:.5f} l/min | {s['loss']:.2f} W | {s['friction']:.1f} N | {s['jitter']:.3f} N | "
                     f"{s['h_min']:.3f} µm | {s['ratio']:.4f} | {s['unconverged']} | {s['warnings']} |")
     return "\n".join(rows) + "\n"
 
@@ -176,6 +180,10 @@ def main():
                      f"{args.grid[0]} x {args.grid[1]} cells, {args.support}")
         fig.tight_layout()
         fig.savefig(out / f"friction-{point[0]}.png", dpi=110)
+        if args.docs:
+            figures = Path(args.docs).parent / "variant-study"
+            figures.mkdir(exist_ok=True)
+            fig.savefig(figures / f"friction-{point[0]}.png", dpi=80)
         plt.close(fig)
     text = table(results)
     (out / "variants.md").write_text(text)

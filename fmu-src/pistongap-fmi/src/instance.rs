@@ -315,7 +315,9 @@ impl Instance {
             let table = read_regular_file(path, TABLE_FILE_LIMIT)
                 .and_then(|text| OilTable::from_csv(&text))
                 .map_err(|e| named("oil_table", path, e))?;
-            model.set_oil_table(table);
+            model
+                .set_oil_table(table)
+                .map_err(|e| CallError::Refused(format!("{e} (oil_table = {path})")))?;
         }
         let profile = |name: &str, path: &str| -> CallResult<Option<SurfaceProfile>> {
             if path.is_empty() {

@@ -69,7 +69,7 @@ impl Fluid {
 }
 
 /// Roelands and Dowson–Higginson at absolute `p` (Pa), `t` (K).
-fn correlations(f: &FluidParams, p: f64, t: f64) -> FluidState {
+pub(crate) fn correlations(f: &FluidParams, p: f64, t: f64) -> FluidState {
     let pg = (p - P_ATM).clamp(0.0, P_MAX_CORRELATION);
     let mu = roelands_viscosity(f.roelands_g0, f.roelands_s0, f.roelands_z, pg, t - 273.15);
     let (ratio, dratio_dp) = dowson_higginson(pg);
@@ -101,6 +101,13 @@ pub struct OilTable {
     /// Where the blend into the correlations begins, Pa (below the highest table pressure).
     pub blend_start: f64,
 }
+
+/// The viscosities a film can be solved with, Pa·s: beyond them the film's flow coefficients
+/// `h³/(12 mu)` of neighbouring cells differ by more than the solver's precision.
+pub const MU_RANGE: (f64, f64) = (1e-5, 1e12);
+
+/// The largest viscosity at ambient pressure a liquid lubricant has, Pa·s (oils: 1e-3 … 1).
+pub const MU_AMBIENT_MAX: f64 = 10.0;
 
 /// Highest pressure of the thesis' measured oil data, Pa (absolute).
 pub const TABLE_P_MAX: f64 = 137.8e6 + P_ATM;
@@ -224,11 +231,41 @@ impl OilTable {
                 t[k % t.len()]
             ));
         }
+        let nt = t.len();
+        for (k, &m) in mu.iter().enumerate() {
+            if !(MU_RANGE.0..=MU_RANGE.1).contains(&m) {
+                return Err(format!(
+                    "oil table: viscosity {m:e} Pa·s at p = {} Pa, T = {} K is outside {:e} … {:e} Pa·s",
+                    p[k / nt],
+                    t[k % nt],
+                    MU_RANGE.0,
+                    MU_RANGE.1
+                ));
+            }
+        }
+        for k in nt..rho.len() {
+            if rho[k] <= rho[k - nt] {
+                return Err(format!(
+                    "oil table: the density must rise with pressure (a positive bulk modulus), \
+                     but at T = {} K it is {} kg/m³ at p = {} Pa and {} kg/m³ at p = {} Pa",
+                    t[k % nt],
+                    rho[k - nt],
+                    p[k / nt - 1],
+                    rho[k],
+                    p[k / nt]
+                ));
+            }
+        }
         let blend_start = match (p.first(), p.last()) {
             (Some(lo), Some(hi)) => hi - 0.2 * (hi - lo),
             _ => 0.0,
         };
         Self::new(p, t, mu, rho, blend_start)
+    }
+
+    /// The table's temperatures, K: lowest and highest.
+    pub fn temperatures(&self) -> (f64, f64) {
+        (self.t[0], *self.t.last().expect("non-empty"))
     }
 
     /// The default table: the reference oil's correlations sampled at 0 … 137.8 MPa (gauge)

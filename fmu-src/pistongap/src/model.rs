@@ -216,6 +216,20 @@ pub struct State {
     pub chamber_history: Vec<Option<f64>>,
 }
 
+/// `T_film` must lie within the oil table's temperatures.
+fn check_table_temperature(table: &crate::fluid::OilTable, t_film: f64) -> Result<(), ParamError> {
+    let (lo, hi) = table.temperatures();
+    if (lo..=hi).contains(&t_film) {
+        Ok(())
+    } else {
+        Err(ParamError::new(
+            "T_film",
+            t_film,
+            format!("lies outside the oil table's temperatures {lo} … {hi} K"),
+        ))
+    }
+}
+
 /// Bins of the chamber-pressure history over one revolution (half a degree each).
 pub const CHAMBER_HISTORY_BINS: usize = 720;
 
@@ -585,10 +599,13 @@ impl PistonGapModel {
         self.state.needs_balance = true;
     }
 
-    /// Uses a table of one's own for the tabulated fluid model (measured oil data).
-    pub fn set_oil_table(&mut self, table: crate::fluid::OilTable) {
+    /// Uses a table of one's own for the tabulated fluid model (measured oil data). Refused if
+    /// `T_film` lies outside its temperatures (the table is not extrapolated).
+    pub fn set_oil_table(&mut self, table: crate::fluid::OilTable) -> Result<(), ParamError> {
+        check_table_temperature(&table, self.params.fluid.t_film)?;
         self.fluid = Fluid::with_table(self.params.fluid, table.clone());
         self.oil_table = Some(table);
+        Ok(())
     }
 
     /// Changes a tunable parameter between steps (case pressure, film temperature).
@@ -599,6 +616,9 @@ impl PistonGapModel {
         let mut p = self.params;
         f(&mut p);
         p.validate()?;
+        if let Some(table) = &self.oil_table {
+            check_table_temperature(table, p.fluid.t_film)?;
+        }
         self.params = p;
         self.fluid = match &self.oil_table {
             Some(table) => Fluid::with_table(p.fluid, table.clone()),

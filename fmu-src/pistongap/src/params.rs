@@ -124,6 +124,50 @@ pub enum FluidModel {
     Tabulated,
 }
 
+impl FluidParams {
+    /// The correlations (the Roelands–Dowson–Higginson model, and the reference oil's table
+    /// sampled from them) must give, at `T_film`, a liquid's viscosity at ambient pressure
+    /// (`fluid::MU_RANGE` up to `fluid::MU_AMBIENT_MAX`), one the film can be solved with at
+    /// the largest chamber pressure (up to `MU_RANGE`'s top), and a positive density.
+    pub fn check_viscosity(&self) -> Result<(), ParamError> {
+        if self.model == FluidModel::Constant {
+            return Ok(());
+        }
+        let (lo, hi) = crate::fluid::MU_RANGE;
+        let t = self.t_film;
+        let ambient = crate::fluid::correlations(self, crate::fluid::P_ATM, t);
+        let hi_ambient = crate::fluid::MU_AMBIENT_MAX;
+        if !(lo..=hi_ambient).contains(&ambient.mu) {
+            return Err(ParamError::new(
+                "roelands_G0",
+                self.roelands_g0,
+                format!(
+                    "gives a viscosity of {:.3e} Pa·s at ambient pressure and T_film = {t} K, outside {lo:e} … {hi_ambient} Pa·s",
+                    ambient.mu
+                ),
+            ));
+        }
+        let top = crate::fluid::correlations(self, 1e9, t).mu;
+        if !(top <= hi) {
+            return Err(ParamError::new(
+                "roelands_Z",
+                self.roelands_z,
+                format!(
+                    "gives a viscosity of {top:.3e} Pa·s at 1 GPa and T_film = {t} K, above {hi:e} Pa·s"
+                ),
+            ));
+        }
+        if !(ambient.rho > 0.0) {
+            return Err(ParamError::new(
+                "c_rho_T",
+                self.c_rho_t,
+                format!("gives a density of {} kg/m³ at T_film = {t} K", ambient.rho),
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Oil properties.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FluidParams {
@@ -233,7 +277,9 @@ pub struct DeformationParams {
     pub n_axial_piston: usize,
     /// Relaxation of the plain step of the pressure–deformation loop's Anderson acceleration
     /// (0.2: the fewest unconverged instants of the reference revolution among 0.1, 0.2,
-    /// 0.5), its tolerance on the change of the deformation, m, and its iterations.
+    /// 0.5), its tolerance on the change of the deformation, m (3 nm: from 0.1 to 10 nm the
+    /// reference revolution's mean leakage and loss stay within 0.06 % at 35 × 25, iterative
+    /// correction, held tube), and its iterations.
     pub relaxation: f64,
     pub tol: f64,
     pub max_iter: usize,
@@ -308,7 +354,7 @@ impl Default for DeformationParams {
             n_axial_piston: piston_rings(),
             relaxation: 0.2,
             collapse_band: collapse_band(),
-            tol: 1e-9,
+            tol: 3e-9,
             max_iter: 40,
         }
     }
@@ -664,6 +710,7 @@ impl Parameters {
             90f64.to_radians(),
         )?;
         in_range("roelands_G0", self.fluid.roelands_g0, 0.0, 20.0)?;
+        self.fluid.check_viscosity()?;
         in_range("c_rho_T", self.fluid.c_rho_t, -10.0, 10.0)?;
         in_range("T_ref", self.fluid.t_ref, 200.0, 500.0)?;
         in_range("T_film", self.fluid.t_film, 200.0, 500.0)?;

@@ -643,6 +643,65 @@ fn an_oil_table_with_a_nan_is_refused_naming_the_row() {
     );
 }
 
+/// Oil data that would make the film's operator indefinite or unsolvable are refused with the
+/// physical reason: a density that falls with pressure, a viscosity out of range, Roelands
+/// parameters that give such viscosities, a film temperature outside the table.
+#[test]
+fn oils_that_the_film_cannot_be_solved_with_are_refused_with_the_reason() {
+    use pistongap::fluid::OilTable;
+    use pistongap::params::FluidModel;
+    let table = |rows: &[(f64, f64, f64, f64)]| {
+        let mut csv = String::from("p_Pa,T_K,mu_Pa_s,rho_kg_m3\n");
+        for (p, t, mu, rho) in rows {
+            csv += &format!("{p},{t},{mu},{rho}\n");
+        }
+        OilTable::from_csv(&csv)
+    };
+    let grid = |mu: f64, rho_top: f64| {
+        let mut rows = Vec::new();
+        for (k, p) in [1e5, 100e5, 200e5].iter().enumerate() {
+            for t in [300.0, 340.0] {
+                let rho = if k == 2 { rho_top } else { 870.0 + k as f64 };
+                rows.push((*p, t, if k == 1 { mu } else { 0.03 }, rho));
+            }
+        }
+        table(&rows)
+    };
+    assert!(grid(0.03, 880.0).is_ok());
+    let falling = grid(0.03, 860.0).unwrap_err();
+    assert!(falling.contains("density must rise with pressure"), "{falling}");
+    let huge = grid(1e308, 880.0).unwrap_err();
+    assert!(huge.contains("viscosity 1e308"), "{huge}");
+
+    // T_film outside the table's 300 … 340 K.
+    let mut params = Parameters::default();
+    params.fluid.model = FluidModel::Tabulated;
+    params.fluid.t_film = 350.0;
+    let mut m = PistonGapModel::new(params).unwrap();
+    let err = m.set_oil_table(grid(0.03, 880.0).unwrap()).unwrap_err();
+    assert!(err.to_string().contains("T_film"), "{err}");
+    params.fluid.t_film = 320.0;
+    let mut m = PistonGapModel::new(params).unwrap();
+    m.set_oil_table(grid(0.03, 880.0).unwrap()).unwrap();
+    let err = m.params_mut_tunable(|p| p.fluid.t_film = 290.0).unwrap_err();
+    assert!(err.to_string().contains("T_film"), "{err}");
+
+    // Roelands: G0 = 20 is 6e15 Pa·s at ambient pressure; Z = 2 beyond 1e12 Pa·s at 1 GPa.
+    for (name, change) in [
+        ("roelands_G0", (20.0, 0.6)),
+        ("roelands_Z", (3.6, 2.0)),
+    ] {
+        let mut p = Parameters::default();
+        p.fluid.model = FluidModel::RoelandsDowsonHigginson;
+        (p.fluid.roelands_g0, p.fluid.roelands_z) = change;
+        let err = p.validate().unwrap_err().to_string();
+        assert!(err.contains(name), "{err}");
+    }
+    let mut p = Parameters::default();
+    p.fluid.model = FluidModel::RoelandsDowsonHigginson;
+    p.validate().unwrap();
+}
+
 /// The spinning piston without stroke: chamber, case and cavitation at 1 bar, a steady
 /// side load; every cell starts on the cavitation floor.
 fn centred_spinning_piston(solver: pistongap::params::BalanceSolver) -> PistonGapModel {

@@ -1,0 +1,30 @@
+"""The examples' code paths on a tiny grid: what the variant study computes per run."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "example-systems" / "variant-study"))
+import run_variants  # noqa: E402
+
+H_MIN, CONTACT_TOL = 1e-7, 1e-8
+
+
+def test_variant_study_runs_keep_the_iterative_film_off_the_bore(fmu, tmp_path):
+    """One operating point of the study (120 bar, worn bore), the full model and its iterative
+    variant on a coarse grid: finite results of one revolution; the iterative correction keeps
+    the deformed film at h_min or above, the linear one (a penalty) lets it below."""
+    point = run_variants.POINTS[1]
+    results = {}
+    for k in (0, 4):
+        path = tmp_path / f"run-{k}.csv"
+        job = (fmu, str(path), [12, 8], 1, "held_tube", point, run_variants.VARIANTS[k])
+        run_variants.run(job)
+        data = np.loadtxt(path, delimiter=",")
+        assert data.shape == (360, len(run_variants.OUTPUTS)) and np.all(np.isfinite(data))
+        results[k] = run_variants.summary(data)
+    linear, iterative = results[0], results[4]
+    assert iterative["h_min"] * 1e-6 >= H_MIN - CONTACT_TOL - 1e-12
+    assert linear["h_min"] * 1e-6 < H_MIN
+    assert "| 120bar | x |" in run_variants.table({("120bar", "x"): iterative})
