@@ -372,3 +372,22 @@ def test_impossible_films_are_warned_and_counted(fmu, capfd):
     assert np.all(res["penetrating_steps"][res["h_min_film"] < 0] >= 1)
     assert np.all(res["overloaded_steps"][res["F_correction_ratio"] > 1] >= 1)
     assert "the film penetrates the bore in" in out and "[WARNING]" in out, out[-2000:]
+
+
+def test_a_grid_beyond_the_memory_limit_is_refused_when_set(fmu, capfd):
+    """4096 x 4096 cells (about 10 GiB) is refused by the set call with its estimate; a lower
+    memory_limit refuses a smaller grid (at the set call or, set after the grid, at
+    initialisation)."""
+    t_end = 1e-3
+    sig = np.zeros(2, dtype=[("time", float), ("shaft_speed", float), ("p_DC", float), ("swash_angle", float)])
+    sig["time"] = [0.0, t_end]
+    sig["p_DC"] = 301e5
+    with pytest.raises(Exception):
+        simulate_fmu(fmu, stop_time=t_end, output_interval=t_end, input=sig,
+                     start_values={"n_circ": 4096, "n_axial": 4096})
+    out = capfd.readouterr().out
+    assert "4096 x 4096 cells that needs about" in out and "memory_limit = 8192 MiB" in out, out
+    with pytest.raises(Exception):
+        simulate_fmu(fmu, stop_time=t_end, output_interval=t_end, input=sig,
+                     start_values={"memory_limit": 16, "n_circ": 400, "n_axial": 400})
+    assert "memory_limit = 16 MiB" in capfd.readouterr().out

@@ -100,6 +100,22 @@ fn check_value(info: &VarInfo, value: f64, params: &Parameters) -> CallResult<()
             params.beta_max
         ));
     }
+    if matches!(info.var, Var::n_circ | Var::n_axial) {
+        // The grid's memory, refused here rather than when the instance builds it.
+        let mut p = *params;
+        if info.var == Var::n_circ {
+            p.numerics.n_circ = value as usize;
+        } else {
+            p.numerics.n_axial = value as usize;
+        }
+        let need = p.memory_estimate() / 1048576.0;
+        if need > p.numerics.memory_limit_mib as f64 {
+            return refuse(format!(
+                "{} = {shown} makes a grid of {} x {} cells that needs about {need:.0} MiB, more than memory_limit = {} MiB",
+                info.name, p.numerics.n_circ, p.numerics.n_axial, p.numerics.memory_limit_mib
+            ));
+        }
+    }
     if info.var == Var::p_DC && value < p_dc_min(params) {
         return refuse(format!(
             "p_DC = {shown} Pa is below p_cav = {} Pa",

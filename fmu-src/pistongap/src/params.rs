@@ -466,6 +466,10 @@ pub struct Numerics {
     /// that no call runs unbounded.
     #[serde(default = "max_internal_steps")]
     pub max_internal_steps: usize,
+    /// Most memory an instance may plan for, MiB: a grid whose estimate
+    /// ([`Parameters::memory_estimate`]) exceeds it is refused.
+    #[serde(default = "memory_limit")]
+    pub memory_limit_mib: usize,
     /// Velocity perturbation of the finite-difference Jacobian, m/s.
     pub delta_v: f64,
     pub pressure_solver: PressureSolverKind,
@@ -488,6 +492,7 @@ impl Default for Numerics {
             newton_max_iter: 20,
             balance_solver: BalanceSolver::Newton,
             max_internal_steps: max_internal_steps(),
+            memory_limit_mib: memory_limit(),
             delta_v: 1e-6,
             pressure_solver: PressureSolverKind::Auto,
             pressure_tol: 1e-5,
@@ -495,6 +500,16 @@ impl Default for Numerics {
         }
     }
 }
+
+fn memory_limit() -> usize {
+    8192
+}
+
+/// Bytes per fluid cell of an instance (fields, operator, multigrid hierarchy, solver
+/// buffers), and the fixed part: measured on the rigid model from 70 × 50 to 560 × 400 cells
+/// (603 B per cell and 3.8 MB), with a margin.
+const BYTES_PER_CELL: f64 = 650.0;
+const BYTES_FIXED: f64 = 8e6;
 
 fn max_internal_steps() -> usize {
     20_000
@@ -584,6 +599,28 @@ pub(crate) fn in_range(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<(
 }
 
 impl Parameters {
+    /// The memory an instance of these parameters needs, bytes: the film's fields and solver
+    /// per cell, and with deformation the bodies' influence matrices (a meshed bushing's dense
+    /// matrix is `(n_circ n_axial_body)²` values). Building a mesh's matrices needs its
+    /// finite-element factorisation besides, for the time of the build.
+    pub fn memory_estimate(&self) -> f64 {
+        let n = &self.numerics;
+        let cells = (n.n_circ * n.n_axial) as f64;
+        let mut bytes = BYTES_FIXED + BYTES_PER_CELL * cells;
+        let d = &self.deformation;
+        if d.enabled {
+            let surface = (n.n_circ * d.n_axial) as f64;
+            bytes += match d.bushing_support {
+                BushingSupport::HeldTube => 8.0 * d.n_axial as f64 * surface,
+                BushingSupport::BlockSector | BushingSupport::Mesh => 8.0 * surface * surface,
+            };
+            if d.piston {
+                bytes += 8.0 * d.n_axial_piston as f64 * (n.n_circ * d.n_axial_piston) as f64;
+            }
+        }
+        bytes
+    }
+
     /// Checks every value and the consistency of the geometry.
     pub fn validate(&self) -> Result<(), ParamError> {
         let g = &self.geometry;
@@ -718,6 +755,17 @@ impl Parameters {
         in_range("n_circ", n.n_circ as f64, 8.0, 4096.0)?;
         in_range("n_axial", n.n_axial as f64, 4.0, 4096.0)?;
         in_range("newton_max_iter", n.newton_max_iter as f64, 1.0, 1000.0)?;
+        let need = self.memory_estimate() / 1048576.0;
+        if need > n.memory_limit_mib as f64 {
+            return Err(ParamError::new(
+                "n_circ",
+                n.n_circ as f64,
+                format!(
+                    "with n_axial = {} the instance needs about {need:.0} MiB, more than memory_limit = {} MiB; coarsen the grid or raise memory_limit",
+                    n.n_axial, n.memory_limit_mib
+                ),
+            ));
+        }
         if g.d_z <= g.d_k {
             return Err(ParamError::new(
                 "d_Z",

@@ -669,7 +669,10 @@ fn oils_that_the_film_cannot_be_solved_with_are_refused_with_the_reason() {
     };
     assert!(grid(0.03, 880.0).is_ok());
     let falling = grid(0.03, 860.0).unwrap_err();
-    assert!(falling.contains("density must rise with pressure"), "{falling}");
+    assert!(
+        falling.contains("density must rise with pressure"),
+        "{falling}"
+    );
     let huge = grid(1e308, 880.0).unwrap_err();
     assert!(huge.contains("viscosity 1e308"), "{huge}");
 
@@ -683,14 +686,13 @@ fn oils_that_the_film_cannot_be_solved_with_are_refused_with_the_reason() {
     params.fluid.t_film = 320.0;
     let mut m = PistonGapModel::new(params).unwrap();
     m.set_oil_table(grid(0.03, 880.0).unwrap()).unwrap();
-    let err = m.params_mut_tunable(|p| p.fluid.t_film = 290.0).unwrap_err();
+    let err = m
+        .params_mut_tunable(|p| p.fluid.t_film = 290.0)
+        .unwrap_err();
     assert!(err.to_string().contains("T_film"), "{err}");
 
     // Roelands: G0 = 20 is 6e15 Pa·s at ambient pressure; Z = 2 beyond 1e12 Pa·s at 1 GPa.
-    for (name, change) in [
-        ("roelands_G0", (20.0, 0.6)),
-        ("roelands_Z", (3.6, 2.0)),
-    ] {
+    for (name, change) in [("roelands_G0", (20.0, 0.6)), ("roelands_Z", (3.6, 2.0))] {
         let mut p = Parameters::default();
         p.fluid.model = FluidModel::RoelandsDowsonHigginson;
         (p.fluid.roelands_g0, p.fluid.roelands_z) = change;
