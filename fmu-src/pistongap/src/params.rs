@@ -148,7 +148,7 @@ impl FluidParams {
             ));
         }
         let top = crate::fluid::correlations(self, 1e9, t).mu;
-        if !(top <= hi) {
+        if top.is_nan() || top > hi {
             return Err(ParamError::new(
                 "roelands_Z",
                 self.roelands_z,
@@ -157,7 +157,7 @@ impl FluidParams {
                 ),
             ));
         }
-        if !(ambient.rho > 0.0) {
+        if ambient.rho.is_nan() || ambient.rho <= 0.0 {
             return Err(ParamError::new(
                 "c_rho_T",
                 self.c_rho_t,
