@@ -114,8 +114,9 @@ def summary(data: np.ndarray) -> dict:
         "leakage": col["Q_leak_mean"].mean() * 6e4,
         "loss": col["P_loss_mean"].mean(),
         "friction": np.abs(col["F_friction"]).max(),
-        # Unsteadiness: the RMS of the friction's change from one degree to the next.
-        "jitter": np.sqrt(np.mean(np.diff(col["F_friction"]) ** 2)),
+        # Unsteadiness: the RMS of the friction's second difference over 1° (a smooth curve's
+        # is small; an oscillation from one step to the next shows in it).
+        "jitter": np.sqrt(np.mean(np.diff(col["F_friction"], 2) ** 2)),
         "h_min": col["h_min_film"].min() * 1e6,
         "ratio": col["F_correction_ratio"].max(),
         "unconverged": int(col["unconverged_coupling_steps"].sum() + col["unconverged_balance_steps"].sum()),
@@ -124,7 +125,7 @@ def summary(data: np.ndarray) -> dict:
 
 
 def table(results) -> str:
-    rows = ["| point | variant | mean leakage | mean power loss | peak friction | friction change per degree (RMS) | smallest film | largest correction ratio | unconverged steps | penetrating or overloaded steps |",
+    rows = ["| point | variant | mean leakage | mean power loss | peak friction | friction's second difference per degree (RMS) | smallest film | largest correction ratio | unconverged steps | penetrating or overloaded steps |",
             "|---|---|---|---|---|---|---|---|---|---|"]
     for (point, label), s in results.items():
         rows.append(f"| {point} | {label} | {s['leakage']:.5f} l/min | {s['loss']:.2f} W | {s['friction']:.1f} N | {s['jitter']:.3f} N | "
