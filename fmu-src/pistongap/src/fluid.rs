@@ -244,9 +244,9 @@ impl OilTable {
             }
         }
         for k in nt..rho.len() {
-            if rho[k] <= rho[k - nt] {
+            if rho[k] < rho[k - nt] {
                 return Err(format!(
-                    "oil table: the density must rise with pressure (a positive bulk modulus), \
+                    "oil table: the density must not fall with pressure (a negative bulk modulus), \
                      but at T = {} K it is {} kg/m³ at p = {} Pa and {} kg/m³ at p = {} Pa",
                     t[k % nt],
                     rho[k - nt],

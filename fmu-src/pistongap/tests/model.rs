@@ -670,7 +670,7 @@ fn oils_that_the_film_cannot_be_solved_with_are_refused_with_the_reason() {
     assert!(grid(0.03, 880.0).is_ok());
     let falling = grid(0.03, 860.0).unwrap_err();
     assert!(
-        falling.contains("density must rise with pressure"),
+        falling.contains("density must not fall with pressure"),
         "{falling}"
     );
     let huge = grid(1e308, 880.0).unwrap_err();
