@@ -1056,3 +1056,36 @@ fn the_chamber_history_gives_the_neighbours_the_shifted_pressure() {
     );
     assert!(worst <= 1.5 * 319e5 / 20.0, "{worst}");
 }
+
+/// Mass-conserving cavitation at the clearances of real pumps (5–20 µm radial): a revolution
+/// of the reference cycle runs with finite outputs, and the leakage grows with the clearance
+/// (Poiseuille flow as its cube; the shear flow, which the stroke drags in and out, as the
+/// clearance itself, so less than 8 times per doubling at the tightest).
+#[test]
+fn mass_conserving_cavitation_runs_at_the_clearances_of_real_pumps() {
+    let leakage = |c: f64| {
+        let mut p = Parameters::default();
+        p.numerics.n_circ = 24;
+        p.numerics.n_axial = 16;
+        p.mass_conserving = true;
+        p.geometry.d_z = p.geometry.d_k + 2.0 * c;
+        let mut m = PistonGapModel::new(p).unwrap();
+        let inputs = Inputs::reference_pump;
+        m.initialize(&inputs(0.0)).unwrap();
+        let h = 2f64.to_radians() / inputs(0.0).shaft_speed;
+        let mut q = 0.0;
+        for _ in 0..180 {
+            m.do_step(h, &inputs(m.state().phi)).unwrap();
+            assert!(m.outputs().as_array().iter().all(|v| v.is_finite()));
+            q += m.outputs().q_leak_mean / 180.0;
+        }
+        q
+    };
+    let q: Vec<f64> = [5e-6, 10e-6, 20e-6].iter().map(|&c| leakage(c)).collect();
+    eprintln!("mean leakage over a revolution: {q:?} m³/s at 5, 10, 20 µm");
+    assert!(q[0] > 0.0, "{q:?}");
+    for w in q.windows(2) {
+        let ratio = w[1] / w[0];
+        assert!(ratio > 3.0 && ratio < 16.0, "{q:?}: {ratio}");
+    }
+}
