@@ -209,6 +209,11 @@ pub struct State {
     /// displacement of the next step).
     #[serde(default)]
     pub correction_force: [f64; 4],
+    /// At standstill: the internal step reached, s (0: `time_step_max`). It doubles after
+    /// every step in which the axis moved by less than `SETTLED_MOTION`, and falls back to
+    /// `time_step_max` when it moves more or the inputs change.
+    #[serde(default)]
+    pub standstill_step: f64,
     /// The chamber pressure over the last revolution, Pa, in `CHAMBER_HISTORY_BINS` bins of
     /// shaft angle (the last balance's in each; `None` where no balance has been): the
     /// neighbouring chambers' pressures of `NeighbourPressure::History`.
@@ -229,6 +234,12 @@ fn check_table_temperature(table: &crate::fluid::OilTable, t_film: f64) -> Resul
         ))
     }
 }
+
+/// At standstill, an internal step in which the axis ends move by less than this (m) counts
+/// as settled, and the next one is twice as long.
+const SETTLED_MOTION: f64 = 1e-12;
+/// The longest internal step at standstill, s.
+const STANDSTILL_STEP_MAX: f64 = 1.0;
 
 /// Bins of the chamber-pressure history over one revolution (half a degree each).
 pub const CHAMBER_HISTORY_BINS: usize = 720;
@@ -471,6 +482,7 @@ impl PistonGapModel {
             deformation_rate: Vec::new(),
             contact_stress: Vec::new(),
             chamber_history: Vec::new(),
+            standstill_step: 0.0,
             correction_force: [0.0; 4],
         };
         Ok(Self {
@@ -547,6 +559,14 @@ impl PistonGapModel {
                     field.len()
                 ));
             }
+        }
+        if !(state.standstill_step.is_finite()
+            && (0.0..=STANDSTILL_STEP_MAX).contains(&state.standstill_step))
+        {
+            return bad(format!(
+                "standstill_step = {:e} s outside 0 … {STANDSTILL_STEP_MAX} s",
+                state.standstill_step
+            ));
         }
         let scalars = [state.time, state.phi, state.v_leak, state.e_loss];
         let finite = |v: &f64| v.is_finite();
@@ -1220,7 +1240,15 @@ impl PistonGapModel {
     /// communication point, and whether it is the last: the last one is shortened (or
     /// stretched by round-off) to land on the point.
     fn next_step(&self, phi: f64, remaining: f64, omega: f64) -> (f64, bool) {
-        let dt_nominal = self.internal_step_at(phi, omega);
+        self.next_step_from(phi, remaining, omega, self.state.standstill_step)
+    }
+
+    /// [`Self::next_step`] with the standstill step `grown` (s; 0: `time_step_max`).
+    fn next_step_from(&self, phi: f64, remaining: f64, omega: f64, grown: f64) -> (f64, bool) {
+        let mut dt_nominal = self.internal_step_at(phi, omega);
+        if omega <= 0.0 {
+            dt_nominal = dt_nominal.max(grown);
+        }
         if remaining <= dt_nominal * (1.0 + 1e-9) {
             (remaining, true)
         } else {
@@ -1229,27 +1257,36 @@ impl PistonGapModel {
     }
 
     /// Refuses a step that needs more internal steps than `max_internal_steps`, counting them
-    /// as [`Self::advance`] will take them (no solve).
+    /// as [`Self::advance`] will take them (no solve). At standstill it counts the steps as if
+    /// the motion had settled (each twice the last); [`Self::advance`] stops at the limit if
+    /// it has not.
     fn check_work(&self, h: f64, omega: f64) -> Result<(), ModelError> {
         let limit = self.params.numerics.max_internal_steps;
         let (mut t, mut phi) = (self.state.time, self.state.phi);
+        let mut grown = self.state.standstill_step;
         let t_end = t + h;
         for _ in 0..limit {
-            let (dt, last) = self.next_step(phi, t_end - t, omega);
+            let (dt, last) = self.next_step_from(phi, t_end - t, omega, grown);
             if last {
                 return Ok(());
             }
             t += dt;
             phi += omega * dt;
+            grown = (2.0 * dt).min(STANDSTILL_STEP_MAX);
         }
-        Err(ParamError::new(
+        Err(self.too_much_work(h))
+    }
+
+    fn too_much_work(&self, h: f64) -> ModelError {
+        let limit = self.params.numerics.max_internal_steps;
+        ParamError::new(
             "communicationStepSize",
             h,
             format!(
                 "needs more than max_internal_steps = {limit} internal steps; split it into shorter steps or raise max_internal_steps"
             ),
         )
-        .into())
+        .into()
     }
 
     fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
@@ -1259,6 +1296,7 @@ impl PistonGapModel {
         let o = self.state.outputs;
         let mut before = (o.q_leak, o.p_loss, o.f_friction);
         if self.state.inputs != *inputs || self.state.needs_balance {
+            self.state.standstill_step = 0.0;
             let dt = self.internal_step(inputs.shaft_speed);
             let (b, _) = self.balance(inputs, dt, None)?;
             before = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
@@ -1283,7 +1321,21 @@ impl PistonGapModel {
                 .advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);
             self.state.phi += inputs.shaft_speed * dt;
             self.state.time = if last { t_end } else { self.state.time + dt };
-            let dt_next = self.internal_step(inputs.shaft_speed);
+            // At standstill the step grows once the axis has settled.
+            let standstill = inputs.shaft_speed <= 0.0;
+            let motion = e_dot.iter().fold(0.0f64, |m, v| m.max(v.abs())) * dt;
+            if standstill {
+                self.state.standstill_step = if motion < SETTLED_MOTION {
+                    (2.0 * dt).min(STANDSTILL_STEP_MAX)
+                } else {
+                    0.0
+                };
+            }
+            let dt_next = if standstill {
+                self.internal_step(0.0).max(self.state.standstill_step)
+            } else {
+                self.internal_step(inputs.shaft_speed)
+            };
             let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
             // Trapezoidal integrals over the internal step.
             let now = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
@@ -1302,6 +1354,18 @@ impl PistonGapModel {
             n_steps += 1;
             if last {
                 break;
+            }
+            let limit = self.params.numerics.max_internal_steps;
+            if n_steps >= limit {
+                // At standstill the motion did not settle as the work check assumed.
+                return Err(ParamError::new(
+                    "communicationStepSize",
+                    h,
+                    format!(
+                        "needs more than max_internal_steps = {limit} internal steps: at standstill the piston's axis still moves by {motion:.2e} m per step (settled below {SETTLED_MOTION:e} m), so the step cannot grow; split it into shorter steps or raise max_internal_steps"
+                    ),
+                )
+                .into());
             }
         }
         let o = &mut self.state.outputs;

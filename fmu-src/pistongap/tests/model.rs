@@ -1089,3 +1089,46 @@ fn mass_conserving_cavitation_runs_at_the_clearances_of_real_pumps() {
         assert!(ratio > 3.0 && ratio < 16.0, "{q:?}: {ratio}");
     }
 }
+
+/// At standstill the internal step doubles once the axis has settled: a 10 s step of a
+/// concentric piston costs a few tens of internal steps and ends where short steps end. A
+/// piston that keeps moving (pressed into the bore by the swash plate's side force, the
+/// penalty contact chattering) cannot grow its step: the long step stops at
+/// `max_internal_steps` with a message that says so, and the state is unchanged.
+#[test]
+fn a_long_standstill_step_grows_once_the_piston_has_settled() {
+    let model = || {
+        let mut p = Parameters::default();
+        p.numerics.n_circ = 24;
+        p.numerics.n_axial = 12;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&STANDSTILL).unwrap();
+        m
+    };
+    let mut long = model();
+    let report = long.do_step(10.0, &STANDSTILL).unwrap();
+    let mut short = model();
+    for _ in 0..500 {
+        short.do_step(1e-4, &STANDSTILL).unwrap();
+    }
+    eprintln!(
+        "10 s at standstill in {} internal steps; leakage {:.9e} / {:.9e} m³/s after 0.05 s of short steps",
+        report.internal_steps,
+        long.outputs().q_leak,
+        short.outputs().q_leak
+    );
+    assert!(report.internal_steps < 50, "{}", report.internal_steps);
+    let (a, b) = (long.outputs().q_leak, short.outputs().q_leak);
+    assert!((a / b - 1.0).abs() < 1e-9, "{a} vs {b}");
+
+    let pressed = Inputs {
+        swash_angle: 14f64.to_radians(),
+        ..STANDSTILL
+    };
+    let mut m = model();
+    m.do_step(1e-4, &pressed).unwrap();
+    let state = m.state().clone();
+    let err = m.do_step(10.0, &pressed).unwrap_err().to_string();
+    assert!(err.contains("still moves by"), "{err}");
+    assert_eq!(*m.state(), state);
+}
