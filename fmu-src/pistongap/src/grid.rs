@@ -162,6 +162,13 @@ pub struct Topology {
 }
 
 impl Topology {
+    /// Most iterations of a cavitation active-set search on this grid: the free boundary can
+    /// move by about a cell per iteration where the cells are long and thin (an 8 × 4096 grid
+    /// needs thousands), so twice the longer side, and at least 200.
+    pub fn active_set_iterations(&self) -> usize {
+        (2 * self.nx.max(self.ny)).max(200)
+    }
+
     #[inline]
     pub fn new(nx: usize, ny: usize) -> Self {
         Self { nx, ny }

@@ -24,7 +24,7 @@ use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, Newt
 use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
-use crate::params::{AUTO_MULTIGRID_CELLS, PressureSolverKind, PressureStop};
+use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
 use crate::params::{CorrectionMethod, NeighbourPressure, Parameters, in_range};
 use crate::solids::block_mesh::BORES;
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
@@ -439,7 +439,12 @@ impl PistonGapModel {
         let method = match n.pressure_solver {
             PressureSolverKind::Direct => PressureSolver::Direct,
             PressureSolverKind::Multigrid => multigrid,
-            PressureSolverKind::Auto if grid.len() >= AUTO_MULTIGRID_CELLS => multigrid,
+            PressureSolverKind::Auto
+                if grid.len() >= AUTO_MULTIGRID_CELLS
+                    && grid.n_circ.min(grid.n_axial) >= AUTO_MULTIGRID_SIDE =>
+            {
+                multigrid
+            }
             PressureSolverKind::Auto => PressureSolver::Direct,
         };
         let solver = if params.mass_conserving {

@@ -418,11 +418,17 @@ pub enum BalanceSolver {
 /// multigrid at 70 × 50 and a quarter at 140 × 100.
 pub const AUTO_MULTIGRID_CELLS: usize = 1000;
 
+/// `PressureSolverKind::Auto` keeps the direct solver for grids with fewer cells than this on
+/// a side: they cannot be coarsened along it, and multigrid degenerates into smoothing (a
+/// 4096 × 4 grid took minutes per step with it, 0.2 s with the direct solver).
+pub const AUTO_MULTIGRID_SIDE: usize = 8;
+
 /// How the linear systems of the pressure equation are solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum PressureSolverKind {
     /// Direct below [`AUTO_MULTIGRID_CELLS`] cells, multigrid from there on (the measured
-    /// crossover of one revolution of the reference pump).
+    /// crossover of one revolution of the reference pump), except on grids with fewer than
+    /// [`AUTO_MULTIGRID_SIDE`] cells on a side.
     Auto,
     /// Sparse Cholesky factorisation: exact to round-off, cost growing like N^1.5.
     Direct,

@@ -1132,3 +1132,28 @@ fn a_long_standstill_step_grows_once_the_piston_has_settled() {
     assert!(err.contains("still moves by"), "{err}");
     assert_eq!(*m.state(), state);
 }
+
+/// Long thin grids run: the cavitation active set may need an iteration per cell the free
+/// boundary crosses (its limit grows with the grid's longer side), and the automatic solver
+/// choice keeps the direct solver where a side is too short to coarsen.
+#[test]
+fn long_thin_grids_run() {
+    for (nc, na) in [(8, 4096), (4096, 4)] {
+        let mut p = Parameters::default();
+        p.numerics.n_circ = nc;
+        p.numerics.n_axial = na;
+        let mut m = PistonGapModel::new(p).unwrap();
+        let inputs = Inputs::reference_pump;
+        m.initialize(&inputs(0.0)).unwrap();
+        let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
+        for _ in 0..2 {
+            m.do_step(h, &inputs(m.state().phi)).unwrap();
+        }
+        assert!(m.outputs().as_array().iter().all(|v| v.is_finite()));
+        assert!(
+            m.outputs().q_leak > 0.0,
+            "{nc} x {na}: {}",
+            m.outputs().q_leak
+        );
+    }
+}

@@ -35,9 +35,6 @@ const PROJECTED_CYCLES: usize = 30;
 /// Tolerance of the multigrid solves while the cavitation boundary is still moving.
 const PDAS_LOOSE_TOL: f64 = 3e-5;
 
-/// Most active-set iterations of one solve.
-const MAX_ACTIVE_SET_ITERATIONS: usize = 200;
-
 const NONE: usize = usize::MAX;
 
 /// The floor's solver: the factorisation (or multigrid hierarchy) of the last active set, and
@@ -420,9 +417,10 @@ impl Cavitation for Floor {
                 }
                 break;
             }
-            if stats.iterations >= MAX_ACTIVE_SET_ITERATIONS {
+            let most = self.topology.active_set_iterations();
+            if stats.iterations >= most {
                 return Err(ModelError::LinearSolver(format!(
-                    "cavitation active set did not settle in {MAX_ACTIVE_SET_ITERATIONS} iterations"
+                    "cavitation active set did not settle in {most} iterations"
                 )));
             }
         }

@@ -38,9 +38,6 @@ use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{MatMut, prelude::Solve};
 
-/// Most active-set iterations of one solve.
-const MAX_ACTIVE_SET_ITERATIONS: usize = 200;
-
 /// A steady mass-conserving solution.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JfoSolution {
@@ -460,9 +457,10 @@ impl Cavitation for MassConserving {
             if !self.update_states(op, b, &x, p_cav, p_scale) {
                 break Ok(());
             }
-            if stats.iterations >= MAX_ACTIVE_SET_ITERATIONS {
+            let most = self.topology.active_set_iterations();
+            if stats.iterations >= most {
                 break Err(ModelError::LinearSolver(format!(
-                    "mass-conserving active set did not settle in {MAX_ACTIVE_SET_ITERATIONS} iterations"
+                    "mass-conserving active set did not settle in {most} iterations"
                 )));
             }
         };
