@@ -243,6 +243,7 @@ impl Solids {
     ) -> Result<Coupled<T>, ModelError> {
         let n = grid.len();
         let mut elastic = contact.map(|(law, _)| ElasticContact::new(law.tol));
+        let (h_min, contact_tol) = contact.map_or((0.0, 1.0), |(law, _)| (law.h_min, law.tol));
         let mut warm = contact.map_or_else(Vec::new, |(_, sigma)| sigma.to_vec());
         // The iterate: the deformation by the film pressure (the last step's contact opening
         // taken off the guess).
@@ -260,9 +261,7 @@ impl Solids {
         loop {
             iterations += 1;
             let solution = elastic.as_mut().map(|elastic| {
-                let q: Vec<f64> = (0..n)
-                    .map(|k| rigid.h.values[k] + x[k] - contact.map_or(0.0, |(l, _)| l.h_min))
-                    .collect();
+                let q: Vec<f64> = (0..n).map(|k| rigid.h.values[k] + x[k] - h_min).collect();
                 elastic.solve(&q, &warm, &mut |k| self.column(grid, at, k))
             });
             let total: Vec<f64> = match &solution {
@@ -305,7 +304,7 @@ impl Solids {
             let shortfall = solution
                 .as_ref()
                 .filter(|s| !s.converged)
-                .map_or(0.0, |s| s.shortfall / s_tol(contact));
+                .map_or(0.0, |s| s.shortfall / contact_tol);
             let ratio = (change / settings.tol).max(shortfall);
             if let Some(s) = &solution {
                 warm.clone_from(&s.sigma);
@@ -332,11 +331,6 @@ impl Solids {
             x = acceleration.next(&x, &r);
         }
     }
-}
-
-/// The contact law's tolerance (1 without contact).
-fn s_tol(contact: Option<(&ContactLaw, &[f64])>) -> f64 {
-    contact.map_or(1.0, |(law, _)| law.tol)
 }
 
 /// The largest difference of two fields.
