@@ -108,12 +108,8 @@ fn check_value(info: &VarInfo, value: f64, params: &Parameters) -> CallResult<()
         } else {
             p.numerics.n_axial = value as usize;
         }
-        let need = p.memory_estimate() / 1048576.0;
-        if need > p.numerics.memory_limit_mib as f64 {
-            return refuse(format!(
-                "{} = {shown} makes a grid of {} x {} cells that needs about {need:.0} MiB, more than memory_limit = {} MiB",
-                info.name, p.numerics.n_circ, p.numerics.n_axial, p.numerics.memory_limit_mib
-            ));
+        if let Err(e) = p.check_memory(info.name, value) {
+            return refuse(e.to_string());
         }
     }
     if info.var == Var::p_DC && value < p_dc_min(params) {

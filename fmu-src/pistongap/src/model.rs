@@ -1261,6 +1261,12 @@ impl PistonGapModel {
         }
     }
 
+    /// The standstill step after a settled one: twice the nominal step `grown` stood for (a
+    /// last step shortened to land on the communication point does not shrink it).
+    fn doubled(&self, grown: f64) -> f64 {
+        (2.0 * self.params.numerics.time_step_max.max(grown)).min(STANDSTILL_STEP_MAX)
+    }
+
     /// Refuses a step that needs more internal steps than `max_internal_steps`, counting them
     /// as [`Self::advance`] will take them (no solve). At standstill it counts the steps as if
     /// the motion had settled (each twice the last); [`Self::advance`] stops at the limit if
@@ -1277,7 +1283,7 @@ impl PistonGapModel {
             }
             t += dt;
             phi += omega * dt;
-            grown = (2.0 * dt).min(STANDSTILL_STEP_MAX);
+            grown = self.doubled(grown);
         }
         Err(self.too_much_work(h))
     }
@@ -1331,7 +1337,7 @@ impl PistonGapModel {
             let motion = e_dot.iter().fold(0.0f64, |m, v| m.max(v.abs())) * dt;
             if standstill {
                 self.state.standstill_step = if motion < SETTLED_MOTION {
-                    (2.0 * dt).min(STANDSTILL_STEP_MAX)
+                    self.doubled(self.state.standstill_step)
                 } else {
                     0.0
                 };

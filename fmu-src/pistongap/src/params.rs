@@ -627,6 +627,24 @@ impl Parameters {
         bytes
     }
 
+    /// Refuses parameters whose [`Self::memory_estimate`] exceeds `memory_limit`, naming the
+    /// parameter `name` just set to `value`.
+    pub fn check_memory(&self, name: &'static str, value: f64) -> Result<(), ParamError> {
+        let n = &self.numerics;
+        let need = self.memory_estimate() / 1048576.0;
+        if need > n.memory_limit_mib as f64 {
+            return Err(ParamError::new(
+                name,
+                value,
+                format!(
+                    "makes a grid of {} x {} cells that needs about {need:.0} MiB, more than memory_limit = {} MiB; coarsen the grid or raise memory_limit",
+                    n.n_circ, n.n_axial, n.memory_limit_mib
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Checks every value and the consistency of the geometry.
     pub fn validate(&self) -> Result<(), ParamError> {
         let g = &self.geometry;
@@ -761,17 +779,7 @@ impl Parameters {
         in_range("n_circ", n.n_circ as f64, 8.0, 4096.0)?;
         in_range("n_axial", n.n_axial as f64, 4.0, 4096.0)?;
         in_range("newton_max_iter", n.newton_max_iter as f64, 1.0, 1000.0)?;
-        let need = self.memory_estimate() / 1048576.0;
-        if need > n.memory_limit_mib as f64 {
-            return Err(ParamError::new(
-                "n_circ",
-                n.n_circ as f64,
-                format!(
-                    "with n_axial = {} the instance needs about {need:.0} MiB, more than memory_limit = {} MiB; coarsen the grid or raise memory_limit",
-                    n.n_axial, n.memory_limit_mib
-                ),
-            ));
-        }
+        self.check_memory("n_circ", n.n_circ as f64)?;
         if g.d_z <= g.d_k {
             return Err(ParamError::new(
                 "d_Z",

@@ -761,6 +761,17 @@ fn a_centred_fully_cavitated_piston_leaves_the_centre_and_settles() {
 /// The reference pump from ODC into the high-pressure stroke with the held tube and the piston
 /// deforming, where the rigid surfaces overlap by microns: per method, for each 1° step, the
 /// smallest deformed and rigid films, the correction force and whether the loop converged.
+/// A model of `params` initialised at the start of the reference cycle
+/// (`Inputs::reference_pump`), and the communication step of `step_deg` degrees, s.
+fn on_the_reference_cycle(params: Parameters, step_deg: f64) -> (PistonGapModel, f64) {
+    let mut m = PistonGapModel::new(params).unwrap();
+    m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+    (
+        m,
+        step_deg.to_radians() / Inputs::reference_pump(0.0).shaft_speed,
+    )
+}
+
 fn contact_run(method: pistongap::params::CorrectionMethod) -> Vec<(f64, f64, f64, bool)> {
     let mut params = Parameters::default();
     params.numerics.n_circ = 35;
@@ -768,10 +779,8 @@ fn contact_run(method: pistongap::params::CorrectionMethod) -> Vec<(f64, f64, f6
     params.deformation.enabled = true;
     params.contact.method = method;
     let (h_min, tol) = (params.h_min, params.contact.tol);
-    let mut m = PistonGapModel::new(params).unwrap();
+    let (mut m, h) = on_the_reference_cycle(params, 1.0);
     let inputs = Inputs::reference_pump;
-    m.initialize(&inputs(0.0)).unwrap();
-    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
     (0..60)
         .map(|_| {
             let report = m.do_step(h, &inputs(m.state().phi)).unwrap();
@@ -841,10 +850,8 @@ fn the_velocity_correction_displaces_the_axis_by_the_correction_force() {
     params.numerics.n_circ = 35;
     params.numerics.n_axial = 25;
     params.contact.method = CorrectionMethod::Velocity;
-    let mut m = PistonGapModel::new(params).unwrap();
+    let (mut m, h) = on_the_reference_cycle(params, 1.0);
     let inputs = Inputs::reference_pump;
-    m.initialize(&inputs(0.0)).unwrap();
-    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
     // Into the suction stroke, where the rigid film touches the bore.
     let mut checked = 0;
     for _ in 0..300 {
@@ -1023,10 +1030,8 @@ fn the_chamber_history_gives_the_neighbours_the_shifted_pressure() {
     params.numerics.n_axial = 8;
     params.deformation.enabled = true;
     params.deformation.piston = false;
-    let mut m = PistonGapModel::new(params).unwrap();
+    let (mut m, h) = on_the_reference_cycle(params, 1.0);
     let inputs = Inputs::reference_pump;
-    m.initialize(&inputs(0.0)).unwrap();
-    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
     let pitch = 40f64.to_radians();
     let valve = |phi: f64| inputs(phi).p_dc;
     let mut worst: f64 = 0.0;
@@ -1069,10 +1074,8 @@ fn mass_conserving_cavitation_runs_at_the_clearances_of_real_pumps() {
         p.numerics.n_axial = 16;
         p.mass_conserving = true;
         p.geometry.d_z = p.geometry.d_k + 2.0 * c;
-        let mut m = PistonGapModel::new(p).unwrap();
+        let (mut m, h) = on_the_reference_cycle(p, 2.0);
         let inputs = Inputs::reference_pump;
-        m.initialize(&inputs(0.0)).unwrap();
-        let h = 2f64.to_radians() / inputs(0.0).shaft_speed;
         let mut q = 0.0;
         for _ in 0..180 {
             m.do_step(h, &inputs(m.state().phi)).unwrap();
@@ -1142,10 +1145,8 @@ fn long_thin_grids_run() {
         let mut p = Parameters::default();
         p.numerics.n_circ = nc;
         p.numerics.n_axial = na;
-        let mut m = PistonGapModel::new(p).unwrap();
+        let (mut m, h) = on_the_reference_cycle(p, 1.0);
         let inputs = Inputs::reference_pump;
-        m.initialize(&inputs(0.0)).unwrap();
-        let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
         for _ in 0..2 {
             m.do_step(h, &inputs(m.state().phi)).unwrap();
         }

@@ -56,11 +56,6 @@ impl ElasticContact {
         }
     }
 
-    /// Columns built so far.
-    pub fn columns(&self) -> usize {
-        self.columns.len()
-    }
-
     /// The opening `D sigma` of a stress field, from the columns of its cells (built with
     /// `column` where missing).
     pub fn opening(
