@@ -11,6 +11,7 @@
 //!   multigrid solver, and the forces, leakage and losses of the film;
 //! - [`solids`]: finite elements, influence matrices, meshers, and the pressure–deformation
 //!   coupling;
+//! - [`thermal`]: the film's energy equation and conduction in the solids;
 //! - [`fluid`]: oil properties to 1 GPa; [`grid`]: the unwrapped gap and its topology;
 //!   [`numerics`]: the direct solver, interpolation, Anderson acceleration;
 //! - [`model`]: [`PistonGapModel`], the state and the time stepping; [`fields`]: the gap's
@@ -26,6 +27,7 @@ pub mod motion;
 pub mod numerics;
 pub mod params;
 pub mod solids;
+pub mod thermal;
 
 pub use error::{ModelError, Number, ParamError};
 pub use model::{Inputs, Outputs, PistonGapModel};

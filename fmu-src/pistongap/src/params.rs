@@ -360,6 +360,107 @@ impl Default for DeformationParams {
     }
 }
 
+/// How the film's temperature is found (physics.md §6, [`crate::thermal::film`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum FilmEnergy {
+    /// The isothermal film at `T_film`.
+    #[default]
+    Off,
+    /// One temperature per cell, the film's mean, with the wall heat of the profile its own
+    /// sources give.
+    Averaged,
+    /// `ThermalParams::layers` finite-volume layers across the film.
+    Resolved,
+}
+
+/// Heat in the film and the solids (physics.md §6): the energy equation of the film, steady
+/// conduction in the piston and the bushing, quasi-steady coupling once per revolution.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ThermalParams {
+    pub film_energy: FilmEnergy,
+    /// Layers across the film of the resolved form.
+    pub layers: usize,
+    /// Thermal conductivity (W/(m K)) and specific heat capacity (J/(kg K)) of the oil.
+    pub lambda_oil: f64,
+    pub c_p_oil: f64,
+    /// Thermal conductivity of the piston's steel and of the bushing, W/(m K).
+    pub lambda_piston: f64,
+    pub lambda_bushing: f64,
+    /// Convection coefficients on the surfaces in the chamber oil and in the case oil,
+    /// W/(m² K).
+    pub alpha_dc: f64,
+    pub alpha_case: f64,
+    /// Relaxation of the solids' temperatures at each update (1: the new field).
+    pub relaxation: f64,
+    /// Largest change of a temperature in the film's last sweep at convergence, K, and the
+    /// most sweeps.
+    pub film_tol: f64,
+    pub film_max_sweeps: usize,
+    /// Initialisation runs revolutions at the start inputs until the solids' temperatures
+    /// change by less than `settle_tol` (K) per revolution, at most `settle_revolutions`.
+    pub settle: bool,
+    pub settle_tol: f64,
+    pub settle_revolutions: usize,
+}
+
+impl Default for ThermalParams {
+    fn default() -> Self {
+        Self {
+            film_energy: FilmEnergy::Off,
+            layers: 10,
+            lambda_oil: 0.13,
+            c_p_oil: 1880.0,
+            // Steel; a bronze bushing.
+            lambda_piston: 46.0,
+            lambda_bushing: 60.0,
+            alpha_dc: 3000.0,
+            alpha_case: 2000.0,
+            relaxation: 1.0,
+            film_tol: 1e-3,
+            film_max_sweeps: 400,
+            settle: false,
+            settle_tol: 0.1,
+            settle_revolutions: 40,
+        }
+    }
+}
+
+impl ThermalParams {
+    pub fn enabled(&self) -> bool {
+        self.film_energy != FilmEnergy::Off
+    }
+
+    fn validate(&self) -> Result<(), ParamError> {
+        for (name, v) in [
+            ("lambda_oil", self.lambda_oil),
+            ("c_p_oil", self.c_p_oil),
+            ("lambda_piston", self.lambda_piston),
+            ("lambda_bushing", self.lambda_bushing),
+            ("alpha_DC", self.alpha_dc),
+            ("alpha_case", self.alpha_case),
+            ("film_energy_tol", self.film_tol),
+            ("thermal_settle_tol", self.settle_tol),
+        ] {
+            positive(name, v)?;
+        }
+        in_range("thermal_relaxation", self.relaxation, 1e-3, 1.0)?;
+        in_range("film_layers", self.layers as f64, 2.0, 64.0)?;
+        in_range(
+            "film_energy_max_sweeps",
+            self.film_max_sweeps as f64,
+            1.0,
+            1e5,
+        )?;
+        in_range(
+            "thermal_settle_revolutions",
+            self.settle_revolutions as f64,
+            1.0,
+            1e4,
+        )?;
+        Ok(())
+    }
+}
+
 /// How film collapse is prevented (physics.md §10, thesis 2.2–2.6, 3.8–3.9): the correction
 /// stress `sigma = C (h_min - h)` of the cells thinner than `h_min`, `C = 2 E'/R_K` (2.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -557,6 +658,9 @@ pub struct Parameters {
     /// files, [`crate::fields`]), rad; 0 writes none.
     #[serde(default)]
     pub fields_every: f64,
+    /// Heat in the film and the solids.
+    #[serde(default)]
+    pub thermal: ThermalParams,
 }
 
 impl Default for Parameters {
@@ -579,6 +683,7 @@ impl Default for Parameters {
             slipper_friction: true,
             h_g: 10e-6,
             fields_every: 0.0,
+            thermal: ThermalParams::default(),
         }
     }
 }
@@ -698,6 +803,7 @@ impl Parameters {
                 ),
             ));
         }
+        self.thermal.validate()?;
         let chamber_bottom = g.length_b - g.length_canal_b;
         if g.l_e + g.l_f > chamber_bottom {
             return Err(ParamError::new(

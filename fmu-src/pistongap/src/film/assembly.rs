@@ -345,6 +345,57 @@ impl Operator {
     }
 }
 
+/// The mass flows through every face of a solved film, kg/s, each split into its pressure
+/// (Poiseuille) and shear (Couette) parts: what the film's energy equation
+/// ([`crate::thermal::film`]) distributes across the film's height.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct FaceFlows {
+    /// Through the east face of each cell, along +x: `[poiseuille, couette]`.
+    pub east: Vec<[f64; 2]>,
+    /// Through the axial faces along +y, `n_axial + 1` rows as [`Film::h_north`]: row `j` is
+    /// the face below cell row `j`, row 0 the DC end, the last row the case end.
+    pub north: Vec<[f64; 2]>,
+}
+
+impl Operator {
+    /// The face mass flows of the pressure `p` solved with this operator; `film_fraction` as
+    /// in [`Self::end_mass_flows`] (the shear flow leaving a partly filled cell carries its
+    /// film only).
+    pub fn face_flows(&self, p: &[f64], film_fraction: impl Fn(usize) -> f64) -> FaceFlows {
+        let cond = self.conditions.expect("prepare before face_flows");
+        let Topology { nx, ny } = self.topology;
+        let carried = |f: f64, from: usize| f * film_fraction(from);
+        let east = (0..nx * ny)
+            .map(|k| {
+                let ke = self.topology.east(k);
+                let c = self.couette_faces[k][0];
+                let from = if c >= 0.0 { k } else { ke };
+                [self.c_east[k] * (p[k] - p[ke]), carried(c, from)]
+            })
+            .collect();
+        let mut north = vec![[0.0; 2]; nx * (ny + 1)];
+        for i in 0..nx {
+            let c = self.couette_dc[i];
+            north[i] = [
+                self.c_dc[i] * (cond.p_dc - p[i]),
+                if c < 0.0 { carried(c, i) } else { c },
+            ];
+            let top = (ny - 1) * nx + i;
+            let c = self.couette_case[i];
+            north[ny * nx + i] = [
+                self.c_case[i] * (p[top] - cond.p_case),
+                if c > 0.0 { carried(c, top) } else { c },
+            ];
+        }
+        for k in 0..nx * (ny - 1) {
+            let c = self.couette_faces[k][2];
+            let from = if c >= 0.0 { k } else { k + nx };
+            north[k + nx] = [self.c_north[k] * (p[k] - p[k + nx]), carried(c, from)];
+        }
+        FaceFlows { east, north }
+    }
+}
+
 /// Share of the open-film form in a cell of film `h`: 0 collapsed (thesis 3.3), 1 open,
 /// blended linearly over `collapse_band * h_min` above `h_min` (0: the sharp switch).
 #[inline]

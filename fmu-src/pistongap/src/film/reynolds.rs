@@ -12,7 +12,9 @@ use crate::Vec4;
 use crate::error::ModelError;
 use crate::film::Film;
 use crate::film::assembly::Operator;
-pub use crate::film::assembly::{CellProperties, FlowConditions, ReynoldsTerms, Transient};
+pub use crate::film::assembly::{
+    CellProperties, FaceFlows, FlowConditions, ReynoldsTerms, Transient,
+};
 use crate::film::cavitation::Cavitation;
 pub use crate::film::cavitation::{SolveStats, SolverTotals};
 use crate::film::floor::Floor;
@@ -177,6 +179,13 @@ impl ReynoldsSolver {
     pub fn end_mass_flows(&self, p: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let strategy = self.strategy.get();
         self.op.end_mass_flows(p, |k| strategy.film_fraction(k))
+    }
+
+    /// The mass flows through every face for a pressure field `p` solved with the current
+    /// operator.
+    pub fn face_flows(&self, p: &[f64]) -> FaceFlows {
+        let strategy = self.strategy.get();
+        self.op.face_flows(p, |k| strategy.film_fraction(k))
     }
 
     /// Volume flows through the two ends (DC end entering, case end leaving), m³/s.

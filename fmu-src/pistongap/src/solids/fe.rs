@@ -64,7 +64,7 @@ const TET_EDGES: [(usize, usize); 6] = [(0, 1), (1, 2), (2, 0), (3, 0), (3, 2), 
 
 /// Shape-function derivatives of the 10-node tetrahedron with respect to the barycentric
 /// parameters `(xi, eta, zeta) = (L1, L2, L3)` at one point.
-fn tet10_gradients(l: [f64; 4]) -> [[f64; 3]; 10] {
+pub(crate) fn tet10_gradients(l: [f64; 4]) -> [[f64; 3]; 10] {
     let dl: [[f64; 3]; 4] = [
         [-1.0, -1.0, -1.0],
         [1.0, 0.0, 0.0],
@@ -86,7 +86,7 @@ fn tet10_gradients(l: [f64; 4]) -> [[f64; 3]; 10] {
 }
 
 /// Shape functions of the 6-node triangle at `(s, t)`, and their derivatives.
-fn tri6(s: f64, t: f64) -> ([f64; 6], [[f64; 2]; 6]) {
+pub(crate) fn tri6(s: f64, t: f64) -> ([f64; 6], [[f64; 2]; 6]) {
     let l = [1.0 - s - t, s, t];
     let dl = [[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]];
     let edges = [(0, 1), (1, 2), (2, 0)];
@@ -108,7 +108,7 @@ fn tri6(s: f64, t: f64) -> ([f64; 6], [[f64; 2]; 6]) {
 }
 
 /// 4-point rule on the reference tetrahedron (volume 1/6): barycentric points, weights.
-fn tet_rule() -> [([f64; 4], f64); 4] {
+pub(crate) fn tet_rule() -> [([f64; 4], f64); 4] {
     let (a, b) = (0.585_410_196_624_968_5, 0.138_196_601_125_010_5);
     let w = 1.0 / 24.0;
     [
@@ -120,7 +120,7 @@ fn tet_rule() -> [([f64; 4], f64); 4] {
 }
 
 /// Dunavant's 6-point rule (degree 4) on the reference triangle (area 1/2): `(s, t)`, weight.
-fn tri_rule() -> [(f64, f64, f64); 6] {
+pub(crate) fn tri_rule() -> [(f64, f64, f64); 6] {
     let (a1, b1, w1) = (
         0.445_948_490_915_965,
         0.108_103_018_168_070,
@@ -141,7 +141,7 @@ fn tri_rule() -> [(f64, f64, f64); 6] {
     ]
 }
 
-fn det3(m: &[[f64; 3]; 3]) -> f64 {
+pub(crate) fn det3(m: &[[f64; 3]; 3]) -> f64 {
     m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
         - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
         + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
@@ -149,7 +149,7 @@ fn det3(m: &[[f64; 3]; 3]) -> f64 {
 
 /// Jacobian `J[c][r] = d x_c / d xi_r` of the element with nodes `x` where the shape
 /// functions have the parameter derivatives `g`.
-fn jacobian(x: &[[f64; 3]; 10], g: &[[f64; 3]; 10]) -> [[f64; 3]; 3] {
+pub(crate) fn jacobian(x: &[[f64; 3]; 10], g: &[[f64; 3]; 10]) -> [[f64; 3]; 3] {
     let mut j = [[0.0; 3]; 3];
     for (xn, gn) in x.iter().zip(g) {
         for c in 0..3 {
@@ -217,7 +217,7 @@ fn element_stiffness(x: &[[f64; 3]; 10], d: &[[f64; 6]; 6]) -> Result<[[f64; 30]
 }
 
 /// `inv[r][c]` with `inv = J^-1` (so that `dxi_r/dx_c = inv[r][c]`).
-fn inverse3(m: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
+pub(crate) fn inverse3(m: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
     let mut inv = [[0.0; 3]; 3];
     for r in 0..3 {
         for c in 0..3 {

@@ -1,0 +1,364 @@
+//! Heat against closed forms: the film's energy equation (adiabatic Couette heating, plane
+//! Poiseuille flow between held walls, its grid convergence across the film, the averaged
+//! form against the resolved one, the film's energy balance) and conduction in the solids
+//! (a wall with convection on one side, the logarithmic law of a tube).
+
+use pistongap::Vec4;
+use pistongap::film::Film;
+use pistongap::film::forces;
+use pistongap::film::reynolds::{CellProperties, FlowConditions, PressureSolver, ReynoldsSolver};
+use pistongap::grid::GapGrid;
+use pistongap::solids::fe::{cylinder_sector, structured};
+use pistongap::thermal::conduction::{Conduction, FaceLoad};
+use pistongap::thermal::film::{
+    FilmEnergy, FilmEnergySolver, FilmFlow, FilmHeat, OilHeat, Surroundings, Wall,
+};
+
+const RHO: f64 = 870.0;
+
+thread_local! {
+    /// Whether an eccentric annulus cavitates (the floor at 0.5 bar).
+    static CAVITATE: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
+}
+const OIL: OilHeat = OilHeat {
+    conductivity: 0.13,
+    heat_capacity: 1880.0,
+};
+
+/// A concentric (or eccentric along x) annulus of clearance `c`, solved.
+struct Annulus {
+    grid: GapGrid,
+    h: Vec<f64>,
+    mu: Vec<f64>,
+    p: Vec<f64>,
+    cond: FlowConditions,
+    flows: pistongap::film::reynolds::FaceFlows,
+    p_loss: f64,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn annulus(
+    nc: usize,
+    na: usize,
+    length: f64,
+    c: f64,
+    eps: f64,
+    u: f64,
+    v: f64,
+    dp: f64,
+) -> Annulus {
+    let mu = 0.02;
+    let grid = GapGrid::new(nc, na, 10e-3, length);
+    let e = eps * c;
+    let film = Film::rigid(&grid, c, &Vec4::new(e, 0.0, e, 0.0));
+    let props = CellProperties::uniform(&grid, mu, RHO);
+    let cond = FlowConditions {
+        u,
+        v,
+        p_dc: 1e5 + dp,
+        p_case: 1e5,
+        h_min: 1e-9,
+        collapse_band: 0.0,
+        p_cav: (eps > 0.0 && CAVITATE.with(|c| c.get())).then_some(0.5e5),
+    };
+    let mut solver = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+    solver.prepare(&grid, &film, &props, &cond);
+    let mut p = vec![1e5; grid.len()];
+    solver.solve(&Vec4::zeros(), &mut p).unwrap();
+    let gap = forces::evaluate(&grid, &film, &props, &cond, u / grid.radius, &solver, &p);
+    Annulus {
+        flows: solver.face_flows(&p),
+        h: film.h.values.clone(),
+        mu: props.mu.clone(),
+        p,
+        cond,
+        grid,
+        p_loss: gap.p_loss(),
+    }
+}
+
+fn energy(form: FilmEnergy, layers: usize) -> FilmEnergySolver {
+    FilmEnergySolver {
+        form,
+        layers,
+        oil: OIL,
+        tol: 1e-9,
+        max_sweeps: 20_000,
+    }
+}
+
+fn solve_heat(
+    a: &Annulus,
+    s: &FilmEnergySolver,
+    walls: [Wall; 2],
+    t_in: f64,
+) -> (FilmHeat, Vec<f64>) {
+    let flow = FilmFlow {
+        grid: &a.grid,
+        h: &a.h,
+        mu: &a.mu,
+        p: &a.p,
+        cond: &a.cond,
+        flows: &a.flows,
+    };
+    let around = Surroundings {
+        piston: walls[0],
+        bore: walls[1],
+        t_dc: t_in,
+        t_case: t_in,
+    };
+    let mut t = Vec::new();
+    let heat = s.solve(&flow, &around, &mut t);
+    assert!(
+        heat.converged,
+        "film energy: {} sweeps, change {}",
+        heat.sweeps, heat.change
+    );
+    (heat, t)
+}
+
+#[test]
+fn adiabatic_couette_heats_the_oil_by_its_dissipation() {
+    // A piston sliding out of the bore drags oil from the chamber through the gap; with
+    // adiabatic walls all its dissipation stays in the oil: dT = 2 mu v L / (rho c_p h²).
+    let (length, c, v) = (30e-3, 20e-6, 2.0);
+    let a = annulus(8, 40, length, c, 0.0, 0.0, v, 0.0);
+    let exact = 2.0 * 0.02 * v * length / (RHO * OIL.heat_capacity * c * c);
+    for (form, layers) in [(FilmEnergy::Averaged, 1), (FilmEnergy::Resolved, 12)] {
+        let (heat, t) = solve_heat(&a, &energy(form, layers), [Wall::Adiabatic; 2], 320.0);
+        let rise = heat.t_leak.unwrap() - 320.0;
+        eprintln!("{form:?}: mixed-cup rise {rise:.6} K, closed form {exact:.6} K");
+        assert!(
+            (rise - exact).abs() < 1e-6 * exact,
+            "{form:?}: {rise} against {exact}"
+        );
+        assert!(heat.heat_piston == 0.0 && heat.heat_bore == 0.0);
+        if form == FilmEnergy::Averaged {
+            // The mean rises linearly along the gap: by exact / n_axial per row.
+            for j in 0..40 {
+                let expected = 320.0 + exact * (j as f64 + 1.0) / 40.0;
+                assert!(
+                    (t[j * 8] - expected).abs() < 1e-6 * exact,
+                    "row {j}: {}",
+                    t[j * 8]
+                );
+            }
+        }
+    }
+}
+
+/// Plane Poiseuille flow between walls held at `t_w`, fully developed: `T - t_w =
+/// G² (h⁴/16 - s⁴) / (12 mu lambda)`, `s` from mid-film.
+fn poiseuille_exact(g: f64, h: f64, s: f64) -> f64 {
+    g * g * (h.powi(4) / 16.0 - s.powi(4)) / (12.0 * 0.02 * OIL.conductivity)
+}
+
+#[test]
+fn poiseuille_flow_between_held_walls_reaches_the_closed_form_profile() {
+    // 300 bar over 30 mm, 20 µm: fully developed after about a millimetre; the last row is
+    // compared. Maximum G² h⁴ / (192 mu lambda), mean G² h⁴ / (240 mu lambda).
+    let (length, c, dp) = (30e-3, 20e-6, 300e5);
+    let a = annulus(8, 60, length, c, 0.0, 0.0, 0.0, dp);
+    let g = dp / length;
+    let t_w = 320.0;
+    let walls = vec![t_w; a.grid.len()];
+    let row = (a.grid.n_axial - 1) * a.grid.n_circ;
+    let t_max_exact = poiseuille_exact(g, c, 0.0);
+    let t_mean_exact = g * g * c.powi(4) / (240.0 * 0.02 * OIL.conductivity);
+    let mut errors = Vec::new();
+    let counts = [5, 9, 17, 33];
+    for layers in counts {
+        let s = energy(FilmEnergy::Resolved, layers);
+        let (heat, t) = solve_heat(
+            &a,
+            &s,
+            [Wall::Temperature(&walls), Wall::Temperature(&walls)],
+            t_w,
+        );
+        let column = &t[row * layers..(row + 1) * layers];
+        let err = column
+            .iter()
+            .enumerate()
+            .map(|(l, &tl)| {
+                let sl = ((l as f64 + 0.5) / layers as f64 - 0.5) * c;
+                (tl - t_w - poiseuille_exact(g, c, sl)).abs()
+            })
+            .fold(0.0, f64::max);
+        let centre = column[layers / 2] - t_w;
+        let mean = column.iter().sum::<f64>() / layers as f64 - t_w;
+        eprintln!(
+            "{layers:2} layers: centre {centre:.6} K (exact {t_max_exact:.6}), mean {mean:.6} K (exact {t_mean_exact:.6}), largest error {err:.2e} K, {} sweeps",
+            heat.sweeps
+        );
+        errors.push(err);
+        if layers == 33 {
+            assert!((centre - t_max_exact).abs() < 1e-2 * t_max_exact);
+            assert!((mean - t_mean_exact).abs() < 1e-2 * t_mean_exact);
+        }
+    }
+    for (w, n) in errors.windows(2).zip(counts.windows(2)) {
+        let order = (w[0] / w[1]).ln() / (n[1] as f64 / n[0] as f64).ln();
+        eprintln!("order {order:.2} from {} to {} layers", n[0], n[1]);
+        assert!(order > 1.8, "order {order:.2} from {errors:?}");
+    }
+    // The averaged form is exact for a fully developed profile.
+    let (_, t) = solve_heat(
+        &a,
+        &energy(FilmEnergy::Averaged, 1),
+        [Wall::Temperature(&walls), Wall::Temperature(&walls)],
+        t_w,
+    );
+    let mean = t[row] - t_w;
+    eprintln!("averaged: mean {mean:.6} K (exact {t_mean_exact:.6})");
+    assert!((mean - t_mean_exact).abs() < 1e-3 * t_mean_exact);
+}
+
+#[test]
+fn averaged_form_matches_the_resolved_in_developed_couette_poiseuille_flow() {
+    // Sliding with a pressure drop between walls at different temperatures: the averaged
+    // closure (with the cross term's shift of heat between the walls) against 40 layers.
+    let (length, c) = (30e-3, 20e-6);
+    let a = annulus(8, 60, length, c, 0.0, 0.0, 1.5, 200e5);
+    let n = a.grid.len();
+    let (piston, bore) = (vec![330.0; n], vec![325.0; n]);
+    let walls = [Wall::Temperature(&piston), Wall::Temperature(&bore)];
+    let (avg, t_avg) = solve_heat(&a, &energy(FilmEnergy::Averaged, 1), walls, 327.0);
+    let (res, t_res) = solve_heat(&a, &energy(FilmEnergy::Resolved, 40), walls, 327.0);
+    let row = (a.grid.n_axial - 1) * a.grid.n_circ;
+    let mean_res = t_res[row * 40..(row + 1) * 40].iter().sum::<f64>() / 40.0;
+    eprintln!(
+        "mean: averaged {:.5} K, resolved {mean_res:.5} K; heat into piston {:.4} / {:.4} W/m², into bore {:.4} / {:.4}",
+        t_avg[row], avg.q_piston[row], res.q_piston[row], avg.q_bore[row], res.q_bore[row]
+    );
+    assert!((t_avg[row] - mean_res).abs() < 2e-3);
+    let scale = res.q_piston[row].abs().max(res.q_bore[row].abs());
+    assert!((avg.q_piston[row] - res.q_piston[row]).abs() < 2e-3 * scale);
+    assert!((avg.q_bore[row] - res.q_bore[row]).abs() < 2e-3 * scale);
+}
+
+#[test]
+fn film_energy_balance_closes_in_a_spinning_eccentric_cavitating_film() {
+    // Dissipation = heat into both walls + enthalpy out through the ends + enthalpy stored,
+    // exactly (to the sweeps' tolerance); the dissipation is the friction and pressure-flow
+    // power of the gap.
+    // Where the film is full, the dissipation is the gap's power loss (friction and
+    // pressure flow); the cavitation floor's film does not conserve mass and breaks it.
+    CAVITATE.with(|c| c.set(false));
+    let full = annulus(48, 24, 30e-3, 20e-6, 0.6, 2.5, 1.0, 100e5);
+    CAVITATE.with(|c| c.set(true));
+    let wall = vec![330.0; full.grid.len()];
+    let (h, _) = solve_heat(
+        &full,
+        &energy(FilmEnergy::Averaged, 1),
+        [Wall::Temperature(&wall), Wall::Temperature(&wall)],
+        320.0,
+    );
+    eprintln!(
+        "full film: dissipation {:.5} W, gap loss {:.5} W",
+        h.dissipation, full.p_loss
+    );
+    assert!((h.dissipation - full.p_loss).abs() < 1e-3 * full.p_loss);
+    let a = annulus(48, 24, 30e-3, 20e-6, 0.6, 2.5, 1.0, 100e5);
+    let n = a.grid.len();
+    let (piston, bore) = (vec![335.0; n], vec![330.0; n]);
+    for (form, layers) in [(FilmEnergy::Averaged, 1), (FilmEnergy::Resolved, 10)] {
+        let (h, _) = solve_heat(
+            &a,
+            &energy(form, layers),
+            [Wall::Temperature(&piston), Wall::Temperature(&bore)],
+            320.0,
+        );
+        let closure =
+            h.dissipation - h.heat_piston - h.heat_bore - h.enthalpy_out - h.enthalpy_stored;
+        eprintln!(
+            "{form:?}: dissipation {:.4} W (gap loss {:.4} W), piston {:.4} W, bore {:.4} W, out {:.4} W, stored {:.4} W, closure {closure:.2e} W, {} sweeps",
+            h.dissipation,
+            a.p_loss,
+            h.heat_piston,
+            h.heat_bore,
+            h.enthalpy_out,
+            h.enthalpy_stored,
+            h.sweeps
+        );
+        assert!(closure.abs() < 1e-6 * h.dissipation, "{closure}");
+    }
+}
+
+#[test]
+fn wall_with_convection_on_one_side_is_linear() {
+    // Flux q into x = 0, convection to t_oil at x = L: T(L) = t_oil + q / alpha,
+    // T(0) = T(L) + q L / lambda; the quadratic elements hold the linear profile exactly.
+    let (l, lambda, alpha, q, t_oil) = (10e-3, 50.0, 2000.0, 4e4, 330.0);
+    let lin = |n: usize, hi: f64| {
+        (0..=n)
+            .map(|i| hi * i as f64 / n as f64)
+            .collect::<Vec<_>>()
+    };
+    let mesh = structured(&lin(4, l), &lin(2, 3e-3), &lin(2, 3e-3), false, |x| x);
+    let mut body = Conduction::new(mesh, lambda).unwrap();
+    let load = |tag: u32| match tag {
+        1 => Some(FaceLoad {
+            q_in: q,
+            ..Default::default()
+        }),
+        2 => Some(FaceLoad {
+            alpha,
+            t_oil,
+            q_in: 0.0,
+        }),
+        _ => None,
+    };
+    let t = body.solve(load).unwrap();
+    let mut worst: f64 = 0.0;
+    for (node, x) in body.mesh.nodes.iter().enumerate() {
+        let exact = t_oil + q / alpha + q * (l - x[0]) / lambda;
+        worst = worst.max((t[node] - exact).abs());
+    }
+    eprintln!("wall: largest error {worst:.2e} K");
+    assert!(worst < 1e-9);
+    let (out, given) = body.balance(&t, load);
+    assert!((out - given).abs() < 1e-9 * given);
+}
+
+#[test]
+fn tube_with_heat_into_its_bore_follows_the_logarithmic_law() {
+    // Flux q into the bore r = a, convection at r = b: T(b) = t_oil + q a / (b alpha),
+    // T(r) = T(b) + q a ln(b / r) / lambda.
+    let (a, b, lambda, alpha, q, t_oil) = (10e-3, 25e-3, 50.0, 2000.0, 5e4, 330.0);
+    let exact = |r: f64| t_oil + q * a / (b * alpha) + q * a * (b / r).ln() / lambda;
+    let mut errors = Vec::new();
+    // The mesh refined in all three directions at once.
+    for (nr, nt, nz) in [(1, 12, 1), (2, 24, 2), (4, 48, 4)] {
+        let mesh = cylinder_sector((a, b), (0.0, std::f64::consts::TAU), 5e-3, (nr, nt, nz));
+        let mut body = Conduction::new(mesh, lambda).unwrap();
+        let load = |tag: u32| match tag {
+            1 => Some(FaceLoad {
+                q_in: q,
+                ..Default::default()
+            }),
+            2 => Some(FaceLoad {
+                alpha,
+                t_oil,
+                q_in: 0.0,
+            }),
+            _ => None,
+        };
+        let t = body.solve(load).unwrap();
+        let worst = body
+            .mesh
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(n, x)| (t[n] - exact(x[0].hypot(x[1]))).abs())
+            .fold(0.0, f64::max);
+        let rise = exact(a) - t_oil;
+        eprintln!(
+            "tube, {nr} x {nt} x {nz} elements: largest error {worst:.3e} K of a rise of {rise:.3} K"
+        );
+        errors.push(worst / rise);
+    }
+    assert!(errors[2] < 5e-4, "{errors:?}");
+    for w in errors.windows(2) {
+        assert!(w[0] / w[1] > 4.0, "second order at least: {errors:?}");
+    }
+}
