@@ -290,7 +290,25 @@ impl Instance {
         for note in model.notes() {
             self.log(Category::Warning, Status::Warning, note);
         }
-        let status = if model.notes().is_empty() {
+        let mut settled = true;
+        if let Some((revolutions, change)) = report.settled {
+            let t = &self.params.thermal;
+            settled = change < t.settle_tol;
+            let msg = format!(
+                "thermal_settle: {revolutions} revolutions at the start inputs, last change of a solid temperature {change:.3e} K (tolerance {} K)",
+                t.settle_tol
+            );
+            if settled {
+                self.log(Category::Solver, Status::Ok, &msg);
+            } else {
+                self.log(
+                    Category::Warning,
+                    Status::Warning,
+                    &format!("{msg}: not settled within thermal_settle_revolutions"),
+                );
+            }
+        }
+        let status = if model.notes().is_empty() && settled {
             self.step_status(&report)
         } else {
             self.step_status(&report).max(Status::Warning)
@@ -421,6 +439,15 @@ impl Instance {
                 report.unconverged_coupling.len(),
                 c * 1e6,
                 self.params.deformation.tol * 1e6
+            ));
+        }
+        if !report.unconverged_heat.is_empty() {
+            let (t, c) = worst(&report.unconverged_heat, |c| c);
+            warn(format!(
+                "the film's temperature did not converge in {} of the internal steps (last change {c:.3e} K at t = {t:.6e} s, film_energy_tol {} K, film_energy_max_sweeps {}); the last sweep was used",
+                report.unconverged_heat.len(),
+                self.params.thermal.film_tol,
+                self.params.thermal.film_max_sweeps
             ));
         }
         Status::Warning

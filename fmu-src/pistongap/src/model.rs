@@ -28,6 +28,8 @@ use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKin
 use crate::params::{CorrectionMethod, NeighbourPressure, Parameters, in_range};
 use crate::solids::block_mesh::BORES;
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
+use crate::thermal::bodies::OnBody;
+use crate::thermal::{Placing, Thermal, ThermalState};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::PathBuf;
@@ -47,11 +49,26 @@ pub struct Inputs {
     pub p_dc_lead: f64,
     #[serde(default = "atmosphere")]
     pub p_dc_trail: f64,
+    /// Temperatures of the oil in the chamber and in the case, K: used with the thermal model
+    /// (`film_energy` on) only.
+    #[serde(default = "chamber_oil")]
+    pub t_dc: f64,
+    #[serde(default = "case_oil")]
+    pub t_case: f64,
 }
 
 fn atmosphere() -> f64 {
     1e5
 }
+fn chamber_oil() -> f64 {
+    318.15
+}
+fn case_oil() -> f64 {
+    333.15
+}
+
+/// Oil temperatures accepted as inputs, K.
+pub const OIL_TEMPERATURES: (f64, f64) = (200.0, 500.0);
 
 impl Default for Inputs {
     fn default() -> Self {
@@ -61,6 +78,8 @@ impl Default for Inputs {
             swash_angle: 14f64.to_radians(),
             p_dc_lead: 1e5,
             p_dc_trail: 1e5,
+            t_dc: chamber_oil(),
+            t_case: case_oil(),
         }
     }
 }
@@ -92,6 +111,9 @@ impl Inputs {
         in_range("swash_angle", self.swash_angle, -beta, beta)?;
         in_range("p_DC_lead", self.p_dc_lead, 0.0, P_DC_MAX)?;
         in_range("p_DC_trail", self.p_dc_trail, 0.0, P_DC_MAX)?;
+        let (lo, hi) = OIL_TEMPERATURES;
+        in_range("T_DC", self.t_dc, lo, hi)?;
+        in_range("T_case", self.t_case, lo, hi)?;
         Ok(())
     }
 }
@@ -164,6 +186,28 @@ pub struct Outputs {
     /// The correction force `|F_c|` (4-vector norm at the gap ends), N.
     #[serde(default)]
     pub f_correction: f64,
+    /// Heat (with `film_energy` on; else 0): the leakage's mixed-cup temperature, the film's
+    /// largest and mean temperature, the largest temperatures of piston and bushing (K); the
+    /// heat into the piston and into the bore and the film's dissipation (W); the largest
+    /// change of a solid temperature at the last update of the bodies (K).
+    #[serde(default)]
+    pub t_leak: f64,
+    #[serde(default)]
+    pub t_film_max: f64,
+    #[serde(default)]
+    pub t_film_mean: f64,
+    #[serde(default)]
+    pub t_piston_max: f64,
+    #[serde(default)]
+    pub t_bore_max: f64,
+    #[serde(default)]
+    pub q_heat_piston: f64,
+    #[serde(default)]
+    pub q_heat_bore: f64,
+    #[serde(default)]
+    pub p_dissipation: f64,
+    #[serde(default)]
+    pub thermal_change: f64,
 }
 
 /// The state that evolves (what a saved FMU state must hold).
@@ -219,6 +263,10 @@ pub struct State {
     /// neighbouring chambers' pressures of `NeighbourPressure::History`.
     #[serde(default)]
     pub chamber_history: Vec<Option<f64>>,
+    /// Temperatures of film and bodies and what the current revolution has collected (with
+    /// `film_energy` on).
+    #[serde(default)]
+    pub thermal: ThermalState,
 }
 
 /// `T_film` must lie within the oil table's temperatures.
@@ -328,6 +376,11 @@ pub struct StepReport {
     pub overloaded: Vec<(f64, f64)>,
     /// Instants whose pressure–deformation loop stopped unconverged: (time, last change, m).
     pub unconverged_coupling: Vec<(f64, f64)>,
+    /// Instants whose film temperature stopped unconverged: (time, last change, K).
+    pub unconverged_heat: Vec<(f64, f64)>,
+    /// Initialisation with `thermal_settle`: the revolutions run and the last change of a
+    /// solid temperature, K.
+    pub settled: Option<(usize, f64)>,
 }
 
 impl StepReport {
@@ -353,6 +406,7 @@ impl StepReport {
             && self.penetrating.is_empty()
             && self.overloaded.is_empty()
             && self.unconverged_coupling.is_empty()
+            && self.unconverged_heat.is_empty()
     }
 
     fn count_into(&self, o: &mut Outputs) {
@@ -378,6 +432,8 @@ pub struct PistonGapModel {
     start: StepStart,
     /// The bushing's elastic deformation, if switched on.
     deformation: Option<Solids>,
+    /// Heat in the film and the bodies, if switched on.
+    thermal: Option<Thermal>,
     /// Field files to write while stepping, if asked for.
     field_output: Option<FieldOutput>,
     /// Whether the last balance's pressure–deformation loop converged, and its last change.
@@ -463,6 +519,11 @@ impl PistonGapModel {
         } else {
             None
         };
+        let thermal = if params.thermal.enabled() {
+            Some(Thermal::build(&params)?)
+        } else {
+            None
+        };
         let contact = ContactLaw::new(
             params.h_min,
             params.materials.e_equivalent(),
@@ -489,6 +550,9 @@ impl PistonGapModel {
             chamber_history: Vec::new(),
             standstill_step: 0.0,
             correction_force: [0.0; 4],
+            thermal: thermal
+                .as_ref()
+                .map_or_else(ThermalState::default, |t| t.uniform(params.fluid.t_film)),
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
@@ -500,6 +564,7 @@ impl PistonGapModel {
             state,
             start: StepStart::default(),
             deformation,
+            thermal,
             field_output: None,
             last_coupling: None,
             last_balance: None,
@@ -613,6 +678,11 @@ impl PistonGapModel {
         {
             return bad("a chamber pressure in chamber_history out of range".into());
         }
+        if let Some(t) = &self.thermal
+            && !t.fits(&state.thermal, n)
+        {
+            return bad("thermal fields that do not fit the bodies and the grid".into());
+        }
         state.inputs.validate(&self.params)?;
         Ok(())
     }
@@ -703,12 +773,21 @@ impl PistonGapModel {
             let s = self.fluid.state(p.p_case, p.fluid.t_film);
             CellProperties::uniform_compressible(&grid, s.mu, s.rho, s.bulk_modulus)
         } else {
-            // Properties lag by one balance: evaluated at the previous pressure field.
+            // Properties lag by one balance: evaluated at the previous pressure field, and with
+            // the thermal model at the film's last temperature.
+            let temperature = self
+                .thermal
+                .as_ref()
+                .and_then(|t| t.cell_temperatures(&self.state.thermal, grid.len()));
             let states: Vec<_> = self
                 .state
                 .pressure
                 .iter()
-                .map(|&pk| self.fluid.state(pk, p.fluid.t_film))
+                .enumerate()
+                .map(|(k, &pk)| {
+                    let t = temperature.as_ref().map_or(p.fluid.t_film, |t| t[k]);
+                    self.fluid.state(pk, t)
+                })
                 .collect();
             CellProperties {
                 mu: states.iter().map(|s| s.mu).collect(),
@@ -1195,15 +1274,125 @@ impl PistonGapModel {
         o.balance_residual = b.residual;
         o.v_leak = self.state.v_leak;
         o.e_loss = self.state.e_loss;
+        if self.thermal.is_some() {
+            let (h, t) = (&self.state.thermal.outputs, &self.state.thermal);
+            o.t_leak = h.t_leak;
+            o.t_film_max = h.t_film_max;
+            o.t_film_mean = h.t_film_mean;
+            o.t_piston_max = h.t_piston_max;
+            o.t_bore_max = h.t_bore_max;
+            o.q_heat_piston = h.heat_piston;
+            o.q_heat_bore = h.heat_bore;
+            o.p_dissipation = h.dissipation;
+            o.thermal_change = t.last_change;
+        }
+    }
+
+    /// With the thermal model: the film's temperature at the instant just balanced, its heat
+    /// collected over the step `dt` that led here (0: none), the bodies updated at the end of
+    /// a period.
+    fn heat(
+        &mut self,
+        inputs: &Inputs,
+        inst: &Instant,
+        dt: f64,
+        report: &mut StepReport,
+    ) -> Result<(), ModelError> {
+        let Some(thermal) = self.thermal.as_mut() else {
+            return Ok(());
+        };
+        let g = &self.params.geometry;
+        let (ext, length) = (&inst.extent, inst.grid.length);
+        let placing = Placing {
+            bushing: OnBody {
+                offset: g.l_e + g.l_f - ext.zeta_dc,
+                length,
+                turn: 0.0,
+            },
+            piston: OnBody {
+                offset: ext.zeta_flat - ext.zeta_dc,
+                length,
+                turn: g.speed_k * self.state.phi,
+            },
+        };
+        let fluid = &self.fluid;
+        let pressure = &self.state.pressure;
+        let viscosity = |k: usize, t: f64| fluid.state(pressure[k], t).mu;
+        let at = crate::thermal::Instant {
+            grid: &inst.grid,
+            film: &inst.film,
+            mu: &inst.props.mu,
+            rho: &inst.props.rho,
+            p: &self.state.pressure,
+            cond: &inst.cond,
+            void: &self.state.void_fraction,
+            placing,
+            t_dc: inputs.t_dc,
+            t_case: inputs.t_case,
+            viscosity: &viscosity,
+        };
+        let heat = thermal.step(&mut self.state.thermal, &at, dt, inputs.shaft_speed)?;
+        if !heat.converged {
+            report.unconverged_heat.push((self.state.time, heat.change));
+        }
+        Ok(())
+    }
+
+    /// Runs revolutions at `inputs` until the bodies' temperatures change by less than
+    /// `settle_tol` per revolution (at most `settle_revolutions`), then returns to the state
+    /// of the start with the settled temperatures: the revolutions run and the last change.
+    fn settle(&mut self, inputs: &Inputs) -> Result<(usize, f64), ModelError> {
+        let start = self.state.clone();
+        let t = self.params.thermal;
+        let period = if inputs.shaft_speed > 0.0 {
+            std::f64::consts::TAU / inputs.shaft_speed
+        } else {
+            crate::thermal::PERIOD_MAX
+        };
+        let mut revolutions = 0;
+        let result = loop {
+            let updates = self.state.thermal.updates;
+            if let Err(e) = self.advance(period, inputs) {
+                break Err(e);
+            }
+            revolutions += 1;
+            let settled = self.state.thermal.updates > updates
+                && self.state.thermal.last_change < t.settle_tol;
+            if settled || revolutions >= t.settle_revolutions {
+                break Ok((revolutions, self.state.thermal.last_change));
+            }
+        };
+        let mut thermal = std::mem::take(&mut self.state.thermal);
+        self.state = start;
+        self.solver.set_active_set(&self.state.cavitated);
+        if result.is_ok() {
+            // The settled temperatures, a new period from here.
+            thermal.period_time = 0.0;
+            thermal.period_angle = 0.0;
+            thermal.t_dc_time = 0.0;
+            thermal.t_case_time = 0.0;
+            thermal.energy = [0.0; 5];
+            self.state.thermal = thermal;
+        }
+        result
     }
 
     /// Solves the balance at the start (outputs valid right after initialisation).
     pub fn initialize(&mut self, inputs: &Inputs) -> Result<StepReport, ModelError> {
         inputs.validate(&self.params)?;
         let dt = self.internal_step(inputs.shaft_speed);
-        let (b, inst) = self.balance(inputs, dt, None)?;
-        self.set_outputs(&b, &inst);
         let mut report = StepReport::default();
+        let (mut b, mut inst) = self.balance(inputs, dt, None)?;
+        if self.thermal.is_some() {
+            // The film's temperature of the start, and the balance again with its viscosity.
+            self.heat(inputs, &inst, 0.0, &mut report)?;
+            if self.params.thermal.settle {
+                report.settled = Some(self.settle(inputs)?);
+            }
+            (b, inst) = self.balance(inputs, dt, None)?;
+            self.heat(inputs, &inst, 0.0, &mut report)?;
+        }
+        self.set_outputs(&b, &inst);
         report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
@@ -1348,6 +1537,7 @@ impl PistonGapModel {
                 self.internal_step(inputs.shaft_speed)
             };
             let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
+            self.heat(inputs, &inst, dt, &mut report)?;
             // Trapezoidal integrals over the internal step.
             let now = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
             let q = 0.5 * (before.0 + now.0) * dt;
@@ -1392,7 +1582,7 @@ impl PistonGapModel {
 
 impl Outputs {
     /// All outputs, for checks that none is NaN.
-    pub fn as_array(&self) -> [f64; 30] {
+    pub fn as_array(&self) -> [f64; 39] {
         [
             self.f_friction,
             self.m_friction,
@@ -1424,6 +1614,15 @@ impl Outputs {
             self.h_min_rigid,
             self.unconverged_balance_steps,
             self.f_correction,
+            self.t_leak,
+            self.t_film_max,
+            self.t_film_mean,
+            self.t_piston_max,
+            self.t_bore_max,
+            self.q_heat_piston,
+            self.q_heat_bore,
+            self.p_dissipation,
+            self.thermal_change,
         ]
     }
 }

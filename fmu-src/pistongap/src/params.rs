@@ -419,7 +419,7 @@ impl Default for ThermalParams {
             film_tol: 1e-3,
             film_max_sweeps: 400,
             settle: false,
-            settle_tol: 0.1,
+            settle_tol: 0.5,
             settle_revolutions: 40,
         }
     }
@@ -436,12 +436,19 @@ impl ThermalParams {
             ("c_p_oil", self.c_p_oil),
             ("lambda_piston", self.lambda_piston),
             ("lambda_bushing", self.lambda_bushing),
-            ("alpha_DC", self.alpha_dc),
-            ("alpha_case", self.alpha_case),
             ("film_energy_tol", self.film_tol),
             ("thermal_settle_tol", self.settle_tol),
         ] {
             positive(name, v)?;
+        }
+        in_range("alpha_DC", self.alpha_dc, 0.0, 1e6)?;
+        in_range("alpha_case", self.alpha_case, 0.0, 1e6)?;
+        if self.enabled() && self.alpha_dc + self.alpha_case <= 0.0 {
+            return Err(ParamError::new(
+                "alpha_case",
+                self.alpha_case,
+                "with alpha_DC = 0 too, no surface gives heat to the oil and the solids' temperature is undetermined",
+            ));
         }
         in_range("thermal_relaxation", self.relaxation, 1e-3, 1.0)?;
         in_range("film_layers", self.layers as f64, 2.0, 64.0)?;

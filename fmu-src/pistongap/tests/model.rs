@@ -13,6 +13,8 @@ const STANDSTILL: Inputs = Inputs {
     swash_angle: 0.0,
     p_dc_lead: 1e5,
     p_dc_trail: 1e5,
+    t_dc: 318.15,
+    t_case: 333.15,
 };
 
 /// Piezoviscous oil in a concentric annulus (no speed, no swash angle, so no side load): the

@@ -93,13 +93,17 @@ fn solve_heat(
     walls: [Wall; 2],
     t_in: f64,
 ) -> (FilmHeat, Vec<f64>) {
+    let rho = vec![RHO; a.grid.len()];
     let flow = FilmFlow {
         grid: &a.grid,
         h: &a.h,
         mu: &a.mu,
+        rho: &rho,
         p: &a.p,
         cond: &a.cond,
         flows: &a.flows,
+        viscosity: None,
+        dt: None,
     };
     let around = Surroundings {
         piston: walls[0],
@@ -361,4 +365,166 @@ fn tube_with_heat_into_its_bore_follows_the_logarithmic_law() {
     for w in errors.windows(2) {
         assert!(w[0] / w[1] > 4.0, "second order at least: {errors:?}");
     }
+}
+
+// ------------------------------------------------------------------ the model with heat
+
+use pistongap::params::{FilmEnergy as Form, FluidModel};
+use pistongap::{Inputs, Parameters, PistonGapModel};
+
+/// The reference cycle at 24 × 12 cells with Roelands oil and the film's energy `form`.
+fn heated(form: Form) -> Parameters {
+    let mut p = Parameters::default();
+    p.numerics.n_circ = 24;
+    p.numerics.n_axial = 12;
+    p.fluid.model = FluidModel::RoelandsDowsonHigginson;
+    p.thermal.film_energy = form;
+    p
+}
+
+/// One revolution in 1° communication steps from shaft angle `start` (degrees): the mean
+/// leakage (m³/s) and power loss (W).
+fn revolution(m: &mut PistonGapModel, start: usize) -> (f64, f64) {
+    let omega = Inputs::reference_pump(0.0).shaft_speed;
+    let h = 1f64.to_radians() / omega;
+    let (mut q, mut p) = (0.0, 0.0);
+    for k in 0..360 {
+        let phi = ((start + k + 1) as f64).to_radians();
+        let report = m.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+        assert!(report.unconverged_heat.is_empty(), "{report:?}");
+        q += m.outputs().q_leak_mean / 360.0;
+        p += m.outputs().p_loss_mean / 360.0;
+    }
+    (q, p)
+}
+
+#[test]
+fn a_settled_revolution_closes_the_energy_balance_of_the_gap() {
+    // The reference cycle, revolution after revolution, until the solids change by less than
+    // 0.5 K per revolution; then the energy of the last revolution.
+    let mut p = heated(Form::Averaged);
+    (p.numerics.n_circ, p.numerics.n_axial) = (35, 25);
+    let mut m = PistonGapModel::new(p).unwrap();
+    m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+    let mut loss = 0.0;
+    let mut revolutions = 0;
+    while revolutions < 2 || m.outputs().thermal_change > 0.5 {
+        assert!(
+            revolutions < 25,
+            "not settled: {}",
+            m.outputs().thermal_change
+        );
+        loss = revolution(&mut m, 360 * revolutions).1;
+        revolutions += 1;
+    }
+    eprintln!(
+        "settled in {revolutions} revolutions (last change {:.3} K)",
+        m.outputs().thermal_change
+    );
+    let s = &m.state().thermal;
+    let [dissipation, piston, bore, out, stored] = s.period_balance;
+    eprintln!(
+        "revolution: dissipation {dissipation:.3} W (loss {loss:.3} W), into piston {piston:.3} W, into bore {bore:.3} W, carried out {out:.3} W, stored {stored:.3} W; T_leak {:.2} C",
+        m.outputs().t_leak - 273.15
+    );
+    // Dissipation = heat into both bodies + enthalpy carried away, within 1 %.
+    assert!((dissipation - piston - bore - out).abs() < 0.01 * dissipation);
+    // The dissipation is the power the gap loses.
+    assert!((dissipation - loss).abs() < 0.02 * loss);
+    // The film heats both bodies above the oil around them, and the leakage above the case.
+    let o = m.outputs();
+    assert!(o.t_piston_max > 333.15 && o.t_bore_max > 333.15, "{o:?}");
+    assert!(
+        o.t_film_max > o.t_film_mean && o.t_film_mean > 318.15,
+        "{o:?}"
+    );
+}
+
+#[test]
+fn a_restored_thermal_state_continues_bit_for_bit() {
+    for form in [Form::Averaged, Form::Resolved] {
+        let mut m = PistonGapModel::new(heated(form)).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        // Past the first update of the bodies, into the second revolution.
+        revolution(&mut m, 0);
+        let omega = Inputs::reference_pump(0.0).shaft_speed;
+        let h = 10f64.to_radians() / omega;
+        let saved = m.state().clone();
+        let run = |m: &mut PistonGapModel| -> Vec<f64> {
+            (0..6)
+                .flat_map(|k| {
+                    let phi = (370.0 + 10.0 * k as f64).to_radians();
+                    m.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+                    m.outputs().as_array()
+                })
+                .collect()
+        };
+        let first = run(&mut m);
+        m.set_state(saved).unwrap();
+        let again = run(&mut m);
+        assert_eq!(first, again, "{form:?}");
+        assert!(m.outputs().t_leak > 300.0);
+    }
+}
+
+#[test]
+fn the_film_temperature_changes_the_losses_and_the_forms_agree() {
+    // Isothermal Roelands oil at T_film = 50 °C against the heated film (film and solids
+    // starting at T_film): the first revolution, before the solids have warmed.
+    let mut results = Vec::new();
+    for form in [Form::Off, Form::Averaged, Form::Resolved] {
+        let mut m = PistonGapModel::new(heated(form)).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        let (q, loss) = revolution(&mut m, 0);
+        eprintln!("{form:?}: leakage {:.5} l/min, loss {loss:.3} W", q * 6e4);
+        results.push((q, loss));
+    }
+    let (avg, res) = (results[1], results[2]);
+    assert!((avg.1 - res.1).abs() < 0.05 * res.1, "{results:?}");
+    assert!((avg.0 - res.0).abs() < 0.05 * res.0, "{results:?}");
+}
+
+#[test]
+fn bad_thermal_parameters_are_refused_naming_them() {
+    let mut p = heated(Form::Resolved);
+    p.thermal.layers = 1;
+    let e = PistonGapModel::new(p).err().unwrap().to_string();
+    assert!(e.contains("film_layers"), "{e}");
+    let mut p = heated(Form::Averaged);
+    p.thermal.alpha_dc = 0.0;
+    p.thermal.alpha_case = 0.0;
+    let e = PistonGapModel::new(p).err().unwrap().to_string();
+    assert!(e.contains("alpha_case"), "{e}");
+    let mut p = heated(Form::Averaged);
+    p.thermal.lambda_oil = -1.0;
+    let e = PistonGapModel::new(p).err().unwrap().to_string();
+    assert!(e.contains("lambda_oil"), "{e}");
+    let inputs = Inputs {
+        t_dc: 1000.0,
+        ..Inputs::reference_pump(0.0)
+    };
+    let mut m = PistonGapModel::new(heated(Form::Averaged)).unwrap();
+    let e = m.initialize(&inputs).err().unwrap().to_string();
+    assert!(e.contains("T_DC"), "{e}");
+}
+
+#[test]
+fn thermal_settle_starts_from_warmed_solids_at_time_zero() {
+    let mut p = heated(Form::Averaged);
+    p.thermal.settle = true;
+    p.thermal.settle_revolutions = 3;
+    let mut m = PistonGapModel::new(p).unwrap();
+    let report = m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+    let (revolutions, change) = report.settled.unwrap();
+    eprintln!("{revolutions} revolutions, last change {change:.3} K");
+    assert!((1..=3).contains(&revolutions));
+    let s = m.state();
+    assert_eq!((s.time, s.v_leak, s.e_loss), (0.0, 0.0, 0.0));
+    assert!(s.thermal.updates >= 1);
+    // The solids left T_film (50 °C) behind: the film heats them.
+    assert!(
+        m.outputs().t_piston_max > p.fluid.t_film + 1.0,
+        "{:?}",
+        m.outputs()
+    );
 }

@@ -9,8 +9,8 @@
 use nalgebra::{DMatrix, DVector};
 use std::collections::VecDeque;
 
-/// The iteration's memory.
-#[derive(Debug, Clone)]
+/// The iteration's memory (serialisable: the thermal coupling keeps it in the FMU state).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Anderson {
     /// History length.
     depth: usize,

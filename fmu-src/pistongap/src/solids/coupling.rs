@@ -83,6 +83,42 @@ pub struct Coupled<T> {
     pub change: f64,
 }
 
+/// The bushing as the tube out to `d_outer` and the hollow piston, with the surface grids
+/// of `n_circ` cells around and the deformation's rings along each.
+pub fn tube_models(
+    g: &Geometry,
+    materials: &Materials,
+    d: &DeformationParams,
+    n_circ: usize,
+) -> (TubeModel, TubeModel) {
+    let bushing = TubeModel {
+        kind: TubeKind::Bushing,
+        r_inner: 0.5 * g.d_z,
+        r_outer: 0.5 * d.d_outer,
+        length: g.l_f,
+        material: Material {
+            e: materials.e_b,
+            nu: materials.nu_b,
+        },
+        n_circ,
+        n_axial: d.n_axial,
+        n_radial: d.n_radial,
+    };
+    let piston = TubeModel {
+        kind: TubeKind::Piston,
+        r_inner: 0.5 * d.d_piston_bore,
+        r_outer: 0.5 * g.d_k,
+        length: g.l_k,
+        material: Material {
+            e: materials.e_k,
+            nu: materials.nu_k,
+        },
+        n_axial: d.n_axial_piston,
+        ..bushing
+    };
+    (bushing, piston)
+}
+
 impl Solids {
     /// The bodies of the parameters, their influence matrices loaded from the cache or built:
     /// the bushing as the held tube, the block sector, or the mesh `bushing_mesh` (the text of
@@ -94,31 +130,7 @@ impl Solids {
         n_circ: usize,
         bushing_mesh: Option<&str>,
     ) -> Result<Self, ModelError> {
-        let bushing = TubeModel {
-            kind: TubeKind::Bushing,
-            r_inner: 0.5 * g.d_z,
-            r_outer: 0.5 * d.d_outer,
-            length: g.l_f,
-            material: Material {
-                e: materials.e_b,
-                nu: materials.nu_b,
-            },
-            n_circ,
-            n_axial: d.n_axial,
-            n_radial: d.n_radial,
-        };
-        let piston = TubeModel {
-            kind: TubeKind::Piston,
-            r_inner: 0.5 * d.d_piston_bore,
-            r_outer: 0.5 * g.d_k,
-            length: g.l_k,
-            material: Material {
-                e: materials.e_k,
-                nu: materials.nu_k,
-            },
-            n_axial: d.n_axial_piston,
-            ..bushing
-        };
+        let (bushing, piston) = tube_models(g, materials, d, n_circ);
         let cache = cache_dir();
         let build = |m: &TubeModel| BodyDeformation::new(m, &cache);
         let meshed = MeshModel {

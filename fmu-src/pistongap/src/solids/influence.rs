@@ -25,7 +25,7 @@
 //! ([`Influence::load_or_build`]).
 
 use crate::solids::cache::{self, Fnv};
-use crate::solids::fe::{Body, Material, structured};
+use crate::solids::fe::{Body, Material, Mesh, structured};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 use std::f64::consts::TAU;
@@ -77,10 +77,11 @@ pub struct Influence {
     pub cache_note: Option<String>,
 }
 
-/// Face tags of the bushing mesh: the bore cells get `FIRST_CELL_TAG + cell`.
-const TAG_CHAMBER_END: u32 = 3;
-const TAG_CASE_END: u32 = 4;
-const FIRST_CELL_TAG: u32 = 100;
+/// Face tags of the tube meshes: the gap's cells get `FIRST_CELL_TAG + cell`.
+pub const TAG_OUTER: u32 = 2;
+pub const TAG_CHAMBER_END: u32 = 3;
+pub const TAG_CASE_END: u32 = 4;
+pub const FIRST_CELL_TAG: u32 = 100;
 
 impl TubeModel {
     fn check(&self) -> Result<(), String> {
@@ -109,6 +110,26 @@ impl TubeModel {
 
     /// The meshed, supported and factorised body, and the node at each cell centre.
     pub fn body(&self) -> Result<(Body, Vec<usize>), String> {
+        let (mesh, centre) = self.mesh()?;
+        let mut fixed = vec![false; 3 * mesh.nodes.len()];
+        for (n, x) in mesh.nodes.iter().enumerate() {
+            let held = match self.kind {
+                TubeKind::Bushing => (x[0].hypot(x[1]) - self.r_outer).abs() < 1e-9 * self.r_outer,
+                TubeKind::Piston => (x[2] - self.length).abs() < 1e-9 * self.length,
+            };
+            if held {
+                fixed[3 * n..3 * n + 3].iter_mut().for_each(|f| *f = true);
+            }
+        }
+        let body = Body::new(mesh, self.material, fixed)?;
+        Ok((body, centre))
+    }
+
+    /// The mesh, and the node at each surface cell's centre. Face tags: the gap's cells
+    /// [`FIRST_CELL_TAG`]` + cell` (`cell = j * n_circ + i`), the chamber end (and a piston's
+    /// inner bore) [`TAG_CHAMBER_END`], the case end [`TAG_CASE_END`], a bushing's outer
+    /// surface [`TAG_OUTER`].
+    pub fn mesh(&self) -> Result<(Mesh, Vec<usize>), String> {
         self.check()?;
         let (nc, na, nr) = (self.n_circ, self.n_axial, self.n_radial);
         let lin = |lo: f64, hi: f64, n: usize| -> Vec<f64> {
@@ -163,18 +184,7 @@ impl TubeModel {
                 self.kind
             ));
         }
-        let mut fixed = vec![false; 3 * mesh.nodes.len()];
-        for (n, x) in mesh.nodes.iter().enumerate() {
-            let held = match self.kind {
-                TubeKind::Bushing => (x[0].hypot(x[1]) - self.r_outer).abs() < 1e-9 * self.r_outer,
-                TubeKind::Piston => (x[2] - self.length).abs() < 1e-9 * self.length,
-            };
-            if held {
-                fixed[3 * n..3 * n + 3].iter_mut().for_each(|f| *f = true);
-            }
-        }
-        let body = Body::new(mesh, self.material, fixed)?;
-        Ok((body, centre))
+        Ok((mesh, centre))
     }
 
     /// Gap opening at every cell centre for nodal displacements `u`: the radial displacement,

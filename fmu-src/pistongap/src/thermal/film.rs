@@ -59,18 +59,28 @@ pub enum Wall<'a> {
     Adiabatic,
 }
 
+/// The viscosity of cell `k` at temperature `T` (K), Pa·s, at the cell's pressure.
+pub type Viscosity<'a> = &'a dyn Fn(usize, f64) -> f64;
+
 /// A solved film, as the energy equation needs it.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 pub struct FilmFlow<'a> {
     pub grid: &'a GapGrid,
     /// Film per cell, m (collapsed cells at `h_min`).
     pub h: &'a [f64],
-    /// Viscosity per cell, Pa·s.
+    /// Viscosity per cell the pressure was solved with, Pa·s.
     pub mu: &'a [f64],
+    /// Density per cell, kg/m³.
+    pub rho: &'a [f64],
     /// Pressure per cell, Pa.
     pub p: &'a [f64],
     pub cond: &'a FlowConditions,
     pub flows: &'a FaceFlows,
+    /// How the viscosity follows the temperature (`None`: it does not).
+    pub viscosity: Option<Viscosity<'a>>,
+    /// The step that led to this instant, s, with the film's temperature at its start as the
+    /// field given to [`FilmEnergySolver::solve`] (`None`: the steady film).
+    pub dt: Option<f64>,
 }
 
 /// The temperatures around the film.
@@ -139,6 +149,16 @@ struct Dissipation {
 }
 
 impl Dissipation {
+    /// The dissipation of the same flow at `ratio` times the viscosity.
+    fn scaled(&self, ratio: f64) -> Self {
+        Self {
+            couette: ratio * self.couette,
+            poiseuille: ratio * self.poiseuille,
+            cross: ratio * self.cross,
+            shift: ratio * self.shift,
+        }
+    }
+
     fn total(&self) -> f64 {
         self.couette + self.poiseuille
     }
@@ -191,10 +211,15 @@ impl FilmEnergySolver {
         if t.len() != n * nl {
             *t = vec![s.t_dc; n * nl];
         }
-        let diss = dissipation(f);
+        let lagged = dissipation(f);
+        let before = t.clone();
         let c_p = self.oil.heat_capacity;
         let lambda = self.oil.conductivity;
         let area = grid.cell_area();
+        // The film's heat capacity per layer and kelvin over the step, W/K.
+        let storage = |k: usize| {
+            f.dt.map_or(0.0, |dt| f.rho[k] * c_p * f.h[k] / nl as f64 * area / dt)
+        };
         let shares: Vec<[f64; 2]> = (0..nl)
             .map(|l| layer_shares(l as f64 / nl as f64, (l + 1) as f64 / nl as f64))
             .collect();
@@ -229,6 +254,7 @@ impl FilmEnergySolver {
         let mut change = f64::INFINITY;
         let (mut diag, mut rhs) = (vec![0.0; nl], vec![0.0; nl]);
         let (mut sub, mut sup) = (vec![0.0; nl], vec![0.0; nl]);
+        let mut rank_u = vec![0.0; nl];
         let mut column = vec![0.0; nl];
         while sweeps < self.max_sweeps && change > self.tol {
             change = 0.0;
@@ -252,9 +278,23 @@ impl FilmEnergySolver {
                         }
                     }
                 }
+                let c_store = storage(k);
+                for l in 0..nl {
+                    diag[l] += c_store;
+                    rhs[l] += c_store * before[k * nl + l];
+                }
                 let (tp, tb) = (wall(&s.piston, k), wall(&s.bore, k));
-                let d = diss[k];
                 if nl == 1 {
+                    // The dissipation falls as the oil heats: linearised about the last
+                    // iterate (a sink on the diagonal), so that the sweeps stay stable where it
+                    // is large.
+                    let (scale, slope) = self.response(f, k, t[k]);
+                    let d = lagged[k].scaled(scale);
+                    let falls = if scale > 0.0 {
+                        (-slope / scale).max(0.0)
+                    } else {
+                        0.0
+                    };
                     // The averaged form: the walls take 12 lambda / h (T - T_wall mean) and the
                     // Poiseuille dissipation's surplus over a uniform source.
                     let mut source = d.total();
@@ -264,14 +304,30 @@ impl FilmEnergySolver {
                         rhs[0] += g * 0.5 * (tp + tb);
                         source -= 0.4 * d.poiseuille;
                     }
-                    rhs[0] += source * area;
+                    let sink = falls * source.max(0.0) * area;
+                    diag[0] += sink;
+                    rhs[0] += source * area + sink * t[k];
                     column[0] = rhs[0] / diag[0];
                 } else {
+                    // The viscosity of the column's mean temperature (the one the pressure
+                    // solve has); the dissipation's fall with it, linearised about the last
+                    // iterate, couples every layer to the mean: a rank-one term `u w^T`
+                    // (`w = 1 / nl`), solved by Sherman–Morrison with two tridiagonal solves.
+                    let mean = t[k * nl..(k + 1) * nl].iter().sum::<f64>() / nl as f64;
+                    let (scale, slope) = self.response(f, k, mean);
+                    let d = lagged[k].scaled(scale);
+                    let falls = if scale > 0.0 {
+                        (-slope / scale).max(0.0)
+                    } else {
+                        0.0
+                    };
                     let g = lambda * nl as f64 / h * area;
                     for l in 0..nl {
                         let s0 = (l as f64 / nl as f64 - 0.5) * h;
                         let s1 = ((l + 1) as f64 / nl as f64 - 0.5) * h;
-                        rhs[l] += d.layer(h, s0, s1) * area;
+                        let source = d.layer(h, s0, s1) * area;
+                        rank_u[l] = falls * source.max(0.0);
+                        rhs[l] += source + rank_u[l] * mean;
                         (sub[l], sup[l]) = (0.0, 0.0);
                         if l > 0 {
                             diag[l] += g;
@@ -288,7 +344,17 @@ impl FilmEnergySolver {
                             rhs[l] += 2.0 * g * tb;
                         }
                     }
+                    let diag_copy = diag.clone();
                     thomas(&sub, &mut diag, &sup, &mut rhs, &mut column);
+                    if rank_u.iter().any(|&u| u > 0.0) {
+                        diag.copy_from_slice(&diag_copy);
+                        let mut z = vec![0.0; nl];
+                        thomas(&sub, &mut diag, &sup, &mut rank_u, &mut z);
+                        let wx = column.iter().sum::<f64>() / nl as f64;
+                        let wz = z.iter().sum::<f64>() / nl as f64;
+                        let c = wx / (1.0 + wz);
+                        column.iter_mut().zip(&z).for_each(|(x, z)| *x -= c * z);
+                    }
                 }
                 for l in 0..nl {
                     let old = &mut t[k * nl + l];
@@ -298,7 +364,35 @@ impl FilmEnergySolver {
             }
             sweeps += 1;
         }
-        self.heat(f, s, t, &diss, sweeps, change)
+        // The dissipation at the solved temperatures.
+        let diss: Vec<Dissipation> = (0..n)
+            .map(|k| {
+                let mean = t[k * nl..(k + 1) * nl].iter().sum::<f64>() / nl as f64;
+                lagged[k].scaled(self.response(f, k, mean).0)
+            })
+            .collect();
+        let mut heat = self.heat(f, s, t, &diss, sweeps, change);
+        // The film's own enthalpy change over the step.
+        for k in 0..n {
+            for l in 0..nl {
+                heat.enthalpy_stored += storage(k) * (t[k * nl + l] - before[k * nl + l]);
+            }
+        }
+        heat
+    }
+
+    /// The dissipation of cell `k` at mean temperature `temp` (K) relative to that of the
+    /// viscosity the pressure was solved with, and its derivative, 1/K. The flows are those of
+    /// the solved film: the shear flow is the surfaces' motion, and the pressure flow that
+    /// carries the load follows from continuity (wedge and squeeze), so both dissipate in
+    /// proportion to the viscosity.
+    fn response(&self, f: &FilmFlow, k: usize, temp: f64) -> (f64, f64) {
+        let Some(mu) = f.viscosity else {
+            return (1.0, 0.0);
+        };
+        const DT: f64 = 0.01;
+        let (a, b) = (mu(k, temp), mu(k, temp + DT));
+        (a / f.mu[k], (b - a) / DT / f.mu[k])
     }
 
     /// The heat of a solved temperature field.
@@ -394,34 +488,33 @@ impl FilmEnergySolver {
     }
 }
 
-/// The dissipation of every cell from the cell-centred pressure gradient (the ends' pressures
-/// at the end faces, as the friction of [`crate::film::forces`]).
+/// The dissipation of every cell from its pressure flow: the mean of the Poiseuille flows
+/// through its two faces in each direction (volume flow per width `q`), with the cell's own
+/// viscosity, `12 mu |q|² / h³`, and the pressure gradient that drives it,
+/// `-12 mu q / h³`. Where the viscosity changes steeply from cell to cell (a piezoviscous
+/// pressure peak beside ordinary oil) the flow is what the Reynolds equation let through,
+/// whereas a cell-centred pressure difference would charge a whole cell's steep gradient to
+/// the thin oil of one side.
 fn dissipation(f: &FilmFlow) -> Vec<Dissipation> {
     let grid = f.grid;
-    let (nx, ny) = (grid.n_circ, grid.n_axial);
+    let nx = grid.n_circ;
     let (dx, dy) = (grid.dx(), grid.dy());
-    let p = f.p;
     let (u, v) = (f.cond.u, f.cond.v);
     (0..grid.len())
         .map(|k| {
             let (i, j) = (k % nx, k / nx);
-            let south = if j == 0 {
-                f.cond.p_dc
-            } else {
-                0.5 * (p[k] + p[k - nx])
-            };
-            let north = if j + 1 == ny {
-                f.cond.p_case
-            } else {
-                0.5 * (p[k] + p[k + nx])
-            };
-            let px = (p[grid.index(grid.east(i), j)] - p[grid.index(grid.west(i), j)]) / (2.0 * dx);
-            let py = (north - south) / dy;
+            let kw = grid.index(grid.west(i), j);
+            let rho = f.rho[k];
+            let qx = (f.flows.east[k][0] + f.flows.east[kw][0]) / (2.0 * rho * dy);
+            let qy = (f.flows.north[j * nx + i][0] + f.flows.north[(j + 1) * nx + i][0])
+                / (2.0 * rho * dx);
             let (h, mu) = (f.h[k], f.mu[k]);
+            let resistance = 12.0 * mu / (h * h * h);
+            let (px, py) = (-resistance * qx, -resistance * qy);
             let drive = u * px + v * py;
             Dissipation {
                 couette: mu * (u * u + v * v) / h,
-                poiseuille: h * h * h / (12.0 * mu) * (px * px + py * py),
+                poiseuille: resistance * (qx * qx + qy * qy),
                 cross: -2.0 * drive / h,
                 shift: h * drive / 6.0,
             }
