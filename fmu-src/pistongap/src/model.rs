@@ -519,10 +519,14 @@ impl PistonGapModel {
         } else {
             None
         };
-        let thermal = if params.thermal.enabled() {
+        let mut thermal = if params.thermal.enabled() {
             Some(Thermal::build(&params)?)
         } else {
             None
+        };
+        let thermal_state = match thermal.as_mut() {
+            Some(t) => t.uniform(params.fluid.t_film)?,
+            None => ThermalState::default(),
         };
         let contact = ContactLaw::new(
             params.h_min,
@@ -550,9 +554,7 @@ impl PistonGapModel {
             chamber_history: Vec::new(),
             standstill_step: 0.0,
             correction_force: [0.0; 4],
-            thermal: thermal
-                .as_ref()
-                .map_or_else(ThermalState::default, |t| t.uniform(params.fluid.t_film)),
+            thermal: thermal_state,
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
@@ -769,6 +771,21 @@ impl PistonGapModel {
         let e = self.state.axis.at_ends(extent.zeta_dc, extent.zeta_case);
         let mut film = Film::rigid(&grid, g.clearance(), &e);
         self.add_profiles(&grid, &extent, &mut film);
+        if let Some(thermal) = &self.thermal
+            && let Some((bore, piston)) = thermal.expansion(
+                &self.state.thermal,
+                &grid,
+                &self.placing_of(&extent, grid.length),
+            )
+        {
+            // The bodies' thermal expansion; the piston's is fixed to it (part of h_K).
+            film.add(&bore);
+            film.add(&piston);
+            match film.moving.as_mut() {
+                Some(moving) => moving.add(&piston),
+                None => film.moving = Some(Box::new(piston)),
+            }
+        }
         let props = if self.fluid.is_constant() {
             let s = self.fluid.state(p.p_case, p.fluid.t_film);
             CellProperties::uniform_compressible(&grid, s.mu, s.rho, s.bulk_modulus)
@@ -1298,22 +1315,9 @@ impl PistonGapModel {
         dt: f64,
         report: &mut StepReport,
     ) -> Result<(), ModelError> {
+        let placing = self.placing_of(&inst.extent, inst.grid.length);
         let Some(thermal) = self.thermal.as_mut() else {
             return Ok(());
-        };
-        let g = &self.params.geometry;
-        let (ext, length) = (&inst.extent, inst.grid.length);
-        let placing = Placing {
-            bushing: OnBody {
-                offset: g.l_e + g.l_f - ext.zeta_dc,
-                length,
-                turn: 0.0,
-            },
-            piston: OnBody {
-                offset: ext.zeta_flat - ext.zeta_dc,
-                length,
-                turn: g.speed_k * self.state.phi,
-            },
         };
         let fluid = &self.fluid;
         let pressure = &self.state.pressure;
@@ -1336,6 +1340,24 @@ impl PistonGapModel {
             report.unconverged_heat.push((self.state.time, heat.change));
         }
         Ok(())
+    }
+
+    /// Where the gap of extent `ext` and `length` lies on the bodies as heat sees them (the
+    /// piston turned by its spin).
+    fn placing_of(&self, ext: &GapExtent, length: f64) -> Placing {
+        let g = &self.params.geometry;
+        Placing {
+            bushing: OnBody {
+                offset: g.l_e + g.l_f - ext.zeta_dc,
+                length,
+                turn: 0.0,
+            },
+            piston: OnBody {
+                offset: ext.zeta_flat - ext.zeta_dc,
+                length,
+                turn: g.speed_k * self.state.phi,
+            },
+        }
     }
 
     /// Runs revolutions at `inputs` until the bodies' temperatures change by less than

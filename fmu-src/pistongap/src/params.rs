@@ -390,7 +390,18 @@ pub struct ThermalParams {
     /// W/(m² K).
     pub alpha_dc: f64,
     pub alpha_case: f64,
-    /// Relaxation of the solids' temperatures at each update (1: the new field).
+    /// Thermal deformation of both bodies into the film (the piston's part moves with it).
+    /// Off by default: at the reference point with the rigid film the revolutions do not
+    /// settle with it (docs/model.md).
+    pub deformation: bool,
+    /// Expansion coefficients of the piston and of the bore, 1/K (the bore's: a bronze
+    /// bushing pressed into a steel block follows the block, so steel's), and the temperature
+    /// at which `d_K` and `d_Z` are their sizes, K.
+    pub expansion_piston: f64,
+    pub expansion_bushing: f64,
+    pub t_assembly: f64,
+    /// Relaxation of the plain step of the revolutions' Anderson acceleration of the wall
+    /// temperatures (1: the new field).
     pub relaxation: f64,
     /// Largest change of a temperature in the film's last sweep at convergence, K, and the
     /// most sweeps.
@@ -415,6 +426,10 @@ impl Default for ThermalParams {
             lambda_bushing: 60.0,
             alpha_dc: 3000.0,
             alpha_case: 2000.0,
+            deformation: false,
+            expansion_piston: 1.2e-5,
+            expansion_bushing: 1.2e-5,
+            t_assembly: 293.15,
             relaxation: 1.0,
             film_tol: 1e-3,
             film_max_sweeps: 400,
@@ -442,6 +457,9 @@ impl ThermalParams {
             positive(name, v)?;
         }
         in_range("alpha_DC", self.alpha_dc, 0.0, 1e6)?;
+        in_range("expansion_piston", self.expansion_piston, 0.0, 1e-3)?;
+        in_range("expansion_bushing", self.expansion_bushing, 0.0, 1e-3)?;
+        in_range("T_assembly", self.t_assembly, 200.0, 500.0)?;
         in_range("alpha_case", self.alpha_case, 0.0, 1e6)?;
         if self.enabled() && self.alpha_dc + self.alpha_case <= 0.0 {
             return Err(ParamError::new(

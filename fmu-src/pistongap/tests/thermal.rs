@@ -442,8 +442,14 @@ fn a_settled_revolution_closes_the_energy_balance_of_the_gap() {
 
 #[test]
 fn a_restored_thermal_state_continues_bit_for_bit() {
-    for form in [Form::Averaged, Form::Resolved] {
-        let mut m = PistonGapModel::new(heated(form)).unwrap();
+    for (form, expansion) in [
+        (Form::Averaged, false),
+        (Form::Resolved, false),
+        (Form::Averaged, true),
+    ] {
+        let mut p = heated(form);
+        p.thermal.deformation = expansion;
+        let mut m = PistonGapModel::new(p).unwrap();
         m.initialize(&Inputs::reference_pump(0.0)).unwrap();
         // Past the first update of the bodies, into the second revolution.
         revolution(&mut m, 0);
@@ -462,7 +468,8 @@ fn a_restored_thermal_state_continues_bit_for_bit() {
         let first = run(&mut m);
         m.set_state(saved).unwrap();
         let again = run(&mut m);
-        assert_eq!(first, again, "{form:?}");
+        assert_eq!(first, again, "{form:?}, thermal deformation {expansion}");
+        assert_eq!(m.state().thermal.bushing.expansion.is_empty(), !expansion);
         assert!(m.outputs().t_leak > 300.0);
     }
 }
@@ -527,4 +534,43 @@ fn thermal_settle_starts_from_warmed_solids_at_time_zero() {
         "{:?}",
         m.outputs()
     );
+}
+
+#[test]
+fn free_thermal_expansion_of_a_tube_is_alpha_dt_r() {
+    // A uniform temperature rise expands each body freely: the bore by alpha dT r (opening
+    // the gap), the piston by alpha dT r (closing it).
+    use pistongap::solids::fe::Material;
+    use pistongap::solids::influence::{TubeKind, TubeModel};
+    use pistongap::thermal::bodies::ThermalBody;
+    let (alpha, dt) = (1.2e-5, 60.0);
+    for (kind, r_inner, r_outer, sign) in [
+        (TubeKind::Bushing, 9.752e-3, 14.4e-3, 1.0),
+        (TubeKind::Piston, 3e-3, 9.732e-3, -1.0),
+    ] {
+        let model = TubeModel {
+            kind,
+            r_inner,
+            r_outer,
+            length: 34.1e-3,
+            material: Material { e: 130e9, nu: 0.32 },
+            n_circ: 16,
+            n_axial: 6,
+            n_radial: 2,
+        };
+        let mut body = ThermalBody::tube(&model, 50.0, Some((alpha, 293.15))).unwrap();
+        let heat = body.uniform(293.15 + dt).unwrap();
+        let r = if sign > 0.0 { r_inner } else { r_outer };
+        let exact = sign * alpha * dt * r;
+        let worst = heat
+            .expansion
+            .iter()
+            .map(|u| (u - exact).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "{kind:?}: opening {:.6e} m, alpha dT r = {exact:.6e} m, largest error {worst:.1e} m",
+            heat.expansion[0]
+        );
+        assert!(worst < 1e-9 * exact.abs(), "{kind:?}: {worst}");
+    }
 }

@@ -515,6 +515,56 @@ pub fn structured(
     mesh
 }
 
+/// Shape functions of the 10-node tetrahedron at the barycentric point `l`.
+pub(crate) fn tet10_values(l: [f64; 4]) -> [f64; 10] {
+    let mut n = [0.0; 10];
+    for i in 0..4 {
+        n[i] = l[i] * (2.0 * l[i] - 1.0);
+    }
+    for (e, &(a, b)) in TET_EDGES.iter().enumerate() {
+        n[4 + e] = 4.0 * l[a] * l[b];
+    }
+    n
+}
+
+impl Mesh {
+    /// Adds the nodal forces of the thermal strain `alpha (T - t_ref)` (isotropic) of the
+    /// nodal temperatures `t` (K) to `f`: `int B^T D eps_th dV`, whose stress
+    /// `alpha (T - t_ref) E / (1 - 2 nu)` acts on the normal components.
+    pub fn add_thermal_load(
+        &self,
+        material: Material,
+        alpha: f64,
+        t: &[f64],
+        t_ref: f64,
+        f: &mut [f64],
+    ) -> Result<(), String> {
+        let stiffness = material.e / (1.0 - 2.0 * material.nu);
+        for tet in &self.tets {
+            let x: [[f64; 3]; 10] = std::array::from_fn(|i| self.nodes[tet[i]]);
+            for (l, w) in tet_rule() {
+                let g = tet10_gradients(l);
+                let j = jacobian(&x, &g);
+                let det = det3(&j);
+                if det.is_nan() || det <= 0.0 {
+                    return Err(format!("element with non-positive Jacobian {det:e}"));
+                }
+                let inv = inverse3(&j, det);
+                let shape = tet10_values(l);
+                let tq: f64 = shape.iter().zip(tet).map(|(n, &k)| n * t[k]).sum();
+                let sigma = stiffness * alpha * (tq - t_ref) * det * w;
+                for (n, &node) in tet.iter().enumerate() {
+                    for c in 0..3 {
+                        let dn: f64 = (0..3).map(|r| inv[r][c] * g[n][r]).sum();
+                        f[3 * node + c] += dn * sigma;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Mesh {
     /// Adds the consistent nodal forces of a pressure `p` on the faces tagged `tag` to `f`
     /// (`3 * node + component`), N.

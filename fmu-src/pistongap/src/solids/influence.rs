@@ -28,7 +28,7 @@ use crate::solids::cache::{self, Fnv};
 use crate::solids::fe::{Body, Material, Mesh, structured};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
-use std::f64::consts::TAU;
+use std::f64::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -123,6 +123,57 @@ impl TubeModel {
         }
         let body = Body::new(mesh, self.material, fixed)?;
         Ok((body, centre))
+    }
+
+    /// The body held against its rigid-body motion only: the axial displacement of the end
+    /// face away from the chamber (the bushing's case end, the piston's ball end: it may slide
+    /// on that plane), and on that face's gap-side rim the tangential displacement at 0° and
+    /// 180° and the `x` displacement at the node nearest 90°. The in-plane constraints are
+    /// statically determinate, so a free thermal expansion is stress-free; with the node at
+    /// each cell centre.
+    pub fn free_body(&self) -> Result<(Body, Vec<usize>), String> {
+        let (mesh, centre) = self.mesh()?;
+        let r = self.r_gap();
+        let tol = 1e-9 * self.length.max(r);
+        let rim: Vec<usize> = (0..mesh.nodes.len())
+            .filter(|&n| {
+                let x = mesh.nodes[n];
+                (x[2] - self.length).abs() < tol && (x[0].hypot(x[1]) - r).abs() < tol
+            })
+            .collect();
+        let nearest = |angle: f64| {
+            rim.iter().copied().min_by(|&a, &b| {
+                let off = |n: usize| {
+                    let x = mesh.nodes[n];
+                    let d = (x[1].atan2(x[0]) - angle).rem_euclid(TAU);
+                    d.min(TAU - d)
+                };
+                off(a).total_cmp(&off(b))
+            })
+        };
+        let (Some(a), Some(b), Some(c)) = (nearest(0.0), nearest(0.5 * PI), nearest(PI)) else {
+            return Err(format!(
+                "{:?} mesh: no nodes on the rim of its end face",
+                self.kind
+            ));
+        };
+        let mut fixed = vec![false; 3 * mesh.nodes.len()];
+        for (n, x) in mesh.nodes.iter().enumerate() {
+            if (x[2] - self.length).abs() < tol {
+                fixed[3 * n + 2] = true;
+            }
+        }
+        fixed[3 * a + 1] = true;
+        fixed[3 * c + 1] = true;
+        fixed[3 * b] = true;
+        let body = Body::new(mesh, self.material, fixed)?;
+        Ok((body, centre))
+    }
+
+    /// Gap opening at every cell centre for nodal displacements `u` (the radial
+    /// displacement, outwards for the bushing, inwards for the piston).
+    pub fn opening(&self, body: &Body, centre: &[usize], u: &[f64]) -> Vec<f64> {
+        self.sample(body, centre, u)
     }
 
     /// The mesh, and the node at each surface cell's centre. Face tags: the gap's cells

@@ -24,6 +24,7 @@
 
 use crate::grid::GapGrid;
 use crate::numerics::interp::bilinear_periodic;
+use crate::solids::fe::Body;
 use crate::solids::influence::{
     FIRST_CELL_TAG, TAG_CASE_END, TAG_CHAMBER_END, TAG_OUTER, TubeKind, TubeModel,
 };
@@ -61,6 +62,10 @@ pub struct BodyHeat {
     /// `int alpha T dt` (J/m²) of the film and of the oil it faced.
     pub alpha: Vec<f64>,
     pub alpha_t: Vec<f64>,
+    /// The gap's opening by the body's thermal expansion at every surface cell, m (empty
+    /// without thermal deformation).
+    #[serde(default)]
+    pub expansion: Vec<f64>,
 }
 
 impl BodyHeat {
@@ -72,10 +77,29 @@ impl BodyHeat {
                 .iter()
                 .all(|v| v.len() == cells);
         sized
-            && [&self.nodes, &self.surface, &self.alpha, &self.alpha_t]
-                .iter()
-                .all(|v| v.iter().all(|x| x.is_finite()))
+            && (self.expansion.is_empty() || self.expansion.len() == cells)
+            && [
+                &self.expansion,
+                &self.nodes,
+                &self.surface,
+                &self.alpha,
+                &self.alpha_t,
+            ]
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
     }
+}
+
+/// The body as thermal expansion deforms it: elastic, held only against rigid-body motion.
+#[derive(Debug)]
+struct Expansion {
+    model: TubeModel,
+    body: Body,
+    centre: Vec<usize>,
+    /// Expansion coefficient, 1/K, and the temperature at which the body has its nominal
+    /// size, K.
+    alpha: f64,
+    t_ref: f64,
 }
 
 /// A body's conduction problem and its surface grid along the gap.
@@ -83,6 +107,7 @@ impl BodyHeat {
 pub struct ThermalBody {
     pub kind: TubeKind,
     conduction: Conduction,
+    expansion: Option<Expansion>,
     /// The node at the centre of each surface cell.
     centre: Vec<usize>,
     n_circ: usize,
@@ -93,9 +118,28 @@ pub struct ThermalBody {
 }
 
 impl ThermalBody {
-    /// The tube of `model` (its mesh and surface grid) with conductivity `lambda`.
-    pub fn tube(model: &TubeModel, lambda: f64) -> Result<Self, String> {
+    /// The tube of `model` (its mesh and surface grid) with conductivity `lambda`; with
+    /// `expansion = Some((alpha, t_ref))` it also deforms by its temperature (expansion
+    /// coefficient `alpha`, 1/K, nominal size at `t_ref`, K).
+    pub fn tube(
+        model: &TubeModel,
+        lambda: f64,
+        expansion: Option<(f64, f64)>,
+    ) -> Result<Self, String> {
         let (mesh, centre) = model.mesh()?;
+        let expansion = match expansion {
+            Some((alpha, t_ref)) => {
+                let (body, centre) = model.free_body()?;
+                Some(Expansion {
+                    model: *model,
+                    body,
+                    centre,
+                    alpha,
+                    t_ref,
+                })
+            }
+            None => None,
+        };
         let r_gap = match model.kind {
             TubeKind::Bushing => model.r_inner,
             TubeKind::Piston => model.r_outer,
@@ -104,6 +148,7 @@ impl ThermalBody {
         Ok(Self {
             kind: model.kind,
             conduction: Conduction::new(mesh, lambda)?,
+            expansion,
             centre,
             n_circ: model.n_circ,
             n_axial: model.n_axial,
@@ -121,14 +166,47 @@ impl ThermalBody {
     }
 
     /// The body at a uniform temperature `t` (K), nothing collected.
-    pub fn uniform(&self, t: f64) -> BodyHeat {
+    pub fn uniform(&mut self, t: f64) -> Result<BodyHeat, String> {
         let cells = self.cells();
-        BodyHeat {
+        let mut heat = BodyHeat {
             nodes: vec![t; self.nodes()],
             surface: vec![t; cells],
             alpha: vec![0.0; cells],
             alpha_t: vec![0.0; cells],
-        }
+            expansion: Vec::new(),
+        };
+        self.expand(&mut heat)?;
+        Ok(heat)
+    }
+
+    /// The gap's opening by the thermal expansion of the nodal temperatures, at every surface
+    /// cell, without the body's rigid motion (the free body's is arbitrary; the force balance
+    /// places the axis), into `heat.expansion` (nothing without thermal deformation).
+    pub fn expand(&mut self, heat: &mut BodyHeat) -> Result<(), String> {
+        let Some(e) = self.expansion.as_mut() else {
+            return Ok(());
+        };
+        let mut f = vec![0.0; e.body.dofs()];
+        e.body
+            .mesh
+            .add_thermal_load(e.model.material, e.alpha, &heat.nodes, e.t_ref, &mut f)?;
+        e.body.solve_in_place(&mut f);
+        let mut opening = e.model.opening(&e.body, &e.centre, &f);
+        remove_rigid_motion(self.n_circ, self.n_axial, &mut opening);
+        heat.expansion = opening;
+        Ok(())
+    }
+
+    /// A surface field (per surface cell) at the film's angle `theta` (rad) and axial
+    /// position `y` (m from the gap's DC end): bilinear between the cell centres.
+    pub fn sample(&self, values: &[f64], at: &OnBody, theta: f64, y: f64) -> f64 {
+        let dth = TAU / self.n_circ as f64;
+        let x = (theta - at.turn).rem_euclid(TAU) / dth - 0.5;
+        let z = (at.offset + y) / self.dz - 0.5;
+        bilinear_periodic(x, z, self.n_circ, self.n_axial)
+            .iter()
+            .map(|&(c, w)| w * values[c])
+            .sum()
     }
 
     /// The four surface cells around film cell `(i, j)` and their weights.
@@ -192,11 +270,10 @@ impl ThermalBody {
         }
     }
 
-    /// Solves the body's steady temperature with the means of what was collected over
-    /// `period` (s) and the oils' mean temperatures into `heat.nodes`, clears what was
-    /// collected, and returns the new field's surface temperatures (the next wall
-    /// temperatures are the coupling's business: [`crate::thermal::Thermal`]).
-    pub fn update(
+    /// The body's steady temperature (K per node) with the means of what was collected over
+    /// `period` (s) and the oils' mean temperatures; clears what was collected. Which field
+    /// the body takes next is the coupling's business ([`Self::set`]).
+    pub fn solve(
         &mut self,
         heat: &mut BodyHeat,
         period: f64,
@@ -232,10 +309,49 @@ impl ThermalBody {
                 _ => None,
             }
         };
-        heat.nodes = self.conduction.solve(load)?;
+        let fresh = self.conduction.solve(load)?;
         for v in [&mut heat.alpha, &mut heat.alpha_t] {
             v.iter_mut().for_each(|x| *x = 0.0);
         }
-        Ok(self.centre.iter().map(|&n| heat.nodes[n]).collect())
+        Ok(fresh)
+    }
+
+    /// Gives the body the nodal temperatures `nodes` (K): its surface temperatures and its
+    /// thermal expansion follow.
+    pub fn set(&mut self, heat: &mut BodyHeat, nodes: &[f64]) -> Result<(), String> {
+        heat.nodes.copy_from_slice(nodes);
+        for (s, &n) in heat.surface.iter_mut().zip(&self.centre) {
+            *s = nodes[n];
+        }
+        self.expand(heat)
+    }
+}
+
+/// Removes from a radial field on an `nc x na` surface grid its best fit of a rigid motion of
+/// the axis: a shift and a tilt in each direction, `(a + b s) cos theta + (c + d s) sin theta`
+/// with `s` the cell row's centre over the length.
+fn remove_rigid_motion(nc: usize, na: usize, u: &mut [f64]) {
+    let weights = |i: usize, j: usize| {
+        let th = (i as f64 + 0.5) * TAU / nc as f64;
+        let s = (j as f64 + 0.5) / na as f64;
+        let (sin, cos) = th.sin_cos();
+        nalgebra::Vector4::new(cos, s * cos, sin, s * sin)
+    };
+    let mut normal = nalgebra::Matrix4::<f64>::zeros();
+    let mut rhs = nalgebra::Vector4::<f64>::zeros();
+    for j in 0..na {
+        for i in 0..nc {
+            let w = weights(i, j);
+            normal += w * w.transpose();
+            rhs += w * u[j * nc + i];
+        }
+    }
+    let Some(a) = normal.cholesky().map(|c| c.solve(&rhs)) else {
+        return;
+    };
+    for j in 0..na {
+        for i in 0..nc {
+            u[j * nc + i] -= weights(i, j).dot(&a);
+        }
     }
 }

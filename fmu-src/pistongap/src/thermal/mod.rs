@@ -117,7 +117,10 @@ impl Thermal {
         let t = p.thermal;
         let (bushing, piston) =
             tube_models(&p.geometry, &p.materials, &p.deformation, p.numerics.n_circ);
-        let body = |m, lambda| ThermalBody::tube(m, lambda).map_err(ModelError::Deformation);
+        let body = |m, lambda, alpha| {
+            let expansion = t.deformation.then_some((alpha, t.t_assembly));
+            ThermalBody::tube(m, lambda, expansion).map_err(ModelError::Deformation)
+        };
         Ok(Self {
             film: FilmEnergySolver {
                 form: t.film_energy,
@@ -129,19 +132,42 @@ impl Thermal {
                 tol: t.film_tol,
                 max_sweeps: t.film_max_sweeps,
             },
-            bushing: body(&bushing, t.lambda_bushing)?,
-            piston: body(&piston, t.lambda_piston)?,
+            bushing: body(&bushing, t.lambda_bushing, t.expansion_bushing)?,
+            piston: body(&piston, t.lambda_piston, t.expansion_piston)?,
             settings: t,
         })
     }
 
     /// A state with film and bodies at the uniform temperature `t` (K).
-    pub fn uniform(&self, t: f64) -> ThermalState {
-        ThermalState {
-            bushing: self.bushing.uniform(t),
-            piston: self.piston.uniform(t),
+    pub fn uniform(&mut self, t: f64) -> Result<ThermalState, ModelError> {
+        let fail = ModelError::Deformation;
+        Ok(ThermalState {
+            bushing: self.bushing.uniform(t).map_err(fail)?,
+            piston: self.piston.uniform(t).map_err(fail)?,
             ..ThermalState::default()
+        })
+    }
+
+    /// The film's opening by both bodies' thermal expansion at an instant: `(bore, piston)`
+    /// (`None` without thermal deformation).
+    pub fn expansion(
+        &self,
+        s: &ThermalState,
+        grid: &GapGrid,
+        placing: &Placing,
+    ) -> Option<(Film, Film)> {
+        if s.bushing.expansion.is_empty() || s.piston.expansion.is_empty() {
+            return None;
         }
+        let bore = Film::from_fn(grid, |th, y| {
+            self.bushing
+                .sample(&s.bushing.expansion, &placing.bushing, th, y)
+        });
+        let piston = Film::from_fn(grid, |th, y| {
+            self.piston
+                .sample(&s.piston.expansion, &placing.piston, th, y)
+        });
+        Some((bore, piston))
     }
 
     /// Whether a state fits these bodies and this grid of `cells`.
@@ -307,20 +333,20 @@ impl Thermal {
         let fail = |e: String| ModelError::Deformation(format!("thermal update: {e}"));
         let bushing = self
             .bushing
-            .update(&mut s.bushing, period, &means)
+            .solve(&mut s.bushing, period, &means)
             .map_err(fail)?;
         let piston = self
             .piston
-            .update(&mut s.piston, period, &means)
+            .solve(&mut s.piston, period, &means)
             .map_err(fail)?;
-        // The wall temperatures are the coupling's unknowns: the revolution maps them to the
-        // bodies' new surface temperatures, and Anderson acceleration finds the fixed point
-        // (the film conducts far better than the solids, so the plain iteration creeps).
+        // The bodies' temperatures are the coupling's unknowns: the revolution maps them to
+        // new steady fields, and Anderson acceleration finds the fixed point (the film
+        // conducts far better than the solids, so the plain iteration creeps).
         let x: Vec<f64> = s
             .bushing
-            .surface
+            .nodes
             .iter()
-            .chain(&s.piston.surface)
+            .chain(&s.piston.nodes)
             .copied()
             .collect();
         let r: Vec<f64> = bushing
@@ -334,9 +360,11 @@ impl Thermal {
             .acceleration
             .get_or_insert_with(|| Anderson::new(ANDERSON_DEPTH, self.settings.relaxation))
             .next(&x, &r);
-        let nb = s.bushing.surface.len();
-        s.bushing.surface.copy_from_slice(&next[..nb]);
-        s.piston.surface.copy_from_slice(&next[nb..]);
+        let nb = s.bushing.nodes.len();
+        self.bushing
+            .set(&mut s.bushing, &next[..nb])
+            .map_err(fail)?;
+        self.piston.set(&mut s.piston, &next[nb..]).map_err(fail)?;
         s.updates += 1;
         for (m, e) in s.period_balance.iter_mut().zip(&mut s.energy) {
             *m = *e / period;
