@@ -28,3 +28,19 @@ def test_variant_study_runs_keep_the_iterative_film_off_the_bore(fmu, tmp_path):
     assert iterative["h_min"] * 1e-6 >= H_MIN - CONTACT_TOL - 1e-12
     assert linear["h_min"] * 1e-6 < H_MIN
     assert "| 120bar | x |" in run_variants.table({("120bar", "x"): iterative})
+
+
+def test_heat_example_settles_and_draws_its_figures(fmu, tmp_path):
+    """The heat example's quick run (24 x 12 cells, at most 3 revolutions): finite results, the
+    leakage warmer than the case oil at the reference point, and a figure per point."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "example-systems" / "heat"))
+    import run_heat
+
+    sys.argv = ["run_heat.py", "--fmu", fmu, "--quick", "--out", str(tmp_path)]
+    run_heat.main()
+    text = (tmp_path / "heat.md").read_text()
+    assert text.count("| reference |") == 3 and text.count("| Tribo 120 bar |") == 3
+    assert len(list(tmp_path.glob("temperatures-*.png"))) == 2
+    row = next(line for line in text.splitlines() if line.startswith("| reference | heat"))
+    t_leak = float(row.split("|")[7].split()[0])
+    assert 44.5 < t_leak < 150.0

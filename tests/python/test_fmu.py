@@ -209,9 +209,10 @@ print(json.dumps([[float(x).hex() for x in row] for row in out]))
 """
 
 
-@pytest.mark.parametrize("mass_conserving", [False, True])
-def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path, mass_conserving):
-    """With mass-conserving cavitation the state holds the void fraction too."""
+@pytest.mark.parametrize("mass_conserving, heat", [(False, False), (True, False), (False, True)])
+def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path, mass_conserving, heat):
+    """With mass-conserving cavitation the state holds the void fraction too; with the film's
+    energy on, the temperatures of film and solids and the revolution's collected heat."""
     import json
     import subprocess
     import sys
@@ -223,24 +224,33 @@ def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path
     s.instantiate()
     s.setInteger([vr["n_circ"], vr["n_axial"]], [36, 20])
     s.setBoolean([vr["mass_conserving"]], [mass_conserving])
+    if heat:
+        # Averaged film energy, Roelands oil, thermal deformation.
+        s.setInteger([vr["film_energy"], vr["fluid_model"]], [2, 2])
+        s.setBoolean([vr["thermal_deformation"]], [True])
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
     h = np.radians(2.0) / OMEGA
-    for k in range(10):
+    # With heat, past the first update of the bodies (one revolution).
+    for k in range(190 if heat else 10):
         s.setReal([vr["p_DC"]], [320e5])
         s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+    start = 190 if heat else 10
+    if heat:
+        t_leak = s.getReal([vr["T_leak"], vr["T_piston_max"], vr["Q_heat_piston"]])
+        assert 300 < t_leak[0] < 400 and t_leak[1] > 318.15, t_leak
     state = s.getFMUstate()
     (tmp_path / "state.bin").write_bytes(s.serializeFMUstate(state))
     s.freeFMUstate(state)
     here = []
     for k in range(12):
         s.setReal([vr["p_DC"]], [320e5 if k % 4 < 2 else 1e5])
-        s.doStep(currentCommunicationPoint=(10 + k) * h, communicationStepSize=h)
+        s.doStep(currentCommunicationPoint=(start + k) * h, communicationStepSize=h)
         here.append([float(x).hex() for x in s.getReal([vr["Q_leak"], vr["F_friction"], vr["e_DC_x"], vr["V_leak"]])])
     s.terminate()
     s.freeInstance()
-    out = subprocess.run([sys.executable, "-c", STATE_SCRIPT, str(unzipdir), md.guid, str(tmp_path / "state.bin"), repr(float(10 * h)), repr(float(h)), "12"],
+    out = subprocess.run([sys.executable, "-c", STATE_SCRIPT, str(unzipdir), md.guid, str(tmp_path / "state.bin"), repr(float(start * h)), repr(float(h)), "12"],
                          capture_output=True, text=True, check=True)
     there = json.loads(out.stdout.strip().splitlines()[-1])
     assert there == here

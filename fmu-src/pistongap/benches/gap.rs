@@ -11,7 +11,9 @@
 //! Single studies instead: `--tolerances` (multigrid tolerance against the outputs, 70 × 50),
 //! `--cavitation` (floor against mass-conserving, 35 × 25), `--deformation`, `--influence`,
 //! `--compressibility`, `--fine-revolutions`, `--contact [--grid NxM]` (correction methods,
-//! supports and balance solvers); `--solves-only [--grid NxM]`, `--revolutions-only`.
+//! supports and balance solvers), `--heat [--grid NxM] [--deformation-on]` (the film's
+//! energy, the solids' update, the settled operating point; rigid or with the held tube);
+//! `--solves-only [--grid NxM]`, `--revolutions-only`.
 //!
 //! `--docs docs/performance.md` also writes the run's report into that document's section of
 //! the study (`<!-- bench:NAME -->` … `<!-- /bench:NAME -->`), so the tables there are what
@@ -454,6 +456,122 @@ fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Va
     }
 }
 
+/// Heat at the reference point on a grid, Roelands oil: one revolution from film and solids at
+/// `T_film` in each form of the film's energy, side by side, with the cost of the film's
+/// solves and of the bodies' update; then the operating point settled (revolutions until the
+/// bodies change by less than 0.5 K per revolution) against the isothermal model.
+fn heat((nc, na): (usize, usize), deformation: bool) {
+    use pistongap::params::{FilmEnergy, FluidModel};
+    let setup = |form: FilmEnergy| {
+        let mut p = Parameters::default();
+        p.numerics.n_circ = nc;
+        p.numerics.n_axial = na;
+        p.fluid.model = FluidModel::RoelandsDowsonHigginson;
+        p.thermal.film_energy = form;
+        p.deformation.enabled = deformation;
+        p
+    };
+    let support = if deformation { "held tube" } else { "rigid" };
+    out!(
+        "| grid | film | film energy | build | first revolution | film solves: mean time, sweeps | bodies' update | mean leakage | mean power loss | T_leak at the end |"
+    );
+    out!("|---|---|---|---|---|---|---|---|---|---|");
+    let inputs = Inputs::reference_pump;
+    let omega = inputs(0.0).shaft_speed;
+    let h = 1f64.to_radians() / omega;
+    let revolution = |m: &mut PistonGapModel| {
+        let (mut q, mut p) = (0.0, 0.0);
+        for _ in 0..360 {
+            let phi = m.state().phi;
+            m.do_step(h, &inputs(phi)).unwrap();
+            q += m.outputs().q_leak_mean / 360.0;
+            p += m.outputs().p_loss_mean / 360.0;
+        }
+        (q, p)
+    };
+    for form in [FilmEnergy::Off, FilmEnergy::Averaged, FilmEnergy::Resolved] {
+        let t = Instant::now();
+        let mut m = PistonGapModel::new(setup(form)).unwrap();
+        let build = t.elapsed().as_secs_f64();
+        m.initialize(&inputs(0.0)).unwrap();
+        let t = Instant::now();
+        let (q, p) = revolution(&mut m);
+        let wall = t.elapsed().as_secs_f64();
+        let (film, update) = match m.thermal_work() {
+            Some(w) => (
+                format!(
+                    "{:.2} ms, {:.1}",
+                    1e3 * w.film_seconds / w.film_solves as f64,
+                    w.film_sweeps as f64 / w.film_solves as f64
+                ),
+                format!("{:.3} s", w.update_seconds / w.updates.max(1) as f64),
+            ),
+            None => ("".into(), "".into()),
+        };
+        let t_leak = if form == FilmEnergy::Off {
+            String::new()
+        } else {
+            format!("{:.2} °C", m.outputs().t_leak - 273.15)
+        };
+        out!(
+            "| {nc} x {na} | {support} | {form:?} | {build:.2} s | {wall:.2} s | {film} | {update} | {:.5} l/min | {:.2} W | {t_leak} |",
+            q * 6e4,
+            p
+        );
+    }
+    out!("");
+    out!(
+        "| grid | film | film energy | revolutions to settle | wall time | last change | mean leakage | mean power loss | T_leak mean | T_film max | T_piston max | T_bore max | Q into piston / bore / carried out / stored (W) |"
+    );
+    out!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for form in [FilmEnergy::Averaged, FilmEnergy::Resolved] {
+        let mut m = PistonGapModel::new(setup(form)).unwrap();
+        m.initialize(&inputs(0.0)).unwrap();
+        let t = Instant::now();
+        let mut revolutions = 0;
+        let mut result = (0.0, 0.0, 0.0);
+        while revolutions < 2 || m.outputs().thermal_change > 0.5 {
+            if revolutions == 30 {
+                break;
+            }
+            let mut t_leak = 0.0;
+            let (mut q, mut p) = (0.0, 0.0);
+            for _ in 0..360 {
+                let phi = m.state().phi;
+                m.do_step(h, &inputs(phi)).unwrap();
+                q += m.outputs().q_leak_mean / 360.0;
+                p += m.outputs().p_loss_mean / 360.0;
+                t_leak += m.outputs().t_leak / 360.0;
+            }
+            result = (q, p, t_leak);
+            revolutions += 1;
+        }
+        let o = *m.outputs();
+        let b = m.state().thermal.period_balance;
+        out!(
+            "| {nc} x {na} | {support} | {form:?} | {revolutions}{} | {:.1} s | {:.2} K | {:.5} l/min | {:.2} W | {:.2} °C | {:.2} °C | {:.2} °C | {:.2} °C | {:.2} / {:.2} / {:.2} / {:.2} of {:.2} |",
+            if o.thermal_change > 0.5 {
+                " (not settled)"
+            } else {
+                ""
+            },
+            t.elapsed().as_secs_f64(),
+            o.thermal_change,
+            result.0 * 6e4,
+            result.1,
+            result.2 - 273.15,
+            o.t_film_max - 273.15,
+            o.t_piston_max - 273.15,
+            o.t_bore_max - 273.15,
+            b[1],
+            b[2],
+            b[3],
+            b[4],
+            b[0]
+        );
+    }
+}
+
 /// Influence matrices of the bushing and the piston: generation time and memory, and the cost
 /// of applying them (one deformation field from one pressure field) against one pressure solve.
 fn influence(grids: &[(usize, usize, usize)]) {
@@ -600,6 +718,22 @@ fn studies(args: &[String]) -> &'static str {
             ],
         );
         return "contact";
+    }
+    if has("--heat") {
+        let grid = args
+            .iter()
+            .position(|a| a == "--grid")
+            .and_then(|i| args.get(i + 1))
+            .and_then(|g| g.split_once('x'))
+            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
+            .unwrap_or((35, 25));
+        let deformation = has("--deformation-on");
+        heat(grid, deformation);
+        return if deformation {
+            "heat-deformation"
+        } else {
+            "heat"
+        };
     }
     if has("--cavitation") {
         compare_revolutions(

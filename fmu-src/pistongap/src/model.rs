@@ -574,6 +574,11 @@ impl PistonGapModel {
         })
     }
 
+    /// The thermal model's work so far (`None` without it).
+    pub fn thermal_work(&self) -> Option<crate::thermal::ThermalWork> {
+        self.thermal.as_ref().map(|t| t.work)
+    }
+
     /// What building the model had to say that is not an error (cache entries that were
     /// damaged or altered and rebuilt).
     pub fn notes(&self) -> &[String] {
@@ -1087,21 +1092,32 @@ impl PistonGapModel {
         } else {
             vec![0.0; n]
         };
+        let mut cells = vec![
+            ("pressure_Pa", self.state.pressure.clone()),
+            ("film_m", film),
+            ("film_rigid_m", rigid),
+            ("deformation_bushing_m", bushing),
+            ("deformation_piston_m", piston),
+            ("contact_stress_Pa", contact),
+            ("cavitated", cavitated),
+            ("void_fraction", void),
+        ];
+        if let Some(thermal) = &self.thermal {
+            let placing = self.placing_of(&inst.extent, inst.grid.length);
+            let (bore, piston) = thermal.walls(&self.state.thermal, &inst.grid, &placing);
+            let film = thermal
+                .cell_temperatures(&self.state.thermal, n)
+                .unwrap_or_else(|| vec![self.params.fluid.t_film; n]);
+            cells.push(("temperature_film_K", film));
+            cells.push(("temperature_bore_K", bore));
+            cells.push(("temperature_piston_K", piston));
+        }
         GapFields {
             grid: inst.grid,
             zeta_dc: inst.extent.zeta_dc,
             time: self.state.time,
             shaft_angle: self.state.phi,
-            cells: vec![
-                ("pressure_Pa", self.state.pressure.clone()),
-                ("film_m", film),
-                ("film_rigid_m", rigid),
-                ("deformation_bushing_m", bushing),
-                ("deformation_piston_m", piston),
-                ("contact_stress_Pa", contact),
-                ("cavitated", cavitated),
-                ("void_fraction", void),
-            ],
+            cells,
         }
     }
 

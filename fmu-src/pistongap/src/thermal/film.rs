@@ -11,13 +11,13 @@
 //! rho c_p (u · grad T) = lambda d²T/dz² + mu |du/dz|²
 //! ```
 //!
-//! **Quasi-steady** (a named simplification): the film's temperature at an instant is the
-//! steady solution for that instant's flow, as in the reference code; the film's heat
-//! capacity per area is small beside the solids', and its time to conduct across (`h²/kappa`,
-//! about 5 ms at 20 µm) is shorter than the stroke. The advection keeps its exact
-//! non-conservative form `m · grad T`: where the flows are not divergence-free (a squeezed
-//! film changing its volume, the cavitation floor) the fluid that appears or disappears does
-//! so at the local temperature.
+//! **In time**: the film's heat capacity enters by a backward difference over the internal
+//! step (`rho c_p h (T - T_prev) / dt`; without a step, at initialisation, the steady film):
+//! conducting across a 20 µm film takes about 5 ms (`h²/kappa`), a third of a revolution at
+//! 2500 rpm, so the film is not quasi-steady on the scale of a step. The advection keeps its
+//! exact non-conservative form `m · grad T`: where the flows are not divergence-free (a
+//! squeezed film changing its volume, the cavitation floor) the oil that appears or disappears
+//! does so at the local temperature (the balance's "stored" enthalpy).
 //!
 //! Two forms ([`FilmEnergy`]):
 //! - **resolved**: `layers` finite-volume layers across the film. Each face's Poiseuille and
@@ -35,7 +35,15 @@
 //!
 //! The viscosity of a cell is taken at its mean temperature (the pressure solve has one
 //! viscosity per cell: a named simplification of the resolved form, whose full version would
-//! need the generalised Reynolds equation with the viscosity varying across the film).
+//! need the generalised Reynolds equation with the viscosity varying across the film). The
+//! flows are those the pressure was solved with, at the previous step's temperature; their
+//! dissipation is taken at the viscosity of the temperature being solved for (the shear flow
+//! is the surfaces' motion, and the pressure flow that carries the load follows from
+//! continuity, so both dissipate in proportion to the viscosity), linearised in the sweeps so
+//! that they stay stable where the dissipation is large. The pressure flow's dissipation is
+//! that of each cell's own face flows ([`dissipation`]): a cell-centred pressure difference
+//! charged a piezoviscous peak's steep gradient to the thin oil beside it, whose temperature
+//! then ran away within a few steps.
 
 use crate::film::reynolds::{FaceFlows, FlowConditions};
 use crate::grid::GapGrid;

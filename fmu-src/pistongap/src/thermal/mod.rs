@@ -92,6 +92,19 @@ pub struct Thermal {
     pub bushing: ThermalBody,
     pub piston: ThermalBody,
     settings: ThermalParams,
+    /// Work so far (benchmarks): the film's solves, their sweeps and seconds; the bodies'
+    /// updates and their seconds.
+    pub work: ThermalWork,
+}
+
+/// What the thermal model has done since it was built.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ThermalWork {
+    pub film_solves: usize,
+    pub film_sweeps: usize,
+    pub film_seconds: f64,
+    pub updates: usize,
+    pub update_seconds: f64,
 }
 
 /// What one instant gives the thermal model.
@@ -135,6 +148,7 @@ impl Thermal {
             bushing: body(&bushing, t.lambda_bushing, t.expansion_bushing)?,
             piston: body(&piston, t.lambda_piston, t.expansion_piston)?,
             settings: t,
+            work: ThermalWork::default(),
         })
     }
 
@@ -146,6 +160,19 @@ impl Thermal {
             piston: self.piston.uniform(t).map_err(fail)?,
             ..ThermalState::default()
         })
+    }
+
+    /// The bodies' surface temperatures at the film's cells at an instant, K: `(bore, piston)`.
+    pub fn walls(
+        &self,
+        s: &ThermalState,
+        grid: &GapGrid,
+        placing: &Placing,
+    ) -> (Vec<f64>, Vec<f64>) {
+        (
+            self.bushing.wall(&s.bushing, grid, &placing.bushing),
+            self.piston.wall(&s.piston, grid, &placing.piston),
+        )
     }
 
     /// The film's opening by both bodies' thermal expansion at an instant: `(bore, piston)`
@@ -245,7 +272,11 @@ impl Thermal {
             t_dc: at.t_dc,
             t_case: at.t_case,
         };
+        let clock = std::time::Instant::now();
         let heat = self.film.solve(&flow, &around, &mut s.film);
+        self.work.film_solves += 1;
+        self.work.film_sweeps += heat.sweeps;
+        self.work.film_seconds += clock.elapsed().as_secs_f64();
         if s.film.iter().any(|t| !t.is_finite()) || !heat.dissipation.is_finite() {
             return Err(ModelError::NonFinite("film temperature"));
         }
@@ -324,6 +355,7 @@ impl Thermal {
 
     /// Solves both bodies with the period's means and starts a new period.
     fn update(&mut self, s: &mut ThermalState, oils: &Oils) -> Result<(), ModelError> {
+        let clock = std::time::Instant::now();
         let period = s.period_time;
         let means = Oils {
             t_dc: s.t_dc_time / period,
@@ -371,6 +403,8 @@ impl Thermal {
             *e = 0.0;
         }
         (s.period_time, s.period_angle, s.t_dc_time, s.t_case_time) = (0.0, 0.0, 0.0, 0.0);
+        self.work.updates += 1;
+        self.work.update_seconds += clock.elapsed().as_secs_f64();
         Ok(())
     }
 }
