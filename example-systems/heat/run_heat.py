@@ -1,4 +1,5 @@
-"""Heat in the gap, settled: the reference point (2500 rpm, 320/1 bar, 14°, chamber oil 45 °C,
+"""Heat in the gap, settled (the deforming held tube and piston with the iterative correction,
+or `--rigid`): the reference point (2500 rpm, 320/1 bar, 14°, chamber oil 45 °C,
 case 60 °C) and the thesis' Tribo test-rig point of Tab. 4.2 (503 rpm, 119/20 bar, inlet 42 °C,
 outlet 44 °C, drain 46 °C) with Roelands oil, run revolution after revolution on the ideal valve
 plate until the solids change by less than `--tol` per revolution; against the isothermal model.
@@ -32,13 +33,14 @@ POINTS = [
 #: Enumeration values of modelDescription/variables.toml.
 FORMS = {"off": 1, "averaged": 2, "resolved": 3}
 CONSTANT, ROELANDS = 1, 2
+ITERATIVE = 3
 SWASH_DEG = 14.0
 
 
 class Piston:
     """One FMU instance stepped in 1° communication steps on the valve plate of a point."""
 
-    def __init__(self, fmu_dir, md, point, grid, form, oil, fields=None):
+    def __init__(self, fmu_dir, md, point, grid, form, oil, fields=None, rigid=False):
         from fmpy.fmi2 import FMU2Slave
 
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -51,6 +53,10 @@ class Piston:
         s.instantiate()
         s.setInteger([vr["n_circ"], vr["n_axial"], vr["film_energy"], vr["fluid_model"]],
                      [grid[0], grid[1], FORMS[form], oil])
+        if not rigid:
+            # The held tube and the piston deform; the contact loads them (iterative).
+            s.setBoolean([vr["deformation"]], [True])
+            s.setInteger([vr["correction_method"]], [ITERATIVE])
         if fields:
             s.setString([vr["fields_folder"]], [str(fields)])
             s.setReal([vr["fields_every"]], [np.radians(90.0)])
@@ -88,9 +94,9 @@ class Piston:
         self.s.freeInstance()
 
 
-def settle(fmu_dir, md, point, grid, form, tol, max_revolutions, fields):
+def settle(fmu_dir, md, point, grid, form, tol, max_revolutions, fields, rigid):
     """Revolutions until the solids change by less than `tol`: the last revolution's results."""
-    piston = Piston(fmu_dir, md, point, grid, form, ROELANDS, fields)
+    piston = Piston(fmu_dir, md, point, grid, form, ROELANDS, fields, rigid)
     t0 = time.perf_counter()
     revolutions, change = 0, np.inf
     while revolutions < 2 or (change > tol and revolutions < max_revolutions):
@@ -107,8 +113,8 @@ def settle(fmu_dir, md, point, grid, form, tol, max_revolutions, fields):
                 t_bore=t_bore - C)
 
 
-def isothermal(fmu_dir, md, point, grid, oil):
-    piston = Piston(fmu_dir, md, point, grid, "off", oil)
+def isothermal(fmu_dir, md, point, grid, oil, rigid):
+    piston = Piston(fmu_dir, md, point, grid, "off", oil, rigid=rigid)
     piston.revolution()
     q, p, _ = piston.revolution()
     piston.close()
@@ -184,6 +190,7 @@ def main():
     ap.add_argument("--tol", type=float, default=0.5, help="settled below this change per revolution, K")
     ap.add_argument("--max-revolutions", type=int, default=30)
     ap.add_argument("--quick", action="store_true", help="24 x 12 cells, at most 3 revolutions, averaged only")
+    ap.add_argument("--rigid", action="store_true", help="the rigid film (default: the deforming held tube and piston, iterative correction)")
     ap.add_argument("--out", default=str(HERE / "output"))
     ap.add_argument("--docs", help="write the table into this document's block")
     ap.add_argument("--figures", help="write the figures here (default: --out)")
@@ -201,17 +208,18 @@ def main():
     results = {}
     for point in POINTS:
         name = point[0]
-        runs = [("isothermal, constant oil (18.5 mPa·s)", isothermal(fmu_dir, md, point, grid, CONSTANT)),
-                ("isothermal, Roelands at T_film = 50 °C", isothermal(fmu_dir, md, point, grid, ROELANDS))]
+        runs = [("isothermal, constant oil (18.5 mPa·s)", isothermal(fmu_dir, md, point, grid, CONSTANT, args.rigid)),
+                ("isothermal, Roelands at T_film = 50 °C", isothermal(fmu_dir, md, point, grid, ROELANDS, args.rigid))]
         for form in forms:
             fields = out / f"fields-{name.replace(' ', '-')}-{form}"
             for old in fields.glob("*"):
                 old.unlink()
-            r = settle(fmu_dir, md, point, grid, form, args.tol, max_revolutions, fields)
+            r = settle(fmu_dir, md, point, grid, form, args.tol, max_revolutions, fields, args.rigid)
             runs.append((f"heat, {form}", r))
             print(name, form, r, flush=True)
             png = Path(args.figures or out) / f"temperatures-{name.replace(' ', '-')}-{form}.png"
-            figure(fields, png, f"{name}, {form} film energy, {grid[0]} x {grid[1]} cells: the settled revolution")
+            film = "rigid film" if args.rigid else "deforming held tube and piston"
+            figure(fields, png, f"{name}, {form} film energy, {film}, {grid[0]} x {grid[1]} cells: the settled revolution")
         results[name] = runs
     text = table(results)
     print(text)

@@ -520,7 +520,7 @@ impl PistonGapModel {
             None
         };
         let mut thermal = if params.thermal.enabled() {
-            Some(Thermal::build(&params)?)
+            Some(Thermal::build(&params, bushing_mesh)?)
         } else {
             None
         };

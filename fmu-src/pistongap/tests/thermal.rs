@@ -506,6 +506,11 @@ fn bad_thermal_parameters_are_refused_naming_them() {
     p.thermal.lambda_oil = -1.0;
     let e = PistonGapModel::new(p).err().unwrap().to_string();
     assert!(e.contains("lambda_oil"), "{e}");
+    let mut p = heated(Form::Averaged);
+    p.thermal.deformation = true;
+    p.deformation.bushing_support = pistongap::params::BushingSupport::BlockSector;
+    let e = PistonGapModel::new(p).err().unwrap().to_string();
+    assert!(e.contains("thermal_deformation"), "{e}");
     let inputs = Inputs {
         t_dc: 1000.0,
         ..Inputs::reference_pump(0.0)
@@ -573,4 +578,33 @@ fn free_thermal_expansion_of_a_tube_is_alpha_dt_r() {
         );
         assert!(worst < 1e-9 * exact.abs(), "{kind:?}: {worst}");
     }
+}
+
+#[test]
+fn the_block_sector_spreads_the_film_heat_more_than_the_held_tube() {
+    // The same film in the block sector around the bore (with its neighbours' chambers and
+    // gaps) and in the held tube: the block has more material and more surface in the oil, so
+    // its hottest point stays cooler; both warm above the chamber oil.
+    use pistongap::params::BushingSupport;
+    let mut hottest = Vec::new();
+    for support in [BushingSupport::HeldTube, BushingSupport::BlockSector] {
+        let mut p = heated(Form::Averaged);
+        p.deformation.bushing_support = support;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        for r in 0..5 {
+            revolution(&mut m, 360 * r);
+        }
+        let o = *m.outputs();
+        eprintln!(
+            "{support:?}: T_bore_max {:.2} °C, T_piston_max {:.2} °C, T_leak {:.2} °C, last change {:.3} K",
+            o.t_bore_max - 273.15,
+            o.t_piston_max - 273.15,
+            o.t_leak - 273.15,
+            o.thermal_change
+        );
+        assert!(o.t_bore_max > 318.15 && o.t_leak.is_finite());
+        hottest.push(o.t_bore_max);
+    }
+    assert!(hottest[1] < hottest[0], "{hottest:?}");
 }

@@ -66,7 +66,58 @@ pub struct MeshInfluence {
 }
 
 /// Tags of the gap triangles, one each, from here on.
-const FIRST_CELL_TAG: u32 = 1_000_000;
+pub const FIRST_CELL_TAG: u32 = 1_000_000;
+
+/// The reference bore's gap surface in a mesh, and the surface grid of `n_circ × n_axial`
+/// cells over it: around from the `x` axis, along from its deepest point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GapSurface {
+    pub axis: [f64; 2],
+    /// The gap's deepest `z` and its length, m, and the bore's mean radius there.
+    pub z_lo: f64,
+    pub length: f64,
+    pub radius: f64,
+    pub n_circ: usize,
+    pub n_axial: usize,
+}
+
+impl GapSurface {
+    /// The gap group's surface of `gmsh` with its nodes.
+    pub fn of(
+        gmsh: &GmshMesh,
+        axis: [f64; 2],
+        n_circ: usize,
+        n_axial: usize,
+    ) -> Result<(Self, Vec<usize>), String> {
+        let gap_nodes = gmsh.nodes_of("gap")?;
+        let [x0, y0] = axis;
+        let (mut z_lo, mut z_hi, mut r_sum) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
+        for &n in &gap_nodes {
+            let p = gmsh.mesh.nodes[n];
+            (z_lo, z_hi) = (z_lo.min(p[2]), z_hi.max(p[2]));
+            r_sum += (p[0] - x0).hypot(p[1] - y0);
+        }
+        let surface = Self {
+            axis,
+            z_lo,
+            length: z_hi - z_lo,
+            radius: r_sum / gap_nodes.len() as f64,
+            n_circ,
+            n_axial,
+        };
+        Ok((surface, gap_nodes))
+    }
+
+    /// Bilinear hat weights of the cell centres at a point of the gap.
+    pub fn hats(&self, p: [f64; 3]) -> [(usize, f64); 4] {
+        let [x0, y0] = self.axis;
+        let (nc, na) = (self.n_circ, self.n_axial);
+        let theta = (p[1] - y0).atan2(p[0] - x0).rem_euclid(TAU);
+        let x = theta / TAU * nc as f64 - 0.5;
+        let y = (p[2] - self.z_lo) / self.length * na as f64 - 0.5;
+        bilinear_periodic(x, y, nc, na)
+    }
+}
 
 impl MeshModel {
     /// Builds the matrices from the text of an MSH 4.1 file.
@@ -98,22 +149,9 @@ impl MeshModel {
         }
         let [x0, y0] = self.axis;
         let radial = |p: &[f64; 3]| (p[0] - x0).hypot(p[1] - y0);
-        let gap_nodes = gmsh.nodes_of("gap")?;
-        let (mut z_lo, mut z_hi, mut r_sum) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
-        for &n in &gap_nodes {
-            let p = gmsh.mesh.nodes[n];
-            (z_lo, z_hi) = (z_lo.min(p[2]), z_hi.max(p[2]));
-            r_sum += radial(&p);
-        }
-        let radius = r_sum / gap_nodes.len() as f64;
-        let length = z_hi - z_lo;
-        // Bilinear hat weights of the cell centres at a point of the gap.
-        let hats = |p: [f64; 3]| -> [(usize, f64); 4] {
-            let theta = (p[1] - y0).atan2(p[0] - x0).rem_euclid(TAU);
-            let x = theta / TAU * nc as f64 - 0.5;
-            let y = (p[2] - z_lo) / length * na as f64 - 0.5;
-            bilinear_periodic(x, y, nc, na)
-        };
+        let (surface, gap_nodes) = GapSurface::of(&gmsh, self.axis, nc, na)?;
+        let (radius, length) = (surface.radius, surface.length);
+        let hats = |p: [f64; 3]| surface.hats(p);
         let mut mesh = gmsh.mesh;
         // Every gap triangle gets a tag of its own, and its hat weights.
         let mut triangles = Vec::new();

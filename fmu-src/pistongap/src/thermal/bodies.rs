@@ -1,6 +1,6 @@
 //! The piston and the bushing as heat sees them (physics.md §6): tubes meshed as for their
-//! deformation ([`TubeModel::mesh`]), what each cell of their surface along the gap faces
-//! over a revolution, and the quasi-steady update of their temperatures.
+//! deformation ([`TubeModel::mesh`]) or a meshed block, what each cell of their surface along
+//! the gap faces over a revolution, and the quasi-steady update of their temperatures.
 //!
 //! A cell of a body's gap surface lies in the film for part of the revolution and outside it
 //! for the rest (the piston slides in and out, the gap's case end moves along the bushing
@@ -15,21 +15,34 @@
 //! that the film conducts from one body to the other explicitly, and that iteration diverges
 //! where the film conducts better than the solids (a thin film).
 //!
-//! The other surfaces: the chamber end (and a hollow piston's bore) convects to the chamber
-//! oil (`alpha_DC`, `T_DC`), the case end (the piston's ball end) to the case oil
+//! The other surfaces of a tube: the chamber end (and a hollow piston's bore) convects to the
+//! chamber oil (`alpha_DC`, `T_DC`), the case end (the piston's ball end) to the case oil
 //! (`alpha_case`, `T_case`). The held tube's outer surface stands for the block around the
-//! bushing: it convects to the case oil with `alpha_case` (a named simplification: the
-//! block sector's own surfaces are the better model and do not have their thermal model
-//! yet).
+//! bushing: it convects to the case oil with `alpha_case` (a named simplification; the block
+//! sector or a user's mesh is the better model).
+//!
+//! A meshed block ([`ThermalBody::mesh`], the groups of [`crate::solids::mesh_influence`]):
+//! the `gap` group's triangles take the surface grid's loads by the bilinear hat functions of
+//! the cell centres (as the pressure of the deformation), the cells' temperatures are the
+//! hat-weighted means of the gap's nodes; `chamber` and the neighbours' chambers
+//! (`lead_chamber`, `trail_chamber`, `neighbour`) convect to the chamber oil, `case` and
+//! `bore_top` to the case oil; the neighbours' gaps (`lead_gap`, `trail_gap`) take the mean
+//! load of this bore's gap over the revolution (in periodic operation each neighbour's gap has
+//! this one's loads, shifted in time, and the revolution's mean does not see the shift);
+//! `cut` (the sector's symmetry planes) and `support` are adiabatic. No thermal expansion of a
+//! meshed block yet.
 
 use crate::grid::GapGrid;
 use crate::numerics::interp::bilinear_periodic;
 use crate::solids::fe::Body;
+use crate::solids::fe::GmshMesh;
 use crate::solids::influence::{
     FIRST_CELL_TAG, TAG_CASE_END, TAG_CHAMBER_END, TAG_OUTER, TubeKind, TubeModel,
 };
+use crate::solids::mesh_influence::{self, GapSurface};
 use crate::thermal::conduction::{Conduction, FaceLoad};
 use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
 use std::f64::consts::TAU;
 
 /// The oil around the bodies: convection coefficients (W/(m² K)) and temperatures (K).
@@ -102,14 +115,38 @@ struct Expansion {
     t_ref: f64,
 }
 
+/// What a meshed block's group faces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Facing {
+    Chamber,
+    Case,
+    /// A neighbouring bore's gap: this gap's mean load.
+    NeighbourGap,
+}
+
+/// How a body's gap surface meets the surface grid.
+#[derive(Debug)]
+enum Surface {
+    /// A tube: the faces of cell `k` tagged `FIRST_CELL_TAG + k`, a node at each cell's
+    /// centre.
+    Tube { centre: Vec<usize>, bushing: bool },
+    /// A meshed block: the gap's triangle `t` tagged `mesh_influence::FIRST_CELL_TAG + t` with
+    /// its hat weights, each cell's temperature the hat-weighted mean of `samples`, the other
+    /// groups by what they face.
+    Mesh {
+        triangles: Vec<[(usize, f64); 4]>,
+        samples: Vec<Vec<(usize, f64)>>,
+        groups: HashMap<u32, Facing>,
+    },
+}
+
 /// A body's conduction problem and its surface grid along the gap.
 #[derive(Debug)]
 pub struct ThermalBody {
     pub kind: TubeKind,
     conduction: Conduction,
     expansion: Option<Expansion>,
-    /// The node at the centre of each surface cell.
-    centre: Vec<usize>,
+    surface: Surface,
     n_circ: usize,
     n_axial: usize,
     /// Axial height of a surface cell, m, and its area, m².
@@ -149,12 +186,96 @@ impl ThermalBody {
             kind: model.kind,
             conduction: Conduction::new(mesh, lambda)?,
             expansion,
-            centre,
+            surface: Surface::Tube {
+                centre,
+                bushing: model.kind == TubeKind::Bushing,
+            },
             n_circ: model.n_circ,
             n_axial: model.n_axial,
             dz,
             cell_area: TAU * r_gap / model.n_circ as f64 * dz,
         })
+    }
+
+    /// The block of a Gmsh mesh with the groups of [`crate::solids::mesh_influence`] (the
+    /// reference bore's axis at `axis`), conductivity `lambda`, its gap's surface grid of
+    /// `n_circ × n_axial` cells.
+    pub fn mesh(
+        gmsh: GmshMesh,
+        axis: [f64; 2],
+        lambda: f64,
+        n_circ: usize,
+        n_axial: usize,
+    ) -> Result<Self, String> {
+        let (gap_surface, gap_nodes) = GapSurface::of(&gmsh, axis, n_circ, n_axial)?;
+        let tag_of = |name: &str| gmsh.groups.get(name).copied();
+        let gap = tag_of("gap").ok_or("mesh: no physical group \"gap\"")?;
+        let mut groups = HashMap::new();
+        for (names, facing) in [
+            (
+                &["chamber", "lead_chamber", "trail_chamber", "neighbour"][..],
+                Facing::Chamber,
+            ),
+            (&["case", "bore_top"][..], Facing::Case),
+            (&["lead_gap", "trail_gap"][..], Facing::NeighbourGap),
+        ] {
+            for name in names {
+                if let Some(t) = tag_of(name) {
+                    groups.insert(t, facing);
+                }
+            }
+        }
+        let mut mesh = gmsh.mesh;
+        let mut triangles = Vec::new();
+        for k in 0..mesh.faces.len() {
+            if mesh.faces[k].1 == gap {
+                let centroid = mesh.face_centroid(&mesh.faces[k].0);
+                mesh.faces[k].1 = mesh_influence::FIRST_CELL_TAG + triangles.len() as u32;
+                triangles.push(gap_surface.hats(centroid));
+            }
+        }
+        let mut samples: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n_circ * n_axial];
+        for &n in &gap_nodes {
+            for (k, w) in gap_surface.hats(mesh.nodes[n]) {
+                if w > 0.0 {
+                    samples[k].push((n, w));
+                }
+            }
+        }
+        if samples.iter().any(Vec::is_empty) {
+            return Err(format!(
+                "mesh: a cell of the {n_circ} × {n_axial} surface grid has no gap node near it; refine the mesh at the gap or coarsen the grid"
+            ));
+        }
+        let dz = gap_surface.length / n_axial as f64;
+        Ok(Self {
+            kind: TubeKind::Bushing,
+            conduction: Conduction::new(mesh, lambda)?,
+            expansion: None,
+            surface: Surface::Mesh {
+                triangles,
+                samples,
+                groups,
+            },
+            n_circ,
+            n_axial,
+            dz,
+            cell_area: TAU * gap_surface.radius / n_circ as f64 * dz,
+        })
+    }
+
+    /// The temperature at each surface cell of nodal temperatures `nodes`, K.
+    fn surface_of(&self, nodes: &[f64]) -> Vec<f64> {
+        match &self.surface {
+            Surface::Tube { centre, .. } => centre.iter().map(|&n| nodes[n]).collect(),
+            Surface::Mesh { samples, .. } => samples
+                .iter()
+                .map(|s| {
+                    let w: f64 = s.iter().map(|(_, w)| w).sum();
+                    s.iter().map(|&(n, wn)| wn * nodes[n]).sum::<f64>() / w
+                })
+                .collect(),
+        }
     }
 
     pub fn nodes(&self) -> usize {
@@ -279,34 +400,55 @@ impl ThermalBody {
         period: f64,
         oils: &Oils,
     ) -> Result<Vec<f64>, String> {
-        let cells = self.cells() as u32;
-        let bushing = self.kind == TubeKind::Bushing;
+        let cells = self.cells();
+        // The mean coefficient and temperature of each cell over the period.
+        let cell_load = |c: usize| (heat.alpha[c] / period, heat.alpha_t[c] / period);
+        let oil = |alpha: f64, t_oil: f64| {
+            Some(FaceLoad {
+                alpha,
+                t_oil,
+                q_in: 0.0,
+            })
+        };
+        // `(int alpha dt, int alpha T dt)` to a load.
+        let load_of =
+            |alpha: f64, alpha_t: f64| oil(alpha, if alpha > 0.0 { alpha_t / alpha } else { 0.0 });
         let load = |tag: u32| -> Option<FaceLoad> {
-            let oil = |alpha: f64, t_oil: f64| {
-                Some(FaceLoad {
-                    alpha,
-                    t_oil,
-                    q_in: 0.0,
-                })
-            };
-            match tag {
-                TAG_CHAMBER_END => oil(oils.alpha_dc, oils.t_dc),
-                TAG_CASE_END => oil(oils.alpha_case, oils.t_case),
-                TAG_OUTER if bushing => oil(oils.alpha_case, oils.t_case),
-                t if (FIRST_CELL_TAG..FIRST_CELL_TAG + cells).contains(&t) => {
-                    let c = (t - FIRST_CELL_TAG) as usize;
-                    let alpha = heat.alpha[c] / period;
-                    Some(FaceLoad {
-                        alpha,
-                        t_oil: if alpha > 0.0 {
-                            heat.alpha_t[c] / heat.alpha[c]
-                        } else {
-                            0.0
-                        },
-                        q_in: 0.0,
-                    })
+            match &self.surface {
+                Surface::Tube { bushing, .. } => match tag {
+                    TAG_CHAMBER_END => oil(oils.alpha_dc, oils.t_dc),
+                    TAG_CASE_END => oil(oils.alpha_case, oils.t_case),
+                    TAG_OUTER if *bushing => oil(oils.alpha_case, oils.t_case),
+                    t if (FIRST_CELL_TAG..FIRST_CELL_TAG + cells as u32).contains(&t) => {
+                        let (a, at) = cell_load((t - FIRST_CELL_TAG) as usize);
+                        load_of(a, at)
+                    }
+                    _ => None,
+                },
+                Surface::Mesh {
+                    triangles, groups, ..
+                } => {
+                    let first = mesh_influence::FIRST_CELL_TAG;
+                    if (first..first + triangles.len() as u32).contains(&tag) {
+                        let (mut a, mut at) = (0.0, 0.0);
+                        for &(c, w) in &triangles[(tag - first) as usize] {
+                            let (ac, atc) = cell_load(c);
+                            a += w * ac;
+                            at += w * atc;
+                        }
+                        return load_of(a, at);
+                    }
+                    match groups.get(&tag)? {
+                        Facing::Chamber => oil(oils.alpha_dc, oils.t_dc),
+                        Facing::Case => oil(oils.alpha_case, oils.t_case),
+                        Facing::NeighbourGap => {
+                            let (a, at) = (0..cells).map(cell_load).fold((0.0, 0.0), |s, l| {
+                                (s.0 + l.0 / cells as f64, s.1 + l.1 / cells as f64)
+                            });
+                            load_of(a, at)
+                        }
+                    }
                 }
-                _ => None,
             }
         };
         let fresh = self.conduction.solve(load)?;
@@ -320,9 +462,7 @@ impl ThermalBody {
     /// thermal expansion follow.
     pub fn set(&mut self, heat: &mut BodyHeat, nodes: &[f64]) -> Result<(), String> {
         heat.nodes.copy_from_slice(nodes);
-        for (s, &n) in heat.surface.iter_mut().zip(&self.centre) {
-            *s = nodes[n];
-        }
+        heat.surface = self.surface_of(nodes);
         self.expand(heat)
     }
 }

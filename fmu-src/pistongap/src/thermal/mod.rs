@@ -1,6 +1,7 @@
 //! Heat (physics.md §6): the energy equation of the film ([`film`]), steady conduction in a
-//! solid ([`conduction`]), the piston and the bushing with what their surfaces collect over a
-//! revolution ([`bodies`]), and [`Thermal`], which runs them with the time stepping.
+//! solid ([`conduction`]), the piston and the bushing (held tube, block sector or a user's
+//! mesh) with what their surfaces collect over a revolution ([`bodies`]), and [`Thermal`],
+//! which runs them with the time stepping.
 //!
 //! **Coupling** (quasi-steady, as the thesis): at every internal step, after the force
 //! balance, the film's temperature is solved with the solids' surface temperatures as its
@@ -125,14 +126,54 @@ pub struct Instant<'a> {
 }
 
 impl Thermal {
-    /// The bodies of the parameters (the deformation's tubes, meshed alike).
-    pub fn build(p: &Parameters) -> Result<Self, ModelError> {
+    /// The bodies of the parameters, meshed as for their deformation: the piston's tube, and
+    /// the bushing of `bushing_support` (the held tube, the block sector, or the mesh
+    /// `bushing_mesh`, the text of a Gmsh file).
+    pub fn build(p: &Parameters, bushing_mesh: Option<&str>) -> Result<Self, ModelError> {
         let t = p.thermal;
-        let (bushing, piston) =
-            tube_models(&p.geometry, &p.materials, &p.deformation, p.numerics.n_circ);
+        let d = &p.deformation;
+        let (bushing, piston) = tube_models(&p.geometry, &p.materials, d, p.numerics.n_circ);
+        let fail = ModelError::Deformation;
         let body = |m, lambda, alpha| {
             let expansion = t.deformation.then_some((alpha, t.t_assembly));
-            ThermalBody::tube(m, lambda, expansion).map_err(ModelError::Deformation)
+            ThermalBody::tube(m, lambda, expansion).map_err(fail)
+        };
+        let block = |gmsh: Result<crate::solids::fe::GmshMesh, String>| {
+            if t.deformation {
+                return Err(ModelError::Param(crate::ParamError::new(
+                    "thermal_deformation",
+                    1.0,
+                    "needs bushing_support = held_tube: a meshed block has no thermal expansion yet",
+                )));
+            }
+            let axis = [0.5 * p.geometry.d_b, 0.0];
+            ThermalBody::mesh(
+                gmsh.map_err(fail)?,
+                axis,
+                t.lambda_bushing,
+                p.numerics.n_circ,
+                d.n_axial,
+            )
+            .map_err(fail)
+        };
+        use crate::params::BushingSupport;
+        let bushing = match (d.bushing_support, bushing_mesh) {
+            (BushingSupport::HeldTube, _) => body(&bushing, t.lambda_bushing, t.expansion_bushing)?,
+            (BushingSupport::BlockSector, _) => block(
+                crate::solids::block_mesh::BlockSector::for_grid(
+                    &p.geometry,
+                    p.numerics.n_circ,
+                    d.n_axial,
+                )
+                .mesh(),
+            )?,
+            (BushingSupport::Mesh, Some(msh)) => block(crate::solids::fe::read_msh41(msh))?,
+            (BushingSupport::Mesh, None) => {
+                return Err(fail(
+                    "bushing_support = Mesh needs the mesh (PistonGapModel::with_bushing_mesh)"
+                        .into(),
+                ));
+            }
         };
         Ok(Self {
             film: FilmEnergySolver {
@@ -145,7 +186,7 @@ impl Thermal {
                 tol: t.film_tol,
                 max_sweeps: t.film_max_sweeps,
             },
-            bushing: body(&bushing, t.lambda_bushing, t.expansion_bushing)?,
+            bushing,
             piston: body(&piston, t.lambda_piston, t.expansion_piston)?,
             settings: t,
             work: ThermalWork::default(),
