@@ -83,16 +83,14 @@ pub unsafe extern "C" fn fmi2Instantiate(
             );
             return std::ptr::null_mut();
         }
-        Box::into_raw(Box::new(inst)) as fmi2Component
+        register(inst) as fmi2Component
     });
     result.unwrap_or(std::ptr::null_mut())
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    if !c.is_null() {
-        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Instance) }));
-    }
+    let _ = catch_unwind(|| unregister(c));
 }
 
 #[unsafe(no_mangle)]
@@ -322,8 +320,8 @@ pub unsafe extern "C" fn fmi2SetString(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     unsafe {
-        call(c, "fmi2GetFMUstate", ANY, |inst| {
-            put_snapshot(state, inst.snapshot())
+        call_with_states(c, "fmi2GetFMUstate", ANY, |inst, states| {
+            states.put(state, inst.snapshot())
         })
     }
 }
@@ -331,8 +329,8 @@ pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUst
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     unsafe {
-        call(c, "fmi2SetFMUstate", ANY, |inst| {
-            inst.restore(snapshot_ref(state)?)
+        call_with_states(c, "fmi2SetFMUstate", ANY, |inst, states| {
+            inst.restore(states.get(state)?)
         })
     }
 }
@@ -342,7 +340,7 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
     c: fmi2Component,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    unsafe { call(c, "fmi2FreeFMUstate", ANY, |_| free_snapshot(state)) }
+    unsafe { call_with_states(c, "fmi2FreeFMUstate", ANY, |_, states| states.free(state)) }
 }
 
 #[unsafe(no_mangle)]
@@ -352,8 +350,8 @@ pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     size: *mut usize,
 ) -> fmi2Status {
     unsafe {
-        call(c, "fmi2SerializedFMUstateSize", ANY, |_| {
-            slice_mut(size, 1)?[0] = snapshot_ref(state)?.to_bytes().len();
+        call_with_states(c, "fmi2SerializedFMUstateSize", ANY, |_, states| {
+            slice_mut(size, 1)?[0] = states.get(state)?.to_bytes().len();
             Ok(Status::Ok)
         })
     }
@@ -367,8 +365,8 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     size: usize,
 ) -> fmi2Status {
     unsafe {
-        call(c, "fmi2SerializeFMUstate", ANY, |_| {
-            serialize_into(state, bytes as *mut u8, size)
+        call_with_states(c, "fmi2SerializeFMUstate", ANY, |_, states| {
+            states.serialize_into(state, bytes as *mut u8, size)
         })
     }
 }
@@ -381,8 +379,8 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
     unsafe {
-        call(c, "fmi2DeSerializeFMUstate", ANY, |_| {
-            deserialize_into(bytes as *const u8, size, state)
+        call_with_states(c, "fmi2DeSerializeFMUstate", ANY, |_, states| {
+            states.deserialize_into(bytes as *const u8, size, state)
         })
     }
 }

@@ -539,3 +539,106 @@ fn an_unconverged_force_balance_is_reported_as_a_warning() {
     ));
     assert!(f.get("Q_leak").is_finite());
 }
+
+#[test]
+fn misused_handles_give_errors_not_crashes() {
+    let f = Fmu::new("handles");
+    f.coarse();
+    f.init(None);
+    let g = Fmu::new("other");
+    g.coarse();
+    g.init(None);
+    // A state freed, then used: set, serialize, free again.
+    let mut state: fmi2FMUstate = std::ptr::null_mut();
+    assert_eq!(unsafe { fmi2GetFMUstate(f.0, &mut state) }, 0);
+    let stale = state;
+    assert_eq!(unsafe { fmi2FreeFMUstate(f.0, &mut state) }, 0);
+    assert_eq!(unsafe { fmi2SetFMUstate(f.0, stale) }, fmi2Status_fmi2Error);
+    assert!(logged("not one this instance handed out"));
+    let mut again = stale;
+    assert_eq!(
+        unsafe { fmi2FreeFMUstate(f.0, &mut again) },
+        fmi2Status_fmi2Error
+    );
+    let mut size = 0;
+    assert_eq!(
+        unsafe { fmi2SerializedFMUstateSize(f.0, stale, &mut size) },
+        fmi2Status_fmi2Error
+    );
+    // Another instance's state, and a pointer that was never a state.
+    let mut theirs: fmi2FMUstate = std::ptr::null_mut();
+    assert_eq!(unsafe { fmi2GetFMUstate(g.0, &mut theirs) }, 0);
+    assert_eq!(
+        unsafe { fmi2SetFMUstate(f.0, theirs) },
+        fmi2Status_fmi2Error
+    );
+    let mut junk = [0u64; 8];
+    let fake = junk.as_mut_ptr() as fmi2FMUstate;
+    assert_eq!(unsafe { fmi2SetFMUstate(f.0, fake) }, fmi2Status_fmi2Error);
+    // Getting into a foreign state overwrites nothing of it.
+    assert_eq!(
+        unsafe { fmi2GetFMUstate(f.0, &mut theirs) },
+        fmi2Status_fmi2Error
+    );
+    assert_eq!(unsafe { fmi2SetFMUstate(g.0, theirs) }, 0);
+    // The instance's own states go with it (no leak, no double free): one left here.
+    let mut kept: fmi2FMUstate = std::ptr::null_mut();
+    assert_eq!(unsafe { fmi2GetFMUstate(g.0, &mut kept) }, 0);
+    // A freed instance: every call refused, freeing again nothing.
+    let dead = f.0;
+    drop(f);
+    assert_eq!(
+        unsafe { fmi2DoStep(dead, 0.0, 1e-4, 1) },
+        fmi2Status_fmi2Error
+    );
+    let mut v = 0.0;
+    assert_eq!(
+        unsafe { fmi2GetReal(dead, &vr("Q_leak"), 1, &mut v) },
+        fmi2Status_fmi2Error
+    );
+    unsafe { fmi2FreeInstance(dead) };
+    // A pointer that was never an instance.
+    let never = junk.as_mut_ptr() as fmi2Component;
+    assert_eq!(
+        unsafe { fmi2DoStep(never, 0.0, 1e-4, 1) },
+        fmi2Status_fmi2Error
+    );
+    unsafe { fmi2FreeInstance(never) };
+    assert_eq!(
+        junk, [0u64; 8],
+        "nothing was written through a foreign pointer"
+    );
+    assert_eq!(g.step(0.0, 1e-4), 0, "the other instance goes on");
+}
+
+#[test]
+fn two_threads_on_one_instance_are_refused_not_raced() {
+    // FMI forbids it; a host that does it anyway gets Errors for the colliding calls, and the
+    // instance's results are those of the calls that ran.
+    let f = Fmu::new("threads");
+    f.coarse();
+    f.init(None);
+    let c = f.0 as usize;
+    let results: Vec<Vec<fmi2Status>> = std::thread::scope(|s| {
+        let workers: Vec<_> = (0..2)
+            .map(|_| {
+                s.spawn(move || {
+                    (0..40)
+                        .map(|_| {
+                            let mut v = 0.0;
+                            unsafe { fmi2GetReal(c as fmi2Component, &vr("Q_leak"), 1, &mut v) }
+                        })
+                        .collect()
+                })
+            })
+            .collect();
+        workers.into_iter().map(|w| w.join().unwrap()).collect()
+    });
+    let all: Vec<fmi2Status> = results.concat();
+    assert!(
+        all.iter().all(|&s| s == 0 || s == fmi2Status_fmi2Error),
+        "{all:?}"
+    );
+    assert!(all.contains(&0));
+    assert_eq!(f.step(0.0, 1e-4), 0, "the instance is intact");
+}

@@ -69,7 +69,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
         if eventModeUsed || earlyReturnAllowed {
             return refuse("event mode and early return are not supported (hasEventMode=false)");
         }
-        Box::into_raw(Box::new(inst)) as fmi3Instance
+        register(inst) as fmi3Instance
     });
     result.unwrap_or(std::ptr::null_mut())
 }
@@ -133,9 +133,7 @@ pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3FreeInstance(instance: fmi3Instance) {
-    if !instance.is_null() {
-        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(instance as *mut Instance) }));
-    }
+    let _ = catch_unwind(|| unregister(instance));
 }
 
 #[unsafe(no_mangle)]
@@ -483,8 +481,8 @@ pub unsafe extern "C" fn fmi3GetFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3GetFMUState", ANY, |inst| {
-            put_snapshot(FMUState, inst.snapshot())
+        call_with_states(instance, "fmi3GetFMUState", ANY, |inst, states| {
+            states.put(FMUState, inst.snapshot())
         })
     }
 }
@@ -495,8 +493,8 @@ pub unsafe extern "C" fn fmi3SetFMUState(
     FMUState: fmi3FMUState,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3SetFMUState", ANY, |inst| {
-            inst.restore(snapshot_ref(FMUState)?)
+        call_with_states(instance, "fmi3SetFMUState", ANY, |inst, states| {
+            inst.restore(states.get(FMUState)?)
         })
     }
 }
@@ -507,8 +505,8 @@ pub unsafe extern "C" fn fmi3FreeFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3FreeFMUState", ANY, |_| {
-            free_snapshot(FMUState)
+        call_with_states(instance, "fmi3FreeFMUState", ANY, |_, states| {
+            states.free(FMUState)
         })
     }
 }
@@ -520,8 +518,8 @@ pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
     size: *mut usize,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3SerializedFMUStateSize", ANY, |_| {
-            slice_mut(size, 1)?[0] = snapshot_ref(FMUState)?.to_bytes().len();
+        call_with_states(instance, "fmi3SerializedFMUStateSize", ANY, |_, states| {
+            slice_mut(size, 1)?[0] = states.get(FMUState)?.to_bytes().len();
             Ok(Status::Ok)
         })
     }
@@ -535,8 +533,8 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
     size: usize,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3SerializeFMUState", ANY, |_| {
-            serialize_into(FMUState, serializedState, size)
+        call_with_states(instance, "fmi3SerializeFMUState", ANY, |_, states| {
+            states.serialize_into(FMUState, serializedState, size)
         })
     }
 }
@@ -549,8 +547,8 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
     FMUState: *mut fmi3FMUState,
 ) -> fmi3Status {
     unsafe {
-        call(instance, "fmi3DeserializeFMUState", ANY, |_| {
-            deserialize_into(serializedState, size, FMUState)
+        call_with_states(instance, "fmi3DeserializeFMUState", ANY, |_, states| {
+            states.deserialize_into(serializedState, size, FMUState)
         })
     }
 }
