@@ -441,6 +441,13 @@ impl Instance {
                 self.params.deformation.tol * 1e6
             ));
         }
+        if !report.outside_table.is_empty() {
+            let (t, temp) = report.outside_table[0];
+            warn(format!(
+                "the film's temperature leaves the oil table's temperatures in {} of the internal steps ({temp:.2} K at t = {t:.6e} s): its properties are held at the table's edge there; extend the table",
+                report.outside_table.len()
+            ));
+        }
         if !report.unconverged_heat.is_empty() {
             let (t, c) = worst(&report.unconverged_heat, |c| c);
             warn(format!(

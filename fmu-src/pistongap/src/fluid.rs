@@ -49,6 +49,12 @@ impl Fluid {
         Self { params, table }
     }
 
+    /// The temperatures the tabulated model's table covers, K (`None` for the other models,
+    /// whose correlations hold at any temperature).
+    pub fn table_temperatures(&self) -> Option<(f64, f64)> {
+        (self.params.model == FluidModel::Tabulated).then(|| self.table.temperatures())
+    }
+
     pub fn is_constant(&self) -> bool {
         self.params.model == FluidModel::Constant
     }

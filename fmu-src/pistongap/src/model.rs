@@ -381,6 +381,9 @@ pub struct StepReport {
     /// Initialisation with `thermal_settle`: the revolutions run and the last change of a
     /// solid temperature, K.
     pub settled: Option<(usize, f64)>,
+    /// Instants whose film temperature leaves the oil table's temperatures (where the
+    /// properties are held at the table's edge): (time, the temperature furthest out, K).
+    pub outside_table: Vec<(f64, f64)>,
 }
 
 impl StepReport {
@@ -407,6 +410,7 @@ impl StepReport {
             && self.overloaded.is_empty()
             && self.unconverged_coupling.is_empty()
             && self.unconverged_heat.is_empty()
+            && self.outside_table.is_empty()
     }
 
     fn count_into(&self, o: &mut Outputs) {
@@ -1354,6 +1358,15 @@ impl PistonGapModel {
         let heat = thermal.step(&mut self.state.thermal, &at, dt, inputs.shaft_speed)?;
         if !heat.converged {
             report.unconverged_heat.push((self.state.time, heat.change));
+        }
+        if let Some((lo, hi)) = self.fluid.table_temperatures() {
+            let film = &self.state.thermal.film;
+            let t_min = film.iter().copied().fold(f64::INFINITY, f64::min);
+            if heat.t_max > hi {
+                report.outside_table.push((self.state.time, heat.t_max));
+            } else if t_min < lo {
+                report.outside_table.push((self.state.time, t_min));
+            }
         }
         Ok(())
     }

@@ -608,3 +608,49 @@ fn the_block_sector_spreads_the_film_heat_more_than_the_held_tube() {
     }
     assert!(hottest[1] < hottest[0], "{hottest:?}");
 }
+
+#[test]
+fn a_film_hotter_than_the_oil_table_is_reported() {
+    // A table of the reference oil from 290 to 312 K, the film starting at 305 K: the heated
+    // film leaves it.
+    use pistongap::fluid::{OilTable, dowson_higginson, roelands_viscosity};
+    let f = pistongap::params::FluidParams::default();
+    let mut csv = String::from("p_Pa,T_K,mu_Pa_s,rho_kg_m3\n");
+    for t in [290.0, 300.0, 312.0] {
+        for p in [1e5f64, 1e7, 5e7, 1.378e8] {
+            let pg: f64 = p - 1.01325e5;
+            let mu = roelands_viscosity(
+                f.roelands_g0,
+                f.roelands_s0,
+                f.roelands_z,
+                pg.max(0.0),
+                t - 273.15,
+            );
+            let rho = f.rho0 * dowson_higginson(pg.max(0.0)).0 + f.c_rho_t * (t - f.t_ref);
+            csv.push_str(&format!("{p},{t},{mu},{rho}\n"));
+        }
+    }
+    let mut p = heated(Form::Averaged);
+    p.fluid.model = FluidModel::Tabulated;
+    p.fluid.t_film = 305.0;
+    let mut m = PistonGapModel::new(p).unwrap();
+    m.set_oil_table(OilTable::from_csv(&csv).unwrap()).unwrap();
+    m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+    let omega = Inputs::reference_pump(0.0).shaft_speed;
+    let mut outside = Vec::new();
+    for k in 1..=360 {
+        let phi = (k as f64).to_radians();
+        let report = m
+            .do_step(1f64.to_radians() / omega, &Inputs::reference_pump(phi))
+            .unwrap();
+        outside.extend(report.outside_table);
+    }
+    eprintln!(
+        "T_film_max {:.2} K, {} steps outside: {:?}",
+        m.outputs().t_film_max,
+        outside.len(),
+        &outside[..outside.len().min(3)]
+    );
+    assert!(!outside.is_empty());
+    assert!(outside.iter().all(|&(_, t)| t > 312.0));
+}
