@@ -391,8 +391,8 @@ pub struct ThermalParams {
     pub alpha_dc: f64,
     pub alpha_case: f64,
     /// Thermal deformation of both bodies into the film (the piston's part moves with it).
-    /// Off by default: at the reference point with the rigid film the revolutions do not
-    /// settle with it (docs/model.md).
+    /// Off by default: with the rigid film the revolutions do not settle with it; with the
+    /// deforming bodies and the iterative correction they do (docs/decisions.md).
     pub deformation: bool,
     /// Expansion coefficients of the piston and of the bore, 1/K (the bore's: a bronze
     /// bushing pressed into a steel block follows the block, so steel's), and the temperature
