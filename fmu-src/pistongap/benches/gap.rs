@@ -13,6 +13,7 @@
 //! `--compressibility`, `--fine-revolutions`, `--contact [--grid NxM]` (correction methods,
 //! supports and balance solvers), `--heat [--grid NxM] [--deformation-on]` (the film's
 //! energy, the solids' update, the settled operating point; rigid or with the held tube);
+//! `--shared [--grid NxM]` (nine block-sector instances in one process: memory);
 //! `--solves-only [--grid NxM]`, `--revolutions-only`.
 //!
 //! `--docs docs/performance.md` also writes the run's report into that document's section of
@@ -48,14 +49,48 @@ macro_rules! out {
 }
 
 fn peak_rss_mib() -> f64 {
+    status_mib("VmHWM:")
+}
+
+/// A memory figure of the process's status, MiB.
+fn status_mib(field: &str) -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
             s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
+                .find(|l| l.starts_with(field))
                 .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
         })
         .map_or(f64::NAN, |kib| kib / 1024.0)
+}
+
+/// Nine instances of the block-sector model in one process (a pump's pistons): the resident
+/// memory after one and after nine, each initialised and one degree stepped.
+fn shared_memory((nc, na): (usize, usize)) {
+    use pistongap::params::BushingSupport;
+    let mut p = Parameters::default();
+    p.numerics.n_circ = nc;
+    p.numerics.n_axial = na;
+    p.deformation.enabled = true;
+    p.deformation.bushing_support = BushingSupport::BlockSector;
+    let before = status_mib("VmRSS:");
+    let inputs = Inputs::reference_pump;
+    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
+    let mut models = Vec::new();
+    let mut rows = Vec::new();
+    for k in 1..=9 {
+        let t = Instant::now();
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&inputs(0.0)).unwrap();
+        m.do_step(h, &inputs(h)).unwrap();
+        models.push(m);
+        rows.push((k, t.elapsed().as_secs_f64(), status_mib("VmRSS:") - before));
+    }
+    out!("| grid | instances | build, initialise, one step | resident memory of the instances |");
+    out!("|---|---|---|---|");
+    for (k, wall, mib) in rows {
+        out!("| {nc} x {na} | {k} | {wall:.2} s | {mib:.0} MiB |");
+    }
 }
 
 /// Seconds per call of `f`, over enough repetitions for about `budget` seconds.
@@ -718,6 +753,17 @@ fn studies(args: &[String]) -> &'static str {
             ],
         );
         return "contact";
+    }
+    if has("--shared") {
+        let grid = args
+            .iter()
+            .position(|a| a == "--grid")
+            .and_then(|i| args.get(i + 1))
+            .and_then(|g| g.split_once('x'))
+            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
+            .unwrap_or((70, 50));
+        shared_memory(grid);
+        return "shared";
     }
     if has("--heat") {
         let grid = args

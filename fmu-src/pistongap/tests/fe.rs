@@ -416,10 +416,14 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
     let dir = std::env::temp_dir().join(format!("pistongap-mesh-cache-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let inf = model.load_or_build(&msh, &dir).unwrap();
-    // The second instantiation loads what the first built; another material is another key.
-    let again = model.load_or_build(&msh, &dir).unwrap();
-    assert!(inf.build_seconds > 0.0 && again.build_seconds == 0.0);
-    assert_eq!((&inf.columns, &inf.case), (&again.columns, &again.case));
+    // A second instance in this process shares the first one's matrices; once none is left,
+    // the next loads what the first built; another material is another key.
+    let shared = model.load_or_build(&msh, &dir).unwrap();
+    assert!(std::sync::Arc::ptr_eq(&inf, &shared));
+    let columns = inf.columns.clone();
+    drop((inf, shared));
+    let inf = model.load_or_build(&msh, &dir).unwrap();
+    assert!(inf.build_seconds == 0.0 && inf.columns == columns);
     let softer = MeshModel {
         material: Material { e: 0.5 * e, nu },
         ..model

@@ -405,7 +405,7 @@ pub struct BodyDeformation {
 #[derive(Debug)]
 enum Applied {
     Spectral(SpectralInfluence),
-    Dense(MeshInfluence),
+    Dense(std::sync::Arc<MeshInfluence>),
 }
 
 impl BodyDeformation {
@@ -424,7 +424,7 @@ impl BodyDeformation {
 
     /// The deformation of a meshed body (the block sector around the bore), whose surface grid
     /// has the fluid grid's cells around the circumference and spans the gap group's length.
-    pub fn from_mesh(inf: MeshInfluence) -> Self {
+    pub fn from_mesh(inf: std::sync::Arc<MeshInfluence>) -> Self {
         let (nc, na, length) = (inf.n_circ, inf.n_axial, inf.length);
         Self {
             cache_note: inf.cache_note.clone(),

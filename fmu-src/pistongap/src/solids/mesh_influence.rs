@@ -23,8 +23,15 @@ use crate::numerics::interp::bilinear_periodic;
 use crate::solids::block_mesh::BlockSector;
 use crate::solids::cache::{self, Fnv};
 use crate::solids::fe::{Body, GmshMesh, Material, read_msh41};
+use std::collections::BTreeMap;
 use std::f64::consts::TAU;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, PoisonError, Weak};
+
+/// The matrices built or loaded in this process, by key: instances of the same block, mesh,
+/// material and grid (the pistons of one pump) share one set. Entries die with the last
+/// instance that uses them.
+static SHARED: Mutex<BTreeMap<u64, Weak<MeshInfluence>>> = Mutex::new(BTreeMap::new());
 
 /// Which groups of the mesh are what, and the surface grid.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -290,7 +297,7 @@ impl MeshModel {
 
     /// Loads the matrices from `dir` if a file with this mesh's key is there, else builds and
     /// stores them. A damaged or foreign file is rebuilt.
-    pub fn load_or_build(&self, msh: &str, dir: &Path) -> Result<MeshInfluence, String> {
+    pub fn load_or_build(&self, msh: &str, dir: &Path) -> Result<Arc<MeshInfluence>, String> {
         self.cached(msh.as_bytes(), dir, || self.build(msh))
     }
 
@@ -300,7 +307,7 @@ impl MeshModel {
         &self,
         sector: &BlockSector,
         dir: &Path,
-    ) -> Result<MeshInfluence, String> {
+    ) -> Result<Arc<MeshInfluence>, String> {
         // Debug prints every f64 so that it reads back exactly: a stable, complete key.
         let source = format!("pistongap block sector {sector:?}");
         self.cached(source.as_bytes(), dir, || {
@@ -311,13 +318,21 @@ impl MeshModel {
         })
     }
 
+    /// The matrices of `source`: this process's if another instance holds them, else from
+    /// the disk cache in `dir`, else built. The process's registry is locked meanwhile, so
+    /// instances that start together build once.
     fn cached(
         &self,
         source: &[u8],
         dir: &Path,
         build: impl FnOnce() -> Result<MeshInfluence, String>,
-    ) -> Result<MeshInfluence, String> {
+    ) -> Result<Arc<MeshInfluence>, String> {
         let key = self.key_of(source);
+        let mut shared = SHARED.lock().unwrap_or_else(PoisonError::into_inner);
+        shared.retain(|_, w| w.strong_count() > 0);
+        if let Some(inf) = shared.get(&key).and_then(Weak::upgrade) {
+            return Ok(inf);
+        }
         let (mut inf, note) = cache::load_or_build(
             &dir.join(format!("mesh-{key:016x}.bin")),
             |b| self.decode(key, b),
@@ -325,6 +340,8 @@ impl MeshModel {
             |inf| encode(key, inf),
         )?;
         inf.cache_note = note;
+        let inf = Arc::new(inf);
+        shared.insert(key, Arc::downgrade(&inf));
         Ok(inf)
     }
 
