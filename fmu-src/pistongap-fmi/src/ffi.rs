@@ -6,17 +6,17 @@
 //! live instances ([`register`]), never dereferenced unchecked: a call with a freed or
 //! foreign handle returns Error, and freeing twice does nothing. Each instance is behind its
 //! own lock, taken without waiting: a call while another thread is inside one on the same
-//! instance returns Error instead of racing it (FMI forbids such calls; they cost the host
-//! the refused call only). An FMU state handle is checked against the states its instance
+//! instance returns Error, with a message to the instance's logger, instead of racing it (FMI
+//! forbids such calls; they cost the host the refused call only). An FMU state handle is checked against the states its instance
 //! handed out and has not freed; the instance's remaining states are freed with it. The
 //! registry is the one piece of global state and holds only these keys; its lock is held for
 //! a lookup, so instances in different threads run in parallel.
 
-use crate::instance::{CallError, CallResult, Instance, Phase, Snapshot, Status};
+use crate::instance::{CallError, CallResult, Instance, LogSink, Phase, Snapshot, Status};
 use std::collections::{BTreeMap, HashSet};
 use std::ffi::{CStr, c_char, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError, TryLockError};
 
 /// An FMI 2 or 3 status code.
 pub type Code = c_uint;
@@ -56,7 +56,14 @@ impl Drop for Slot {
     }
 }
 
-type Shared = Arc<Mutex<Slot>>;
+/// A live instance behind its lock, with the host's logger outside it (to tell a second
+/// thread why its call is refused).
+struct Entry {
+    slot: Mutex<Slot>,
+    log: Option<LogSink>,
+}
+
+type Shared = Arc<Entry>;
 
 /// The live instances by handle.
 static LIVE: Mutex<BTreeMap<usize, Shared>> = Mutex::new(BTreeMap::new());
@@ -67,10 +74,14 @@ fn live() -> MutexGuard<'static, BTreeMap<usize, Shared>> {
 
 /// Makes `inst` live; its handle for the host.
 pub fn register(inst: Instance) -> *mut c_void {
-    let shared = Arc::new(Mutex::new(Slot {
-        inst,
-        states: HashSet::new(),
-    }));
+    let log = inst.sink();
+    let shared = Arc::new(Entry {
+        slot: Mutex::new(Slot {
+            inst,
+            states: HashSet::new(),
+        }),
+        log,
+    });
     let handle = Arc::as_ptr(&shared) as usize;
     live().insert(handle, shared);
     handle as *mut c_void
@@ -135,8 +146,9 @@ pub fn unsupported(what: &str) -> CallResult {
 }
 
 /// Runs `f` on the instance behind `c` if the call is allowed in its phase; a panic comes out
-/// as Error with a log message, never as an unwind into the host. A handle that is not live,
-/// or an instance that another thread is in, gives Error (there is no logger to tell).
+/// as Error with a log message, never as an unwind into the host. A handle that is not live
+/// gives Error (there is no logger to tell); an instance that another thread is in gives
+/// Error with a message to its logger.
 pub unsafe fn call(
     c: *mut c_void,
     function: &str,
@@ -156,8 +168,22 @@ pub unsafe fn call_with_states(
     let Some(shared) = live().get(&(c as usize)).cloned() else {
         return ERROR;
     };
-    let Ok(mut guard) = shared.try_lock() else {
-        return ERROR;
+    let mut guard = match shared.slot.try_lock() {
+        Ok(guard) => guard,
+        // A call that panicked was caught inside the lock: the instance is still whole.
+        Err(TryLockError::Poisoned(p)) => p.into_inner(),
+        Err(TryLockError::WouldBlock) => {
+            if let Some(log) = &shared.log {
+                log(
+                    Status::Error,
+                    "logStatusError",
+                    &format!(
+                        "{function}: refused: another thread is inside a call on this instance (FMI allows one call at a time per instance)"
+                    ),
+                );
+            }
+            return ERROR;
+        }
     };
     let Slot { inst, states } = &mut *guard;
     let outcome = catch_unwind(AssertUnwindSafe(|| {

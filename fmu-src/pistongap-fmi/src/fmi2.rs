@@ -31,21 +31,23 @@ fn sink(functions: &fmi2CallbackFunctions, name: &str) -> Option<LogSink> {
     let logger = functions.logger?;
     let env = functions.componentEnvironment as usize;
     let name = CString::new(name.replace('\0', "")).unwrap_or_default();
-    Some(Box::new(move |s: Status, category: &str, msg: &str| {
-        // '#' introduces a variable reference in FMI log messages: escape it.
-        let msg = CString::new(msg.replace('\0', "").replace('#', "##")).unwrap_or_default();
-        let category = CString::new(category).unwrap_or_default();
-        unsafe {
-            logger(
-                env as fmi2ComponentEnvironment,
-                name.as_ptr(),
-                code(s),
-                category.as_ptr(),
-                c"%s".as_ptr(),
-                msg.as_ptr(),
-            )
-        };
-    }))
+    Some(std::sync::Arc::new(
+        move |s: Status, category: &str, msg: &str| {
+            // '#' introduces a variable reference in FMI log messages: escape it.
+            let msg = CString::new(msg.replace('\0', "").replace('#', "##")).unwrap_or_default();
+            let category = CString::new(category).unwrap_or_default();
+            unsafe {
+                logger(
+                    env as fmi2ComponentEnvironment,
+                    name.as_ptr(),
+                    code(s),
+                    category.as_ptr(),
+                    c"%s".as_ptr(),
+                    msg.as_ptr(),
+                )
+            };
+        },
+    ))
 }
 
 #[unsafe(no_mangle)]

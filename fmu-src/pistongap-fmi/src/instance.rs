@@ -142,7 +142,7 @@ fn check_values(params: &Parameters, inputs: &Inputs) -> CallResult<()> {
 }
 
 /// The host's logger, called only for enabled categories.
-pub type LogSink = Box<dyn Fn(Status, &str, &str) + Send>;
+pub type LogSink = std::sync::Arc<dyn Fn(Status, &str, &str) + Send + Sync>;
 
 /// The String parameters: paths of the bushing's mesh (empty: the held tube), of the oil
 /// table (empty: the reference oil's), of the fields' folder (empty: none) and of the piston's
@@ -203,6 +203,11 @@ impl Instance {
 
     pub fn time(&self) -> f64 {
         self.time
+    }
+
+    /// The host's logger, if it gave one.
+    pub fn sink(&self) -> Option<LogSink> {
+        self.sink.clone()
     }
 
     /// Passes a message to the host's logger if its category is enabled; errors always.
@@ -838,7 +843,7 @@ mod tests {
     fn logged() -> (Instance, Log) {
         let log = Log::default();
         let sink_log = log.clone();
-        let sink: LogSink = Box::new(move |status, category, _msg| {
+        let sink: LogSink = std::sync::Arc::new(move |status, category, _msg| {
             sink_log
                 .lock()
                 .unwrap()

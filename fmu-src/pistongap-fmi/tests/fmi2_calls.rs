@@ -613,32 +613,40 @@ fn misused_handles_give_errors_not_crashes() {
 
 #[test]
 fn two_threads_on_one_instance_are_refused_not_raced() {
-    // FMI forbids it; a host that does it anyway gets Errors for the colliding calls, and the
-    // instance's results are those of the calls that ran.
+    // FMI forbids it; a host that does it anyway gets Errors (with a message) for the calls
+    // that collide, and the instance goes on with the calls that ran.
     let f = Fmu::new("threads");
     f.coarse();
     f.init(None);
     let c = f.0 as usize;
-    let results: Vec<Vec<fmi2Status>> = std::thread::scope(|s| {
-        let workers: Vec<_> = (0..2)
-            .map(|_| {
-                s.spawn(move || {
-                    (0..40)
-                        .map(|_| {
-                            let mut v = 0.0;
-                            unsafe { fmi2GetReal(c as fmi2Component, &vr("Q_leak"), 1, &mut v) }
-                        })
-                        .collect()
-                })
-            })
-            .collect();
-        workers.into_iter().map(|w| w.join().unwrap()).collect()
+    let done = std::sync::atomic::AtomicBool::new(false);
+    let (step, reads) = std::thread::scope(|s| {
+        let stepper = s.spawn(|| {
+            // About a hundred internal steps.
+            let h = 40f64.to_radians() / (2500.0 * std::f64::consts::PI / 30.0);
+            let status = unsafe { fmi2DoStep(c as fmi2Component, 0.0, h, 1) };
+            done.store(true, std::sync::atomic::Ordering::SeqCst);
+            status
+        });
+        let reader = s.spawn(|| {
+            let mut statuses = Vec::new();
+            while !done.load(std::sync::atomic::Ordering::SeqCst) {
+                let mut v = 0.0;
+                statuses.push(unsafe { fmi2GetReal(c as fmi2Component, &vr("Q_leak"), 1, &mut v) });
+            }
+            statuses
+        });
+        (stepper.join().unwrap(), reader.join().unwrap())
     });
-    let all: Vec<fmi2Status> = results.concat();
+    assert_eq!(step, 0, "the step ran");
     assert!(
-        all.iter().all(|&s| s == 0 || s == fmi2Status_fmi2Error),
-        "{all:?}"
+        reads.iter().all(|&s| s == 0 || s == fmi2Status_fmi2Error),
+        "{reads:?}"
     );
-    assert!(all.contains(&0));
-    assert_eq!(f.step(0.0, 1e-4), 0, "the instance is intact");
+    let refused = reads.iter().filter(|&&s| s == fmi2Status_fmi2Error).count();
+    assert!(refused > 0, "no call collided in {} reads", reads.len());
+    assert!(logged("another thread is inside a call on this instance"));
+    let mut v = 0.0;
+    assert_eq!(unsafe { fmi2GetReal(f.0, &vr("Q_leak"), 1, &mut v) }, 0);
+    assert!(v.is_finite(), "the instance is intact");
 }

@@ -20,18 +20,20 @@ pub extern "C" fn fmi3GetVersion() -> *const c_char {
 fn sink(env: fmi3InstanceEnvironment, log: fmi3LogMessageCallback) -> Option<LogSink> {
     let log = log?;
     let env = env as usize;
-    Some(Box::new(move |s: Status, category: &str, msg: &str| {
-        let msg = CString::new(msg.replace('\0', "")).unwrap_or_default();
-        let category = CString::new(category).unwrap_or_default();
-        unsafe {
-            log(
-                env as fmi3InstanceEnvironment,
-                code(s),
-                category.as_ptr(),
-                msg.as_ptr(),
-            )
-        };
-    }))
+    Some(std::sync::Arc::new(
+        move |s: Status, category: &str, msg: &str| {
+            let msg = CString::new(msg.replace('\0', "")).unwrap_or_default();
+            let category = CString::new(category).unwrap_or_default();
+            unsafe {
+                log(
+                    env as fmi3InstanceEnvironment,
+                    code(s),
+                    category.as_ptr(),
+                    msg.as_ptr(),
+                )
+            };
+        },
+    ))
 }
 
 #[unsafe(no_mangle)]
