@@ -209,7 +209,7 @@ impl OperatingPoint {
 
 fn run(args: Args) -> Result<(), String> {
     let point = OperatingPoint::of(&args)?;
-    let sink = Box::new(|status: Status, category: &str, message: &str| {
+    let sink = std::sync::Arc::new(|status: Status, category: &str, message: &str| {
         if status >= Status::Warning {
             eprintln!("pistongap: [{category}] {message}");
         }
