@@ -506,11 +506,6 @@ fn bad_thermal_parameters_are_refused_naming_them() {
     p.thermal.lambda_oil = -1.0;
     let e = PistonGapModel::new(p).err().unwrap().to_string();
     assert!(e.contains("lambda_oil"), "{e}");
-    let mut p = heated(Form::Averaged);
-    p.thermal.deformation = true;
-    p.deformation.bushing_support = pistongap::params::BushingSupport::BlockSector;
-    let e = PistonGapModel::new(p).err().unwrap().to_string();
-    assert!(e.contains("thermal_deformation"), "{e}");
     let inputs = Inputs {
         t_dc: 1000.0,
         ..Inputs::reference_pump(0.0)
@@ -653,4 +648,44 @@ fn a_film_hotter_than_the_oil_table_is_reported() {
     );
     assert!(!outside.is_empty());
     assert!(outside.iter().all(|&(_, t)| t > 312.0));
+}
+
+#[test]
+fn the_block_sector_expands_freely_about_the_shaft() {
+    // A uniform temperature rise expands the periodic block (its cut faces symmetry planes, its
+    // support sliding) homogeneously about the shaft's axis: each bore by alpha dT r, and its
+    // centre outward, a rigid motion the balance takes. The finite elements hold the linear
+    // field exactly; what is left is the transfer to the surface grid (the gap's nodes do not
+    // lie where the cells are), which shrinks with the grid.
+    use pistongap::solids::block_mesh::BlockSector;
+    use pistongap::solids::fe::Material;
+    use pistongap::thermal::bodies::ThermalBody;
+    let g = pistongap::params::Geometry::default();
+    let material = Material { e: 130e9, nu: 0.32 };
+    let (alpha, dt) = (1.2e-5, 60.0);
+    let exact = alpha * dt * 0.5 * g.d_z;
+    let mut errors = Vec::new();
+    for (nc, na) in [(12, 6), (24, 12), (48, 24)] {
+        let gmsh = BlockSector::for_grid(&g, nc, na).mesh().unwrap();
+        let mut body = ThermalBody::mesh(
+            gmsh,
+            [0.5 * g.d_b, 0.0],
+            60.0,
+            (nc, na),
+            Some((material, alpha, 293.15)),
+        )
+        .unwrap();
+        let heat = body.uniform(293.15 + dt).unwrap();
+        let worst = heat
+            .expansion
+            .iter()
+            .map(|u| (u - exact).abs())
+            .fold(0.0, f64::max);
+        eprintln!(
+            "block sector {nc} x {na}: largest error {worst:.2e} m of alpha dT r = {exact:.4e} m"
+        );
+        errors.push(worst / exact);
+    }
+    assert!(errors[2] < 5e-3, "{errors:?}");
+    assert!(errors[0] > errors[1] && errors[1] > errors[2], "{errors:?}");
 }

@@ -280,6 +280,18 @@ impl std::fmt::Debug for Body {
 impl Body {
     /// Assembles and factorises. `fixed[3 * node + c]` fixes component `c` of a node.
     pub fn new(mesh: Mesh, material: Material, fixed: Vec<bool>) -> Result<Self, String> {
+        Self::with_springs(mesh, material, fixed, &[])
+    }
+
+    /// As [`Self::new`], with springs `(node, n, k)` that hold a node's displacement along
+    /// the unit vector `n` with stiffness `k` (N/m): a symmetry plane oblique to the axes,
+    /// held by a penalty.
+    pub fn with_springs(
+        mesh: Mesh,
+        material: Material,
+        fixed: Vec<bool>,
+        springs: &[(usize, [f64; 3], f64)],
+    ) -> Result<Self, String> {
         let n = 3 * mesh.nodes.len();
         if fixed.len() != n {
             return Err(format!(
@@ -326,6 +338,16 @@ impl Body {
                     // Off-diagonal entries of one element pair appear once in the lower
                     // triangle; a diagonal pair (a == b) too.
                     values[k.position(r, c)] += ke[a][b];
+                }
+            }
+        }
+        for &(node, n, stiffness) in springs {
+            for a in 0..3 {
+                for b in 0..=a {
+                    let (r, c) = (3 * node + a, 3 * node + b);
+                    if !(fixed[r] || fixed[c]) {
+                        values[k.position(r, c)] += stiffness * n[a] * n[b];
+                    }
                 }
             }
         }

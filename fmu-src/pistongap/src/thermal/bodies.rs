@@ -29,8 +29,8 @@
 //! `bore_top` to the case oil; the neighbours' gaps (`lead_gap`, `trail_gap`) take the mean
 //! load of this bore's gap over the revolution (in periodic operation each neighbour's gap has
 //! this one's loads, shifted in time, and the revolution's mean does not see the shift);
-//! `cut` (the sector's symmetry planes) and `support` are adiabatic. No thermal expansion of a
-//! meshed block yet.
+//! `cut` (the sector's symmetry planes) and `support` are adiabatic. Its thermal expansion
+//! ([`free_block`]) holds it by the same symmetry.
 
 use crate::grid::GapGrid;
 use crate::numerics::interp::bilinear_periodic;
@@ -106,9 +106,10 @@ impl BodyHeat {
 /// The body as thermal expansion deforms it: elastic, held only against rigid-body motion.
 #[derive(Debug)]
 struct Expansion {
-    model: TubeModel,
+    material: crate::solids::fe::Material,
     body: Body,
-    centre: Vec<usize>,
+    /// Where the opening is read: a tube's cell centres, or a block's hat-weighted gap nodes.
+    read: Reading,
     /// Expansion coefficient, 1/K, and the temperature at which the body has its nominal
     /// size, K.
     alpha: f64,
@@ -140,6 +141,18 @@ enum Surface {
     },
 }
 
+/// How a body's thermal displacement becomes the gap's opening at the surface cells.
+#[derive(Debug)]
+enum Reading {
+    Tube {
+        model: TubeModel,
+        centre: Vec<usize>,
+    },
+    /// The displacement averaged over each cell's gap nodes, along the cell centre's radial
+    /// direction.
+    Mesh { samples: Vec<Vec<(usize, f64)>> },
+}
+
 /// A body's conduction problem and its surface grid along the gap.
 #[derive(Debug)]
 pub struct ThermalBody {
@@ -168,9 +181,12 @@ impl ThermalBody {
             Some((alpha, t_ref)) => {
                 let (body, centre) = model.free_body()?;
                 Some(Expansion {
-                    model: *model,
+                    material: model.material,
                     body,
-                    centre,
+                    read: Reading::Tube {
+                        model: *model,
+                        centre,
+                    },
                     alpha,
                     t_ref,
                 })
@@ -200,12 +216,16 @@ impl ThermalBody {
     /// The block of a Gmsh mesh with the groups of [`crate::solids::mesh_influence`] (the
     /// reference bore's axis at `axis`), conductivity `lambda`, its gap's surface grid of
     /// `n_circ × n_axial` cells.
+    /// With `expansion = Some((material, alpha, t_ref))` the block also deforms by its
+    /// temperature: its `support` group slides on its plane (the normal displacement held), its
+    /// `cut` group's faces are symmetry planes (the normal displacement held by a penalty),
+    /// which leave it free to expand as the periodic block around it does.
     pub fn mesh(
         gmsh: GmshMesh,
         axis: [f64; 2],
         lambda: f64,
-        n_circ: usize,
-        n_axial: usize,
+        (n_circ, n_axial): (usize, usize),
+        expansion: Option<(crate::solids::fe::Material, f64, f64)>,
     ) -> Result<Self, String> {
         let (gap_surface, gap_nodes) = GapSurface::of(&gmsh, axis, n_circ, n_axial)?;
         let tag_of = |name: &str| gmsh.groups.get(name).copied();
@@ -248,10 +268,22 @@ impl ThermalBody {
             ));
         }
         let dz = gap_surface.length / n_axial as f64;
+        let expansion = match expansion {
+            Some((material, alpha, t_ref)) => Some(Expansion {
+                material,
+                body: free_block(&mesh, material, tag_of("support"), tag_of("cut"))?,
+                read: Reading::Mesh {
+                    samples: samples.clone(),
+                },
+                alpha,
+                t_ref,
+            }),
+            None => None,
+        };
         Ok(Self {
             kind: TubeKind::Bushing,
             conduction: Conduction::new(mesh, lambda)?,
-            expansion: None,
+            expansion,
             surface: Surface::Mesh {
                 triangles,
                 samples,
@@ -310,9 +342,29 @@ impl ThermalBody {
         let mut f = vec![0.0; e.body.dofs()];
         e.body
             .mesh
-            .add_thermal_load(e.model.material, e.alpha, &heat.nodes, e.t_ref, &mut f)?;
+            .add_thermal_load(e.material, e.alpha, &heat.nodes, e.t_ref, &mut f)?;
         e.body.solve_in_place(&mut f);
-        let mut opening = e.model.opening(&e.body, &e.centre, &f);
+        let mut opening = match &e.read {
+            Reading::Tube { model, centre } => model.opening(&e.body, centre, &f),
+            // The displacement averaged over the cell's gap nodes, then its component along
+            // the cell centre's radial direction: a translation of the bore (a rigid motion,
+            // removed below) is then exactly a shift, whatever the nodes' spacing.
+            Reading::Mesh { samples, .. } => samples
+                .iter()
+                .enumerate()
+                .map(|(k, s)| {
+                    let (mut ux, mut uy, mut weight) = (0.0, 0.0, 0.0);
+                    for &(n, w) in s {
+                        ux += w * f[3 * n];
+                        uy += w * f[3 * n + 1];
+                        weight += w;
+                    }
+                    let theta = ((k % self.n_circ) as f64 + 0.5) * TAU / self.n_circ as f64;
+                    let (sin, cos) = theta.sin_cos();
+                    (ux * cos + uy * sin) / weight
+                })
+                .collect(),
+        };
         remove_rigid_motion(self.n_circ, self.n_axial, &mut opening);
         heat.expansion = opening;
         Ok(())
@@ -494,4 +546,52 @@ fn remove_rigid_motion(nc: usize, na: usize, u: &mut [f64]) {
             u[j * nc + i] -= weights(i, j).dot(&a);
         }
     }
+}
+
+/// The block held only by its symmetry: the nodes of `support` and `cut` faces keep their
+/// displacement along the face's normal (the support's by elimination where the normal is an
+/// axis, else both by a stiff spring), which holds its rigid motion and lets it expand.
+fn free_block(
+    mesh: &crate::solids::fe::Mesh,
+    material: crate::solids::fe::Material,
+    support: Option<u32>,
+    cut: Option<u32>,
+) -> Result<Body, String> {
+    let held: Vec<u32> = [support, cut].into_iter().flatten().collect();
+    if held.is_empty() {
+        return Err("mesh: thermal expansion needs the groups support and cut".into());
+    }
+    let mut normal_of: HashMap<usize, [f64; 3]> = HashMap::new();
+    for (face, tag) in &mesh.faces {
+        if !held.contains(tag) {
+            continue;
+        }
+        let x = |i: usize| mesh.nodes[face[i]];
+        let (a, b, c) = (x(0), x(1), x(2));
+        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let v = [c[0] - a[0], c[1] - a[1], c[2] - a[2]];
+        let n = [
+            u[1] * v[2] - u[2] * v[1],
+            u[2] * v[0] - u[0] * v[2],
+            u[0] * v[1] - u[1] * v[0],
+        ];
+        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
+        for &node in face {
+            normal_of.insert(node, [n[0] / len, n[1] / len, n[2] / len]);
+        }
+    }
+    // Stiff beside the elements: E times the block's size, times 1e4.
+    let size = mesh.nodes.iter().fold(0.0f64, |m, p| {
+        m.max(p[0].abs()).max(p[1].abs()).max(p[2].abs())
+    });
+    let k = 1e4 * material.e * size;
+    let mut fixed = vec![false; 3 * mesh.nodes.len()];
+    let mut springs = Vec::new();
+    for (&node, &n) in &normal_of {
+        match (0..3).find(|&c| n[c].abs() > 1.0 - 1e-9) {
+            Some(c) => fixed[3 * node + c] = true,
+            None => springs.push((node, n, k)),
+        }
+    }
+    Body::with_springs(mesh.clone(), material, fixed, &springs)
 }

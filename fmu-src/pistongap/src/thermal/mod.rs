@@ -139,20 +139,20 @@ impl Thermal {
             ThermalBody::tube(m, lambda, expansion).map_err(fail)
         };
         let block = |gmsh: Result<crate::solids::fe::GmshMesh, String>| {
-            if t.deformation {
-                return Err(ModelError::Param(crate::ParamError::new(
-                    "thermal_deformation",
-                    1.0,
-                    "needs bushing_support = held_tube: a meshed block has no thermal expansion yet",
-                )));
-            }
             let axis = [0.5 * p.geometry.d_b, 0.0];
+            let material = crate::solids::fe::Material {
+                e: p.materials.e_b,
+                nu: p.materials.nu_b,
+            };
+            let expansion = t
+                .deformation
+                .then_some((material, t.expansion_bushing, t.t_assembly));
             ThermalBody::mesh(
                 gmsh.map_err(fail)?,
                 axis,
                 t.lambda_bushing,
-                p.numerics.n_circ,
-                d.n_axial,
+                (p.numerics.n_circ, d.n_axial),
+                expansion,
             )
             .map_err(fail)
         };
