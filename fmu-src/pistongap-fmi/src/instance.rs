@@ -384,8 +384,40 @@ impl Instance {
         Ok(status)
     }
 
+    /// Ends the simulation; logs the work of the whole run (category `logSolver`).
     pub fn terminate(&mut self) -> CallResult {
         self.phase = Phase::Terminated;
+        if let Some(model) = &self.model {
+            let c = model.counters;
+            let per = |n: usize| n as f64 / c.balances.max(1) as f64;
+            let mut msg = format!(
+                "the run's work: {} internal steps, {} balances ({:.2} Newton iterations, {:.2} pressure solves, {:.1} multigrid work units each), {} unconverged balances",
+                c.steps,
+                c.balances,
+                per(c.newton_iterations),
+                per(c.pressure_solves),
+                c.work_units / c.balances.max(1) as f64,
+                c.unconverged_balances
+            );
+            if c.deformation_iterations > 0 {
+                msg.push_str(&format!(
+                    "; {:.2} pressure-deformation iterations per step, {} unconverged",
+                    c.deformation_iterations as f64 / c.steps.max(1) as f64,
+                    c.unconverged_deformation
+                ));
+            }
+            if let Some(w) = model.thermal_work() {
+                msg.push_str(&format!(
+                    "; {} film temperature solves ({:.1} sweeps each, {:.3} s), {} updates of the solids ({:.3} s)",
+                    w.film_solves,
+                    w.film_sweeps as f64 / w.film_solves.max(1) as f64,
+                    w.film_seconds,
+                    w.updates,
+                    w.update_seconds
+                ));
+            }
+            self.log(Category::Solver, Status::Ok, &msg);
+        }
         Ok(Status::Ok)
     }
 

@@ -650,3 +650,21 @@ fn two_threads_on_one_instance_are_refused_not_raced() {
     assert_eq!(unsafe { fmi2GetReal(f.0, &vr("Q_leak"), 1, &mut v) }, 0);
     assert!(v.is_finite(), "the instance is intact");
 }
+
+#[test]
+fn terminate_logs_the_work_of_the_run() {
+    let f = Fmu::new("work");
+    f.coarse();
+    let cats = [c"logSolver".as_ptr()];
+    assert_eq!(unsafe { fmi2SetDebugLogging(f.0, 1, 1, cats.as_ptr()) }, 0);
+    f.init(None);
+    for k in 0..3 {
+        assert_eq!(f.step(k as f64 * 1e-4, 1e-4), 0);
+    }
+    assert_eq!(unsafe { fmi2Terminate(f.0) }, 0);
+    assert!(
+        logged("[work:0:logSolver] the run's work: "),
+        "{:?}",
+        LOG.lock().unwrap().last()
+    );
+}
