@@ -689,3 +689,41 @@ fn the_block_sector_expands_freely_about_the_shaft() {
     assert!(errors[2] < 5e-3, "{errors:?}");
     assert!(errors[0] > errors[1] && errors[1] > errors[2], "{errors:?}");
 }
+
+#[test]
+fn heat_runs_with_mass_conserving_cavitation_and_at_standstill() {
+    // JFO's partial films carry their shear flow's heat; at standstill the solids are updated
+    // every second and the film settles to conduction between them.
+    let mut p = heated(Form::Averaged);
+    p.mass_conserving = true;
+    let mut m = PistonGapModel::new(p).unwrap();
+    m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+    revolution(&mut m, 0);
+    let o = *m.outputs();
+    assert!(o.as_array().iter().all(|v| v.is_finite()), "{o:?}");
+    assert!(o.t_leak > 300.0 && m.state().thermal.updates >= 1);
+
+    let standstill = Inputs {
+        shaft_speed: 0.0,
+        p_dc: 200e5,
+        ..Inputs::reference_pump(0.0)
+    };
+    let mut m = PistonGapModel::new(heated(Form::Averaged)).unwrap();
+    m.initialize(&standstill).unwrap();
+    let mut steps = 0;
+    for _ in 0..2 {
+        steps += m.do_step(0.6, &standstill).unwrap().internal_steps;
+    }
+    let o = *m.outputs();
+    eprintln!(
+        "standstill: {steps} internal steps, {} updates, T_film {:.2} … {:.2} K, T_leak {:.2} K",
+        m.state().thermal.updates,
+        o.t_film_mean,
+        o.t_film_max,
+        o.t_leak
+    );
+    assert!(m.state().thermal.updates >= 1);
+    assert!(o.as_array().iter().all(|v| v.is_finite()));
+    // Without speed only the pressure flow dissipates: the film stays near its oils.
+    assert!(o.t_film_max < 340.0, "{o:?}");
+}
