@@ -703,17 +703,17 @@ fn heat_runs_with_mass_conserving_cavitation_and_at_standstill() {
     assert!(o.as_array().iter().all(|v| v.is_finite()), "{o:?}");
     assert!(o.t_leak > 300.0 && m.state().thermal.updates >= 1);
 
+    // No speed, no swash angle: the piston settles and the standstill step grows with heat on
+    // as without it.
     let standstill = Inputs {
         shaft_speed: 0.0,
         p_dc: 200e5,
+        swash_angle: 0.0,
         ..Inputs::reference_pump(0.0)
     };
-    let mut m = PistonGapModel::new(heated(Form::Averaged)).unwrap();
+    let mut m = PistonGapModel::new(heated(Form::Resolved)).unwrap();
     m.initialize(&standstill).unwrap();
-    let mut steps = 0;
-    for _ in 0..2 {
-        steps += m.do_step(0.6, &standstill).unwrap().internal_steps;
-    }
+    let steps = m.do_step(3.0, &standstill).unwrap().internal_steps;
     let o = *m.outputs();
     eprintln!(
         "standstill: {steps} internal steps, {} updates, T_film {:.2} … {:.2} K, T_leak {:.2} K",
@@ -722,7 +722,10 @@ fn heat_runs_with_mass_conserving_cavitation_and_at_standstill() {
         o.t_film_max,
         o.t_leak
     );
-    assert!(m.state().thermal.updates >= 1);
+    assert!(
+        m.state().thermal.updates >= 2 && steps < 100,
+        "{steps} internal steps"
+    );
     assert!(o.as_array().iter().all(|v| v.is_finite()));
     // Without speed only the pressure flow dissipates: the film stays near its oils.
     assert!(o.t_film_max < 340.0, "{o:?}");
