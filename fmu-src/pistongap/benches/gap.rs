@@ -680,6 +680,15 @@ fn influence(grids: &[(usize, usize, usize)]) {
 }
 
 /// Runs the studies the flags ask for; returns the name of the document section they fill.
+/// The grid of `--grid NxM`, if given.
+fn grid_arg(args: &[String]) -> Option<(usize, usize)> {
+    args.iter()
+        .position(|a| a == "--grid")
+        .and_then(|i| args.get(i + 1))
+        .and_then(|g| g.split_once('x'))
+        .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
+}
+
 fn studies(args: &[String]) -> &'static str {
     let has = |flag: &str| args.iter().any(|a| a == flag);
     let quick = has("--quick");
@@ -716,13 +725,7 @@ fn studies(args: &[String]) -> &'static str {
     }
     if has("--contact") {
         use pistongap::params::{BalanceSolver, BushingSupport, CorrectionMethod};
-        let grid = args
-            .iter()
-            .position(|a| a == "--grid")
-            .and_then(|i| args.get(i + 1))
-            .and_then(|g| g.split_once('x'))
-            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
-            .unwrap_or((35, 25));
+        let grid = grid_arg(args).unwrap_or((35, 25));
         let with = |method, support| {
             move |p: &mut Parameters| {
                 p.contact.method = method;
@@ -755,24 +758,12 @@ fn studies(args: &[String]) -> &'static str {
         return "contact";
     }
     if has("--shared") {
-        let grid = args
-            .iter()
-            .position(|a| a == "--grid")
-            .and_then(|i| args.get(i + 1))
-            .and_then(|g| g.split_once('x'))
-            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
-            .unwrap_or((70, 50));
+        let grid = grid_arg(args).unwrap_or((70, 50));
         shared_memory(grid);
         return "shared";
     }
     if has("--heat") {
-        let grid = args
-            .iter()
-            .position(|a| a == "--grid")
-            .and_then(|i| args.get(i + 1))
-            .and_then(|g| g.split_once('x'))
-            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
-            .unwrap_or((35, 25));
+        let grid = grid_arg(args).unwrap_or((35, 25));
         let deformation = has("--deformation-on");
         heat(grid, deformation);
         return if deformation {
@@ -842,12 +833,7 @@ fn studies(args: &[String]) -> &'static str {
     }
     if !has("--revolutions-only") {
         out!("\n## Pressure solve at the reference state\n");
-        let only = args
-            .iter()
-            .position(|a| a == "--grid")
-            .and_then(|i| args.get(i + 1))
-            .and_then(|g| g.split_once('x'))
-            .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)));
+        let only = grid_arg(args);
         pressure_solves(quick, only);
     }
     out!(

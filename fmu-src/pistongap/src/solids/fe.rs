@@ -229,25 +229,27 @@ pub(crate) fn inverse3(m: &[[f64; 3]; 3], det: f64) -> [[f64; 3]; 3] {
     inv
 }
 
-/// Consistent nodal forces of a pressure `p` (Pa, positive pushing into the body) on one
-/// 6-node face whose vertices run counter-clockwise seen from outside: `f_i = -∫ N_i p n dA`.
-fn pressure_forces(x: &[[f64; 3]; 6], p: f64) -> [[f64; 3]; 6] {
-    let mut f = [[0.0; 3]; 6];
-    for (s, t, w) in tri_rule() {
+/// The 6-point rule on a curved 6-node face `x`: at each point the shape functions, the
+/// weight, and the normal `dx/ds × dx/dt` (its length the area's scale).
+pub(crate) fn face_points(x: &[[f64; 3]; 6]) -> impl Iterator<Item = ([f64; 6], f64, [f64; 3])> {
+    tri_rule().into_iter().map(move |(s, t, w)| {
         let (n, d) = tri6(s, t);
-        let mut xs = [0.0; 3];
-        let mut xt = [0.0; 3];
+        let (mut xs, mut xt) = ([0.0; 3], [0.0; 3]);
         for k in 0..6 {
             for c in 0..3 {
                 xs[c] += x[k][c] * d[k][0];
                 xt[c] += x[k][c] * d[k][1];
             }
         }
-        let normal = [
-            xs[1] * xt[2] - xs[2] * xt[1],
-            xs[2] * xt[0] - xs[0] * xt[2],
-            xs[0] * xt[1] - xs[1] * xt[0],
-        ];
+        (n, w, cross(xs, xt))
+    })
+}
+
+/// Consistent nodal forces of a pressure `p` (Pa, positive pushing into the body) on one
+/// 6-node face whose vertices run counter-clockwise seen from outside: `f_i = -∫ N_i p n dA`.
+fn pressure_forces(x: &[[f64; 3]; 6], p: f64) -> [[f64; 3]; 6] {
+    let mut f = [[0.0; 3]; 6];
+    for (n, w, normal) in face_points(x) {
         for k in 0..6 {
             for c in 0..3 {
                 f[k][c] -= n[k] * p * normal[c] * w;

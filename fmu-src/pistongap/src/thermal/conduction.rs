@@ -11,9 +11,7 @@
 //! heat flux `q_b` into the body; a face whose load is `None` is adiabatic.
 
 use crate::numerics::linsolve::SparseSpd;
-use crate::solids::fe::{
-    Mesh, det3, inverse3, jacobian, tet_rule, tet10_gradients, tri_rule, tri6,
-};
+use crate::solids::fe::{Mesh, det3, face_points, inverse3, jacobian, tet_rule, tet10_gradients};
 
 /// What the faces of one tag exchange with their surroundings.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -136,20 +134,7 @@ fn element_conduction(x: &[[f64; 3]; 10], lambda: f64) -> Result<[[f64; 10]; 10]
 fn face_integrals(x: &[[f64; 3]; 6]) -> ([[f64; 6]; 6], [f64; 6]) {
     let mut mass = [[0.0; 6]; 6];
     let mut weights = [0.0; 6];
-    for (s, t, w) in tri_rule() {
-        let (n, d) = tri6(s, t);
-        let (mut xs, mut xt) = ([0.0; 3], [0.0; 3]);
-        for k in 0..6 {
-            for c in 0..3 {
-                xs[c] += x[k][c] * d[k][0];
-                xt[c] += x[k][c] * d[k][1];
-            }
-        }
-        let normal = [
-            xs[1] * xt[2] - xs[2] * xt[1],
-            xs[2] * xt[0] - xs[0] * xt[2],
-            xs[0] * xt[1] - xs[1] * xt[0],
-        ];
+    for (n, w, normal) in face_points(x) {
         let da = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt() * w;
         for a in 0..6 {
             weights[a] += n[a] * da;
