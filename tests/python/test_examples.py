@@ -44,3 +44,18 @@ def test_heat_example_settles_and_draws_its_figures(fmu, tmp_path):
     row = next(line for line in text.splitlines() if line.startswith("| reference | heat"))
     t_leak = float(row.split("|")[7].split()[0])
     assert 44.5 < t_leak < 150.0
+
+
+def test_measurement_comparison_recovers_the_known_shift_offset_and_lag(fmu, tmp_path):
+    """Synthetic measurements (a simulated revolution, 20 revolutions of it shifted 7°, offset
+    12 N, lagged 0.3 ms, drifting and noisy): the comparison finds them again."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "example-systems" / "measurement"))
+    import run_compare
+
+    r = run_compare.main(["--fmu", fmu, "--quick", "--out", str(tmp_path)])
+    truth = run_compare.TRUTH
+    assert abs(r["shift_deg"] - truth["shift_deg"]) < 0.5, r["shift_deg"]
+    assert abs(r["offset"] - truth["offset"]) < 0.5, r["offset"]
+    assert abs(r["lag_s"] - truth["lag_s"]) < 0.05e-3, r["lag_s"]
+    assert r["rms"] < truth["noise"]
+    assert (tmp_path / "friction_histogram.png").exists()
