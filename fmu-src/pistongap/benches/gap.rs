@@ -514,15 +514,17 @@ fn heat((nc, na): (usize, usize), deformation: bool) {
     let inputs = Inputs::reference_pump;
     let omega = inputs(0.0).shaft_speed;
     let h = 1f64.to_radians() / omega;
+    // One revolution: mean leakage, loss and leakage temperature.
     let revolution = |m: &mut PistonGapModel| {
-        let (mut q, mut p) = (0.0, 0.0);
+        let (mut q, mut p, mut t_leak) = (0.0, 0.0, 0.0);
         for _ in 0..360 {
             let phi = m.state().phi;
             m.do_step(h, &inputs(phi)).unwrap();
             q += m.outputs().q_leak_mean / 360.0;
             p += m.outputs().p_loss_mean / 360.0;
+            t_leak += m.outputs().t_leak / 360.0;
         }
-        (q, p)
+        (q, p, t_leak)
     };
     for form in [FilmEnergy::Off, FilmEnergy::Averaged, FilmEnergy::Resolved] {
         let t = Instant::now();
@@ -530,7 +532,7 @@ fn heat((nc, na): (usize, usize), deformation: bool) {
         let build = t.elapsed().as_secs_f64();
         m.initialize(&inputs(0.0)).unwrap();
         let t = Instant::now();
-        let (q, p) = revolution(&mut m);
+        let (q, p, _) = revolution(&mut m);
         let wall = t.elapsed().as_secs_f64();
         let (film, update) = match m.thermal_work() {
             Some(w) => (
@@ -569,16 +571,7 @@ fn heat((nc, na): (usize, usize), deformation: bool) {
             if revolutions == 30 {
                 break;
             }
-            let mut t_leak = 0.0;
-            let (mut q, mut p) = (0.0, 0.0);
-            for _ in 0..360 {
-                let phi = m.state().phi;
-                m.do_step(h, &inputs(phi)).unwrap();
-                q += m.outputs().q_leak_mean / 360.0;
-                p += m.outputs().p_loss_mean / 360.0;
-                t_leak += m.outputs().t_leak / 360.0;
-            }
-            result = (q, p, t_leak);
+            result = revolution(&mut m);
             revolutions += 1;
         }
         let o = *m.outputs();

@@ -475,9 +475,9 @@ fn a_restored_thermal_state_continues_bit_for_bit() {
 }
 
 #[test]
-fn the_film_temperature_changes_the_losses_and_the_forms_agree() {
-    // Isothermal Roelands oil at T_film = 50 °C against the heated film (film and solids
-    // starting at T_film): the first revolution, before the solids have warmed.
+fn the_averaged_and_the_resolved_film_agree_over_a_revolution() {
+    // The first revolution from film and solids at T_film (50 °C), before the solids have
+    // warmed, Roelands oil; the isothermal film for the record.
     let mut results = Vec::new();
     for form in [Form::Off, Form::Averaged, Form::Resolved] {
         let mut m = PistonGapModel::new(heated(form)).unwrap();

@@ -161,24 +161,35 @@ pub(crate) fn jacobian(x: &[[f64; 3]; 10], g: &[[f64; 3]; 10]) -> [[f64; 3]; 3] 
     j
 }
 
-/// Stiffness matrix of one element (30 × 30, DOF `3 * node + component`).
-fn element_stiffness(x: &[[f64; 3]; 10], d: &[[f64; 6]; 6]) -> Result<[[f64; 30]; 30], String> {
-    let mut k = [[0.0; 30]; 30];
-    for (l, w) in tet_rule() {
+/// A quadrature point of an element: barycentric coordinates, volume weight, and the
+/// physical gradients of the ten shape functions.
+pub(crate) type TetPoint = ([f64; 4], f64, [[f64; 3]; 10]);
+
+/// The 4-point rule on the element with nodes `x`: at each point its barycentric
+/// coordinates, its volume weight `det J w`, and the shape functions' physical gradients
+/// `dN/dx = J^-T dN/dxi`. An element turned inside out is an error.
+pub(crate) fn tet_points(x: &[[f64; 3]; 10]) -> Result<[TetPoint; 4], String> {
+    let mut points = [([0.0; 4], 0.0, [[0.0; 3]; 10]); 4];
+    for (point, (l, w)) in points.iter_mut().zip(tet_rule()) {
         let g = tet10_gradients(l);
         let j = jacobian(x, &g);
         let det = det3(&j);
         if det.is_nan() || det <= 0.0 {
             return Err(format!("element with non-positive Jacobian {det:e}"));
         }
-        // Inverse transpose: physical gradients dN/dx = J^-T dN/dxi.
         let inv = inverse3(&j, det);
-        let mut dn = [[0.0; 3]; 10];
-        for n in 0..10 {
-            for c in 0..3 {
-                dn[n][c] = (0..3).map(|r| inv[r][c] * g[n][r]).sum();
-            }
-        }
+        let dn = std::array::from_fn(|n| {
+            std::array::from_fn(|c| (0..3).map(|r| inv[r][c] * g[n][r]).sum())
+        });
+        *point = (l, det * w, dn);
+    }
+    Ok(points)
+}
+
+/// Stiffness matrix of one element (30 × 30, DOF `3 * node + component`).
+fn element_stiffness(x: &[[f64; 3]; 10], d: &[[f64; 6]; 6]) -> Result<[[f64; 30]; 30], String> {
+    let mut k = [[0.0; 30]; 30];
+    for (_, f, dn) in tet_points(x)? {
         // B (6 × 30).
         let mut b = [[0.0; 30]; 6];
         for n in 0..10 {
@@ -200,7 +211,6 @@ fn element_stiffness(x: &[[f64; 3]; 10], d: &[[f64; 6]; 6]) -> Result<[[f64; 30]
                 db[r][c] = (0..6).map(|s| d[r][s] * b[s][c]).sum();
             }
         }
-        let f = det * w;
         for r in 0..30 {
             for c in r..30 {
                 let v: f64 = (0..6).map(|s| b[s][r] * db[s][c]).sum();
@@ -566,21 +576,13 @@ impl Mesh {
         let stiffness = material.e / (1.0 - 2.0 * material.nu);
         for tet in &self.tets {
             let x: [[f64; 3]; 10] = std::array::from_fn(|i| self.nodes[tet[i]]);
-            for (l, w) in tet_rule() {
-                let g = tet10_gradients(l);
-                let j = jacobian(&x, &g);
-                let det = det3(&j);
-                if det.is_nan() || det <= 0.0 {
-                    return Err(format!("element with non-positive Jacobian {det:e}"));
-                }
-                let inv = inverse3(&j, det);
+            for (l, dv, dn) in tet_points(&x)? {
                 let shape = tet10_values(l);
                 let tq: f64 = shape.iter().zip(tet).map(|(n, &k)| n * t[k]).sum();
-                let sigma = stiffness * alpha * (tq - t_ref) * det * w;
+                let sigma = stiffness * alpha * (tq - t_ref) * dv;
                 for (n, &node) in tet.iter().enumerate() {
                     for c in 0..3 {
-                        let dn: f64 = (0..3).map(|r| inv[r][c] * g[n][r]).sum();
-                        f[3 * node + c] += dn * sigma;
+                        f[3 * node + c] += dn[n][c] * sigma;
                     }
                 }
             }

@@ -11,7 +11,7 @@
 //! heat flux `q_b` into the body; a face whose load is `None` is adiabatic.
 
 use crate::numerics::linsolve::SparseSpd;
-use crate::solids::fe::{Mesh, det3, face_points, inverse3, jacobian, tet_rule, tet10_gradients};
+use crate::solids::fe::{Mesh, face_points, tet_points};
 
 /// What the faces of one tag exchange with their surroundings.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -108,21 +108,11 @@ impl Conduction {
 /// `int grad N_a · lambda grad N_b dV` of one element.
 fn element_conduction(x: &[[f64; 3]; 10], lambda: f64) -> Result<[[f64; 10]; 10], String> {
     let mut k = [[0.0; 10]; 10];
-    for (l, w) in tet_rule() {
-        let g = tet10_gradients(l);
-        let j = jacobian(x, &g);
-        let det = det3(&j);
-        if det.is_nan() || det <= 0.0 {
-            return Err(format!("element with non-positive Jacobian {det:e}"));
-        }
-        let inv = inverse3(&j, det);
-        let dn: [[f64; 3]; 10] = std::array::from_fn(|n| {
-            std::array::from_fn(|c| (0..3).map(|r| inv[r][c] * g[n][r]).sum())
-        });
+    for (_, dv, dn) in tet_points(x)? {
         for a in 0..10 {
             for b in 0..=a {
                 let v: f64 = (0..3).map(|c| dn[a][c] * dn[b][c]).sum();
-                k[a][b] += lambda * v * det * w;
+                k[a][b] += lambda * v * dv;
                 k[b][a] = k[a][b];
             }
         }
