@@ -391,12 +391,13 @@ impl Instance {
             let c = model.counters;
             let per = |n: usize| n as f64 / c.balances.max(1) as f64;
             let mut msg = format!(
-                "the run's work: {} internal steps, {} balances ({:.2} Newton iterations, {:.2} pressure solves, {:.1} multigrid work units each), {} unconverged balances",
+                "the run's work: {} internal steps, {} balances ({:.2} Newton iterations, {:.2} pressure solves, {:.1} multigrid work units each; {:.3} Jacobians built), {} unconverged balances",
                 c.steps,
                 c.balances,
                 per(c.newton_iterations),
                 per(c.pressure_solves),
                 c.work_units / c.balances.max(1) as f64,
+                per(c.jacobians),
                 c.unconverged_balances
             );
             if c.deformation_iterations > 0 {

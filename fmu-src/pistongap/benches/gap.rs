@@ -232,6 +232,8 @@ struct Revolution {
     q: f64,
     p: f64,
     friction: f64,
+    /// Largest |friction| at the communication points, N.
+    peak_friction: f64,
     /// Extremes over the communication points: smallest film, largest correction ratio,
     /// largest bore deformation.
     h_min: f64,
@@ -266,6 +268,7 @@ fn run_revolution(params: Parameters) -> Revolution {
         q: 0.0,
         p: 0.0,
         friction: 0.0,
+        peak_friction: 0.0,
         h_min: f64::INFINITY,
         ratio: 0.0,
         deformation: 0.0,
@@ -279,6 +282,7 @@ fn run_revolution(params: Parameters) -> Revolution {
         r.q += o.q_leak_mean / 360.0;
         r.p += o.p_loss_mean / 360.0;
         r.friction += o.f_friction_mean.abs() / 360.0;
+        r.peak_friction = r.peak_friction.max(o.f_friction.abs());
         r.h_min = r.h_min.min(o.h_min_film);
         r.ratio = r.ratio.max(o.f_correction_ratio);
         r.deformation = r.deformation.max(o.deformation_max);
@@ -330,6 +334,90 @@ fn revolution_with(
         r.q * 6e4,
         r.p
     );
+}
+
+/// The reference revolution with each time-stepping setting, against fixed 0.1° steps
+/// everywhere (explicit Euler, a fresh Jacobian for every Newton step): internal steps,
+/// solves and the outputs' deviation; and the held tube's deformed revolution with the
+/// fixed and the adaptive default.
+fn time_steps((n_circ, n_axial): (usize, usize)) {
+    use pistongap::params::{CorrectionMethod, TimeStepping};
+    out!(
+        "\n#### {n_circ} × {n_axial}\n\n| model | time stepping | `reuse_jacobian` | wall time | internal steps | balances | solves/balance | Jacobians built/balance | coupling it./step | mean leakage | mean power loss | peak friction | leakage, loss, peak friction against 0.1° |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    let fixed = |angle: f64, dead_centre: f64, reuse: bool| {
+        move |p: &mut Parameters| {
+            p.numerics.time_stepping = TimeStepping::Fixed;
+            p.numerics.angle_step = angle.to_radians();
+            p.numerics.angle_step_dead_centre = dead_centre.to_radians();
+            p.numerics.reuse_jacobian = reuse;
+        }
+    };
+    let adaptive = |tol: f64| {
+        move |p: &mut Parameters| {
+            p.numerics.step_tol = tol;
+        }
+    };
+    let held_tube = |p: &mut Parameters| {
+        p.deformation.enabled = true;
+        p.contact.method = CorrectionMethod::Linear;
+    };
+    type Setting<'a> = (&'a str, &'a str, &'a dyn Fn(&mut Parameters));
+    let runs: [Setting; 9] = [
+        ("rigid", "fixed 0.1°", &fixed(0.1, 0.1, false)),
+        ("rigid", "fixed 0.25° / 0.1°", &fixed(0.25, 0.1, false)),
+        ("rigid", "fixed 0.25° / 0.1°", &fixed(0.25, 0.1, true)),
+        ("rigid", "adaptive, 3 nm", &adaptive(3e-9)),
+        ("rigid", "adaptive, 1 nm (default)", &adaptive(1e-9)),
+        ("rigid", "adaptive, 0.3 nm", &adaptive(3e-10)),
+        ("held tube, linear", "fixed 0.25° / 0.1°", &|p| {
+            fixed(0.25, 0.1, false)(p);
+            held_tube(p);
+        }),
+        ("held tube, linear", "fixed 0.25° / 0.1°", &|p| {
+            fixed(0.25, 0.1, true)(p);
+            held_tube(p);
+        }),
+        ("held tube, linear", "adaptive, 1 nm (default)", &held_tube),
+    ];
+    let mut reference: Option<[f64; 3]> = None;
+    for (model, stepping, set) in runs {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = n_circ;
+        params.numerics.n_axial = n_axial;
+        set(&mut params);
+        let r = run_revolution(params);
+        let c = r.counters;
+        let values = [r.q, r.p, r.peak_friction];
+        let against = match (model, reference) {
+            ("rigid", Some(reference)) => {
+                let d = [0, 1, 2].map(|k| 100.0 * (values[k] / reference[k] - 1.0));
+                format!("{:+.3} %, {:+.3} %, {:+.3} %", d[0], d[1], d[2])
+            }
+            ("rigid", None) => {
+                reference = Some(values);
+                "–".into()
+            }
+            _ => "–".into(),
+        };
+        out!(
+            "| {model} | {stepping} | {} | {:.2} s | {} | {} | {:.2} | {:.3} | {:.2} | {:.5} l/min | {:.2} W | {:.3} N | {against} |",
+            if params.numerics.reuse_jacobian {
+                "on"
+            } else {
+                "off"
+            },
+            r.wall,
+            c.steps,
+            c.balances,
+            c.pressure_solves as f64 / c.balances as f64,
+            c.jacobians as f64 / c.balances as f64,
+            c.deformation_iterations as f64 / c.steps as f64,
+            r.q * 6e4,
+            r.p,
+            r.peak_friction,
+        );
+    }
 }
 
 /// The reference revolution at 70 × 50 with the multigrid tolerance swept, against the
@@ -715,6 +803,12 @@ fn studies(args: &[String]) -> &'static str {
             ],
         );
         return "deformation";
+    }
+    if has("--steps") {
+        for grid in grid_arg(args).map_or(vec![(35, 25), (70, 50)], |g| vec![g]) {
+            time_steps(grid);
+        }
+        return "steps";
     }
     if has("--contact") {
         use pistongap::params::{BalanceSolver, BushingSupport, CorrectionMethod};

@@ -1,13 +1,22 @@
 //! One piston in its bore over time: the model the FMU wraps.
 //!
-//! Time stepping (physics.md §10, thesis §2.1.4): internal steps of a fixed shaft angle
-//! (`angle_step / omega`, `angle_step_dead_centre / omega` within `dead_centre_zone` of ODC
-//! and IDC, at most `time_step_max`; `time_step_max` at standstill), the last one shortened
-//! to land on the communication point. The balance at the current state gives
-//! the axis velocities; the axis moves by explicit Euler; then the balance is solved at the
-//! new state, which gives the outputs there and the velocities of the next step. Inputs are
-//! held constant over a communication step; when they change, the balance at the current
-//! state is solved again with the new inputs before the first internal step.
+//! Time stepping (physics.md §10, thesis §2.1.4). The balance at the current state gives the
+//! axis velocities; the axis moves by them over an internal step; then the balance is solved
+//! at the new state, which gives the outputs there and the velocities of the next step. Two
+//! settings (`time_stepping`):
+//! - **fixed** (the thesis'): steps of a fixed shaft angle (`angle_step / omega`,
+//!   `angle_step_dead_centre / omega` within `dead_centre_zone` of ODC and IDC, at most
+//!   `time_step_max`), explicit Euler for the axis, backward Euler for the film's storage;
+//! - **adaptive**: the axis moves by the second-order Adams–Bashforth formula over the last
+//!   two balances, the storage term takes the second-order backward difference (BDF2), and
+//!   each step is chosen from the last one's error estimate ([`PistonGapModel::control_step`]).
+//!
+//! The last step of a communication step is shortened to land on the communication point
+//! (adaptive: two equal steps where one and a bit would remain); at standstill the step is
+//! `time_step_max` and grows once the axis settles. Inputs are held constant over a
+//! communication step; when they change, the balance at the end of the last internal step is
+//! solved again with the new inputs (as if they had held over that step, so the film keeps
+//! the memory its compressibility gives it) before the first internal step.
 
 use crate::Vec4;
 use crate::error::{ModelError, ParamError};
@@ -25,7 +34,7 @@ use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
-use crate::params::{CorrectionMethod, NeighbourPressure, Parameters, in_range};
+use crate::params::{CorrectionMethod, NeighbourPressure, Parameters, TimeStepping, in_range};
 use crate::solids::block_mesh::BORES;
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
 use crate::thermal::bodies::OnBody;
@@ -267,6 +276,31 @@ pub struct State {
     /// `film_energy` on).
     #[serde(default)]
     pub thermal: ThermalState,
+    /// Adaptive steps: the axis velocities of the balance before the current one and the
+    /// step from it to the current one, s (0: none yet, the next step is explicit Euler).
+    #[serde(default)]
+    pub e_dot_prev: [f64; 4],
+    #[serde(default)]
+    pub dt_prev: f64,
+    /// Adaptive steps: the next internal step the error estimate asks for, s (0: none yet).
+    #[serde(default)]
+    pub step_next: f64,
+    /// The film pressure and void fraction at the start of the last internal step, and its
+    /// length, s (empty and 0 before the first): the balance at the end of that step is
+    /// solved again from them when the inputs change.
+    #[serde(default)]
+    pub pressure_before: Vec<f64>,
+    #[serde(default)]
+    pub void_before: Vec<f64>,
+    #[serde(default)]
+    pub dt_last: f64,
+    /// Adaptive steps: the film pressure at the start of the step before the last (the
+    /// storage term's BDF2; empty: none).
+    #[serde(default)]
+    pub pressure_older: Vec<f64>,
+    /// The Newton Jacobian the last balance left (`reuse_jacobian`), column-major, N s/m.
+    #[serde(default)]
+    pub jacobian: Option<[f64; 16]>,
 }
 
 /// `T_film` must lie within the oil table's temperatures.
@@ -309,6 +343,7 @@ struct Profiles {
 struct BalanceState {
     pressure: Vec<f64>,
     e_dot: [f64; 4],
+    jacobian: Option<[f64; 16]>,
     cavitated: Vec<bool>,
     void_fraction: Vec<f64>,
     last_balance: Option<Balance>,
@@ -333,6 +368,9 @@ struct FieldOutput {
 struct StepStart {
     pressure: Vec<f64>,
     void: Vec<f64>,
+    /// Adaptive steps: the pressure at the start of the step before, and the ratio of this
+    /// step to that one (the storage term's BDF2); `None`: backward Euler.
+    older: Option<(Vec<f64>, f64)>,
 }
 
 /// Work counters, for benchmarks and the log.
@@ -361,6 +399,8 @@ pub struct Counters {
     /// Mass-conserving cavitation: dry cells (no oil left, mass equation dropped) summed over
     /// the balances.
     pub dry_cells: usize,
+    /// Newton Jacobians built from squeeze responses (the others were reused).
+    pub jacobians: usize,
 }
 
 /// What one communication step did.
@@ -559,6 +599,14 @@ impl PistonGapModel {
             standstill_step: 0.0,
             correction_force: [0.0; 4],
             thermal: thermal_state,
+            e_dot_prev: [0.0; 4],
+            dt_prev: 0.0,
+            step_next: 0.0,
+            jacobian: None,
+            pressure_before: Vec::new(),
+            void_before: Vec::new(),
+            dt_last: 0.0,
+            pressure_older: Vec::new(),
         };
         Ok(Self {
             fluid: Fluid::new(params.fluid),
@@ -633,6 +681,9 @@ impl PistonGapModel {
             ("deformation_rate", &state.deformation_rate),
             ("void_fraction", &state.void_fraction),
             ("contact_stress", &state.contact_stress),
+            ("pressure_before", &state.pressure_before),
+            ("void_before", &state.void_before),
+            ("pressure_older", &state.pressure_older),
         ] {
             if !(field.is_empty() || field.len() == n) {
                 return bad(format!(
@@ -659,9 +710,18 @@ impl PistonGapModel {
             && state.piston_deformation.iter().all(finite)
             && state.deformation_rate.iter().all(finite)
             && state.correction_force.iter().all(finite)
+            && state.e_dot_prev.iter().all(finite)
+            && state.pressure_before.iter().all(finite)
+            && state.pressure_older.iter().all(finite)
+            && state.void_before.iter().all(|r| (0.0..=1.0).contains(r))
+            && state.jacobian.iter().flatten().all(finite)
             && state.outputs.as_array().iter().all(finite))
         {
             return bad("a non-finite value".into());
+        }
+        let step = |v: f64| v.is_finite() && v >= 0.0;
+        if !(step(state.dt_prev) && step(state.step_next) && step(state.dt_last)) {
+            return bad("a negative or non-finite internal step".into());
         }
         if state.void_fraction.iter().any(|r| !(0.0..=1.0).contains(r)) {
             return bad("a void fraction outside [0, 1]".into());
@@ -895,20 +955,81 @@ impl PistonGapModel {
         dt: f64,
         dt_back: Option<f64>,
     ) -> Result<(Balance, Instant), ModelError> {
-        let mut inst = self.instant(inputs);
         let mut start = std::mem::take(&mut self.start);
         start.pressure.clone_from(&self.state.pressure);
         start.void.clone_from(&self.state.void_fraction);
+        start.older = self.bdf2_history(dt_back);
+        let result = self.balance_from(inputs, dt, dt_back, &start, false);
+        self.start = start;
+        result
+    }
+
+    /// The balance at the end of the last internal step solved again with new `inputs`, as
+    /// if they had held over that step: the film keeps the memory its compressibility gives
+    /// it (the steady equation would reset the film pressure to the new inputs' at once, so
+    /// that results depended on the communication step). Before the first step, and with
+    /// mass-conserving cavitation, the steady balance.
+    fn balance_again(
+        &mut self,
+        inputs: &Inputs,
+        dt: f64,
+    ) -> Result<(Balance, Instant), ModelError> {
+        let n = self.state.pressure.len();
+        // Mass-conserving cavitation keeps the steady balance: solved again over the last
+        // step, its leakage falls by 7-28 % at 20-5 µm clearance (below zero at 5 µm), which
+        // is not understood.
+        if self.params.mass_conserving
+            || !(self.state.dt_last > 0.0 && self.state.pressure_before.len() == n)
+        {
+            return self.balance(inputs, dt, None);
+        }
+        let mut start = std::mem::take(&mut self.start);
+        start.pressure.clone_from(&self.state.pressure_before);
+        start.void.clone_from(&self.state.void_before);
+        start.older = None;
+        let result = self.balance_from(inputs, dt, Some(self.state.dt_last), &start, true);
+        self.start = start;
+        result
+    }
+
+    /// The storage term's second-order history for a balance at the end of a step `dt_back`:
+    /// with adaptive steps, the film full (the floor model; the void storage of JFO stays
+    /// backward Euler) and the pressure of the step before known.
+    fn bdf2_history(&self, dt_back: Option<f64>) -> Option<(Vec<f64>, f64)> {
+        let dt = dt_back?;
+        let s = &self.state;
+        let known = self.adaptive(s.inputs.shaft_speed)
+            && !self.params.mass_conserving
+            && s.dt_prev > 0.0
+            && s.pressure_older.len() == s.pressure.len();
+        known.then(|| (s.pressure_older.clone(), dt / s.dt_prev))
+    }
+
+    /// [`Self::balance`] from the film pressure of `start`; `again`: the balance at the end
+    /// of the last step, solved again (its deformation started a step ago).
+    fn balance_from(
+        &mut self,
+        inputs: &Inputs,
+        dt: f64,
+        dt_back: Option<f64>,
+        start: &StepStart,
+        again: bool,
+    ) -> Result<(Balance, Instant), ModelError> {
+        let mut inst = self.instant(inputs);
         let result = if self.deformation.is_none() {
             let film = inst.film.clone();
-            self.balance_on(inputs, &inst, &film, None, dt, dt_back, &start)
+            self.balance_on(inputs, &inst, &film, None, dt, dt_back, start)
         } else {
-            self.pressure_deformation_loop(inputs, &mut inst, dt, dt_back, &start)
+            self.pressure_deformation_loop(inputs, &mut inst, dt, dt_back, start, again)
         };
-        self.start = start;
         let result = result?;
         if self.deformation.is_some() {
-            self.record_chamber_pressure(inputs.p_dc);
+            // The step swept its angle at this chamber pressure (held over it).
+            let swept = match dt_back {
+                Some(dt) if !again => inputs.shaft_speed * dt,
+                _ => 0.0,
+            };
+            self.record_chamber_pressure(inputs.p_dc, swept);
         }
         self.state.correction_force = if self.contact.method == CorrectionMethod::Velocity {
             result.contact_force.into()
@@ -929,22 +1050,29 @@ impl PistonGapModel {
         dt: f64,
         dt_back: Option<f64>,
         step_start: &StepStart,
+        again: bool,
     ) -> Result<Balance, ModelError> {
         let d = self.params.deformation;
         let n = inst.grid.len();
-        let start = if self.state.deformation.len() == n {
+        let now = if self.state.deformation.len() == n {
             self.state.deformation.clone()
         } else {
             vec![0.0; n]
         };
-        // The first guess: the last deformation carried on at its last rate over this step.
-        let guess: Vec<f64> = match dt_back {
-            Some(dtb) if self.state.deformation_rate.len() == n => start
-                .iter()
-                .zip(&self.state.deformation_rate)
-                .map(|(d, r)| d + r * dtb)
-                .collect(),
-            _ => start.clone(),
+        let rate = (self.state.deformation_rate.len() == n).then_some(&self.state.deformation_rate);
+        let (start, guess): (Vec<f64>, Vec<f64>) = match (dt_back, rate) {
+            // Solved again: the step started from the deformation a step ago, and the last
+            // solution is the guess.
+            (Some(dtb), Some(rate)) if again => (
+                now.iter().zip(rate).map(|(d, r)| d - r * dtb).collect(),
+                now,
+            ),
+            // The first guess: the last deformation carried on at its last rate over this step.
+            (Some(dtb), Some(rate)) => {
+                let guess = now.iter().zip(rate).map(|(d, r)| d + r * dtb).collect();
+                (now, guess)
+            }
+            _ => (now.clone(), now),
         };
         let piston_start = if d.piston_in_h_k && self.state.piston_deformation.len() == n {
             self.state.piston_deformation.clone()
@@ -1051,13 +1179,24 @@ impl PistonGapModel {
         }
     }
 
-    /// Keeps the chamber pressure of a balance at the current shaft angle.
-    fn record_chamber_pressure(&mut self, p_dc: f64) {
+    /// Keeps the chamber pressure of a balance in the bins of the shaft angle its step swept
+    /// (`swept` rad up to the current angle; at least the current bin): a step longer than
+    /// a bin leaves none empty.
+    fn record_chamber_pressure(&mut self, p_dc: f64, swept: f64) {
         let history = &mut self.state.chamber_history;
         if history.len() != CHAMBER_HISTORY_BINS {
             *history = vec![None; CHAMBER_HISTORY_BINS];
         }
-        history[history_bin(self.state.phi)] = Some(p_dc);
+        // From the bin where the step started (just after its start) to the current one.
+        let swept = swept.min(std::f64::consts::TAU);
+        let (first, last) = (
+            history_bin(self.state.phi - swept * (1.0 - 1e-9)),
+            history_bin(self.state.phi),
+        );
+        let count = (last + CHAMBER_HISTORY_BINS - first) % CHAMBER_HISTORY_BINS;
+        for k in 0..=count {
+            history[(first + k) % CHAMBER_HISTORY_BINS] = Some(p_dc);
+        }
     }
 
     /// The fields of the current state, per fluid cell: pressure, the rigid and the deformed
@@ -1165,6 +1304,7 @@ impl PistonGapModel {
         BalanceState {
             pressure: self.state.pressure.clone(),
             e_dot: self.state.e_dot,
+            jacobian: self.state.jacobian,
             cavitated: self.state.cavitated.clone(),
             void_fraction: self.state.void_fraction.clone(),
             last_balance: self.last_balance.clone(),
@@ -1175,6 +1315,7 @@ impl PistonGapModel {
         self.solver.set_active_set(&b.cavitated);
         self.state.pressure = b.pressure;
         self.state.e_dot = b.e_dot;
+        self.state.jacobian = b.jacobian;
         self.state.cavitated = b.cavitated;
         self.state.void_fraction = b.void_fraction;
         self.last_balance = b.last_balance;
@@ -1196,6 +1337,7 @@ impl PistonGapModel {
         let transient = dt_back.map(|dt| Transient {
             dt,
             p_prev: &start.pressure,
+            p_older: start.older.as_ref().map(|(p, w)| (p.as_slice(), *w)),
             void_prev: &start.void,
         });
         self.solver.prepare_with(
@@ -1237,15 +1379,27 @@ impl PistonGapModel {
             tol: n.newton_tol,
             max_iter: n.newton_max_iter,
             delta_v: n.delta_v,
+            reuse_jacobian: n.reuse_jacobian,
         };
         let guess = Vec4::from(self.state.e_dot);
+        let jacobian = self
+            .state
+            .jacobian
+            .map(|j| balance::Jacobian::from_column_slice(&j));
         let mut result = balance::solve(
             &problem,
             &mut self.solver,
             &settings,
             guess,
             &mut self.state.pressure,
+            jacobian,
         )?;
+        self.state.jacobian = result.jacobian.map(|j| {
+            let mut a = [0.0; 16];
+            a.copy_from_slice(j.as_slice());
+            a
+        });
+        self.counters.jacobians += result.jacobians_built;
         if self.contact.method == CorrectionMethod::Velocity {
             // Pelosi: the correction of the balanced film, after the balance.
             (result.contact_force, result.contact_cells) =
@@ -1490,6 +1644,17 @@ impl PistonGapModel {
 
     /// [`Self::next_step`] with the standstill step `grown` (s; 0: `time_step_max`).
     fn next_step_from(&self, phi: f64, remaining: f64, omega: f64, grown: f64) -> (f64, bool) {
+        if self.adaptive(omega) {
+            let dt = self.adaptive_step(omega);
+            return if remaining <= dt * (1.0 + 1e-9) {
+                (remaining, true)
+            } else if remaining < 2.0 * dt {
+                // Two equal steps rather than a long one and a short one.
+                (0.5 * remaining, false)
+            } else {
+                (dt, false)
+            };
+        }
         let mut dt_nominal = self.internal_step_at(phi, omega);
         if omega <= 0.0 {
             dt_nominal = dt_nominal.max(grown);
@@ -1499,6 +1664,25 @@ impl PistonGapModel {
         } else {
             (dt_nominal, false)
         }
+    }
+
+    /// Whether the internal steps follow the error estimate (at a shaft speed above zero; at
+    /// standstill the steps grow as the axis settles, with either setting).
+    fn adaptive(&self, omega: f64) -> bool {
+        self.params.numerics.time_stepping == TimeStepping::Adaptive && omega > 0.0
+    }
+
+    /// The adaptive step at shaft speed `omega`: the error estimate's, or `angle_step` before
+    /// the first estimate, within the limits, s.
+    fn adaptive_step(&self, omega: f64) -> f64 {
+        let n = &self.params.numerics;
+        let (lo, hi) = (n.angle_step_min / omega, n.angle_step_max / omega);
+        let dt = if self.state.step_next > 0.0 {
+            self.state.step_next
+        } else {
+            n.angle_step / omega
+        };
+        dt.clamp(lo, hi.max(lo)).min(n.time_step_max)
     }
 
     /// The standstill step after a settled one: twice the nominal step `grown` stood for (a
@@ -1540,6 +1724,40 @@ impl PistonGapModel {
         .into()
     }
 
+    /// Adaptive steps, after the balance at the end of a step `dt` that started with the
+    /// velocities `v_now` (and the earlier ones with their step ratio, `history`): the local
+    /// error of the axis position estimated from the new velocities, and the next step that
+    /// holds it at `step_tol`.
+    ///
+    /// With a history the step was Adams–Bashforth; the trapezoidal step over the same
+    /// interval, with the new velocities, differs from it by `dt/2 |v_new - v_line|`, where
+    /// `v_line` continues the straight line of the last two velocities, and the
+    /// Adams–Bashforth error is 5/6 of that difference (Milne's device; third order in
+    /// `dt`). Without one (the first step) the step was Euler, whose error is
+    /// `dt/2 |v_new - v_now|` (second order). The step changes by at most a factor 2 and at
+    /// least 0.2 per step; every step is kept (the error of a step that exceeded the
+    /// tolerance shortens the next one).
+    fn control_step(&mut self, v_now: Vec4, history: Option<(Vec4, f64)>, dt: f64) {
+        let v_new = Vec4::from(self.state.e_dot);
+        let largest = |v: Vec4| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let (error, order) = match history {
+            Some((v_prev, r)) => {
+                let v_line = v_now + (v_now - v_prev) * r;
+                (5.0 / 12.0 * dt * largest(v_new - v_line), 2.0)
+            }
+            None => (0.5 * dt * largest(v_new - v_now), 1.0),
+        };
+        let tol = self.params.numerics.step_tol;
+        let factor = if error > 0.0 {
+            (0.9 * (tol / error).powf(1.0 / (order + 1.0))).clamp(0.2, 2.0)
+        } else {
+            2.0
+        };
+        self.state.e_dot_prev = v_now.into();
+        self.state.dt_prev = dt;
+        self.state.step_next = dt * factor;
+    }
+
     fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
         let mut report = StepReport::default();
         // The values at the start of the step, for the trapezoidal integrals: with new inputs
@@ -1549,7 +1767,12 @@ impl PistonGapModel {
         if self.state.inputs != *inputs || self.state.needs_balance {
             self.state.standstill_step = 0.0;
             let dt = self.internal_step(inputs.shaft_speed);
-            let (b, _) = self.balance(inputs, dt, None)?;
+            let v_held = Vec4::from(self.state.e_dot);
+            let (b, _) = self.balance_again(inputs, dt)?;
+            // The velocities jump with the inputs (held over the communication step): the
+            // Adams–Bashforth history shifts with them, keeping its trend.
+            let jump = Vec4::from(self.state.e_dot) - v_held;
+            self.state.e_dot_prev = (Vec4::from(self.state.e_dot_prev) + jump).into();
             before = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);
             self.state.needs_balance = false;
         }
@@ -1560,8 +1783,18 @@ impl PistonGapModel {
             let (dt, last) =
                 self.next_step(self.state.phi, t_end - self.state.time, inputs.shaft_speed);
             let extent = self.extent(inputs);
+            let adaptive = self.adaptive(inputs.shaft_speed);
+            let v_now = Vec4::from(self.state.e_dot);
+            let history = (adaptive && self.state.dt_prev > 0.0)
+                .then(|| (Vec4::from(self.state.e_dot_prev), dt / self.state.dt_prev));
+            // Explicit Euler, or with adaptive steps Adams–Bashforth over the last two
+            // balances (variable step: `v + r/2 (v - v_prev)`, `r` the ratio of the steps).
+            let v_step = match history {
+                Some((v_prev, r)) => v_now + (v_now - v_prev) * (0.5 * r),
+                None => v_now,
+            };
             // The velocity correction (2.6; zero force with the other methods).
-            let e_dot = Vec4::from(self.state.e_dot)
+            let e_dot = v_step
                 + ContactLaw::velocity_correction(
                     &Vec4::from(self.state.correction_force),
                     self.params.geometry.m_k,
@@ -1576,6 +1809,8 @@ impl PistonGapModel {
             let standstill = inputs.shaft_speed <= 0.0;
             let motion = e_dot.iter().fold(0.0f64, |m, v| m.max(v.abs())) * dt;
             if standstill {
+                // At speed again, the adaptive steps start afresh.
+                (self.state.dt_prev, self.state.step_next) = (0.0, 0.0);
                 self.state.standstill_step = if motion < SETTLED_MOTION {
                     self.doubled(self.state.standstill_step)
                 } else {
@@ -1584,10 +1819,24 @@ impl PistonGapModel {
             }
             let dt_next = if standstill {
                 self.internal_step(0.0).max(self.state.standstill_step)
+            } else if adaptive {
+                self.adaptive_step(inputs.shaft_speed)
             } else {
                 self.internal_step(inputs.shaft_speed)
             };
+            if adaptive {
+                std::mem::swap(
+                    &mut self.state.pressure_older,
+                    &mut self.state.pressure_before,
+                );
+            }
+            self.state.pressure_before.clone_from(&self.state.pressure);
+            self.state.void_before.clone_from(&self.state.void_fraction);
+            self.state.dt_last = dt;
             let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
+            if adaptive {
+                self.control_step(v_now, history, dt);
+            }
             self.heat(inputs, &inst, dt, &mut report)?;
             // Trapezoidal integrals over the internal step.
             let now = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);

@@ -539,6 +539,23 @@ pub enum BalanceSolver {
     LineSearch,
 }
 
+/// How the internal time steps are chosen (physics.md §10).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum TimeStepping {
+    /// Fixed shaft-angle steps (`angle_step`, `angle_step_dead_centre` near the dead centres);
+    /// the axis moves by explicit Euler with the velocities of the last balance (thesis
+    /// §2.1.4).
+    Fixed,
+    /// Steps that follow an estimate of the local error of the axis motion: the axis moves by
+    /// the second-order Adams–Bashforth formula over the last two balances' velocities; the
+    /// next balance tells how far the velocity left the straight line of the last two (the
+    /// difference of the Adams–Bashforth and the trapezoidal step, Milne's device), and the
+    /// next step is the one that holds that error at `step_tol`, between `angle_step_min` and
+    /// `angle_step_max`.
+    #[default]
+    Adaptive,
+}
+
 /// Grid size from which `PressureSolverKind::Auto` uses multigrid: one revolution of the
 /// reference pump takes as long with both solvers at 35 × 25 = 875 cells, half as long with
 /// multigrid at 70 × 50 and a quarter at 140 × 100.
@@ -609,6 +626,35 @@ pub struct Numerics {
     pub pressure_tol: f64,
     #[serde(default)]
     pub pressure_stop: PressureStop,
+    /// Newton balances start from the Jacobian of the last one (Broyden-updated).
+    #[serde(default = "reuse_jacobian")]
+    pub reuse_jacobian: bool,
+    #[serde(default)]
+    pub time_stepping: TimeStepping,
+    /// Adaptive steps: the local error of the axis position per internal step they hold, m.
+    #[serde(default = "step_tol")]
+    pub step_tol: f64,
+    /// Adaptive steps: the shortest and the longest shaft-angle step, rad.
+    #[serde(default = "angle_step_min")]
+    pub angle_step_min: f64,
+    #[serde(default = "angle_step_max")]
+    pub angle_step_max: f64,
+}
+
+fn reuse_jacobian() -> bool {
+    true
+}
+
+fn step_tol() -> f64 {
+    1e-9
+}
+
+fn angle_step_min() -> f64 {
+    0.25_f64.to_radians()
+}
+
+fn angle_step_max() -> f64 {
+    2_f64.to_radians()
 }
 
 impl Default for Numerics {
@@ -629,6 +675,11 @@ impl Default for Numerics {
             pressure_solver: PressureSolverKind::Auto,
             pressure_tol: 1e-5,
             pressure_stop: PressureStop::Error,
+            reuse_jacobian: reuse_jacobian(),
+            time_stepping: TimeStepping::Adaptive,
+            step_tol: step_tol(),
+            angle_step_min: angle_step_min(),
+            angle_step_max: angle_step_max(),
         }
     }
 }
@@ -894,6 +945,19 @@ impl Parameters {
             self.numerics.angle_step_dead_centre,
             1e-5,
             self.numerics.angle_step,
+        )?;
+        in_range("step_tol", self.numerics.step_tol, 1e-15, 1e-6)?;
+        in_range(
+            "angle_step_min",
+            self.numerics.angle_step_min,
+            1e-5,
+            5f64.to_radians(),
+        )?;
+        in_range(
+            "angle_step_max",
+            self.numerics.angle_step_max,
+            self.numerics.angle_step_min,
+            10f64.to_radians(),
         )?;
         in_range(
             "dead_centre_zone",

@@ -2,7 +2,7 @@
 
 use pistongap::fluid::Fluid;
 use pistongap::motion::kinematics::ideal_valve_plate;
-use pistongap::params::{FluidModel, PressureSolverKind};
+use pistongap::params::{FluidModel, PressureSolverKind, TimeStepping};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::f64::consts::PI;
 
@@ -60,7 +60,8 @@ fn communication_steps_of_any_size_land_on_the_communication_point() {
     let mut params = Parameters::default();
     params.numerics.n_circ = 24;
     params.numerics.n_axial = 12;
-    // Uniform 0.25° steps here (no refinement at the dead centres), to count them.
+    // Fixed uniform 0.25° steps here (no refinement at the dead centres), to count them.
+    params.numerics.time_stepping = TimeStepping::Fixed;
     params.numerics.dead_centre_zone = 0.0;
     let omega = 2500.0 * PI / 30.0;
     let inputs = Inputs {
@@ -103,8 +104,9 @@ fn communication_steps_of_any_size_land_on_the_communication_point() {
 }
 
 #[test]
-fn the_step_is_finer_near_the_dead_centres() {
+fn fixed_steps_are_finer_near_the_dead_centres() {
     let mut params = Parameters::default();
+    params.numerics.time_stepping = TimeStepping::Fixed;
     params.numerics.n_circ = 24;
     params.numerics.n_axial = 12;
     let omega = 2500.0 * PI / 30.0;
@@ -124,6 +126,148 @@ fn the_step_is_finer_near_the_dead_centres() {
     m.do_step(70f64.to_radians() / omega, &inputs).unwrap();
     let r = m.do_step(85f64.to_radians() / omega, &inputs).unwrap();
     assert_eq!(r.internal_steps, 320 + 50);
+}
+
+/// One revolution of the reference pump at 35 × 25 (direct solver), 1° communication steps:
+/// mean leakage, mean power loss, largest |friction| at the communication points, internal
+/// steps and pressure solves.
+fn reference_revolution(params: Parameters) -> [f64; 5] {
+    let mut params = params;
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    params.numerics.pressure_solver = PressureSolverKind::Direct;
+    let (mut m, h) = on_the_reference_cycle(params, 1.0);
+    let inputs = Inputs::reference_pump;
+    let (mut q, mut p, mut f) = (0.0, 0.0, 0.0f64);
+    for _ in 0..360 {
+        let phi = m.state().phi;
+        m.do_step(h, &inputs(phi)).unwrap();
+        let o = m.outputs();
+        q += o.q_leak_mean / 360.0;
+        p += o.p_loss_mean / 360.0;
+        f = f.max(o.f_friction.abs());
+    }
+    let c = m.counters;
+    [q, p, f, c.steps as f64, c.pressure_solves as f64]
+}
+
+/// Adaptive steps (the default) against fixed 0.1° steps everywhere and the limit of fixed
+/// steps (Richardson, from 0.1° and 0.05°): the first revolution's mean leakage, mean loss and
+/// peak friction lie closer to the 0.1° result than those of the fixed default (0.25°, 0.1°
+/// near the dead centres), within 0.15 % of it, with fewer internal steps and pressure
+/// solves.
+#[test]
+fn adaptive_steps_agree_with_fine_fixed_steps_at_less_cost() {
+    let mut fixed = Parameters::default();
+    fixed.numerics.time_stepping = TimeStepping::Fixed;
+    let fixed_default = reference_revolution(fixed);
+    fixed.numerics.angle_step = 0.1f64.to_radians();
+    let fine = reference_revolution(fixed);
+    fixed.numerics.angle_step = 0.05f64.to_radians();
+    fixed.numerics.angle_step_dead_centre = 0.05f64.to_radians();
+    let finer = reference_revolution(fixed);
+    // Fixed steps are first order (explicit Euler, backward Euler storage): their limit.
+    let limit: [f64; 3] = [0, 1, 2].map(|k| 2.0 * finer[k] - fine[k]);
+    let adaptive = reference_revolution(Parameters::default());
+    let deviation = |r: &[f64; 5], from: &[f64]| [0, 1, 2].map(|k| r[k] / from[k] - 1.0);
+    let (da, df) = (
+        deviation(&adaptive, &limit),
+        deviation(&fixed_default, &limit),
+    );
+    eprintln!(
+        "against the limit of fixed steps (leakage, loss, peak friction): adaptive {da:.5?} in \
+         {} steps, {} solves; fixed default {df:.5?} in {} steps, {} solves; 0.1° {:.5?}, \
+         {} steps, {} solves; against 0.1°: adaptive {:.5?}",
+        adaptive[3],
+        adaptive[4],
+        fixed_default[3],
+        fixed_default[4],
+        deviation(&fine, &limit),
+        fine[3],
+        fine[4],
+        deviation(&adaptive, &fine[..3]),
+    );
+    // Both step settings sit within 0.3 % of the limit; the adaptive one closer to the 0.1°
+    // steps than the fixed default in the largest of the three, and at less cost.
+    let largest = |d: [f64; 3]| d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let (a, f) = (
+        largest(deviation(&adaptive, &fine[..3])),
+        largest(deviation(&fixed_default, &fine[..3])),
+    );
+    assert!(
+        a < 1.5e-3 && a <= f,
+        "adaptive {a:e}, fixed default {f:e} from 0.1° steps"
+    );
+    assert!(largest(da) < 3e-3 && largest(df) < 3e-3, "{da:?} {df:?}");
+    assert!(adaptive[3] < fixed_default[3] && adaptive[4] < fixed_default[4]);
+}
+
+/// The adaptive step follows its tolerance: a tighter `step_tol` takes more steps, and every
+/// step stays within the limits.
+#[test]
+fn adaptive_steps_follow_the_tolerance_within_the_limits() {
+    let inputs = Inputs::reference_pump;
+    let mut counts = Vec::new();
+    for tol in [1e-8, 1e-9, 1e-10] {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 24;
+        params.numerics.n_axial = 12;
+        params.numerics.step_tol = tol;
+        params.numerics.angle_step_min = 0.05f64.to_radians();
+        params.numerics.angle_step_max = 2f64.to_radians();
+        let (mut m, h) = on_the_reference_cycle(params, 90.0);
+        // 90° in one communication step: the internal steps are free to grow to the limit.
+        let (mut steps, mut phi) = (0, m.state().phi);
+        for _ in 0..4 {
+            let r = m.do_step(h, &inputs(phi)).unwrap();
+            steps += r.internal_steps;
+            phi = m.state().phi;
+        }
+        assert!((180..=7200).contains(&steps), "{steps} steps at {tol}");
+        counts.push(steps);
+    }
+    eprintln!("internal steps per revolution at step_tol 1e-8, 1e-9, 1e-10 m: {counts:?}");
+    assert!(counts[0] < counts[1] && counts[1] < counts[2], "{counts:?}");
+}
+
+/// Solving the balance again at the same instant (a tunable parameter set to its own value)
+/// keeps the film's compressible memory: the run goes on as without it (the steady equation
+/// would reset the film pressure, and results would depend on the communication step).
+#[test]
+fn a_balance_solved_again_keeps_the_film_memory() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 12;
+    params.numerics.time_stepping = TimeStepping::Fixed;
+    let inputs = Inputs::reference_pump(0.0);
+    let run = |again: bool| {
+        let (mut m, h) = on_the_reference_cycle(params, 1.0);
+        for k in 0..11 {
+            if again && k == 10 {
+                let p_case = m.params().p_case;
+                m.params_mut_tunable(|p| p.p_case = p_case).unwrap();
+            }
+            // The last step starts with the balance solved again.
+            m.do_step(h, &inputs).unwrap();
+        }
+        let o = *m.outputs();
+        (o.q_leak, o.p_loss, m.state().pressure.clone())
+    };
+    let (a, b) = (run(false), run(true));
+    let largest = a.2.iter().fold(0.0f64, |m, p| m.max(p.abs()));
+    let change =
+        a.2.iter()
+            .zip(&b.2)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    eprintln!(
+        "solved again: leakage {:.2e}, loss {:.2e}, film pressure {:.2e} (relative)",
+        b.0 / a.0 - 1.0,
+        b.1 / a.1 - 1.0,
+        change / largest
+    );
+    // (The steady balance moved them by -6.5e-4, -2.5e-4 and 1.2e-4 here.)
+    assert!((b.0 / a.0 - 1.0).abs() < 1e-4 && (b.1 / a.1 - 1.0).abs() < 1e-4);
+    assert!(change < 5e-5 * largest);
 }
 
 #[test]
@@ -197,6 +341,9 @@ fn bad_inputs_leave_the_state_unchanged() {
 /// of `step_deg`; returns the mean leakage and power loss and the cumulative outputs.
 fn revolution_with_steps(step_deg: f64) -> (f64, f64, f64, f64) {
     let mut params = Parameters::default();
+    // Fixed internal steps: the communication step alone changes (adaptive steps are bounded
+    // by it, so they would change too).
+    params.numerics.time_stepping = TimeStepping::Fixed;
     params.numerics.n_circ = 24;
     params.numerics.n_axial = 12;
     let omega = 2500.0 * PI / 30.0;
@@ -268,6 +415,8 @@ fn multigrid_and_direct_pressure_solvers_give_the_same_revolution() {
         // different points inside the tolerance, which moves the outputs by ~1e-4 whatever
         // the pressure solver (bench `--tolerances`); this test is about the pressure solver.
         params.numerics.newton_tol = 1e-4;
+        // The same internal steps for both (adaptive ones follow the balances' scatter).
+        params.numerics.time_stepping = TimeStepping::Fixed;
         let mut m = PistonGapModel::new(params).unwrap();
         let inputs = Inputs::reference_pump;
         let omega = inputs(0.0).shaft_speed;
@@ -852,6 +1001,8 @@ fn the_velocity_correction_displaces_the_axis_by_the_correction_force() {
     params.numerics.n_circ = 35;
     params.numerics.n_axial = 25;
     params.contact.method = CorrectionMethod::Velocity;
+    // Explicit Euler steps, whose displacement the test takes apart.
+    params.numerics.time_stepping = TimeStepping::Fixed;
     let (mut m, h) = on_the_reference_cycle(params, 1.0);
     let inputs = Inputs::reference_pump;
     // Into the suction stroke, where the rigid film touches the bore.

@@ -576,6 +576,7 @@ fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
         let transient = Transient {
             dt,
             p_prev: &p_prev,
+            p_older: None,
             void_prev: &void_prev,
         };
         jfo.prepare_with(&grid, &film, &props, &cond, &terms, Some(transient));
@@ -597,6 +598,7 @@ fn transient_mass_conserving_cavitation_closes_the_mass_balance_every_step() {
         let transient = Transient {
             dt,
             p_prev: &p_prev,
+            p_older: None,
             void_prev: &[],
         };
         floor.prepare_with(&grid, &film, &props, &cond, &terms, Some(transient));
@@ -700,6 +702,7 @@ fn compressible_film_relaxes_like_the_diffusion_equation() {
         let transient = Transient {
             dt,
             p_prev: &prev,
+            p_older: None,
             void_prev: &[],
         };
         solver.prepare_with(
@@ -736,6 +739,7 @@ fn compressible_film_relaxes_like_the_diffusion_equation() {
         Some(Transient {
             dt,
             p_prev: &prev,
+            p_older: None,
             void_prev: &[],
         }),
     );
@@ -888,6 +892,7 @@ fn shang_form_converges_to_the_gradient_form_with_the_step() {
         let transient = Transient {
             dt,
             p_prev: &zeros,
+            p_older: None,
             void_prev: &[],
         };
         s.prepare_with(&grid, film, &props, &cond(u), terms, Some(transient));

@@ -56,15 +56,21 @@ impl CellProperties {
 }
 
 /// The time derivative of the density, by a backward difference over the step that led to
-/// this instant: `h drho/dt = h (drho/dp) (p - p_prev) / dt`. Implicit in `p`, it adds
-/// `h (drho/dp) / dt` per unit area to the diagonal (the operator stays symmetric positive
-/// definite) and `h (drho/dp) p_prev / dt` to the right-hand side.
+/// this instant: `h drho/dt = h (drho/dp) (p - p_prev) / dt` (backward Euler), or with the
+/// pressure a step earlier the second-order backward difference (BDF2, variable step:
+/// `((1 + 2w)/(1 + w) p - (1 + w) p_prev + w²/(1 + w) p_older) / dt`, `w` the ratio of this
+/// step to the one before). Implicit in `p`, it adds its coefficient of `p` times
+/// `h (drho/dp)` per unit area to the diagonal (the operator stays symmetric positive
+/// definite) and the rest to the right-hand side.
 #[derive(Debug, Clone, Copy)]
 pub struct Transient<'a> {
     /// The step, s.
     pub dt: f64,
     /// The pressure at the start of the step, Pa, per cell.
     pub p_prev: &'a [f64],
+    /// BDF2: the pressure at the start of the step before, per cell, and the ratio `w` of
+    /// this step to that one.
+    pub p_older: Option<(&'a [f64], f64)>,
     /// The void fraction at the start of the step, per cell (mass-conserving cavitation;
     /// empty: a full film).
     pub void_prev: &'a [f64],
@@ -243,14 +249,19 @@ impl Operator {
                         b -= open * props.rho[k] * rate[k] * area;
                     }
                 }
-                self.c_storage[k] = match transient {
-                    Some(t) if terms.compressibility => {
-                        film.h.values[k].max(h_min) * props.drho_dp[k] * area / t.dt
+                self.c_storage[k] = 0.0;
+                if let Some(t) = transient.filter(|_| terms.compressibility) {
+                    let c = film.h.values[k].max(h_min) * props.drho_dp[k] * area / t.dt;
+                    match t.p_older {
+                        Some((older, w)) => {
+                            self.c_storage[k] = c * (1.0 + 2.0 * w) / (1.0 + w);
+                            b += c * ((1.0 + w) * t.p_prev[k] - w * w / (1.0 + w) * older[k]);
+                        }
+                        None => {
+                            self.c_storage[k] = c;
+                            b += c * t.p_prev[k];
+                        }
                     }
-                    _ => 0.0,
-                };
-                if let Some(t) = transient {
-                    b += self.c_storage[k] * t.p_prev[k];
                 }
                 if j == 0 {
                     b += self.c_dc[i] * cond.p_dc;

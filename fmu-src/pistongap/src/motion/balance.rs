@@ -19,6 +19,15 @@
 //!   direction. Each line takes a secant of `dF` from a probe at `delta_v` and one or two
 //!   trial points: `|dF|` of an affine `dF` is minimised exactly by the secant step.
 //!
+//! The Newton solver may keep its Jacobian from one balance to the next
+//! ([`NewtonSettings::reuse_jacobian`]): the kept one, updated after every step by Broyden's
+//! rank-one formula, gives the first steps of the next balance; a step along it that does not
+//! halve `|dF|` is not taken, and the Jacobian is built anew. Between two internal steps the
+//! film changes little, so most balances need one pressure solve per step instead of five.
+//! With a kept Jacobian a balance takes one step along it even when its guess is already
+//! within the tolerance (if the step lowers `|dF|`): otherwise the velocities stick at the
+//! last balance's until the residual reaches the tolerance, and lag the motion.
+//!
 //! Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms). Every evaluation is one
 //! pressure solve with the operator of the current film.
 
@@ -64,7 +73,13 @@ pub struct NewtonSettings {
     /// Newton steps, or line-search directions.
     pub max_iter: usize,
     pub delta_v: f64,
+    /// Newton: start from the Jacobian the last balance left (Broyden-updated), and build
+    /// one only where its step does not halve `|dF|`.
+    pub reuse_jacobian: bool,
 }
+
+/// The Jacobian `d(dF)/d(e_dot)` a balance leaves for the next one, N s/m.
+pub type Jacobian = nalgebra::Matrix4<f64>;
 
 /// The balanced state of one instant.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,6 +96,11 @@ pub struct Balance {
     pub pressure_solves: usize,
     /// The first pressure solve, warm-started from the previous balance.
     pub first_solve: SolveStats,
+    /// The Newton Jacobian at the end (built or updated here, or the one given, unchanged),
+    /// if any: the start of the next balance with `reuse_jacobian`.
+    pub jacobian: Option<Jacobian>,
+    /// Jacobians built from squeeze responses in this balance.
+    pub jacobians_built: usize,
 }
 
 struct Evaluation {
@@ -139,12 +159,14 @@ fn evaluate_at(
 }
 
 /// Solves the balance from the guess `e_dot`; `p` holds the pressure of the result.
+/// `jacobian` is the last balance's (used with `settings.reuse_jacobian`).
 pub fn solve(
     problem: &BalanceProblem,
     solver: &mut ReynoldsSolver,
     settings: &NewtonSettings,
     e_dot: Vec4,
     p: &mut [f64],
+    jacobian: Option<Jacobian>,
 ) -> Result<Balance, ModelError> {
     let cur = evaluate(problem, solver, &e_dot, p)?;
     let mut it = Iteration {
@@ -157,14 +179,24 @@ pub fn solve(
         x: e_dot,
         cur,
         p,
+        jacobian: jacobian.filter(|_| settings.reuse_jacobian),
+        built: 0,
     };
     let first_solve = it.cur.solve;
     let mut iterations = 0;
+    if it.converged() {
+        // A kept Jacobian takes one step even where the guess is within tolerance: the
+        // velocities would otherwise stay at the last balance's until the residual leaves the
+        // tolerance, lagging the motion by up to that tolerance at every step.
+        it.polish()?;
+    }
     let mut converged = it.converged();
     while !converged && iterations < settings.max_iter {
         iterations += 1;
         let moved = match settings.solver {
-            BalanceSolver::Newton => it.newton_step()? || it.line_search_step()?,
+            BalanceSolver::Newton => {
+                it.kept_jacobian_step()? || it.newton_step()? || it.line_search_step()?
+            }
             BalanceSolver::LineSearch => it.line_search_step()?,
         };
         if !moved {
@@ -176,7 +208,8 @@ pub fn solve(
         return Err(ModelError::NonFinite("squeeze velocities"));
     }
     let residual = it.cur.residual.norm() / it.scale();
-    let (x, solves, cur) = (it.x, it.solves, it.cur);
+    let (x, solves, cur, jacobian, jacobians_built) =
+        (it.x, it.solves, it.cur, it.jacobian, it.built);
     Ok(Balance {
         e_dot: x,
         gap: cur.gap,
@@ -188,6 +221,8 @@ pub fn solve(
         iterations,
         pressure_solves: solves,
         first_solve,
+        jacobian,
+        jacobians_built,
     })
 }
 
@@ -204,6 +239,10 @@ struct Iteration<'p, 'a, 's> {
     work: Vec<f64>,
     response: Vec<f64>,
     solves: usize,
+    /// The Newton Jacobian kept (reused across balances, Broyden-updated), and how many were
+    /// built in this balance.
+    jacobian: Option<Jacobian>,
+    built: usize,
 }
 
 impl Iteration<'_, '_, '_> {
@@ -230,6 +269,58 @@ impl Iteration<'_, '_, '_> {
         self.p.copy_from_slice(&self.work);
     }
 
+    /// One step along the kept Jacobian, taken only if it halves `|dF|`; the Jacobian is then
+    /// updated by Broyden's formula. `false` (and the Jacobian dropped) otherwise.
+    fn kept_jacobian_step(&mut self) -> Result<bool, ModelError> {
+        let Some(jac) = self.jacobian else {
+            return Ok(false);
+        };
+        let Some(step) = jac.lu().solve(&(-self.cur.residual)) else {
+            self.jacobian = None;
+            return Ok(false);
+        };
+        let xt = self.x + step;
+        let ev = self.trial(&xt)?;
+        if ev.residual.norm() <= 0.5 * self.cur.residual.norm() {
+            self.broyden(&step, &ev.residual);
+            self.accept(xt, ev);
+            Ok(true)
+        } else {
+            self.jacobian = None;
+            Ok(false)
+        }
+    }
+
+    /// One step along the kept Jacobian from a point already within tolerance, taken if it
+    /// lowers `|dF|`.
+    fn polish(&mut self) -> Result<(), ModelError> {
+        let Some(jac) = self.jacobian else {
+            return Ok(());
+        };
+        let Some(step) = jac.lu().solve(&(-self.cur.residual)) else {
+            return Ok(());
+        };
+        let xt = self.x + step;
+        let ev = self.trial(&xt)?;
+        if ev.residual.norm() < self.cur.residual.norm() {
+            self.broyden(&step, &ev.residual);
+            self.accept(xt, ev);
+        }
+        Ok(())
+    }
+
+    /// Broyden's update of the kept Jacobian after a step `s` that moved the residual from
+    /// the current one to `r_new`: the least change that makes it map `s` onto that change.
+    fn broyden(&mut self, s: &Vec4, r_new: &Vec4) {
+        let s2 = s.norm_squared();
+        if let Some(jac) = self.jacobian.as_mut()
+            && s2 > 0.0
+        {
+            let y = r_new - self.cur.residual;
+            *jac += (y - *jac * s) * s.transpose() / s2;
+        }
+    }
+
     /// One Newton step with backtracking; `false` if the Jacobian is singular or no step
     /// along it lowers `|dF|`.
     fn newton_step(&mut self) -> Result<bool, ModelError> {
@@ -246,6 +337,10 @@ impl Iteration<'_, '_, '_> {
             self.solves += 1;
             jac.set_column(q, &((ev.residual - self.cur.residual) / delta_v));
         }
+        self.built += 1;
+        if self.settings.reuse_jacobian {
+            self.jacobian = Some(jac);
+        }
         let Some(step) = jac.lu().solve(&(-self.cur.residual)) else {
             return Ok(false);
         };
@@ -255,6 +350,7 @@ impl Iteration<'_, '_, '_> {
             let xt = self.x + step * t;
             let ev = self.trial(&xt)?;
             if ev.residual.norm() < (1.0 - 1e-4 * t) * r0 {
+                self.broyden(&(step * t), &ev.residual);
                 self.accept(xt, ev);
                 return Ok(true);
             }
