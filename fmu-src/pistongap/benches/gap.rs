@@ -355,6 +355,7 @@ fn time_steps((n_circ, n_axial): (usize, usize)) {
     };
     let adaptive = |tol: f64| {
         move |p: &mut Parameters| {
+            p.numerics.time_stepping = TimeStepping::Adaptive;
             p.numerics.step_tol = tol;
         }
     };
@@ -366,9 +367,13 @@ fn time_steps((n_circ, n_axial): (usize, usize)) {
     let runs: [Setting; 9] = [
         ("rigid", "fixed 0.1°", &fixed(0.1, 0.1, false)),
         ("rigid", "fixed 0.25° / 0.1°", &fixed(0.25, 0.1, false)),
-        ("rigid", "fixed 0.25° / 0.1°", &fixed(0.25, 0.1, true)),
+        (
+            "rigid",
+            "fixed 0.25° / 0.1° (default)",
+            &fixed(0.25, 0.1, true),
+        ),
         ("rigid", "adaptive, 3 nm", &adaptive(3e-9)),
-        ("rigid", "adaptive, 1 nm (default)", &adaptive(1e-9)),
+        ("rigid", "adaptive, 1 nm", &adaptive(1e-9)),
         ("rigid", "adaptive, 0.3 nm", &adaptive(3e-10)),
         ("held tube, linear", "fixed 0.25° / 0.1°", &|p| {
             fixed(0.25, 0.1, false)(p);
@@ -378,7 +383,10 @@ fn time_steps((n_circ, n_axial): (usize, usize)) {
             fixed(0.25, 0.1, true)(p);
             held_tube(p);
         }),
-        ("held tube, linear", "adaptive, 1 nm (default)", &held_tube),
+        ("held tube, linear", "adaptive, 1 nm", &|p| {
+            adaptive(1e-9)(p);
+            held_tube(p);
+        }),
     ];
     let mut reference: Option<[f64; 3]> = None;
     for (model, stepping, set) in runs {

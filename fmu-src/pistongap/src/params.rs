@@ -545,6 +545,7 @@ pub enum TimeStepping {
     /// Fixed shaft-angle steps (`angle_step`, `angle_step_dead_centre` near the dead centres);
     /// the axis moves by explicit Euler with the velocities of the last balance (thesis
     /// §2.1.4).
+    #[default]
     Fixed,
     /// Steps that follow an estimate of the local error of the axis motion: the axis moves by
     /// the second-order Adams–Bashforth formula over the last two balances' velocities; the
@@ -552,7 +553,6 @@ pub enum TimeStepping {
     /// difference of the Adams–Bashforth and the trapezoidal step, Milne's device), and the
     /// next step is the one that holds that error at `step_tol`, between `angle_step_min` and
     /// `angle_step_max`.
-    #[default]
     Adaptive,
 }
 
@@ -676,7 +676,7 @@ impl Default for Numerics {
             pressure_tol: 1e-5,
             pressure_stop: PressureStop::Error,
             reuse_jacobian: reuse_jacobian(),
-            time_stepping: TimeStepping::Adaptive,
+            time_stepping: TimeStepping::Fixed,
             step_tol: step_tol(),
             angle_step_min: angle_step_min(),
             angle_step_max: angle_step_max(),

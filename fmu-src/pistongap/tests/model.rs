@@ -151,7 +151,7 @@ fn reference_revolution(params: Parameters) -> [f64; 5] {
     [q, p, f, c.steps as f64, c.pressure_solves as f64]
 }
 
-/// Adaptive steps (the default) against fixed 0.1° steps everywhere and the limit of fixed
+/// Adaptive steps against fixed 0.1° steps everywhere and the limit of fixed
 /// steps (Richardson, from 0.1° and 0.05°): the first revolution's mean leakage, mean loss and
 /// peak friction lie closer to the 0.1° result than those of the fixed default (0.25°, 0.1°
 /// near the dead centres), within 0.15 % of it, with fewer internal steps and pressure
@@ -168,7 +168,9 @@ fn adaptive_steps_agree_with_fine_fixed_steps_at_less_cost() {
     let finer = reference_revolution(fixed);
     // Fixed steps are first order (explicit Euler, backward Euler storage): their limit.
     let limit: [f64; 3] = [0, 1, 2].map(|k| 2.0 * finer[k] - fine[k]);
-    let adaptive = reference_revolution(Parameters::default());
+    let mut params = Parameters::default();
+    params.numerics.time_stepping = TimeStepping::Adaptive;
+    let adaptive = reference_revolution(params);
     let deviation = |r: &[f64; 5], from: &[f64]| [0, 1, 2].map(|k| r[k] / from[k] - 1.0);
     let (da, df) = (
         deviation(&adaptive, &limit),
@@ -212,6 +214,7 @@ fn adaptive_steps_follow_the_tolerance_within_the_limits() {
         let mut params = Parameters::default();
         params.numerics.n_circ = 24;
         params.numerics.n_axial = 12;
+        params.numerics.time_stepping = TimeStepping::Adaptive;
         params.numerics.step_tol = tol;
         params.numerics.angle_step_min = 0.05f64.to_radians();
         params.numerics.angle_step_max = 2f64.to_radians();
