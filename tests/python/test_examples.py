@@ -59,3 +59,30 @@ def test_measurement_comparison_recovers_the_known_shift_offset_and_lag(fmu, tmp
     assert abs(r["lag_s"] - truth["lag_s"]) < 0.05e-3, r["lag_s"]
     assert r["rms"] < truth["noise"]
     assert (tmp_path / "friction_histogram.png").exists()
+
+
+def test_a_tiny_efficiency_map_runs_on_a_local_dask_cluster_and_resumes(fmu, tmp_path, capsys):
+    """Four operating points (two speeds, two pressures) on a coarse grid, two worker
+    processes: every point stored with its revolution means and per-angle curves, the map's CSV
+    and figure written; the leakage rises with the pressure and the gaps' efficiency lies in
+    (0, 1); a rerun computes nothing and gives the same map."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "example-systems" / "efficiency-map"))
+    import run_map
+
+    argv = ["--fmu", fmu, "--speeds", "1500", "2500", "--pressures", "100", "320", "--grid", "16", "8",
+            "--max-revolutions", "3", "--tol", "0.05", "--out", str(tmp_path), "--workers", "2"]
+    first = run_map.main(argv)
+    assert len(first) == 4 and (tmp_path / "map.csv").exists() and (tmp_path / "map.png").exists()
+    assert len(list((tmp_path / "points").glob("*.json"))) == 4
+    by_point = {(r["point"]["speed_rpm"], r["point"]["p_hp_bar"]): r for r in first}
+    for speed in (1500.0, 2500.0):
+        low, high = by_point[(speed, 100.0)], by_point[(speed, 320.0)]
+        assert high["pump"]["Q_leak"] > low["pump"]["Q_leak"] > 0.0
+    for r in first:
+        assert 1 <= r["revolutions"] <= 3 and len(r["per_angle"]["F_friction"]) == 360
+        assert 0.0 < r["pump"]["eta_gaps"] < 1.0 and 0.0 < r["pump"]["eta_vol_gaps"] < 1.0
+        assert np.all(np.isfinite(r["per_angle"]["P_loss"]))
+    capsys.readouterr()
+    again = run_map.main(argv)
+    assert "4 stored, 0 to run" in capsys.readouterr().out
+    assert [r["pump"] for r in again] == [r["pump"] for r in first]

@@ -516,8 +516,9 @@ fn serialized_state_size_at_the_reference_grid() {
         assert_eq!(fmi2FreeFMUstate(f.0, &mut state), 0);
     }
     eprintln!("serialized state at 70 x 50 cells: {size} bytes");
-    // 3500 pressures of 8 bytes, 3500 flags, and a few hundred bytes more.
-    assert!(size > 3500 * 9 && size < 3500 * 9 + 2000, "{size}");
+    // 3500 pressures of 8 bytes, the pressures at the last step's start (the balance solved
+    // again at an input change), 3500 flags, and a few hundred bytes more.
+    assert!(size > 3500 * 17 && size < 3500 * 17 + 2000, "{size}");
 }
 
 #[test]

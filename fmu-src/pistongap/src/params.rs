@@ -650,7 +650,7 @@ fn step_tol() -> f64 {
 }
 
 fn angle_step_min() -> f64 {
-    0.25_f64.to_radians()
+    0.1_f64.to_radians()
 }
 
 fn angle_step_max() -> f64 {
