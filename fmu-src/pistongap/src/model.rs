@@ -967,20 +967,16 @@ impl PistonGapModel {
     /// The balance at the end of the last internal step solved again with new `inputs`, as
     /// if they had held over that step: the film keeps the memory its compressibility gives
     /// it (the steady equation would reset the film pressure to the new inputs' at once, so
-    /// that results depended on the communication step). Before the first step, and with
-    /// mass-conserving cavitation, the steady balance.
+    /// that results depended on the communication step; with mass-conserving cavitation it
+    /// created or destroyed several per cent of the film's oil at once). Before the first
+    /// step, the steady balance.
     fn balance_again(
         &mut self,
         inputs: &Inputs,
         dt: f64,
     ) -> Result<(Balance, Instant), ModelError> {
         let n = self.state.pressure.len();
-        // Mass-conserving cavitation keeps the steady balance: solved again over the last
-        // step, its leakage falls by 7-28 % at 20-5 µm clearance (below zero at 5 µm), which
-        // is not understood.
-        if self.params.mass_conserving
-            || !(self.state.dt_last > 0.0 && self.state.pressure_before.len() == n)
-        {
+        if !(self.state.dt_last > 0.0 && self.state.pressure_before.len() == n) {
             return self.balance(inputs, dt, None);
         }
         let mut start = std::mem::take(&mut self.start);

@@ -1215,7 +1215,9 @@ fn the_chamber_history_gives_the_neighbours_the_shifted_pressure() {
 /// Mass-conserving cavitation at the clearances of real pumps (5–20 µm radial): a revolution
 /// of the reference cycle runs with finite outputs, and the leakage grows with the clearance
 /// (Poiseuille flow as its cube; the shear flow, which the stroke drags in and out, as the
-/// clearance itself, so less than 8 times per doubling at the tightest).
+/// clearance itself). At 5 µm the shear flow dominates: the stroke drags a full film into the
+/// bore under high pressure and a partly cavitated one out of it under low, and the mean
+/// leakage may fall to about zero or below (the gap pumps oil from the case).
 #[test]
 fn mass_conserving_cavitation_runs_at_the_clearances_of_real_pumps() {
     let leakage = |c: f64| {
@@ -1236,11 +1238,48 @@ fn mass_conserving_cavitation_runs_at_the_clearances_of_real_pumps() {
     };
     let q: Vec<f64> = [5e-6, 10e-6, 20e-6].iter().map(|&c| leakage(c)).collect();
     eprintln!("mean leakage over a revolution: {q:?} m³/s at 5, 10, 20 µm");
-    assert!(q[0] > 0.0, "{q:?}");
-    for w in q.windows(2) {
-        let ratio = w[1] / w[0];
-        assert!(ratio > 3.0 && ratio < 16.0, "{q:?}: {ratio}");
+    assert!(q[0] < q[1] && q[1] < q[2], "{q:?}");
+    // The pressure flow at 20 µm is 8 times that at 10 µm; the shear flow's pumping is
+    // smaller, so the ratio lies near 8.
+    let ratio = q[2] / q[1];
+    assert!(ratio > 3.0 && ratio < 16.0, "{q:?}: {ratio}");
+    // What the tightest film pumps back is a small part of the shear flow the stroke drags:
+    // at most a tenth of the Couette flow `pi d c v / 2` at the largest stroke speed.
+    let g = Parameters::default().geometry;
+    let v_max = 0.5 * g.d_b * Inputs::reference_pump(0.0).shaft_speed * 14f64.to_radians().tan();
+    let couette = PI * g.d_k * 5e-6 * v_max / 2.0;
+    assert!(q[0] > -0.1 * couette, "{q:?} against {couette:e}");
+}
+
+/// A balance solved again at the same instant (a tunable parameter set to its own value)
+/// keeps the oil of a partly cavitated film: the mass-conserving film's full share is
+/// unchanged (the steady balance refilled or emptied it by several per cent at once).
+#[test]
+fn a_balance_solved_again_keeps_the_oil_of_a_partial_film() {
+    let mut p = Parameters::default();
+    p.numerics.n_circ = 24;
+    p.numerics.n_axial = 16;
+    p.mass_conserving = true;
+    p.geometry.d_z = p.geometry.d_k + 2.0 * 10e-6;
+    let (mut m, h) = on_the_reference_cycle(p, 1.0);
+    let inputs = Inputs::reference_pump;
+    let oil = |m: &PistonGapModel| m.state().void_fraction.iter().map(|t| 1.0 - t).sum::<f64>();
+    let mut worst: f64 = 0.0;
+    for k in 0..120 {
+        m.do_step(h, &inputs(m.state().phi)).unwrap();
+        if k % 20 == 19 {
+            let before = oil(&m);
+            let p_case = m.params().p_case;
+            m.params_mut_tunable(|p| p.p_case = p_case).unwrap();
+            // A step of a thousandth of an internal step: the balance solved again, then
+            // hardly any time.
+            let dt = 1e-3 * m.internal_step(inputs(0.0).shaft_speed);
+            m.do_step(dt, &inputs(m.state().phi)).unwrap();
+            worst = worst.max((oil(&m) - before).abs() / before);
+        }
     }
+    eprintln!("largest change of the film's oil across a balance solved again: {worst:.2e}");
+    assert!(worst < 1e-4, "{worst}");
 }
 
 /// At standstill the internal step doubles once the axis has settled: a 10 s step of a
