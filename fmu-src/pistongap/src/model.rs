@@ -947,8 +947,8 @@ impl PistonGapModel {
     /// Solves the balance at the current state with `inputs`; stores velocities and outputs.
     /// `dt` is the step over which the contact film is predicted; `dt_back`, if given, the
     /// step that led to this instant (the compressibility term's backward difference from
-    /// the pressure of the last balance). Without it (the first balance, or new inputs at
-    /// the same instant) the pressure is that of the steady equation.
+    /// the pressure of the last balance). Without it (the first balance) the pressure is that
+    /// of the steady equation; new inputs at the same instant go to [`Self::balance_again`].
     fn balance(
         &mut self,
         inputs: &Inputs,
