@@ -113,7 +113,8 @@ def _settle(slave, vr, point, settings, pitch, valve_plate, started) -> dict:
     set_inputs(0.0)
     slave.exitInitializationMode()
     names = ["Q_leak_mean", "P_loss_mean", "F_friction_mean", "F_friction", "Q_leak", "P_loss", "P_loss_mech",
-             "h_min_film", "F_correction_ratio", "penetrating_steps", "overloaded_steps", "unconverged_balance_steps"]
+             "h_min_film", "F_correction_ratio", "penetrating_steps", "overloaded_steps", "unconverged_balance_steps",
+             "T_leak"]
     out = [vr[n] for n in names]
     h = np.radians(1.0) / omega
     history, change, curves = [], float("inf"), None
@@ -147,6 +148,9 @@ def _settle(slave, vr, point, settings, pitch, valve_plate, started) -> dict:
         "wall_s": time.time() - started,
         "piston": {k: float(v) for k, v in last.items()},
         "h_min_film": float(curves[:, 7].min()),
+        # The leakage's temperature (with film_energy on; 0 without), its mean over the
+        # revolution weighted by the leakage that leaves.
+        "T_leak_C": _leak_temperature(curves[:, 4], curves[:, 12]),
         "F_correction_ratio_max": float(curves[:, 8].max()),
         # Internal steps of the last revolution that contradict physics or did not converge:
         # the point's figures are then not a prediction.
@@ -168,6 +172,14 @@ def _settle(slave, vr, point, settings, pitch, valve_plate, started) -> dict:
             "P_loss": curves[:, 5].tolist(),
         },
     }
+
+
+def _leak_temperature(q, t) -> float | None:
+    """The mixed-cup temperature of the leakage over a revolution, deg C (`None` without heat)."""
+    out = np.clip(q, 0.0, None)
+    if not np.any(t > 0.0) or out.sum() <= 0.0:
+        return None
+    return float((out * t).sum() / out.sum() - 273.15)
 
 
 def operating_points(args) -> list:
@@ -256,7 +268,7 @@ def run_map(args) -> list:
 def write_csv(results, path: Path):
     cols = ["speed_rpm", "p_hp_bar", "swash_deg", "T_oil_C", "revolutions", "settled", "Q_leak_l_min",
             "P_loss_W", "P_loss_mech_W", "eta_vol_gaps", "eta_hm_gaps", "eta_gaps", "h_min_film_um",
-            "F_correction_ratio_max", "warnings"]
+            "F_correction_ratio_max", "T_leak_C", "warnings"]
     lines = [",".join(cols)]
     for r in results:
         p, q = r["point"], r["pump"]
@@ -265,6 +277,7 @@ def write_csv(results, path: Path):
             f"{q['Q_leak'] * 6e4:.6g}", f"{q['P_loss']:.6g}", f"{q['P_loss_mech']:.6g}", f"{q['eta_vol_gaps']:.6g}",
             f"{q['eta_hm_gaps']:.6g}", f"{q['eta_gaps']:.6g}", f"{r['h_min_film'] * 1e6:.4g}",
             f"{r['F_correction_ratio_max']:.4g}",
+            "" if r.get("T_leak_C") is None else f"{r['T_leak_C']:.4g}",
             " ".join(f"{k}={v}" for k, v in r["warnings"].items() if v) or "none"]))
     path.write_text("\n".join(lines) + "\n")
 

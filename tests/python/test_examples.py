@@ -82,6 +82,7 @@ def test_a_tiny_efficiency_map_runs_on_a_local_dask_cluster_and_resumes(fmu, tmp
         assert 1 <= r["revolutions"] <= 3 and len(r["per_angle"]["F_friction"]) == 360
         assert 0.0 < r["pump"]["eta_gaps"] < 1.0 and 0.0 < r["pump"]["eta_vol_gaps"] < 1.0
         assert np.all(np.isfinite(r["per_angle"]["P_loss"]))
+        assert r["T_leak_C"] is None  # no heat: no leakage temperature
     capsys.readouterr()
     again = run_map.main(argv)
     assert "4 stored, 0 to run" in capsys.readouterr().out
