@@ -369,8 +369,9 @@ struct StepStart {
     pressure: Vec<f64>,
     void: Vec<f64>,
     /// Adaptive steps: the pressure at the start of the step before, and the ratio of this
-    /// step to that one (the storage term's BDF2); `None`: backward Euler.
-    older: Option<(Vec<f64>, f64)>,
+    /// step to that one (the storage term's BDF2); no ratio: backward Euler.
+    older: Vec<f64>,
+    older_ratio: Option<f64>,
 }
 
 /// Work counters, for benchmarks and the log.
@@ -958,7 +959,10 @@ impl PistonGapModel {
         let mut start = std::mem::take(&mut self.start);
         start.pressure.clone_from(&self.state.pressure);
         start.void.clone_from(&self.state.void_fraction);
-        start.older = self.bdf2_history(dt_back);
+        start.older_ratio = self.bdf2_ratio(dt_back);
+        if start.older_ratio.is_some() {
+            start.older.clone_from(&self.state.pressure_older);
+        }
         let result = self.balance_from(inputs, dt, dt_back, &start, false);
         self.start = start;
         result
@@ -982,23 +986,24 @@ impl PistonGapModel {
         let mut start = std::mem::take(&mut self.start);
         start.pressure.clone_from(&self.state.pressure_before);
         start.void.clone_from(&self.state.void_before);
-        start.older = None;
+        start.older_ratio = None;
         let result = self.balance_from(inputs, dt, Some(self.state.dt_last), &start, true);
         self.start = start;
         result
     }
 
-    /// The storage term's second-order history for a balance at the end of a step `dt_back`:
-    /// with adaptive steps, the film full (the floor model; the void storage of JFO stays
-    /// backward Euler) and the pressure of the step before known.
-    fn bdf2_history(&self, dt_back: Option<f64>) -> Option<(Vec<f64>, f64)> {
+    /// The ratio of the step `dt_back` to the one before, where the storage term takes the
+    /// second-order difference over both: with adaptive steps, the film full (the floor
+    /// model; the void storage of JFO stays backward Euler) and the pressure of the step
+    /// before known.
+    fn bdf2_ratio(&self, dt_back: Option<f64>) -> Option<f64> {
         let dt = dt_back?;
         let s = &self.state;
         let known = self.adaptive(s.inputs.shaft_speed)
             && !self.params.mass_conserving
             && s.dt_prev > 0.0
             && s.pressure_older.len() == s.pressure.len();
-        known.then(|| (s.pressure_older.clone(), dt / s.dt_prev))
+        known.then(|| dt / s.dt_prev)
     }
 
     /// [`Self::balance`] from the film pressure of `start`; `again`: the balance at the end
@@ -1333,7 +1338,7 @@ impl PistonGapModel {
         let transient = dt_back.map(|dt| Transient {
             dt,
             p_prev: &start.pressure,
-            p_older: start.older.as_ref().map(|(p, w)| (p.as_slice(), *w)),
+            p_older: start.older_ratio.map(|w| (start.older.as_slice(), w)),
             void_prev: &start.void,
         });
         self.solver.prepare_with(

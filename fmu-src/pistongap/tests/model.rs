@@ -156,7 +156,7 @@ fn reference_revolution(params: Parameters) -> [f64; 5] {
 /// peak friction lie as near the limit as those of the fixed default (0.25°, 0.1° near the
 /// dead centres), with fewer internal steps and pressure solves.
 #[test]
-fn adaptive_steps_agree_with_fine_fixed_steps_at_less_cost() {
+fn adaptive_steps_stay_near_the_limit_of_fixed_steps_at_less_cost() {
     let mut fixed = Parameters::default();
     fixed.numerics.time_stepping = TimeStepping::Fixed;
     let fixed_default = reference_revolution(fixed);
@@ -188,9 +188,10 @@ fn adaptive_steps_agree_with_fine_fixed_steps_at_less_cost() {
         fine[4],
         deviation(&adaptive, &fine[..3]),
     );
-    // Both step settings sit within 0.3 % of the limit, and within 0.5 % of the 0.1° steps
-    // (the revolution passes grazing contacts whose timing moves the means by some 0.1 %
-    // with any numerical change), the adaptive one at less cost.
+    // Both step settings sit within 0.3 % of the limit (measured: 0.22 and 0.29 % at the
+    // largest), the adaptive one at less cost. The 0.1 % is not met by either: the
+    // revolution passes grazing contacts whose timing moves the means by some 0.1 % with any
+    // numerical change, so the bound against the 0.1° steps is only a guard (0.31 % measured).
     let largest = |d: [f64; 3]| d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let a = largest(deviation(&adaptive, &fine[..3]));
     assert!(a < 5e-3, "adaptive {a:e} from 0.1° steps");

@@ -153,6 +153,11 @@ fn adiabatic_couette_heats_the_oil_by_its_dissipation() {
 
 /// Plane Poiseuille flow between walls held at `t_w`, fully developed: `T - t_w =
 /// G² (h⁴/16 - s⁴) / (12 mu lambda)`, `s` from mid-film.
+/// The largest difference of `values` from the uniform `exact`.
+fn largest_error(values: &[f64], exact: f64) -> f64 {
+    values.iter().map(|u| (u - exact).abs()).fold(0.0, f64::max)
+}
+
 fn poiseuille_exact(g: f64, h: f64, s: f64) -> f64 {
     g * g * (h.powi(4) / 16.0 - s.powi(4)) / (12.0 * 0.02 * OIL.conductivity)
 }
@@ -562,11 +567,7 @@ fn free_thermal_expansion_of_a_tube_is_alpha_dt_r() {
         let heat = body.uniform(293.15 + dt).unwrap();
         let r = if sign > 0.0 { r_inner } else { r_outer };
         let exact = sign * alpha * dt * r;
-        let worst = heat
-            .expansion
-            .iter()
-            .map(|u| (u - exact).abs())
-            .fold(0.0, f64::max);
+        let worst = largest_error(&heat.expansion, exact);
         eprintln!(
             "{kind:?}: opening {:.6e} m, alpha dT r = {exact:.6e} m, largest error {worst:.1e} m",
             heat.expansion[0]
@@ -676,11 +677,7 @@ fn the_block_sector_expands_freely_about_the_shaft() {
         )
         .unwrap();
         let heat = body.uniform(293.15 + dt).unwrap();
-        let worst = heat
-            .expansion
-            .iter()
-            .map(|u| (u - exact).abs())
-            .fold(0.0, f64::max);
+        let worst = largest_error(&heat.expansion, exact);
         eprintln!(
             "block sector {nc} x {na}: largest error {worst:.2e} m of alpha dT r = {exact:.4e} m"
         );

@@ -269,44 +269,42 @@ impl Iteration<'_, '_, '_> {
         self.p.copy_from_slice(&self.work);
     }
 
-    /// One step along the kept Jacobian, taken only if it halves `|dF|`; the Jacobian is then
-    /// updated by Broyden's formula. `false` (and the Jacobian dropped) otherwise.
+    /// One step along the kept Jacobian, taken only if it halves `|dF|`. `false` (and the
+    /// Jacobian dropped, so that the next Newton step builds one) otherwise.
     fn kept_jacobian_step(&mut self) -> Result<bool, ModelError> {
-        let Some(jac) = self.jacobian else {
-            return Ok(false);
-        };
-        let Some(step) = jac.lu().solve(&(-self.cur.residual)) else {
+        let moved = self.step_along_kept(0.5)?;
+        if !moved {
             self.jacobian = None;
-            return Ok(false);
-        };
-        let xt = self.x + step;
-        let ev = self.trial(&xt)?;
-        if ev.residual.norm() <= 0.5 * self.cur.residual.norm() {
-            self.broyden(&step, &ev.residual);
-            self.accept(xt, ev);
-            Ok(true)
-        } else {
-            self.jacobian = None;
-            Ok(false)
         }
+        Ok(moved)
     }
 
     /// One step along the kept Jacobian from a point already within tolerance, taken if it
     /// lowers `|dF|`.
     fn polish(&mut self) -> Result<(), ModelError> {
+        self.step_along_kept(1.0).map(|_| ())
+    }
+
+    /// The step along the kept Jacobian, taken if it brings `|dF|` below `factor` times the
+    /// current one; the Jacobian is then updated by Broyden's formula. `false` without a
+    /// Jacobian, with a singular one (dropped), or when the step does not lower `|dF|` enough.
+    fn step_along_kept(&mut self, factor: f64) -> Result<bool, ModelError> {
         let Some(jac) = self.jacobian else {
-            return Ok(());
+            return Ok(false);
         };
         let Some(step) = jac.lu().solve(&(-self.cur.residual)) else {
-            return Ok(());
+            self.jacobian = None;
+            return Ok(false);
         };
         let xt = self.x + step;
         let ev = self.trial(&xt)?;
-        if ev.residual.norm() < self.cur.residual.norm() {
+        if ev.residual.norm() < factor * self.cur.residual.norm() {
             self.broyden(&step, &ev.residual);
             self.accept(xt, ev);
+            Ok(true)
+        } else {
+            Ok(false)
         }
-        Ok(())
     }
 
     /// Broyden's update of the kept Jacobian after a step `s` that moved the residual from
