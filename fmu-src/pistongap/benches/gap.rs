@@ -492,6 +492,7 @@ fn sector_meshes() {
         material: Material { e: 210e9, nu: 0.3 },
         n_circ: nc,
         n_axial: na,
+        tol: 0.0,
     };
     let row = |label: &str, density: &str, inf: &MeshInfluence| {
         let mut u = vec![0.0; nc * na];
@@ -768,7 +769,112 @@ fn influence(grids: &[(usize, usize, usize)]) {
     }
 }
 
-/// Runs the studies the flags ask for; returns the name of the document section they fill.
+/// The block sector's influence matrix on surface grids `nc × na`: dense as built, and as a
+/// hierarchical low-rank matrix at several tolerances: memory, the time of one product against
+/// the dense one's (measured side by side), the compression's time, and the product's error
+/// against the dense product for a smooth film-like pressure and for a rough one.
+fn compressed(grids: &[(usize, usize)]) {
+    use pistongap::solids::block_mesh::BlockSector;
+    use pistongap::solids::fe::Material;
+    use pistongap::solids::mesh_influence::MeshModel;
+    out!(
+        "| surface grid | dofs | FE build | tolerance | compression | memory | ratio to dense | largest rank | product | speed-up | error, smooth pressure (relative, largest) | error, rough pressure (relative) |"
+    );
+    out!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let Parameters {
+        geometry: g,
+        materials: m,
+        ..
+    } = Parameters::default();
+    for &(nc, na) in grids {
+        // The model's own block sector for this grid (the same cache entry it loads).
+        let model = MeshModel {
+            axis: [0.5 * g.d_b, 0.0],
+            held: &["support", "cut"],
+            material: Material {
+                e: m.e_b,
+                nu: m.nu_b,
+            },
+            n_circ: nc,
+            n_axial: na,
+            tol: 0.0,
+        };
+        let sector = BlockSector::for_grid(&g, nc, na);
+        let dense = model
+            .load_or_build_sector(&sector, &pistongap::solids::cache::cache_dir())
+            .unwrap();
+        let n = nc * na;
+        // A film-like pressure: 320 bar at the chamber end falling to the case, higher on one
+        // side; and a rough one (every cell its own value between 0 and 320 bar).
+        let smooth: Vec<f64> = (0..n)
+            .map(|k| {
+                let (i, j) = (k % nc, k / nc);
+                let theta = (i as f64 + 0.5) / nc as f64 * std::f64::consts::TAU;
+                let z = (j as f64 + 0.5) / na as f64;
+                320e5 * (1.0 - z) * (1.0 + 0.5 * theta.cos())
+            })
+            .collect();
+        let rough: Vec<f64> = (0..n)
+            .map(|k| 320e5 * ((k * 7919 + 13) % 1009) as f64 / 1008.0)
+            .collect();
+        let product = |inf: &pistongap::solids::mesh_influence::MeshInfluence, p: &[f64]| {
+            let mut u = vec![0.0; n];
+            inf.apply(p, 0.0, [0.0; 2], 0.0, &mut u);
+            u
+        };
+        let (exact_smooth, exact_rough) = (product(&dense, &smooth), product(&dense, &rough));
+        let dense_bytes = dense.cells.memory_bytes();
+        let t_dense = time_per_call(1.0, || {
+            std::hint::black_box(product(&dense, &smooth));
+        });
+        out!(
+            "| {nc} x {na} | {} | {:.0} s | dense | | {:.1} MiB | 1 | | {:.3} ms | 1 | | |",
+            dense.dofs,
+            dense.build_seconds,
+            dense_bytes as f64 / 1048576.0,
+            t_dense * 1e3
+        );
+        for tol in [1e-3, 1e-4, 1e-5, 1e-6] {
+            let t = Instant::now();
+            let h = (*dense).clone().compressed(tol);
+            let t_compress = t.elapsed().as_secs_f64();
+            let pistongap::solids::mesh_influence::CellMatrix::Compressed(cells) = &h.cells else {
+                unreachable!("compressed() compresses a dense matrix");
+            };
+            let t_h = time_per_call(1.0, || {
+                std::hint::black_box(product(&h, &smooth));
+            });
+            let error = |p: &[f64], exact: &[f64]| {
+                let u = product(&h, p);
+                let norm = |v: &mut dyn Iterator<Item = f64>| v.map(|x| x * x).sum::<f64>().sqrt();
+                let diff = norm(&mut u.iter().zip(exact).map(|(a, b)| a - b));
+                let largest = u
+                    .iter()
+                    .zip(exact)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max);
+                (diff / norm(&mut exact.iter().copied()), largest)
+            };
+            let ((smooth_rel, smooth_max), (rough_rel, _)) =
+                (error(&smooth, &exact_smooth), error(&rough, &exact_rough));
+            let bytes = h.cells.memory_bytes();
+            out!(
+                "| {nc} x {na} | | | {tol:.0e} | {t_compress:.2} s | {:.1} MiB | {:.1} | {} | {:.3} ms | {:.1} | {smooth_rel:.1e}, {:.2} nm | {rough_rel:.1e} |",
+                bytes as f64 / 1048576.0,
+                dense_bytes as f64 / bytes as f64,
+                cells.max_rank(),
+                t_h * 1e3,
+                t_dense / t_h,
+                smooth_max * 1e9
+            );
+        }
+    }
+    out!(
+        "\npeak resident memory of the process: {:.0} MiB",
+        peak_rss_mib()
+    );
+}
+
 /// The grid of `--grid NxM`, if given.
 fn grid_arg(args: &[String]) -> Option<(usize, usize)> {
     args.iter()
@@ -778,6 +884,7 @@ fn grid_arg(args: &[String]) -> Option<(usize, usize)> {
         .and_then(|(a, b)| Some((a.parse().ok()?, b.parse().ok()?)))
 }
 
+/// Runs the studies the flags ask for; returns the name of the document section they fill.
 fn studies(args: &[String]) -> &'static str {
     let has = |flag: &str| args.iter().any(|a| a == flag);
     let quick = has("--quick");
@@ -811,6 +918,10 @@ fn studies(args: &[String]) -> &'static str {
             ],
         );
         return "deformation";
+    }
+    if has("--compressed") {
+        compressed(&grid_arg(args).map_or(vec![(70, 50), (140, 100)], |g| vec![g]));
+        return "compressed";
     }
     if has("--steps") {
         for grid in grid_arg(args).map_or(vec![(35, 25), (70, 50)], |g| vec![g]) {

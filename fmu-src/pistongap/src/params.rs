@@ -294,6 +294,11 @@ pub struct DeformationParams {
     /// revolution with it loses 0.3 % more power at 35 × 25, 4.3 % at 70 × 50.
     #[serde(default = "collapse_band")]
     pub collapse_band: f64,
+    /// A meshed bushing's (block sector's) influence matrix is kept and applied as a
+    /// hierarchical low-rank matrix with this relative Frobenius error against the dense one
+    /// (0: dense).
+    #[serde(default = "influence_tol")]
+    pub influence_tol: f64,
 }
 
 /// The bushing's support in the deformation model.
@@ -329,6 +334,9 @@ pub enum NeighbourPressure {
 fn collapse_band() -> f64 {
     3.0
 }
+fn influence_tol() -> f64 {
+    1e-4
+}
 fn yes() -> bool {
     true
 }
@@ -354,6 +362,7 @@ impl Default for DeformationParams {
             n_axial_piston: piston_rings(),
             relaxation: 0.2,
             collapse_band: collapse_band(),
+            influence_tol: influence_tol(),
             tol: 3e-9,
             max_iter: 40,
         }
@@ -897,6 +906,7 @@ impl Parameters {
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
         in_range("collapse_band", self.deformation.collapse_band, 0.0, 100.0)?;
+        in_range("influence_tol", self.deformation.influence_tol, 0.0, 0.1)?;
         in_range(
             "correction_stiffness_scale",
             self.contact.stiffness_scale,

@@ -405,13 +405,16 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
         "{chamber} vs {floor}"
     );
     let (nc, na) = (24, 12);
-    let (e, nu, p) = (210e9, 0.3, 300e5);
+    // Not the 210 GPa of the other block-sector test: instances in one process share matrices
+    // by key, and this test counts on building its own.
+    let (e, nu, p) = (206e9, 0.3, 300e5);
     let model = MeshModel {
         axis: [42.08e-3, 0.0],
         held: &["support", "cut"],
         material: Material { e, nu },
         n_circ: nc,
         n_axial: na,
+        tol: 0.0,
     };
     let dir = std::env::temp_dir().join(format!("pistongap-mesh-cache-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -420,15 +423,54 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
     // the next loads what the first built; another material is another key.
     let shared = model.load_or_build(&msh, &dir).unwrap();
     assert!(std::sync::Arc::ptr_eq(&inf, &shared));
-    let columns = inf.columns.clone();
+    let cells = inf.cells.clone();
     drop((inf, shared));
     let inf = model.load_or_build(&msh, &dir).unwrap();
-    assert!(inf.build_seconds == 0.0 && inf.columns == columns);
+    assert!(inf.build_seconds == 0.0 && inf.cells == cells);
     let softer = MeshModel {
         material: Material { e: 0.5 * e, nu },
         ..model
     };
     assert_ne!(softer.cache_path(&msh, &dir), model.cache_path(&msh, &dir));
+    // Compressed, the cells' matrix keeps the product within its relative Frobenius bound
+    // (for a smooth and for a cell-to-cell rough pressure) in less memory, and is cached so.
+    let tol = 1e-4;
+    let lean = MeshModel { tol, ..model };
+    let compressed = lean.load_or_build(&msh, &dir).unwrap();
+    let pistongap::solids::mesh_influence::CellMatrix::Dense(columns) = &inf.cells else {
+        panic!("built dense")
+    };
+    let a_f = columns.iter().flatten().map(|a| a * a).sum::<f64>().sqrt();
+    let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let smooth: Vec<f64> = (0..nc * na)
+        .map(|k| p * (1.0 + (k / nc) as f64 / na as f64))
+        .collect();
+    let rough: Vec<f64> = (0..nc * na)
+        .map(|k| p * ((k * 7919) % 13) as f64 / 13.0)
+        .collect();
+    for load in [smooth, rough] {
+        let (mut exact, mut lean_u) = (vec![0.0; nc * na], vec![0.0; nc * na]);
+        inf.apply(&load, p, [p; 2], 0.0, &mut exact);
+        compressed.apply(&load, p, [p; 2], 0.0, &mut lean_u);
+        let err: Vec<f64> = exact.iter().zip(&lean_u).map(|(a, b)| a - b).collect();
+        assert!(
+            norm(&err) <= tol * a_f * norm(&load),
+            "{} vs {}",
+            norm(&err),
+            norm(&load)
+        );
+        assert!(
+            norm(&err) < 1e-3 * norm(&exact),
+            "{} vs {}",
+            norm(&err),
+            norm(&exact)
+        );
+    }
+    assert!(compressed.cells.memory_bytes() < inf.cells.memory_bytes());
+    let lean_cells = compressed.cells.clone();
+    drop(compressed);
+    let reloaded = lean.load_or_build(&msh, &dir).unwrap();
+    assert!(reloaded.build_seconds == 0.0 && reloaded.cells == lean_cells);
     let _ = std::fs::remove_dir_all(&dir);
     let mut u = vec![0.0; nc * na];
     inf.apply(&vec![p; nc * na], 0.0, [0.0; 2], 0.0, &mut u);
@@ -512,6 +554,7 @@ fn own_block_sector_mesh_agrees_with_the_gmsh_one() {
         material: Material { e: 210e9, nu: 0.3 },
         n_circ: nc,
         n_axial: na,
+        tol: 0.0,
     };
     let dir = std::env::temp_dir().join(format!("pistongap-own-sector-{}", std::process::id()));
     let gmsh = model.load_or_build(&msh, &dir).unwrap();

@@ -139,6 +139,7 @@ impl Solids {
             material: bushing.material,
             n_circ,
             n_axial: d.n_axial,
+            tol: d.influence_tol,
         };
         let bushing = match (d.bushing_support, bushing_mesh) {
             (BushingSupport::HeldTube, _) => build(&bushing),

@@ -17,8 +17,10 @@
 //! needs no triangle inside every cell; the opening (the radial displacement away from the
 //! axis) at cell `k` is the average of the gap nodes weighted by the same hat function (its
 //! adjoint). Such a body has no rotational symmetry, so every cell costs one solve, and the
-//! matrix is dense.
+//! matrix is dense. It is kept and applied compressed ([`crate::numerics::hmatrix`]) to the
+//! relative tolerance [`MeshModel::tol`] unless that is 0.
 
+use crate::numerics::hmatrix::HMatrix;
 use crate::numerics::interp::bilinear_periodic;
 use crate::solids::block_mesh::BlockSector;
 use crate::solids::cache::{self, Fnv};
@@ -43,9 +45,11 @@ pub struct MeshModel {
     pub material: Material,
     pub n_circ: usize,
     pub n_axial: usize,
+    /// Relative Frobenius error allowed to the compressed cell matrix (0: kept dense).
+    pub tol: f64,
 }
 
-/// Dense influence matrices of a meshed body, m per Pa.
+/// The influence matrices of a meshed body, m per Pa.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeshInfluence {
     pub n_circ: usize,
@@ -53,8 +57,8 @@ pub struct MeshInfluence {
     /// Gap length covered (the gap group's axial extent), m, and the bore radius.
     pub length: f64,
     pub radius: f64,
-    /// `columns[m][k]`: opening at cell `k` from a unit pressure on cell `m`.
-    pub columns: Vec<Vec<f64>>,
+    /// Opening at every cell from a unit pressure on every cell.
+    pub cells: CellMatrix,
     /// Opening at every cell from a unit pressure on the chamber, on both neighbouring bores
     /// (the group `neighbour`), on the case surfaces, and from a unit pressure in the leading
     /// and in the trailing neighbour's chamber (on its chamber part, half of it on its gap
@@ -70,6 +74,24 @@ pub struct MeshInfluence {
     pub build_seconds: f64,
     /// Why the cache entry was not used though it existed (damaged or altered), if so.
     pub cache_note: Option<String>,
+}
+
+/// The cells' matrix as built, or compressed.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CellMatrix {
+    /// `columns[m][k]`: opening at cell `k` from a unit pressure on cell `m`.
+    Dense(Vec<Vec<f64>>),
+    Compressed(HMatrix),
+}
+
+impl CellMatrix {
+    /// Bytes held by the matrix.
+    pub fn memory_bytes(&self) -> usize {
+        match self {
+            Self::Dense(columns) => 8 * columns.iter().map(Vec::len).sum::<usize>(),
+            Self::Compressed(h) => h.memory_bytes(),
+        }
+    }
 }
 
 /// Tags of the gap triangles, one each, from here on.
@@ -226,7 +248,7 @@ impl MeshModel {
             body.solve_in_place(&mut f);
             sample(&f)
         };
-        let columns = (0..nc * na).map(|k| column(&mut body, &loads[k])).collect();
+        let columns: Vec<Vec<f64>> = (0..nc * na).map(|k| column(&mut body, &loads[k])).collect();
         let unit = |names: &[&str]| -> Vec<(u32, f64)> {
             names
                 .iter()
@@ -245,21 +267,28 @@ impl MeshModel {
             column(&mut body, &load)
         };
         let (lead, trail) = (bore("lead"), bore("trail"));
-        Ok(MeshInfluence {
+        let inf = MeshInfluence {
             n_circ: nc,
             n_axial: na,
             length,
             radius,
-            columns,
+            cells: CellMatrix::Dense(columns),
             chamber,
             neighbour,
             case,
             lead,
             trail,
             dofs: body.dofs(),
-            build_seconds: start.elapsed().as_secs_f64(),
+            build_seconds: 0.0,
             cache_note: None,
-        })
+        };
+        let mut inf = if self.tol > 0.0 {
+            inf.compressed(self.tol)
+        } else {
+            inf
+        };
+        inf.build_seconds = start.elapsed().as_secs_f64();
+        Ok(inf)
     }
 }
 
@@ -271,13 +300,14 @@ impl MeshModel {
 
     /// The key for a mesh described by `source` (its text, or its generator's parameters).
     fn key_of(&self, source: &[u8]) -> u64 {
-        let mut h = Fnv::new(b"pistongap-mesh-influence-v2");
+        let mut h = Fnv::new(b"pistongap-mesh-influence-v3");
         h.eat(source);
         for v in [
             self.axis[0],
             self.axis[1],
             self.material.e,
             self.material.nu,
+            self.tol,
         ] {
             h.eat(&v.to_le_bytes());
         }
@@ -349,32 +379,38 @@ impl MeshModel {
         if b.get(..4)? != b"PGMI" {
             return None;
         }
-        let mut words = b[4..].chunks_exact(8).map(|c| <[u8; 8]>::try_from(c).ok());
-        let mut word = || words.next().flatten();
-        if u64::from_le_bytes(word()?) != key {
+        let mut words = b[4..]
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().expect("8 bytes")));
+        if words.next()? != key {
             return None;
         }
-        let (nc, na) = (
-            u64::from_le_bytes(word()?) as usize,
-            u64::from_le_bytes(word()?) as usize,
-        );
-        let dofs = u64::from_le_bytes(word()?) as usize;
-        if (nc, na) != (self.n_circ, self.n_axial) {
+        let (nc, na) = (words.next()? as usize, words.next()? as usize);
+        let dofs = words.next()? as usize;
+        let compressed = words.next()? == 1;
+        if (nc, na) != (self.n_circ, self.n_axial) || compressed != (self.tol > 0.0) {
             return None;
         }
-        let mut value = || word().map(f64::from_le_bytes).filter(|v| v.is_finite());
+        let mut value = || words.next().map(f64::from_bits).filter(|v| v.is_finite());
         let (length, radius) = (value()?, value()?);
         let n = nc * na;
         let mut column = || (0..n).map(|_| value()).collect::<Option<Vec<f64>>>();
-        let columns = (0..n).map(|_| column()).collect::<Option<Vec<_>>>()?;
         let (chamber, neighbour, case) = (column()?, column()?, column()?);
         let (lead, trail) = (column()?, column()?);
+        let cells = if compressed {
+            CellMatrix::Compressed(HMatrix::decode(n, &mut words)?)
+        } else {
+            CellMatrix::Dense((0..n).map(|_| column()).collect::<Option<Vec<_>>>()?)
+        };
+        if words.next().is_some() {
+            return None;
+        }
         Some(MeshInfluence {
             n_circ: nc,
             n_axial: na,
             length,
             radius,
-            columns,
+            cells,
             chamber,
             neighbour,
             case,
@@ -389,26 +425,67 @@ impl MeshModel {
 
 fn encode(key: u64, inf: &MeshInfluence) -> Vec<u8> {
     let mut out = b"PGMI".to_vec();
-    for w in [key, inf.n_circ as u64, inf.n_axial as u64, inf.dofs as u64] {
+    let compressed = matches!(inf.cells, CellMatrix::Compressed(_));
+    for w in [
+        key,
+        inf.n_circ as u64,
+        inf.n_axial as u64,
+        inf.dofs as u64,
+        compressed as u64,
+    ] {
         out.extend_from_slice(&w.to_le_bytes());
     }
-    let cols = inf.columns.iter().chain([
+    let boundary = [
         &inf.chamber,
         &inf.neighbour,
         &inf.case,
         &inf.lead,
         &inf.trail,
-    ]);
+    ];
     for v in [inf.length, inf.radius]
         .into_iter()
-        .chain(cols.flatten().copied())
+        .chain(boundary.into_iter().flatten().copied())
     {
         out.extend_from_slice(&v.to_le_bytes());
+    }
+    match &inf.cells {
+        CellMatrix::Dense(columns) => {
+            for v in columns.iter().flatten() {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        CellMatrix::Compressed(h) => h.encode(&mut out),
     }
     out
 }
 
+/// The centres of the surface grid's cells on the bore (as [`GapSurface::hats`] places them),
+/// `(x, y, z)` about its axis, m.
+fn cell_centres(nc: usize, na: usize, length: f64, radius: f64) -> Vec<[f64; 3]> {
+    (0..nc * na)
+        .map(|k| {
+            let theta = ((k % nc) as f64 + 0.5) / nc as f64 * TAU;
+            let z = ((k / nc) as f64 + 0.5) / na as f64 * length;
+            [radius * theta.cos(), radius * theta.sin(), z]
+        })
+        .collect()
+}
+
 impl MeshInfluence {
+    /// These matrices with the cells' matrix compressed to the relative tolerance `tol` (> 0)
+    /// from the dense one (as they are if already compressed).
+    pub fn compressed(self, tol: f64) -> Self {
+        let CellMatrix::Dense(columns) = &self.cells else {
+            return self;
+        };
+        let points = cell_centres(self.n_circ, self.n_axial, self.length, self.radius);
+        let h = HMatrix::compress(&points, |row, col| columns[col][row], tol);
+        Self {
+            cells: CellMatrix::Compressed(h),
+            ..self
+        }
+    }
+
     /// Gap opening at every cell for a pressure per cell, the chamber pressure, the
     /// neighbouring chambers' pressures `[leading, trailing]` and the case pressure.
     pub fn apply(
@@ -428,12 +505,17 @@ impl MeshInfluence {
                 + trail * self.trail[k]
                 + p_case * self.case[k];
         }
-        for (col, &p) in self.columns.iter().zip(p_cells) {
-            if p != 0.0 {
-                for (o, c) in out.iter_mut().zip(col) {
-                    *o += p * c;
+        match &self.cells {
+            CellMatrix::Dense(columns) => {
+                for (col, &p) in columns.iter().zip(p_cells) {
+                    if p != 0.0 {
+                        for (o, c) in out.iter_mut().zip(col) {
+                            *o += p * c;
+                        }
+                    }
                 }
             }
+            CellMatrix::Compressed(h) => h.apply_add(p_cells, out),
         }
     }
 }
