@@ -827,10 +827,15 @@ fn compressed(grids: &[(usize, usize)]) {
         let t_dense = time_per_call(1.0, || {
             std::hint::black_box(product(&dense, &smooth));
         });
+        // A matrix loaded from the cache took no build here.
+        let build = if dense.build_seconds > 0.0 {
+            format!("{:.0} s", dense.build_seconds)
+        } else {
+            "cached".to_string()
+        };
         out!(
-            "| {nc} x {na} | {} | {:.0} s | dense | | {:.1} MiB | 1 | | {:.3} ms | 1 | | |",
+            "| {nc} x {na} | {} | {build} | dense | | {:.1} MiB | 1 | | {:.3} ms | 1 | | |",
             dense.dofs,
-            dense.build_seconds,
             dense_bytes as f64 / 1048576.0,
             t_dense * 1e3
         );

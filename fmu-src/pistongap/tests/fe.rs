@@ -423,7 +423,7 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
     // the next loads what the first built; another material is another key.
     let shared = model.load_or_build(&msh, &dir).unwrap();
     assert!(std::sync::Arc::ptr_eq(&inf, &shared));
-    let cells = inf.cells.clone();
+    let (cells, built_in) = (inf.cells.clone(), inf.build_seconds);
     drop((inf, shared));
     let inf = model.load_or_build(&msh, &dir).unwrap();
     assert!(inf.build_seconds == 0.0 && inf.cells == cells);
@@ -513,7 +513,7 @@ fn block_sector_from_gmsh_gives_influence_matrices() {
          300 bar in the neighbours: mean {ring_mean:.2e} m, facing them {:.2e} and {:.2e} m",
         inf.dofs,
         nc * na + 5,
-        inf.build_seconds,
+        built_in,
         ring[0],
         ring[nc / 2],
         neighbours[7],

@@ -18,11 +18,28 @@
 
 use std::ops::Range;
 
-/// Admissibility: a block is low-rank when `min(diam) <= ETA * dist` of its two clusters (2:
-/// the smallest memory of the block sector's matrix at 70 × 50 among 0.5, 1, 2 and 4).
+/// How the matrix is split into blocks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Partition {
+    /// Admissibility: a block is low-rank when `min(diam) <= eta * dist` of its two clusters.
+    pub eta: f64,
+    /// Most points in a leaf cluster.
+    pub leaf: usize,
+}
+
+impl Default for Partition {
+    fn default() -> Self {
+        Self {
+            eta: ETA,
+            leaf: LEAF,
+        }
+    }
+}
+
+/// The default admissibility.
 pub const ETA: f64 = 2.0;
 
-/// Most points in a leaf cluster.
+/// The default leaf size.
 pub const LEAF: usize = 32;
 
 /// A compressed square matrix; [`HMatrix::apply_add`] adds its product with a vector.
@@ -88,6 +105,7 @@ impl Cluster {
 
 /// Splits `order[range]` (indices into `points`) into a tree below a new node; returns the node.
 fn cluster(
+    leaf: usize,
     points: &[[f64; 3]],
     order: &mut [usize],
     range: Range<usize>,
@@ -107,7 +125,7 @@ fn cluster(
         hi,
         children: None,
     });
-    if range.len() > LEAF {
+    if range.len() > leaf {
         let axis = (0..3)
             .max_by(|&a, &b| (hi[a] - lo[a]).total_cmp(&(hi[b] - lo[b])))
             .unwrap_or(0);
@@ -115,17 +133,17 @@ fn cluster(
         order[range.clone()].select_nth_unstable_by(mid - range.start, |&a, &b| {
             points[a][axis].total_cmp(&points[b][axis])
         });
-        let first = cluster(points, order, range.start..mid, tree);
-        let second = cluster(points, order, mid..range.end, tree);
+        let first = cluster(leaf, points, order, range.start..mid, tree);
+        let second = cluster(leaf, points, order, mid..range.end, tree);
         tree[node].children = Some([first, second]);
     }
     node
 }
 
 /// The blocks of the partition below the pair `(a, b)`: `(rows, cols, admissible)`.
-fn partition(tree: &[Cluster], a: usize, b: usize, out: &mut Vec<(usize, usize, bool)>) {
+fn partition(eta: f64, tree: &[Cluster], a: usize, b: usize, out: &mut Vec<(usize, usize, bool)>) {
     let (ca, cb) = (&tree[a], &tree[b]);
-    if ca.diameter().min(cb.diameter()) <= ETA * ca.distance(cb) {
+    if ca.diameter().min(cb.diameter()) <= eta * ca.distance(cb) {
         out.push((a, b, true));
         return;
     }
@@ -133,13 +151,13 @@ fn partition(tree: &[Cluster], a: usize, b: usize, out: &mut Vec<(usize, usize, 
         (Some(sa), Some(sb)) => {
             for x in sa {
                 for y in sb {
-                    partition(tree, x, y, out);
+                    partition(eta, tree, x, y, out);
                 }
             }
         }
         // Clusters of one tree at the same depth are leaves together, up to one level.
-        (Some(sa), None) => sa.into_iter().for_each(|x| partition(tree, x, b, out)),
-        (None, Some(sb)) => sb.into_iter().for_each(|y| partition(tree, a, y, out)),
+        (Some(sa), None) => sa.into_iter().for_each(|x| partition(eta, tree, x, b, out)),
+        (None, Some(sb)) => sb.into_iter().for_each(|y| partition(eta, tree, a, y, out)),
         (None, None) => out.push((a, b, false)),
     }
 }
@@ -188,13 +206,23 @@ impl HMatrix {
     /// Compresses the `n × n` matrix with entries `entry(row, col)` whose rows and columns
     /// belong to `points`, to a relative Frobenius error of at most `tol` (> 0).
     pub fn compress(points: &[[f64; 3]], entry: impl Fn(usize, usize) -> f64, tol: f64) -> Self {
+        Self::compress_with(points, entry, tol, Partition::default())
+    }
+
+    /// As [`Self::compress`], with the blocks split as `split` says.
+    pub fn compress_with(
+        points: &[[f64; 3]],
+        entry: impl Fn(usize, usize) -> f64,
+        tol: f64,
+        split: Partition,
+    ) -> Self {
         let n = points.len();
         let mut order: Vec<usize> = (0..n).collect();
         let mut tree = Vec::new();
         let mut pairs = Vec::new();
         if n > 0 {
-            let root = cluster(points, &mut order, 0..n, &mut tree);
-            partition(&tree, root, root, &mut pairs);
+            let root = cluster(split.leaf.max(1), points, &mut order, 0..n, &mut tree);
+            partition(split.eta, &tree, root, root, &mut pairs);
         }
         let norm2: f64 = (0..n)
             .flat_map(|j| (0..n).map(move |i| (i, j)))

@@ -19,6 +19,8 @@ pub struct SparseSpd {
     factor: Vec<f64>,
     factor_buffer: MemBuffer,
     solve_buffer: MemBuffer,
+    /// Right-hand sides `solve_buffer` is sized for.
+    solve_columns: usize,
     factorized: bool,
 }
 
@@ -77,6 +79,7 @@ impl SparseSpd {
             factor,
             factor_buffer,
             solve_buffer,
+            solve_columns: 1,
             factorized: false,
         })
     }
@@ -134,10 +137,22 @@ impl SparseSpd {
 
     /// Solves `A x = rhs` in place with the last factorisation.
     pub fn solve_in_place(&mut self, rhs: &mut [f64]) {
+        self.solve_columns_in_place(rhs, 1);
+    }
+
+    /// Solves `A X = rhs` in place for the `k` right-hand sides stored one column after the
+    /// other in `rhs` (column-major `n × k`): one pass over the factor for all of them, which
+    /// is several times cheaper per column than `k` single solves.
+    pub fn solve_columns_in_place(&mut self, rhs: &mut [f64], k: usize) {
         assert!(self.factorized, "solve before factorize");
+        assert_eq!(rhs.len(), self.n * k, "rhs is not {} × {k}", self.n);
+        if k > self.solve_columns {
+            self.solve_buffer =
+                MemBuffer::new(self.symbolic.solve_in_place_scratch::<f64>(k, Par::Seq));
+            self.solve_columns = k;
+        }
         let llt = LltRef::<'_, usize, f64>::new(&self.symbolic, &self.factor);
-        let n = self.n;
-        let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        let rhs = MatMut::from_column_major_slice_mut(rhs, self.n, k);
         llt.solve_in_place_with_conj(
             Conj::No,
             rhs,
@@ -172,9 +187,20 @@ mod tests {
         let mut b: Vec<f64> = (0..n)
             .map(|i| 3.0 * x_true[i] - x_true[(i + 1) % n] - x_true[(i + n - 1) % n])
             .collect();
+        // Three right-hand sides at once: the same solution scaled.
+        let mut many: Vec<f64> = [1.0, -2.0, 0.5]
+            .iter()
+            .flat_map(|s| b.iter().map(move |v| s * v))
+            .collect();
         a.solve_in_place(&mut b);
         for i in 0..n {
             assert!((b[i] - x_true[i]).abs() < 1e-12);
+        }
+        a.solve_columns_in_place(&mut many, 3);
+        for (k, s) in [1.0, -2.0, 0.5].iter().enumerate() {
+            for i in 0..n {
+                assert!((many[k * n + i] - s * x_true[i]).abs() < 1e-12);
+            }
         }
     }
 }

@@ -383,12 +383,20 @@ impl Body {
 
     /// Displacements for nodal forces `f` (overwritten), m.
     pub fn solve_in_place(&mut self, f: &mut [f64]) {
-        for (v, &fx) in f.iter_mut().zip(&self.fixed) {
-            if fx {
-                *v = 0.0;
+        self.solve_columns_in_place(f, 1);
+    }
+
+    /// Displacements for `k` load cases at once, their nodal forces stored one after the other
+    /// in `f` (overwritten by their displacements), m.
+    pub fn solve_columns_in_place(&mut self, f: &mut [f64], k: usize) {
+        for column in f.chunks_exact_mut(self.fixed.len()) {
+            for (v, &fx) in column.iter_mut().zip(&self.fixed) {
+                if fx {
+                    *v = 0.0;
+                }
             }
         }
-        self.k.solve_in_place(f);
+        self.k.solve_columns_in_place(f, k);
     }
 }
 

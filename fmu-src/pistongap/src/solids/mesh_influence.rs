@@ -20,7 +20,7 @@
 //! matrix is dense. It is kept and applied compressed ([`crate::numerics::hmatrix`]) to the
 //! relative tolerance [`MeshModel::tol`] unless that is 0.
 
-use crate::numerics::hmatrix::HMatrix;
+use crate::numerics::hmatrix::{HMatrix, Partition};
 use crate::numerics::interp::bilinear_periodic;
 use crate::solids::block_mesh::BlockSector;
 use crate::solids::cache::{self, Fnv};
@@ -93,6 +93,10 @@ impl CellMatrix {
         }
     }
 }
+
+/// Load cases solved together in the build (a batch of displacements takes
+/// `SOLVE_BATCH · dofs · 8` bytes: 51 MB for 200 000 dofs).
+const SOLVE_BATCH: usize = 32;
 
 /// Tags of the gap triangles, one each, from here on.
 pub const FIRST_CELL_TAG: u32 = 1_000_000;
@@ -248,7 +252,22 @@ impl MeshModel {
             body.solve_in_place(&mut f);
             sample(&f)
         };
-        let columns: Vec<Vec<f64>> = (0..nc * na).map(|k| column(&mut body, &loads[k])).collect();
+        // The cells' load cases in batches, one pass over the factor each.
+        let dofs = body.dofs();
+        let mut batch = vec![0.0; SOLVE_BATCH * dofs];
+        let mut columns: Vec<Vec<f64>> = Vec::with_capacity(nc * na);
+        for cells in loads.chunks(SOLVE_BATCH) {
+            let f = &mut batch[..cells.len() * dofs];
+            f.iter_mut().for_each(|v| *v = 0.0);
+            for (load, fk) in cells.iter().zip(f.chunks_exact_mut(dofs)) {
+                for &(t, p) in load {
+                    body.add_pressure(t, p, fk);
+                }
+            }
+            body.solve_columns_in_place(f, cells.len());
+            columns.extend(f.chunks_exact(dofs).map(&sample));
+        }
+        drop(batch);
         let unit = |names: &[&str]| -> Vec<(u32, f64)> {
             names
                 .iter()
@@ -475,11 +494,16 @@ impl MeshInfluence {
     /// These matrices with the cells' matrix compressed to the relative tolerance `tol` (> 0)
     /// from the dense one (as they are if already compressed).
     pub fn compressed(self, tol: f64) -> Self {
+        self.compressed_with(tol, Partition::default())
+    }
+
+    /// As [`Self::compressed`], with the blocks split as `split` says.
+    pub fn compressed_with(self, tol: f64, split: Partition) -> Self {
         let CellMatrix::Dense(columns) = &self.cells else {
             return self;
         };
         let points = cell_centres(self.n_circ, self.n_axial, self.length, self.radius);
-        let h = HMatrix::compress(&points, |row, col| columns[col][row], tol);
+        let h = HMatrix::compress_with(&points, |row, col| columns[col][row], tol, split);
         Self {
             cells: CellMatrix::Compressed(h),
             ..self
