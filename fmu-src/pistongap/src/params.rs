@@ -794,6 +794,23 @@ pub(crate) fn in_range(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<(
     }
 }
 
+/// `influence_tol`: 0 (dense) or in `[MIN_TOL, 0.1]`, the compressed form's range.
+fn influence_tol_in_range(v: f64) -> Result<(), ParamError> {
+    use crate::numerics::hmatrix::MIN_TOL;
+    if v == 0.0 {
+        return Ok(());
+    }
+    in_range("influence_tol", v, MIN_TOL, 0.1).map_err(|_| {
+        ParamError::new(
+            "influence_tol",
+            v,
+            format!(
+                "must be 0 (the dense matrix) or lie in [{MIN_TOL:e}, 0.1] (the single-precision compressed form honours no smaller one)"
+            ),
+        )
+    })
+}
+
 impl Parameters {
     /// The memory an instance of these parameters needs, bytes: the film's fields and solver
     /// per cell, and with deformation the bodies' influence matrices (a meshed bushing's dense
@@ -906,7 +923,7 @@ impl Parameters {
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
         in_range("collapse_band", self.deformation.collapse_band, 0.0, 100.0)?;
-        in_range("influence_tol", self.deformation.influence_tol, 0.0, 0.1)?;
+        influence_tol_in_range(self.deformation.influence_tol)?;
         in_range(
             "correction_stiffness_scale",
             self.contact.stiffness_scale,

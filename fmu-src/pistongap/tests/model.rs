@@ -853,6 +853,28 @@ fn oils_that_the_film_cannot_be_solved_with_are_refused_with_the_reason() {
     p.validate().unwrap();
 }
 
+/// `influence_tol`: 0 (dense) and the compressed form's range pass; below what single precision
+/// honours, or above 0.1, an error that names it.
+#[test]
+fn influence_tolerance_is_zero_or_in_the_compressed_range() {
+    for (tol, ok) in [
+        (0.0, true),
+        (1e-6, true),
+        (1e-4, true),
+        (0.1, true),
+        (1e-8, false),
+        (0.2, false),
+        (-1e-4, false),
+    ] {
+        let mut p = Parameters::default();
+        p.deformation.influence_tol = tol;
+        match p.validate() {
+            Ok(()) => assert!(ok, "{tol} accepted"),
+            Err(e) => assert!(!ok && e.to_string().contains("influence_tol"), "{tol}: {e}"),
+        }
+    }
+}
+
 /// The spinning piston without stroke: chamber, case and cavitation at 1 bar, a steady
 /// side load; every cell starts on the cavitation floor.
 fn centred_spinning_piston(solver: pistongap::params::BalanceSolver) -> PistonGapModel {

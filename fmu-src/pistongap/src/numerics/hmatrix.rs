@@ -5,13 +5,14 @@
 //! Matrices*, 2008, ch. 3).
 //!
 //! The points are split into a binary cluster tree (median bisection along the longest side of
-//! the bounding box). A pair of clusters whose smaller diameter is at most [`ETA`] times their
-//! distance is *admissible*: its block is stored as `U Vᵀ` of low rank, found by adaptive cross
-//! approximation with full pivoting on the block; the other blocks are split further down to the
-//! leaves, where they are kept dense. Each low-rank block stops when its remainder's Frobenius
-//! norm is below `tol · ‖A‖_F · sqrt(|block| / n²)`, so the whole matrix satisfies
+//! the bounding box). A pair of clusters whose smaller diameter is at most `eta` ([`Partition`])
+//! times their distance is *admissible*: its block is stored as `U Vᵀ` of low rank, found by
+//! adaptive cross approximation with full pivoting on the block and recompressed to its best
+//! rank by a singular value decomposition of the factors; the other blocks are split further
+//! down to the leaves, where they are kept dense. Each low-rank block's error has a Frobenius
+//! norm below `tol · ‖A‖_F · sqrt(|block| / n²)`, so the whole matrix satisfies
 //! `‖A − H‖_F ≤ tol · ‖A‖_F`. A block whose factors would take as much room as its entries
-//! stays dense.
+//! stays dense. The entries are stored in single precision (see [`BlockData`]).
 //!
 //! Memory and the product's cost grow as `n log n · rank` instead of `n²`; the compression
 //! itself reads every entry once (it starts from the dense matrix) and costs `n² · rank`.
@@ -36,10 +37,13 @@ impl Default for Partition {
     }
 }
 
-/// The default admissibility.
+/// The default admissibility. On the block sector's matrix at 70 × 50 cells and `tol` 1e-4,
+/// the memory is 10.3 times below the dense matrix's at 2 and 4, 10.4 at 8, 4.7 at 1 (cut off
+/// too early, the blocks are too big for low rank) and 2.1 at 0.5.
 pub const ETA: f64 = 2.0;
 
-/// The default leaf size.
+/// The default leaf size: there, 8, 16 and 32 store as much (10.3 times less than dense) and 64
+/// more (8.5); 32 has the fewest blocks, so the fastest product.
 pub const LEAF: usize = 32;
 
 /// A compressed square matrix; [`HMatrix::apply_add`] adds its product with a vector.
@@ -62,17 +66,37 @@ struct Block {
     data: BlockData,
 }
 
+/// Entries are kept in single precision and the products add in double precision. The rounding
+/// changes an entry, or a factor of a low-rank block in its singular-value form, by at most
+/// 2⁻²⁴ of itself, so the whole matrix by at most 2⁻²³ ‖A‖_F ≈ 1.2e-7 ‖A‖_F: the part of the
+/// budget the truncation leaves ([`TRUNCATION_SHARE`]) covers it down to [`MIN_TOL`].
 #[derive(Debug, Clone, PartialEq)]
 enum BlockData {
     /// Row-major entries.
-    Dense(Vec<f64>),
+    Dense(Vec<f32>),
     /// `sum_l u_l v_lᵀ`: `u` holds the `rank` columns (length `rows`) one after the other, `v`
     /// the `rank` rows (length `cols`).
     LowRank {
         rank: usize,
-        u: Vec<f64>,
-        v: Vec<f64>,
+        u: Vec<f32>,
+        v: Vec<f32>,
     },
+}
+
+/// The smallest tolerance the single-precision storage honours.
+pub const MIN_TOL: f64 = 1e-6;
+
+/// The share of a block's error budget its truncation may take; the rest of the whole matrix's
+/// budget is left to the rounding to single precision (`1.2e-7 / tol` of it: 12 % at
+/// [`MIN_TOL`]).
+const TRUNCATION_SHARE: f64 = 0.8;
+
+/// The share of the truncation budget the cross approximation may leave as remainder before
+/// its factors are recompressed by a singular value decomposition to the rest.
+const ACA_SHARE: f64 = 0.2;
+
+fn to_single(x: &[f64]) -> Vec<f32> {
+    x.iter().map(|&v| v as f32).collect()
 }
 
 /// A node of the cluster tree: a contiguous range of the cluster order and its bounding box.
@@ -162,10 +186,75 @@ fn partition(eta: f64, tree: &[Cluster], a: usize, b: usize, out: &mut Vec<(usiz
     }
 }
 
+/// A low-rank form of the row-major `m × n` block `r` (consumed) with an error of Frobenius
+/// norm at most `budget`: adaptive cross approximation with full pivoting to a part of the
+/// budget, then the factors' singular value decomposition truncated to the rest (the cross
+/// approximation's rank is close to, but above, the best one). `None` when the factors would
+/// not be smaller than the block.
+fn low_rank(r: Vec<f64>, m: usize, n: usize, budget: f64) -> Option<BlockData> {
+    let (rank, u, v, remainder) = cross_approximation(r, m, n, ACA_SHARE * budget)?;
+    let (rank, u, v) = recompress(rank, &u, &v, m, n, budget - remainder);
+    Some(BlockData::LowRank {
+        rank,
+        u: to_single(&u),
+        v: to_single(&v),
+    })
+}
+
+/// `U Vᵀ` (`u`: `rank` columns of length `m`, `v`: `rank` rows of length `n`) truncated to its
+/// fewest singular values whose dropped rest has Frobenius norm at most `budget`: from the QR
+/// factors `U = Q_u R_u`, `V = Q_v R_v` and the SVD of the small core `R_u R_vᵀ = X S Yᵀ`,
+/// the new factors are `Q_u X S` and `Q_v Y`.
+fn recompress(
+    rank: usize,
+    u: &[f64],
+    v: &[f64],
+    m: usize,
+    n: usize,
+    budget: f64,
+) -> (usize, Vec<f64>, Vec<f64>) {
+    use nalgebra::DMatrix;
+    if rank < 2 {
+        return (rank, u.to_vec(), v.to_vec());
+    }
+    let (qu, ru) = DMatrix::from_column_slice(m, rank, u).qr().unpack();
+    let (qv, rv) = DMatrix::from_column_slice(n, rank, v).qr().unpack();
+    let svd = (ru * rv.transpose()).svd(true, true);
+    let (Some(x), Some(yt)) = (svd.u, svd.v_t) else {
+        return (rank, u.to_vec(), v.to_vec());
+    };
+    let mut by_size: Vec<usize> = (0..rank).collect();
+    by_size.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+    // Keep the fewest leading values whose dropped tail fits the budget.
+    let mut dropped2 = 0.0;
+    let mut kept = rank;
+    while kept > 1 {
+        let s = svd.singular_values[by_size[kept - 1]];
+        if dropped2 + s * s > budget * budget {
+            break;
+        }
+        dropped2 += s * s;
+        kept -= 1;
+    }
+    let (mut nu, mut nv) = (Vec::with_capacity(kept * m), Vec::with_capacity(kept * n));
+    for &l in &by_size[..kept] {
+        let s = svd.singular_values[l];
+        nu.extend((&qu * x.column(l)).iter().map(|a| a * s));
+        nv.extend((&qv * yt.row(l).transpose()).iter());
+    }
+    (kept, nu, nv)
+}
+
 /// Adaptive cross approximation with full pivoting of the row-major `m × n` block `r`
-/// (consumed as the remainder) to a remainder of Frobenius norm at most `budget`; `None` when
-/// the factors would not be smaller than the block.
-fn cross_approximation(mut r: Vec<f64>, m: usize, n: usize, budget: f64) -> Option<BlockData> {
+/// (consumed as the remainder) to a remainder of Frobenius norm at most `budget`: the rank,
+/// the factors as in [`BlockData::LowRank`] and the remainder's norm; `None` when the factors
+/// would not be smaller than the block.
+fn cross_approximation(
+    mut r: Vec<f64>,
+    m: usize,
+    n: usize,
+    budget: f64,
+) -> Option<(usize, Vec<f64>, Vec<f64>, f64)> {
     let (mut u, mut v) = (Vec::new(), Vec::new());
     let mut rank = 0;
     let (mut norm2, mut pivot) = remainder_stats(&r);
@@ -187,7 +276,7 @@ fn cross_approximation(mut r: Vec<f64>, m: usize, n: usize, budget: f64) -> Opti
         v.extend_from_slice(&row);
         rank += 1;
     }
-    Some(BlockData::LowRank { rank, u, v })
+    Some((rank, u, v, norm2.sqrt()))
 }
 
 /// The squared Frobenius norm of a remainder and the index of its largest entry.
@@ -204,7 +293,8 @@ fn remainder_stats(r: &[f64]) -> (f64, usize) {
 
 impl HMatrix {
     /// Compresses the `n × n` matrix with entries `entry(row, col)` whose rows and columns
-    /// belong to `points`, to a relative Frobenius error of at most `tol` (> 0).
+    /// belong to `points`, to a relative Frobenius error of at most `tol` (at least
+    /// [`MIN_TOL`]; a smaller one is taken as that).
     pub fn compress(points: &[[f64; 3]], entry: impl Fn(usize, usize) -> f64, tol: f64) -> Self {
         Self::compress_with(points, entry, tol, Partition::default())
     }
@@ -217,6 +307,7 @@ impl HMatrix {
         split: Partition,
     ) -> Self {
         let n = points.len();
+        let tol = tol.max(MIN_TOL);
         let mut order: Vec<usize> = (0..n).collect();
         let mut tree = Vec::new();
         let mut pairs = Vec::new();
@@ -238,11 +329,11 @@ impl HMatrix {
                     .flat_map(|i| cols.clone().map(move |j| (i, j)))
                     .map(|(i, j)| entry(order[i], order[j]))
                     .collect();
-                let budget = tol * (norm2 * (m * k) as f64).sqrt() / n as f64;
+                let budget = TRUNCATION_SHARE * tol * (norm2 * (m * k) as f64).sqrt() / n as f64;
                 let data = admissible
-                    .then(|| cross_approximation(dense.clone(), m, k, budget))
+                    .then(|| low_rank(dense.clone(), m, k, budget))
                     .flatten()
-                    .unwrap_or(BlockData::Dense(dense));
+                    .unwrap_or_else(|| BlockData::Dense(to_single(&dense)));
                 Block { rows, cols, data }
             })
             .collect();
@@ -281,7 +372,7 @@ impl HMatrix {
 
     /// Bytes held, the ordering included.
     pub fn memory_bytes(&self) -> usize {
-        8 * (self.stored().0 + self.order.len())
+        size_of::<f32>() * self.stored().0 + size_of::<usize>() * self.order.len()
     }
 
     /// The largest rank of a low-rank block.
@@ -311,7 +402,9 @@ impl HMatrix {
                 BlockData::LowRank { u, v, .. } => {
                     for (ul, vl) in u.chunks_exact(yb.len()).zip(v.chunks_exact(xb.len())) {
                         let t = dot(vl, xb);
-                        yb.iter_mut().zip(ul).for_each(|(y, &a)| *y += t * a);
+                        yb.iter_mut()
+                            .zip(ul)
+                            .for_each(|(y, &a)| *y += t * f64::from(a));
                     }
                 }
             }
@@ -342,7 +435,11 @@ impl HMatrix {
                     u.iter().chain(v).collect()
                 }
             };
-            values.into_iter().for_each(|x| word(x.to_bits()));
+            // Two values to a word, the first in the low half; an odd count ends in a 0.
+            for pair in values.chunks(2) {
+                let bits = |k: usize| pair.get(k).map_or(0, |x| u64::from(x.to_bits()));
+                word(bits(0) | bits(1) << 32);
+            }
         }
     }
 
@@ -386,9 +483,15 @@ impl HMatrix {
             if kind > m.min(k) + 1 {
                 return None;
             }
-            let values = (0..len)
-                .map(|_| words.next().map(f64::from_bits).filter(|x| x.is_finite()))
-                .collect::<Option<Vec<f64>>>()?;
+            let mut values = Vec::with_capacity(len.min(n * n));
+            for _ in 0..len.div_ceil(2) {
+                let w = words.next()?;
+                values.extend([w as u32, (w >> 32) as u32].map(f32::from_bits));
+            }
+            values.truncate(len);
+            if !values.iter().all(|x| x.is_finite()) {
+                return None;
+            }
             let data = if kind == 0 {
                 BlockData::Dense(values)
             } else {
@@ -415,8 +518,8 @@ impl HMatrix {
     }
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+fn dot(a: &[f32], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(&x, y)| f64::from(x) * y).sum()
 }
 
 #[cfg(test)]

@@ -337,6 +337,10 @@ impl MeshModel {
         for n in [self.n_circ, self.n_axial] {
             h.eat(&(n as u64).to_le_bytes());
         }
+        if self.tol > 0.0 {
+            // The compressed form's layout (single precision, two values to a word).
+            h.eat(b"hmatrix-f32");
+        }
         h.0
     }
 
