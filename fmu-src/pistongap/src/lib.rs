@@ -26,6 +26,7 @@ pub mod model;
 pub mod motion;
 pub mod numerics;
 pub mod params;
+pub mod sensors;
 pub mod solids;
 pub mod thermal;
 

@@ -35,6 +35,7 @@ use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
 use crate::params::{CorrectionMethod, NeighbourPressure, Parameters, TimeStepping, in_range};
+use crate::sensors::{self, AtHole, FilmAtHoles, SENSORS};
 use crate::solids::block_mesh::BORES;
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
 use crate::thermal::bodies::OnBody;
@@ -217,6 +218,12 @@ pub struct Outputs {
     pub p_dissipation: f64,
     #[serde(default)]
     pub thermal_change: f64,
+    /// The pressure sensors behind their capillary holes ([`crate::sensors`]) and the film
+    /// pressure at their holes, Pa.
+    #[serde(default)]
+    pub p_sensor: [f64; SENSORS],
+    #[serde(default)]
+    pub p_film_sensor: [f64; SENSORS],
 }
 
 /// The state that evolves (what a saved FMU state must hold).
@@ -301,6 +308,9 @@ pub struct State {
     /// The Newton Jacobian the last balance left (`reuse_jacobian`), column-major, N s/m.
     #[serde(default)]
     pub jacobian: Option<[f64; 16]>,
+    /// The pressure sensors' volumes, Pa.
+    #[serde(default)]
+    pub sensor_pressure: [f64; SENSORS],
 }
 
 /// `T_film` must lie within the oil table's temperatures.
@@ -604,6 +614,7 @@ impl PistonGapModel {
             dt_prev: 0.0,
             step_next: 0.0,
             jacobian: None,
+            sensor_pressure: [0.0; SENSORS],
             pressure_before: Vec::new(),
             void_before: Vec::new(),
             dt_last: 0.0,
@@ -1431,7 +1442,26 @@ impl PistonGapModel {
         Ok(result)
     }
 
+    /// What the pressure sensors' holes see of the film just balanced.
+    fn holes(&self, inst: &Instant) -> [AtHole; SENSORS] {
+        let g = &self.params.geometry;
+        let film = FilmAtHoles {
+            grid: &inst.grid,
+            p: &self.state.pressure,
+            h: &inst.film.h.values,
+            mu: &inst.props.mu,
+            rho: &inst.props.rho,
+            drho_dp: &inst.props.drho_dp,
+            offset: g.l_e + g.l_f - inst.extent.zeta_dc,
+            h_min: self.params.h_min,
+            p_dc: self.state.inputs.p_dc,
+            p_case: self.params.p_case,
+        };
+        std::array::from_fn(|k| film.at(&self.params.sensors, k))
+    }
+
     fn set_outputs(&mut self, b: &Balance, inst: &Instant) {
+        let holes = self.holes(inst);
         let e = self
             .state
             .axis
@@ -1461,6 +1491,8 @@ impl PistonGapModel {
             0.0
         };
         o.shaft_angle = self.state.phi;
+        o.p_sensor = self.state.sensor_pressure;
+        o.p_film_sensor = holes.map(|h| h.p);
         o.l_gap = inst.grid.length;
         o.f_side = (b.loads.radial[0].powi(2) + b.loads.radial[1].powi(2)).sqrt();
         o.balance_residual = b.residual;
@@ -1598,6 +1630,8 @@ impl PistonGapModel {
             (b, inst) = self.balance(inputs, dt, None)?;
             self.heat(inputs, &inst, 0.0, &mut report)?;
         }
+        // The sensors start settled at the film's pressure.
+        self.state.sensor_pressure = self.holes(&inst).map(|h| h.p);
         self.set_outputs(&b, &inst);
         report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
         let o = &mut self.state.outputs;
@@ -1849,6 +1883,8 @@ impl PistonGapModel {
             before = now;
             self.state.v_leak += q;
             self.state.e_loss += e;
+            let holes = self.holes(&inst);
+            sensors::advance(&mut self.state.sensor_pressure, holes, dt);
             self.set_outputs(&b, &inst);
             report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
             self.write_fields_if_due()?;
@@ -1883,7 +1919,7 @@ impl PistonGapModel {
 
 impl Outputs {
     /// All outputs, for checks that none is NaN.
-    pub fn as_array(&self) -> [f64; 39] {
+    pub fn as_array(&self) -> [f64; 39 + 2 * SENSORS] {
         [
             self.f_friction,
             self.m_friction,
@@ -1924,6 +1960,12 @@ impl Outputs {
             self.q_heat_bore,
             self.p_dissipation,
             self.thermal_change,
+            self.p_sensor[0],
+            self.p_sensor[1],
+            self.p_sensor[2],
+            self.p_film_sensor[0],
+            self.p_film_sensor[1],
+            self.p_film_sensor[2],
         ]
     }
 }

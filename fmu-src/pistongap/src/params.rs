@@ -3,7 +3,10 @@
 //! values are SI.
 
 use crate::error::ParamError;
+use crate::sensors::SENSORS;
+pub use crate::sensors::SensorParams;
 use serde::{Deserialize, Serialize};
+use std::f64::consts::TAU;
 
 /// Machine geometry and masses (reference-pump.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -746,6 +749,9 @@ pub struct Parameters {
     /// Heat in the film and the solids.
     #[serde(default)]
     pub thermal: ThermalParams,
+    /// Pressure sensors behind capillary holes in the bore (outputs only).
+    #[serde(default)]
+    pub sensors: SensorParams,
 }
 
 impl Default for Parameters {
@@ -769,6 +775,7 @@ impl Default for Parameters {
             h_g: 10e-6,
             fields_every: 0.0,
             thermal: ThermalParams::default(),
+            sensors: SensorParams::default(),
         }
     }
 }
@@ -792,6 +799,36 @@ pub(crate) fn in_range(name: &'static str, v: f64, lo: f64, hi: f64) -> Result<(
             format!("must lie in [{lo}, {hi}]"),
         ))
     }
+}
+
+impl Default for SensorParams {
+    fn default() -> Self {
+        Self::reference(Geometry::default().l_f)
+    }
+}
+
+/// The sensors' positions (from the bushing's chamber end; a hole beyond its case end sees the
+/// case) and their sizes.
+fn validate_sensors(s: &SensorParams) -> Result<(), ParamError> {
+    const Z: [&str; SENSORS] = ["z_sensor_1", "z_sensor_2", "z_sensor_3"];
+    const ANGLE: [&str; SENSORS] = ["angle_sensor_1", "angle_sensor_2", "angle_sensor_3"];
+    for k in 0..SENSORS {
+        in_range(Z[k], s.z[k], 0.0, 1.0)?;
+        in_range(ANGLE[k], s.angle[k], 0.0, TAU)?;
+    }
+    positive("V_sensor", s.volume)?;
+    positive("R_sensor_hole", s.r_hole)?;
+    if !(s.r_land > s.r_hole && s.r_land.is_finite()) {
+        return Err(ParamError::new(
+            "R_sensor_land",
+            s.r_land,
+            format!(
+                "must exceed R_sensor_hole = {} m (the land lies around the hole)",
+                s.r_hole
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// `influence_tol`: 0 (dense) or in `[MIN_TOL, 0.1]`, the compressed form's range.
@@ -906,6 +943,7 @@ impl Parameters {
             ));
         }
         self.thermal.validate()?;
+        validate_sensors(&self.sensors)?;
         let chamber_bottom = g.length_b - g.length_canal_b;
         if g.l_e + g.l_f > chamber_bottom {
             return Err(ParamError::new(

@@ -875,6 +875,27 @@ fn influence_tolerance_is_zero_or_in_the_compressed_range() {
     }
 }
 
+/// The sensors' sizes and positions: each bad value is named.
+#[test]
+fn sensor_parameters_are_checked_by_name() {
+    let cases: [(&str, fn(&mut Parameters)); 4] = [
+        ("R_sensor_land", |p| p.sensors.r_land = p.sensors.r_hole),
+        ("V_sensor", |p| p.sensors.volume = 0.0),
+        ("z_sensor_2", |p| p.sensors.z[1] = -1e-3),
+        ("angle_sensor_3", |p| p.sensors.angle[2] = f64::NAN),
+    ];
+    for (name, change) in cases {
+        let mut p = Parameters::default();
+        change(&mut p);
+        let err = p.validate().unwrap_err().to_string();
+        assert!(err.contains(name), "{name}: {err}");
+    }
+    // A hole beyond a shortened bushing is allowed: it sees the case.
+    let mut p = Parameters::default();
+    p.geometry.l_f = 19.464e-3;
+    p.validate().unwrap();
+}
+
 /// The spinning piston without stroke: chamber, case and cavitation at 1 bar, a steady
 /// side load; every cell starts on the cavitation floor.
 fn centred_spinning_piston(solver: pistongap::params::BalanceSolver) -> PistonGapModel {
@@ -1369,4 +1390,74 @@ fn long_thin_grids_run() {
             m.outputs().q_leak
         );
     }
+}
+
+/// One reference revolution at 35 × 25 in 1° steps: sensor 2's pressure and the film's at its
+/// hole at the start and after each step.
+fn sensor_revolution(change: impl Fn(&mut Parameters)) -> Vec<(f64, f64)> {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    change(&mut params);
+    let (mut m, h) = on_the_reference_cycle(params, 1.0);
+    let at = |m: &PistonGapModel| (m.outputs().p_sensor[1], m.outputs().p_film_sensor[1]);
+    let mut run = vec![at(&m)];
+    for _ in 0..360 {
+        let phi = m.state().phi;
+        m.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+        run.push(at(&m));
+    }
+    run
+}
+
+/// The sensor behind its capillary (thesis 7.4) is a first-order lag of the film pressure at
+/// its hole: with a stiffer oil less flow raises its pressure and it follows closely; it
+/// never leaves the range the film has shown it; a larger volume smooths it.
+#[test]
+fn pressure_sensors_lag_the_film_as_a_first_order_system() {
+    let range = |v: &[(f64, f64)], pick: fn(&(f64, f64)) -> f64| {
+        let x = v.iter().map(pick);
+        x.clone().fold(f64::INFINITY, f64::min)..x.fold(f64::NEG_INFINITY, f64::max)
+    };
+    let largest_lag = |v: &[(f64, f64)]| v.iter().map(|(s, g)| (s - g).abs()).fold(0.0, f64::max);
+    let default = sensor_revolution(|_| {});
+    let lag = largest_lag(&default);
+    let film = range(&default, |x| x.1);
+    assert!(
+        lag > 1e-2 * (film.end - film.start),
+        "a compressible oil lags: {lag} Pa"
+    );
+    let constant = |p: &mut Parameters| p.fluid.model = FluidModel::Constant;
+    let soft = largest_lag(&sensor_revolution(constant));
+    let stiff = largest_lag(&sensor_revolution(|p| {
+        constant(p);
+        p.fluid.k_const *= 1e4;
+    }));
+    assert!(
+        stiff < 1e-3 * soft,
+        "K x 1e4: lag {stiff} Pa against {soft} Pa"
+    );
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut previous = default[0].1;
+    for &(s, g) in &default {
+        // Between the film's last value and its new one it may lie, or nearer the new one.
+        (lo, hi) = (lo.min(g).min(previous), hi.max(g).max(previous));
+        assert!(s >= lo - 1.0 && s <= hi + 1.0, "{s} outside {lo} … {hi}");
+        previous = g;
+    }
+
+    let slow = sensor_revolution(|p| p.sensors.volume *= 1000.0);
+    let (swing, slow_swing) = (range(&default, |x| x.0), range(&slow, |x| x.0));
+    assert!(
+        slow_swing.end - slow_swing.start < 0.9 * (swing.end - swing.start),
+        "a thousand times the volume smooths: {slow_swing:?} vs {swing:?}"
+    );
+    eprintln!(
+        "film at sensor 2: {:.1} … {:.1} bar; largest lag {:.1} bar; sensor swing {:.1} bar, with 1000 x the volume {:.1} bar",
+        film.start * 1e-5,
+        film.end * 1e-5,
+        lag * 1e-5,
+        (swing.end - swing.start) * 1e-5,
+        (slow_swing.end - slow_swing.start) * 1e-5
+    );
 }

@@ -386,6 +386,18 @@ impl MeshModel {
         if let Some(inf) = shared.get(&key).and_then(Weak::upgrade) {
             return Ok(inf);
         }
+        // A compressed form is made from the dense matrix's entry when that is there (a
+        // changed tolerance then costs a compression, not the finite-element solves).
+        let from_dense = || {
+            let dense = MeshModel { tol: 0.0, ..*self };
+            let key = dense.key_of(source);
+            let bytes = cache::read_cache(&dir.join(format!("mesh-{key:016x}.bin"))).ok()??;
+            Some(dense.decode(key, &bytes)?.compressed(self.tol))
+        };
+        let build = || match (self.tol > 0.0).then(from_dense).flatten() {
+            Some(inf) => Ok(inf),
+            None => build(),
+        };
         let (mut inf, note) = cache::load_or_build(
             &dir.join(format!("mesh-{key:016x}.bin")),
             |b| self.decode(key, b),
