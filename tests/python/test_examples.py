@@ -61,6 +61,25 @@ def test_measurement_comparison_recovers_the_known_shift_offset_and_lag(fmu, tmp
     assert (tmp_path / "friction_histogram.png").exists()
 
 
+def test_pressure_sensors_lag_the_film_more_with_a_larger_volume(fmu, tmp_path):
+    """The sensor example on a coarse grid: every sensor stays within the film's range at its
+    hole (sampled each degree: within 1 % of it); with a thousand times the sensor volume each
+    lags at least as far and swings less."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "example-systems" / "measurement"))
+    import sensor_pressures
+
+    common = ["--fmu", fmu, "--grid", "16", "8", "--out", str(tmp_path)]
+    default = sensor_pressures.main(common)
+    slow = sensor_pressures.main(common + ["--volume-scale", "1000"])
+    assert (tmp_path / "sensor_pressures.png").exists()
+    for d, s in zip(default, slow):
+        for r in (d, s):
+            (lo, hi), margin = r["film_bar"], 0.01 * (r["film_bar"][1] - r["film_bar"][0])
+            assert lo - margin <= r["sensor_bar"][0] <= r["sensor_bar"][1] <= hi + margin, r
+        assert s["lag_deg"] >= d["lag_deg"]
+        assert s["sensor_bar"][1] - s["sensor_bar"][0] < d["sensor_bar"][1] - d["sensor_bar"][0]
+
+
 def test_a_tiny_efficiency_map_runs_on_a_local_dask_cluster_and_resumes(fmu, tmp_path, capsys):
     """Four operating points (two speeds, two pressures) on a coarse grid, two worker
     processes: every point stored with its revolution means and per-angle curves, the map's CSV
