@@ -136,7 +136,8 @@ pub fn advance(p_s: &mut [f64; SENSORS], holes: [AtHole; SENSORS], dt: f64) {
 mod tests {
     use super::*;
 
-    /// A uniform film of `h` at pressure `p`, the gap's DC end at the bushing's chamber end.
+    /// The cell fields of a uniform film of `h` at pressure `p` (viscosity 0.03 Pa s, bulk
+    /// modulus 1.6 GPa).
     fn uniform(grid: &GapGrid, h: f64, p: f64) -> [Vec<f64>; 5] {
         let n = grid.len();
         [
@@ -148,23 +149,30 @@ mod tests {
         ]
     }
 
+    /// `fields` seen by the holes, the gap's DC end `offset` m into the bushing; chamber at
+    /// 300 bar, case at 1 bar.
+    fn seen<'a>(grid: &'a GapGrid, fields: &'a [Vec<f64>; 5], offset: f64) -> FilmAtHoles<'a> {
+        let [p, h, mu, rho, drho_dp] = fields;
+        FilmAtHoles {
+            grid,
+            p,
+            h,
+            mu,
+            rho,
+            drho_dp,
+            offset,
+            h_min: 0.1e-6,
+            p_dc: 300e5,
+            p_case: 1e5,
+        }
+    }
+
     #[test]
     fn the_lag_is_the_hydrostatic_land_s_and_a_step_is_followed_exponentially() {
         let grid = GapGrid::new(36, 20, 9.5e-3, 30e-3);
         let s = SensorParams::reference(30e-3);
-        let [p, h, mu, rho, drho_dp] = uniform(&grid, 10e-6, 200e5);
-        let film = FilmAtHoles {
-            grid: &grid,
-            p: &p,
-            h: &h,
-            mu: &mu,
-            rho: &rho,
-            drho_dp: &drho_dp,
-            offset: 0.0,
-            h_min: 0.1e-6,
-            p_dc: 300e5,
-            p_case: 1e5,
-        };
+        let fields = uniform(&grid, 10e-6, 200e5);
+        let film = seen(&grid, &fields, 0.0);
         // (7.4) by hand: 6 V mu ln(R_o/R_i) / (K pi h^3).
         let tau = 6.0 * 10e-9 * 0.03 * 3f64.ln() / (1.6e9 * PI * 1e-15);
         let holes = [0, 1, 2].map(|k| film.at(&s, k));
@@ -196,21 +204,10 @@ mod tests {
     fn holes_the_gap_does_not_cover_see_the_chamber_or_the_case_at_once() {
         let grid = GapGrid::new(36, 20, 9.5e-3, 20e-3);
         let s = SensorParams::reference(30e-3);
-        let [p, h, mu, rho, drho_dp] = uniform(&grid, 10e-6, 200e5);
+        let fields = uniform(&grid, 10e-6, 200e5);
         // The gap starts 10 mm into the bushing and is 20 mm long: the first hole (7.5 mm)
         // sees the chamber; moved past its case end, the last (22.5 mm) sees the case.
-        let film = FilmAtHoles {
-            grid: &grid,
-            p: &p,
-            h: &h,
-            mu: &mu,
-            rho: &rho,
-            drho_dp: &drho_dp,
-            offset: 10e-3,
-            h_min: 0.1e-6,
-            p_dc: 300e5,
-            p_case: 1e5,
-        };
+        let film = seen(&grid, &fields, 10e-3);
         assert_eq!(film.at(&s, 0), AtHole { p: 300e5, tau: 0.0 });
         assert!(film.at(&s, 1).tau > 0.0);
         let behind = FilmAtHoles {

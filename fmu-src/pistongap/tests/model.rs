@@ -878,7 +878,8 @@ fn influence_tolerance_is_zero_or_in_the_compressed_range() {
 /// The sensors' sizes and positions: each bad value is named.
 #[test]
 fn sensor_parameters_are_checked_by_name() {
-    let cases: [(&str, fn(&mut Parameters)); 4] = [
+    type Change = fn(&mut Parameters);
+    let cases: [(&str, Change); 4] = [
         ("R_sensor_land", |p| p.sensors.r_land = p.sensors.r_hole),
         ("V_sensor", |p| p.sensors.volume = 0.0),
         ("z_sensor_2", |p| p.sensors.z[1] = -1e-3),
