@@ -23,7 +23,9 @@ theoretical flow `Q_th = z A_K 2 R_B tan(beta) n` and the hydraulic power `dp Q_
 efficiencies as far as the piston gaps decide them: the slipper and valve-plate gaps, the
 bearings and the churning losses are not modelled. Writes `DIR/map.csv` and, with at least two
 speeds and two pressures, `DIR/map.png` (contours of gap loss, leakage and eta_gaps over speed
-and pressure, one row per swash angle).
+and pressure, one row per swash angle). `DIR/gap_map.csv` holds every point's per-angle curves
+and the parameters they were made with: the FMU's map mode (`model_mode = map`, `map_file`)
+interpolates it at run time.
 """
 
 import argparse
@@ -79,10 +81,27 @@ def settle_point(fmu_bytes: bytes, point: dict, settings: dict) -> dict:
                           modelIdentifier=md.coSimulation.modelIdentifier, instanceName=point_name(point))
         slave.instantiate()
         try:
-            return _settle(slave, vr, point, settings, PITCH, valve_plate_pressure, started)
+            result = _settle(slave, vr, point, settings, PITCH, valve_plate_pressure, started)
+            result["parameters"] = parameter_values(slave, md)
+            return result
         finally:
             slave.terminate()
             slave.freeInstance()
+
+
+def parameter_values(slave, md) -> dict:
+    """Every numeric parameter's value in the instance (what a gap map records)."""
+    values = {}
+    for v in md.modelVariables:
+        if v.causality != "parameter":
+            continue
+        if v.type == "Real":
+            values[v.name] = slave.getReal([v.valueReference])[0]
+        elif v.type in ("Integer", "Enumeration"):
+            values[v.name] = float(slave.getInteger([v.valueReference])[0])
+        elif v.type == "Boolean":
+            values[v.name] = float(slave.getBoolean([v.valueReference])[0])
+    return values
 
 
 def _settle(slave, vr, point, settings, pitch, valve_plate, started) -> dict:
@@ -114,7 +133,7 @@ def _settle(slave, vr, point, settings, pitch, valve_plate, started) -> dict:
     slave.exitInitializationMode()
     names = ["Q_leak_mean", "P_loss_mean", "F_friction_mean", "F_friction", "Q_leak", "P_loss", "P_loss_mech",
              "h_min_film", "F_correction_ratio", "penetrating_steps", "overloaded_steps", "unconverged_balance_steps",
-             "T_leak"]
+             "T_leak", "M_friction"]
     out = [vr[n] for n in names]
     h = np.radians(1.0) / omega
     history, change, curves = [], float("inf"), None
@@ -170,6 +189,8 @@ def _settle(slave, vr, point, settings, pitch, valve_plate, started) -> dict:
             "F_friction": curves[:, 3].tolist(),
             "Q_leak": curves[:, 4].tolist(),
             "P_loss": curves[:, 5].tolist(),
+            "M_friction": curves[:, 13].tolist(),
+            "P_loss_mech": curves[:, 6].tolist(),
         },
     }
 
@@ -225,7 +246,7 @@ def run_map(args) -> list:
     out = Path(args.out)
     (out / "points").mkdir(parents=True, exist_ok=True)
     settings = {"grid": list(args.grid), "tol": args.tol, "max_revolutions": args.max_revolutions,
-                "start": parse_start(args.start)}
+                "start": parse_start(args.start), "curves": 2}
     points = operating_points(args)
     stored = {point_name(p): out / "points" / f"{point_name(p)}.json" for p in points}
 
@@ -255,6 +276,7 @@ def run_map(args) -> list:
                 cluster.close()
     results = [json.loads(stored[point_name(p)].read_text()) for p in points]
     write_csv(results, out / "map.csv")
+    write_gap_map(results, out / "gap_map.csv")
     unsettled = [point_name(r["point"]) for r in results if not r["settled"]]
     if unsettled:
         print(f"Warning: not settled within {args.max_revolutions} revolutions: {', '.join(unsettled)}")
@@ -280,6 +302,29 @@ def write_csv(results, path: Path):
             "" if r.get("T_leak_C") is None else f"{r['T_leak_C']:.4g}",
             " ".join(f"{k}={v}" for k, v in r["warnings"].items() if v) or "none"]))
     path.write_text("\n".join(lines) + "\n")
+
+
+def write_gap_map(results, path: Path) -> bool:
+    """The map of the FMU's map mode (`model_mode = map`, `map_file`): the per-angle curves of
+    every point and the parameters they were made with. Needs a full grid of speeds, pressures
+    and swash angles at one oil temperature."""
+    if len({r["point"].get("T_oil_C") for r in results}) > 1:
+        print("gap_map.csv: the map mode has no temperature axis; not written for several oil temperatures")
+        return False
+    lines = ["# pistongap gap map 1",
+             "# per-angle curves of one piston over a settled revolution (run_map.py), low pressure "
+             f"{P_LOW / 1e5:g} bar"]
+    lines += [f"# parameter {name} = {value!r}" for name, value in sorted(results[0]["parameters"].items())]
+    lines.append("speed_rpm,p_hp_bar,swash_deg,shaft_angle_deg,F_friction_N,M_friction_Nm,Q_leak_m3_s,P_loss_W,"
+                 "P_loss_mech_W")
+    for r in results:
+        p, c = r["point"], r["per_angle"]
+        for k, angle in enumerate(c["shaft_angle_deg"]):
+            lines.append(",".join(repr(float(x)) for x in (
+                p["speed_rpm"], p["p_hp_bar"], p["swash_deg"], angle, c["F_friction"][k], c["M_friction"][k],
+                c["Q_leak"][k], c["P_loss"][k], c["P_loss_mech"][k])))
+    path.write_text("\n".join(lines) + "\n")
+    return True
 
 
 def plot(results, path: Path) -> bool:

@@ -4,6 +4,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "example-systems" / "variant-study"))
 import run_variants  # noqa: E402
@@ -106,3 +107,31 @@ def test_a_tiny_efficiency_map_runs_on_a_local_dask_cluster_and_resumes(fmu, tmp
     again = run_map.main(argv)
     assert "4 stored, 0 to run" in capsys.readouterr().out
     assert [r["pump"] for r in again] == [r["pump"] for r in first]
+
+    # The map mode reads the map's gap_map.csv: at a point of the map it gives the stored
+    # curve back; between points it interpolates; a map made with other parameters, or an
+    # operating point outside it, is refused.
+    from fmpy import simulate_fmu
+
+    gap_map = tmp_path / "gap_map.csv"
+    assert gap_map.exists()
+
+    def map_mode(speed_rpm, p_hp_bar, **start):
+        omega = speed_rpm * np.pi / 30.0
+        h = np.radians(1.0) / omega
+        res = simulate_fmu(fmu, stop_time=360 * h, output_interval=h, output=["F_friction", "Q_leak", "P_loss"],
+                           start_values={"model_mode": 2, "map_file": str(gap_map), "shaft_speed": omega,
+                                         "p_HP": p_hp_bar * 1e5, **start})
+        return {n: np.asarray(res[n][1:361], float) for n in ("F_friction", "Q_leak", "P_loss")}
+
+    node = map_mode(1500.0, 320.0)
+    stored = by_point[(1500.0, 320.0)]["per_angle"]
+    for name in ("F_friction", "Q_leak", "P_loss"):
+        assert np.allclose(node[name], stored[name], rtol=1e-9, atol=1e-12 * np.abs(stored[name]).max()), name
+    between = map_mode(2000.0, 210.0)
+    corners = [by_point[(n, p)]["per_angle"]["Q_leak"] for n in (1500.0, 2500.0) for p in (100.0, 320.0)]
+    assert np.all(between["Q_leak"] >= np.min(corners, axis=0) - 1e-15)
+    assert np.all(between["Q_leak"] <= np.max(corners, axis=0) + 1e-15)
+    for start in ({"d_K": 19.0e-3}, {"shaft_speed": 3000.0 * np.pi / 30.0}, {"map_file": ""}):
+        with pytest.raises(Exception):
+            map_mode(1500.0, 320.0, **start)

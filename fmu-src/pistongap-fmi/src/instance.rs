@@ -7,8 +7,9 @@
 use crate::vars::{self, Causality, Kind, LOG_CATEGORIES, Slot, Var, VarInfo, Variability, lookup};
 use pistongap::film::profile::SurfaceProfile;
 use pistongap::fluid::OilTable;
+use pistongap::map::GapMap;
 use pistongap::model::{State, StepReport, p_dc_min, swash_angle_max};
-use pistongap::params::{BushingSupport, FluidModel};
+use pistongap::params::{BushingSupport, FluidModel, ModelMode};
 use pistongap::{Inputs, ModelError, Number, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
 
@@ -54,6 +55,8 @@ impl Snapshot {
 /// Largest files the String parameters may name: a Gmsh mesh, an oil table.
 const MESH_FILE_LIMIT: u64 = 256 << 20;
 const TABLE_FILE_LIMIT: u64 = 16 << 20;
+/// The largest map file read, bytes (a map of 1000 operating points at 1° is about 30 MB).
+const MAP_FILE_LIMIT: u64 = 256 << 20;
 
 /// Reads a regular file of at most `limit` bytes as text. Anything else (a folder, a device
 /// such as /dev/zero, a FIFO that would block) is refused before it is opened.
@@ -145,8 +148,8 @@ fn check_values(params: &Parameters, inputs: &Inputs) -> CallResult<()> {
 pub type LogSink = std::sync::Arc<dyn Fn(Status, &str, &str) + Send + Sync>;
 
 /// The String parameters: paths of the bushing's mesh (empty: the held tube), of the oil
-/// table (empty: the reference oil's), of the fields' folder (empty: none) and of the piston's
-/// and the bore's surface profiles (empty: nominal).
+/// table (empty: the reference oil's), of the fields' folder (empty: none), of the piston's
+/// and the bore's surface profiles (empty: nominal) and of the map mode's map.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 struct Files {
     bushing_mesh: String,
@@ -154,6 +157,8 @@ struct Files {
     fields_folder: String,
     piston_profile: String,
     bore_profile: String,
+    #[serde(default)]
+    map_file: String,
 }
 
 pub struct Instance {
@@ -368,6 +373,9 @@ impl Instance {
         if piston.is_some() || bore.is_some() {
             model.set_profiles(piston, bore);
         }
+        if params.model_mode == ModelMode::Map {
+            model.set_map(self.read_map()?);
+        }
         let fields_folder = &self.files.fields_folder;
         if !fields_folder.is_empty() && params.fields_every > 0.0 {
             let folder = std::path::PathBuf::from(fields_folder);
@@ -376,6 +384,40 @@ impl Instance {
             model.set_field_output(Some(folder), params.fields_every);
         }
         Ok(model)
+    }
+
+    /// The map file of the map mode, read and checked against this instance's parameters.
+    fn read_map(&self) -> CallResult<GapMap> {
+        let path = &self.files.map_file;
+        let refused = |e: String| CallError::Refused(format!("map_file = \"{path}\": {e}"));
+        if path.is_empty() {
+            return Err(CallError::Refused(
+                "model_mode = map needs a map: map_file is empty".into(),
+            ));
+        }
+        let map = read_regular_file(path, MAP_FILE_LIMIT)
+            .and_then(|text| GapMap::parse(&text))
+            .map_err(refused)?;
+        let mut params = self.params;
+        let mut inputs = self.inputs;
+        for info in vars::VARIABLES.iter().filter(|i| vars::map_checked(i.var)) {
+            let own = vars::slot(info.var, &mut params, &mut inputs)
+                .expect("a parameter")
+                .value();
+            let Some(&(_, made)) = map.parameters.iter().find(|(n, _)| n == info.name) else {
+                return Err(refused(format!(
+                    "the map does not say which {} it was made with: make it again with this FMU",
+                    info.name
+                )));
+            };
+            if (made - own).abs() > 1e-12 * made.abs().max(own.abs()) {
+                return Err(refused(format!(
+                    "the map was made with {} = {made}, this instance has {own}: make the map with this instance's parameters, or set {} = {made}",
+                    info.name, info.name
+                )));
+            }
+        }
+        Ok(map)
     }
 
     pub fn exit_initialization_mode(&mut self) -> CallResult {
@@ -663,6 +705,7 @@ impl Instance {
                 Var::fields_folder => self.files.fields_folder.clone(),
                 Var::piston_profile => self.files.piston_profile.clone(),
                 Var::bore_profile => self.files.bore_profile.clone(),
+                Var::map_file => self.files.map_file.clone(),
                 other => unreachable!("{other:?} is not a String"),
             });
         }
@@ -691,6 +734,7 @@ impl Instance {
             Var::fields_folder => self.files.fields_folder = text.to_string(),
             Var::piston_profile => self.files.piston_profile = text.to_string(),
             Var::bore_profile => self.files.bore_profile = text.to_string(),
+            Var::map_file => self.files.map_file = text.to_string(),
             other => unreachable!("{other:?} is not a String"),
         }
         self.model_stale = true;
@@ -771,6 +815,83 @@ mod tests {
 
     fn lookup_name(name: &str) -> u32 {
         vars::VARIABLES.iter().find(|v| v.name == name).unwrap().vr
+    }
+
+    /// A map of 2 speeds × 1 pressure × 1 swash angle × 4 angles, made with the parameters of
+    /// `fmu` (all but `skip`), friction 10 N at 1000 rpm and 20 N at 2000 rpm.
+    fn write_map(fmu: &mut Instance, skip: &str, path: &std::path::Path) {
+        let mut text = format!("{}\n", pistongap::map::MAP_HEADER);
+        for info in vars::VARIABLES
+            .iter()
+            .filter(|i| i.causality == Causality::Parameter)
+        {
+            let Ok(slot) = fmu.slot(info.var) else {
+                continue;
+            };
+            if info.name != skip {
+                text += &format!("# parameter {} = {:?}\n", info.name, slot.value());
+            }
+        }
+        text += &pistongap::map::MAP_COLUMNS.join(",");
+        for (rpm, f) in [(1000.0, 10.0), (2000.0, 20.0)] {
+            for angle in [90, 180, 270, 360] {
+                text += &format!("\n{rpm},320,14,{angle},{f},-0.1,1e-6,50,40");
+            }
+        }
+        std::fs::write(path, text).unwrap();
+    }
+
+    /// Map mode: a map made with the instance's parameters gives its values; a map made with
+    /// another parameter value, or silent about one, or no map at all, is refused by name.
+    #[test]
+    fn the_map_mode_uses_a_matching_map_and_refuses_others() {
+        let dir = std::env::temp_dir().join(format!("pistongap-map-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("gap_map.csv");
+        let init = |fmu: &mut Instance| -> CallResult {
+            fmu.set(lookup_name("model_mode"), &[Kind::Enumeration], 2.0)?;
+            fmu.set(
+                lookup_name("shaft_speed"),
+                &[Kind::Real],
+                1500.0 * std::f64::consts::PI / 30.0,
+            )?;
+            fmu.setup_experiment(0.0, None)?;
+            fmu.enter_initialization_mode()?;
+            fmu.exit_initialization_mode()
+        };
+        let message = |r: CallResult| match r {
+            Err(CallError::Refused(m)) => m,
+            other => panic!("not refused: {other:?}"),
+        };
+        let mut fmu = Instance::new("map", None, false);
+        assert!(message(init(&mut fmu)).contains("map_file is empty"));
+
+        let mut fmu = Instance::new("map", None, false);
+        write_map(&mut fmu, "", &path);
+        fmu.set_string(lookup_name("map_file"), path.to_str().unwrap())
+            .unwrap();
+        init(&mut fmu).unwrap();
+        // Half way between 10 N and 20 N at 0° (= 360°).
+        let f = fmu.get(lookup_name("F_friction"), &[Kind::Real]).unwrap();
+        assert!((f - 15.0).abs() < 1e-12, "{f}");
+        let loss = fmu.get(lookup_name("P_loss_vol"), &[Kind::Real]).unwrap();
+        assert!((loss - 10.0).abs() < 1e-12, "{loss}");
+
+        let mut fmu = Instance::new("map", None, false);
+        write_map(&mut fmu, "", &path);
+        fmu.set(lookup_name("d_K"), &[Kind::Real], 19.0e-3).unwrap();
+        fmu.set_string(lookup_name("map_file"), path.to_str().unwrap())
+            .unwrap();
+        let m = message(init(&mut fmu));
+        assert!(m.contains("d_K") && m.contains("made with"), "{m}");
+
+        let mut fmu = Instance::new("map", None, false);
+        write_map(&mut fmu, "l_F", &path);
+        fmu.set_string(lookup_name("map_file"), path.to_str().unwrap())
+            .unwrap();
+        let m = message(init(&mut fmu));
+        assert!(m.contains("which l_F"), "{m}");
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     fn refused(fmu: &mut Instance, s: &Snapshot) -> String {

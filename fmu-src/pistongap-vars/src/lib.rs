@@ -675,6 +675,37 @@ impl ModelVariables {
         s
     }
 
+    /// Which parameters a map of the map mode must have been made with: those of the physics,
+    /// not the numerics (`params.numerics`), the sensors, the output settings, the start angle,
+    /// the accepted swash range and the mode itself, which do not change the settled curves.
+    fn map_checked_rust(&self) -> String {
+        const NOT: [&str; 6] = [
+            "params.numerics.",
+            "params.sensors.",
+            "params.fields_every",
+            "params.phi0",
+            "params.beta_max",
+            "params.model_mode",
+        ];
+        let mut s = String::from(
+            "/// Whether a map of the map mode must have been made with this parameter's value.\n\
+             pub fn map_checked(var: Var) -> bool {\n    matches!(\n        var,\n",
+        );
+        let names: Vec<String> = self
+            .variables
+            .iter()
+            .filter(|v| v.causality == "parameter")
+            .filter_map(|v| v.bind.as_ref().map(|b| (v, b)))
+            .filter(|(_, b)| b.starts_with("params.") && !NOT.iter().any(|n| b.starts_with(n)))
+            .map(|(v, _)| format!("Var::{}", v.name))
+            .collect();
+        s.push_str(&format!(
+            "        {}\n    )\n}}\n\n",
+            names.join("\n            | ")
+        ));
+        s
+    }
+
     /// The model binding: the storage of every parameter and input, and the FMI values of
     /// the enumerations' Rust types.
     fn binding_rust(&self) -> String {
@@ -701,6 +732,7 @@ impl ModelVariables {
             ));
         }
         s.push_str("        _ => None,\n    }\n}\n\n");
+        s.push_str(&self.map_checked_rust());
         s.push_str(
             "/// The value of an output (`None`: not an output).\n\
              pub fn output(var: Var, outputs: &pistongap::Outputs) -> Option<f64> {\n    match var {\n",

@@ -93,6 +93,86 @@ fn shared_memory((nc, na): (usize, usize)) {
     }
 }
 
+/// The map mode's cost against the full model's, side by side: a map made of the full model's
+/// second revolution at 2 speeds × 2 high pressures on `grid` (the full revolutions timed),
+/// then the map mode's revolution at a point between them, with 1° and 10° communication steps.
+fn map_mode((nc, na): (usize, usize)) {
+    use pistongap::map::{GapMap, MAP_COLUMNS, MAP_HEADER};
+    use pistongap::motion::kinematics::ideal_valve_plate;
+    use pistongap::params::ModelMode;
+    use std::f64::consts::PI;
+    let mut p = Parameters::default();
+    p.numerics.n_circ = nc;
+    p.numerics.n_axial = na;
+    let inputs = |rpm: f64, bar: f64, phi: f64| Inputs {
+        shaft_speed: rpm * PI / 30.0,
+        p_dc: ideal_valve_plate(phi, 1e5, bar * 1e5, 20f64.to_radians()),
+        p_hp: bar * 1e5,
+        ..Inputs::default()
+    };
+    let mut text = format!("{MAP_HEADER}\n{}\n", MAP_COLUMNS.join(","));
+    let mut full = Vec::new();
+    for rpm in [1500.0, 3500.0] {
+        for bar in [100.0, 320.0] {
+            let mut m = PistonGapModel::new(p).unwrap();
+            m.initialize(&inputs(rpm, bar, 0.0)).unwrap();
+            let h = 1f64.to_radians() / (rpm * PI / 30.0);
+            for revolution in 0..2 {
+                let t = Instant::now();
+                for _ in 0..360 {
+                    let phi = m.state().phi;
+                    m.do_step(h, &inputs(rpm, bar, phi)).unwrap();
+                    let o = m.outputs();
+                    let angle = o.shaft_angle.to_degrees().rem_euclid(360.0).round();
+                    if revolution == 1 {
+                        text += &format!(
+                            "{rpm},{bar},14,{angle},{},{},{},{},{}\n",
+                            o.f_friction, o.m_friction, o.q_leak, o.p_loss, o.p_loss_mech
+                        );
+                    }
+                }
+                if revolution == 1 {
+                    full.push((rpm, bar, t.elapsed().as_secs_f64()));
+                }
+            }
+        }
+    }
+    let map = GapMap::parse(&text).unwrap();
+    let mut q = p;
+    q.model_mode = ModelMode::Map;
+    let (rpm, bar) = (2500.0, 200.0);
+    let revolution = 60.0 / rpm;
+    out!(
+        "| model | operating point | communication step | wall time per revolution | times real time |"
+    );
+    out!("|---|---|---|---|---|");
+    for (rpm, bar, wall) in full {
+        out!(
+            "| full, {nc} x {na} | {rpm} rpm, {bar} bar | 1° | {:.3} s | {:.3} |",
+            wall,
+            60.0 / rpm / wall
+        );
+    }
+    for step_deg in [1.0, 10.0] {
+        let mut m = PistonGapModel::new(q).unwrap();
+        m.set_map(map.clone());
+        m.initialize(&inputs(rpm, bar, 0.0)).unwrap();
+        let h = f64::to_radians(step_deg) / (rpm * PI / 30.0);
+        let steps = (360.0 / step_deg) as usize;
+        let wall = time_per_call(1.0, || {
+            for _ in 0..steps {
+                let phi = m.state().phi;
+                m.do_step(h, &inputs(rpm, bar, phi)).unwrap();
+            }
+        });
+        out!(
+            "| map | {rpm} rpm, {bar} bar | {step_deg}° | {:.1} µs | {:.0} |",
+            wall * 1e6,
+            revolution / wall
+        );
+    }
+}
+
 /// Seconds per call of `f`, over enough repetitions for about `budget` seconds.
 fn time_per_call(budget: f64, mut f: impl FnMut()) -> f64 {
     let t = Instant::now();
@@ -967,6 +1047,10 @@ fn studies(args: &[String]) -> &'static str {
             ],
         );
         return "contact";
+    }
+    if has("--map") {
+        map_mode(grid_arg(args).unwrap_or((35, 25)));
+        return "map";
     }
     if has("--shared") {
         let grid = grid_arg(args).unwrap_or((70, 50));

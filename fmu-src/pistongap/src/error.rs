@@ -66,6 +66,9 @@ pub enum ModelError {
     Output(String),
     /// A state handed to the model does not fit it (grid, non-finite or impossible values).
     InvalidState(String),
+    /// The map mode's map is missing, or the operating point lies outside it; the state is
+    /// unchanged.
+    Map(String),
 }
 
 impl fmt::Display for ModelError {
@@ -77,6 +80,7 @@ impl fmt::Display for ModelError {
             ModelError::NonFinite(what) => write!(f, "non-finite value in {what}"),
             ModelError::Output(m) => write!(f, "field output failed: {m}"),
             ModelError::InvalidState(m) => write!(f, "invalid state: {m}"),
+            ModelError::Map(m) => write!(f, "map mode: {m}"),
         }
     }
 }

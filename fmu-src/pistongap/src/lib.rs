@@ -22,6 +22,7 @@ pub mod fields;
 pub mod film;
 pub mod fluid;
 pub mod grid;
+pub mod map;
 pub mod model;
 pub mod motion;
 pub mod numerics;

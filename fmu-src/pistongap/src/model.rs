@@ -29,10 +29,13 @@ use crate::film::reynolds::{
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
+use crate::map::GapMap;
+use crate::map::MapOutputs;
 use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
 use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
+use crate::params::ModelMode;
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
 use crate::params::{CorrectionMethod, NeighbourPressure, Parameters, TimeStepping, in_range};
 use crate::sensors::{self, AtHole, FilmAtHoles, SENSORS};
@@ -41,7 +44,7 @@ use crate::solids::coupling::{CouplingSettings, Placement, Solids};
 use crate::thermal::bodies::OnBody;
 use crate::thermal::{Placing, Thermal, ThermalState};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 use std::path::PathBuf;
 
 /// The inputs of the contract (fmi.md).
@@ -65,10 +68,17 @@ pub struct Inputs {
     pub t_dc: f64,
     #[serde(default = "case_oil")]
     pub t_case: f64,
+    /// The high pressure of the operating point (absolute), Pa: used by the map mode only
+    /// (`model_mode = map`), which looks the operating point up by it.
+    #[serde(default = "high_pressure")]
+    pub p_hp: f64,
 }
 
 fn atmosphere() -> f64 {
     1e5
+}
+fn high_pressure() -> f64 {
+    320e5
 }
 fn chamber_oil() -> f64 {
     318.15
@@ -90,6 +100,7 @@ impl Default for Inputs {
             p_dc_trail: 1e5,
             t_dc: chamber_oil(),
             t_case: case_oil(),
+            p_hp: high_pressure(),
         }
     }
 }
@@ -124,6 +135,7 @@ impl Inputs {
         let (lo, hi) = OIL_TEMPERATURES;
         in_range("T_DC", self.t_dc, lo, hi)?;
         in_range("T_case", self.t_case, lo, hi)?;
+        in_range("p_HP", self.p_hp, 0.0, P_DC_MAX)?;
         Ok(())
     }
 }
@@ -491,6 +503,8 @@ pub struct PistonGapModel {
     thermal: Option<Thermal>,
     /// Field files to write while stepping, if asked for.
     field_output: Option<FieldOutput>,
+    /// The map of the map mode (`model_mode = map`).
+    map: Option<std::sync::Arc<GapMap>>,
     /// Whether the last balance's pressure–deformation loop converged, and its last change.
     last_coupling: Option<(bool, f64)>,
     last_balance: Option<Balance>,
@@ -563,7 +577,9 @@ impl PistonGapModel {
         } else {
             ReynoldsSolver::new(&grid, method)?
         };
-        let deformation = if params.deformation.enabled {
+        // The map mode solves nothing: no bodies to build.
+        let full = params.model_mode == ModelMode::Full;
+        let deformation = if full && params.deformation.enabled {
             Some(Solids::build(
                 g,
                 &params.materials,
@@ -574,7 +590,7 @@ impl PistonGapModel {
         } else {
             None
         };
-        let mut thermal = if params.thermal.enabled() {
+        let mut thermal = if full && params.thermal.enabled() {
             Some(Thermal::build(&params, bushing_mesh)?)
         } else {
             None
@@ -632,10 +648,68 @@ impl PistonGapModel {
             deformation,
             thermal,
             field_output: None,
+            map: None,
             last_coupling: None,
             last_balance: None,
             counters: Counters::default(),
         })
+    }
+
+    /// The map the map mode interpolates (`model_mode = map`); set before initialisation.
+    pub fn set_map(&mut self, map: GapMap) {
+        self.map = Some(std::sync::Arc::new(map));
+    }
+
+    /// The map's outputs at the operating point of `inputs` and shaft angle `phi`.
+    fn map_outputs(&self, inputs: &Inputs, phi: f64) -> Result<MapOutputs, ModelError> {
+        let map = self.map.as_ref().ok_or_else(|| {
+            ModelError::Map("model_mode = map needs a map: map_file is empty".into())
+        })?;
+        map.at(inputs.shaft_speed, inputs.p_hp, inputs.swash_angle, phi)
+            .map_err(ModelError::Map)
+    }
+
+    fn set_map_outputs(&mut self, at: &MapOutputs) {
+        let o = &mut self.state.outputs;
+        o.f_friction = at.f_friction;
+        o.m_friction = at.m_friction;
+        o.q_leak = at.q_leak;
+        o.p_loss = at.p_loss;
+        o.p_loss_mech = at.p_loss_mech;
+        o.p_loss_vol = at.p_loss - at.p_loss_mech;
+        o.shaft_angle = self.state.phi;
+        o.v_leak = self.state.v_leak;
+        o.e_loss = self.state.e_loss;
+    }
+
+    /// The map mode's step: the outputs at its end, its means by the trapezoidal rule over
+    /// sub-steps of at most half the map's angle step. On error the state is unchanged.
+    fn advance_map(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
+        let map_step = self
+            .map
+            .as_ref()
+            .map_or(TAU, |m| TAU / m.angles.len() as f64);
+        let n = ((inputs.shaft_speed * h / (0.5 * map_step)).ceil() as usize).clamp(1, 1 << 20);
+        let dt = h / n as f64;
+        let phi0 = self.state.phi;
+        let mut before = self.map_outputs(inputs, phi0)?;
+        let (mut q, mut e, mut f) = (0.0, 0.0, 0.0);
+        for k in 1..=n {
+            let now = self.map_outputs(inputs, phi0 + inputs.shaft_speed * dt * k as f64)?;
+            q += 0.5 * (before.q_leak + now.q_leak) * dt;
+            e += 0.5 * (before.p_loss + now.p_loss) * dt;
+            f += 0.5 * (before.f_friction + now.f_friction) * dt;
+            before = now;
+        }
+        self.state.phi = phi0 + inputs.shaft_speed * h;
+        self.state.time += h;
+        self.state.v_leak += q;
+        self.state.e_loss += e;
+        self.state.inputs = *inputs;
+        self.set_map_outputs(&before);
+        let o = &mut self.state.outputs;
+        (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (q / h, e / h, f / h);
+        Ok(StepReport::default())
     }
 
     /// The thermal model's work so far (`None` without it).
@@ -1618,6 +1692,14 @@ impl PistonGapModel {
     /// Solves the balance at the start (outputs valid right after initialisation).
     pub fn initialize(&mut self, inputs: &Inputs) -> Result<StepReport, ModelError> {
         inputs.validate(&self.params)?;
+        if self.params.model_mode == ModelMode::Map {
+            let at = self.map_outputs(inputs, self.state.phi)?;
+            self.state.inputs = *inputs;
+            self.set_map_outputs(&at);
+            let o = &mut self.state.outputs;
+            (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
+            return Ok(StepReport::default());
+        }
         let dt = self.internal_step(inputs.shaft_speed);
         let mut report = StepReport::default();
         let (mut b, mut inst) = self.balance(inputs, dt, None)?;
@@ -1648,6 +1730,9 @@ impl PistonGapModel {
             );
         }
         inputs.validate(&self.params)?;
+        if self.params.model_mode == ModelMode::Map {
+            return self.advance_map(h, inputs);
+        }
         if h < ROUND_OFF_STEP * self.internal_step(inputs.shaft_speed) {
             // A remainder of the importer's time arithmetic: the film cannot change measurably
             // in it, and a solve over it would divide by almost nothing. The time advances,

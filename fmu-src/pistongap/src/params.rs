@@ -498,6 +498,17 @@ impl ThermalParams {
     }
 }
 
+/// What computes the outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum ModelMode {
+    /// The model: film, balance, solids, heat.
+    #[default]
+    Full,
+    /// The outputs interpolated from a map of settled operating points ([`crate::map`]):
+    /// friction, friction torque, leakage and losses only.
+    Map,
+}
+
 /// How film collapse is prevented (physics.md §10, thesis 2.2–2.6, 3.8–3.9): the correction
 /// stress `sigma = C (h_min - h)` of the cells thinner than `h_min`, `C = 2 E'/R_K` (2.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -752,6 +763,9 @@ pub struct Parameters {
     /// Pressure sensors behind capillary holes in the bore (outputs only).
     #[serde(default)]
     pub sensors: SensorParams,
+    /// The model, or the map of settled operating points.
+    #[serde(default)]
+    pub model_mode: ModelMode,
 }
 
 impl Default for Parameters {
@@ -776,6 +790,7 @@ impl Default for Parameters {
             fields_every: 0.0,
             thermal: ThermalParams::default(),
             sensors: SensorParams::default(),
+            model_mode: ModelMode::Full,
         }
     }
 }

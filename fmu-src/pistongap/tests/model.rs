@@ -15,6 +15,7 @@ const STANDSTILL: Inputs = Inputs {
     p_dc_trail: 1e5,
     t_dc: 318.15,
     t_case: 333.15,
+    p_hp: 301e5,
 };
 
 /// Piezoviscous oil in a concentric annulus (no speed, no swash angle, so no side load): the
