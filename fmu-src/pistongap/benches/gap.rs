@@ -636,6 +636,43 @@ fn compare_revolutions(option: &str, variants: &[Variant]) {
     compare_revolutions_on((35, 25), option, variants);
 }
 
+/// The cost of one reference revolution against the grid, rigid and deformed (the held tube
+/// and the piston, linear correction), side by side on each grid.
+fn grid_cost(grids: &[(usize, usize)]) {
+    out!(
+        "| grid | cells | model | wall time | against rigid | balances | pressure solves per balance | loop iterations per instant | mean power loss | unconverged instants |"
+    );
+    out!("|---|---|---|---|---|---|---|---|---|---|");
+    for &(nc, na) in grids {
+        let mut rigid_wall = None;
+        let variants: [Variant; 2] = [
+            ("rigid", &|_| {}),
+            ("held tube and piston", &|p| p.deformation.enabled = true),
+        ];
+        for (label, set) in variants {
+            let mut params = Parameters::default();
+            params.numerics.n_circ = nc;
+            params.numerics.n_axial = na;
+            set(&mut params);
+            let r = run_revolution(params);
+            let c = r.counters;
+            let rigid = *rigid_wall.get_or_insert(r.wall);
+            out!(
+                "| {nc} x {na} | {} | {label} | {:.1} s | {:.1} | {} | {:.2} | {:.1} | {:.2} W | {} of {} |",
+                nc * na,
+                r.wall,
+                r.wall / rigid,
+                c.balances,
+                c.pressure_solves as f64 / c.balances.max(1) as f64,
+                c.deformation_iterations as f64 / c.steps.max(1) as f64,
+                r.p,
+                c.unconverged_deformation + c.unconverged_balances,
+                c.steps
+            );
+        }
+    }
+}
+
 /// [`compare_revolutions`] on a given grid.
 fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Variant]) {
     out!(
@@ -1047,6 +1084,11 @@ fn studies(args: &[String]) -> &'static str {
             ],
         );
         return "contact";
+    }
+    if has("--grid-cost") {
+        let grids = [(35, 25), (70, 50), (140, 100), (280, 200)];
+        grid_cost(&grid_arg(args).map_or(grids.to_vec(), |g| vec![g]));
+        return "grid-cost";
     }
     if has("--map") {
         map_mode(grid_arg(args).unwrap_or((35, 25)));
