@@ -10,14 +10,16 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
 
 /// A symmetric matrix given by its lower triangle in compressed columns, with its Cholesky
-/// factorisation.
+/// factorisation. The factor's storage and the scratch are allocated at the first
+/// factorisation: a multigrid solver that keeps one for its fallback pays for it only if it
+/// falls back.
 pub struct SparseSpd {
     n: usize,
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     symbolic: SymbolicCholesky<usize>,
     factor: Vec<f64>,
-    factor_buffer: MemBuffer,
+    factor_buffer: Option<MemBuffer>,
     solve_buffer: MemBuffer,
     /// Right-hand sides `solve_buffer` is sized for.
     solve_columns: usize,
@@ -31,7 +33,7 @@ impl std::fmt::Debug for SparseSpd {
             "SparseSpd {{ n: {}, nnz: {}, factor: {} }}",
             self.n,
             self.row_idx.len(),
-            self.factor.len()
+            self.factor_nnz()
         )
     }
 }
@@ -66,20 +68,15 @@ impl SparseSpd {
             Default::default(),
         )
         .map_err(|e| format!("symbolic Cholesky: {e:?}"))?;
-        let factor = vec![0.0; symbolic.len_val()];
-        let factor_buffer = MemBuffer::new(
-            symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
-        );
-        let solve_buffer = MemBuffer::new(symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         Ok(Self {
             n,
             col_ptr,
             row_idx,
             symbolic,
-            factor,
-            factor_buffer,
-            solve_buffer,
-            solve_columns: 1,
+            factor: Vec::new(),
+            factor_buffer: None,
+            solve_buffer: MemBuffer::new(faer::dyn_stack::StackReq::EMPTY),
+            solve_columns: 0,
             factorized: false,
         })
     }
@@ -95,7 +92,7 @@ impl SparseSpd {
 
     /// Number of stored entries of the Cholesky factor.
     pub fn factor_nnz(&self) -> usize {
-        self.factor.len()
+        self.symbolic.len_val()
     }
 
     /// Position of entry `(row, col)` (lower triangle) in the value array.
@@ -120,6 +117,13 @@ impl SparseSpd {
             &self.row_idx,
         );
         let a = SparseColMatRef::new(pattern, values);
+        self.factor.resize(self.symbolic.len_val(), 0.0);
+        let symbolic = &self.symbolic;
+        let buffer = self.factor_buffer.get_or_insert_with(|| {
+            MemBuffer::new(
+                symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
+            )
+        });
         self.symbolic
             .factorize_numeric_llt::<f64>(
                 &mut self.factor,
@@ -127,7 +131,7 @@ impl SparseSpd {
                 Side::Lower,
                 LltRegularization::default(),
                 Par::Seq,
-                MemStack::new(&mut self.factor_buffer),
+                MemStack::new(buffer),
                 Default::default(),
             )
             .map_err(|e| format!("numeric Cholesky: {e:?}"))?;
