@@ -636,6 +636,15 @@ fn compare_revolutions(option: &str, variants: &[Variant]) {
     compare_revolutions_on((35, 25), option, variants);
 }
 
+/// One reference revolution on an `nc × na` grid with the parameters `set` changes.
+fn revolution_on((nc, na): (usize, usize), set: &dyn Fn(&mut Parameters)) -> Revolution {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = nc;
+    params.numerics.n_axial = na;
+    set(&mut params);
+    run_revolution(params)
+}
+
 /// The cost of one reference revolution against the grid, rigid and deformed (the held tube
 /// and the piston, linear correction), side by side on each grid.
 fn grid_cost(grids: &[(usize, usize)]) {
@@ -650,11 +659,7 @@ fn grid_cost(grids: &[(usize, usize)]) {
             ("held tube and piston", &|p| p.deformation.enabled = true),
         ];
         for (label, set) in variants {
-            let mut params = Parameters::default();
-            params.numerics.n_circ = nc;
-            params.numerics.n_axial = na;
-            set(&mut params);
-            let r = run_revolution(params);
+            let r = revolution_on((nc, na), set);
             let c = r.counters;
             let rigid = *rigid_wall.get_or_insert(r.wall);
             out!(
@@ -680,11 +685,7 @@ fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Va
     );
     out!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (label, set) in variants {
-        let mut params = Parameters::default();
-        params.numerics.n_circ = nc;
-        params.numerics.n_axial = na;
-        set(&mut params);
-        let r = run_revolution(params);
+        let r = revolution_on((nc, na), *set);
         let c = r.counters;
         out!(
             "| {nc} x {na} | {label} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {} | {:.1} nm |",

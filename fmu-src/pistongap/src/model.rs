@@ -29,15 +29,14 @@ use crate::film::reynolds::{
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
-use crate::map::GapMap;
-use crate::map::MapOutputs;
+use crate::map::{GapMap, MapOutputs};
 use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
 use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
-use crate::params::ModelMode;
+use crate::params::in_range;
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
-use crate::params::{CorrectionMethod, NeighbourPressure, Parameters, TimeStepping, in_range};
+use crate::params::{CorrectionMethod, ModelMode, NeighbourPressure, Parameters, TimeStepping};
 use crate::sensors::{self, AtHole, FilmAtHoles, SENSORS};
 use crate::solids::block_mesh::BORES;
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
@@ -320,7 +319,7 @@ pub struct State {
     /// The Newton Jacobian the last balance left (`reuse_jacobian`), column-major, N s/m.
     #[serde(default)]
     pub jacobian: Option<[f64; 16]>,
-    /// The pressure sensors' volumes, Pa.
+    /// The pressures in the sensors' volumes, Pa.
     #[serde(default)]
     pub sensor_pressure: [f64; SENSORS],
 }
@@ -660,12 +659,16 @@ impl PistonGapModel {
         self.map = Some(std::sync::Arc::new(map));
     }
 
+    fn map(&self) -> Result<&GapMap, ModelError> {
+        self.map.as_deref().ok_or_else(|| {
+            ModelError::Map("model_mode = map needs a map: map_file is empty".into())
+        })
+    }
+
     /// The map's outputs at the operating point of `inputs` and shaft angle `phi`.
     fn map_outputs(&self, inputs: &Inputs, phi: f64) -> Result<MapOutputs, ModelError> {
-        let map = self.map.as_ref().ok_or_else(|| {
-            ModelError::Map("model_mode = map needs a map: map_file is empty".into())
-        })?;
-        map.at(inputs.shaft_speed, inputs.p_hp, inputs.swash_angle, phi)
+        self.map()?
+            .at(inputs.shaft_speed, inputs.p_hp, inputs.swash_angle, phi)
             .map_err(ModelError::Map)
     }
 
@@ -685,10 +688,7 @@ impl PistonGapModel {
     /// The map mode's step: the outputs at its end, its means by the trapezoidal rule over
     /// sub-steps of at most half the map's angle step. On error the state is unchanged.
     fn advance_map(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
-        let map_step = self
-            .map
-            .as_ref()
-            .map_or(TAU, |m| TAU / m.angles.len() as f64);
+        let map_step = TAU / self.map()?.angles.len() as f64;
         let n = ((inputs.shaft_speed * h / (0.5 * map_step)).ceil() as usize).clamp(1, 1 << 20);
         let dt = h / n as f64;
         let phi0 = self.state.phi;
@@ -1534,8 +1534,11 @@ impl PistonGapModel {
         std::array::from_fn(|k| film.at(&self.params.sensors, k))
     }
 
-    fn set_outputs(&mut self, b: &Balance, inst: &Instant) {
+    /// The outputs of the balance `b` at `inst`; the pressure sensors moved on towards the film
+    /// by `sensor_dt` seconds (infinite: settled at it).
+    fn set_outputs(&mut self, b: &Balance, inst: &Instant, sensor_dt: f64) {
         let holes = self.holes(inst);
+        sensors::advance(&mut self.state.sensor_pressure, holes, sensor_dt);
         let e = self
             .state
             .axis
@@ -1713,8 +1716,7 @@ impl PistonGapModel {
             self.heat(inputs, &inst, 0.0, &mut report)?;
         }
         // The sensors start settled at the film's pressure.
-        self.state.sensor_pressure = self.holes(&inst).map(|h| h.p);
-        self.set_outputs(&b, &inst);
+        self.set_outputs(&b, &inst, f64::INFINITY);
         report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
@@ -1968,9 +1970,7 @@ impl PistonGapModel {
             before = now;
             self.state.v_leak += q;
             self.state.e_loss += e;
-            let holes = self.holes(&inst);
-            sensors::advance(&mut self.state.sensor_pressure, holes, dt);
-            self.set_outputs(&b, &inst);
+            self.set_outputs(&b, &inst, dt);
             report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
             self.write_fields_if_due()?;
             self.counters.steps += 1;

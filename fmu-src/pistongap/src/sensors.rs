@@ -120,7 +120,7 @@ impl FilmAtHoles<'_> {
 }
 
 /// The sensors' pressures `p_s` one internal step `dt` on, towards what the holes see at its
-/// end.
+/// end (`dt` infinite: settled at it; 0: unchanged, but for holes that follow at once).
 pub fn advance(p_s: &mut [f64; SENSORS], holes: [AtHole; SENSORS], dt: f64) {
     for (p, hole) in p_s.iter_mut().zip(holes) {
         let decay = if hole.tau > 0.0 {

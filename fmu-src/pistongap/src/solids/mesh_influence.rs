@@ -98,6 +98,11 @@ impl CellMatrix {
 /// `SOLVE_BATCH · dofs · 8` bytes: 51 MB for 200 000 dofs).
 const SOLVE_BATCH: usize = 32;
 
+/// The cache file of the matrices with key `key` in `dir`.
+fn entry_path(dir: &Path, key: u64) -> PathBuf {
+    dir.join(format!("mesh-{key:016x}.bin"))
+}
+
 /// Tags of the gap triangles, one each, from here on.
 pub const FIRST_CELL_TAG: u32 = 1_000_000;
 
@@ -243,31 +248,27 @@ impl MeshModel {
                 })
                 .collect()
         };
-        let mut f = vec![0.0; body.dofs()];
-        let mut column = |body: &mut Body, load: &[(u32, f64)]| {
-            f.iter_mut().for_each(|v| *v = 0.0);
-            for &(t, p) in load {
-                body.add_pressure(t, p, &mut f);
-            }
-            body.solve_in_place(&mut f);
-            sample(&f)
-        };
-        // The cells' load cases in batches, one pass over the factor each.
+        // The load cases' responses at the gap cells, solved in batches (one pass over the
+        // factor each): the cells' unit pressures, then the chamber, the neighbours, the case
+        // and the two neighbouring bores.
         let dofs = body.dofs();
         let mut batch = vec![0.0; SOLVE_BATCH * dofs];
-        let mut columns: Vec<Vec<f64>> = Vec::with_capacity(nc * na);
-        for cells in loads.chunks(SOLVE_BATCH) {
-            let f = &mut batch[..cells.len() * dofs];
-            f.iter_mut().for_each(|v| *v = 0.0);
-            for (load, fk) in cells.iter().zip(f.chunks_exact_mut(dofs)) {
-                for &(t, p) in load {
-                    body.add_pressure(t, p, fk);
+        let mut responses = |body: &mut Body, cases: &[Vec<(u32, f64)>]| -> Vec<Vec<f64>> {
+            let mut out = Vec::with_capacity(cases.len());
+            for chunk in cases.chunks(SOLVE_BATCH) {
+                let f = &mut batch[..chunk.len() * dofs];
+                f.fill(0.0);
+                for (load, fk) in chunk.iter().zip(f.chunks_exact_mut(dofs)) {
+                    for &(t, p) in load {
+                        body.add_pressure(t, p, fk);
+                    }
                 }
+                body.solve_columns_in_place(f, chunk.len());
+                out.extend(f.chunks_exact(dofs).map(&sample));
             }
-            body.solve_columns_in_place(f, cells.len());
-            columns.extend(f.chunks_exact(dofs).map(&sample));
-        }
-        drop(batch);
+            out
+        };
+        let columns = responses(&mut body, &loads);
         let unit = |names: &[&str]| -> Vec<(u32, f64)> {
             names
                 .iter()
@@ -275,17 +276,23 @@ impl MeshModel {
                 .map(|t| (t, 1.0))
                 .collect()
         };
-        let chamber = column(&mut body, &unit(&["chamber"]));
-        let neighbour = column(&mut body, &unit(&["neighbour"]));
-        let case = column(&mut body, &unit(&["case", "bore_top"]));
-        let mut bore = |side: &str| {
-            let load: Vec<(u32, f64)> = [("chamber", 1.0), ("gap", 0.5)]
+        let bore = |side: &str| -> Vec<(u32, f64)> {
+            [("chamber", 1.0), ("gap", 0.5)]
                 .iter()
                 .filter_map(|(part, w)| tag_of(&format!("{side}_{part}")).map(|t| (t, *w)))
-                .collect();
-            column(&mut body, &load)
+                .collect()
         };
-        let (lead, trail) = (bore("lead"), bore("trail"));
+        let others = [
+            unit(&["chamber"]),
+            unit(&["neighbour"]),
+            unit(&["case", "bore_top"]),
+            bore("lead"),
+            bore("trail"),
+        ];
+        let [chamber, neighbour, case, lead, trail]: [Vec<f64>; 5] = responses(&mut body, &others)
+            .try_into()
+            .expect("five load cases, five responses");
+        drop(batch);
         let inf = MeshInfluence {
             n_circ: nc,
             n_axial: na,
@@ -345,7 +352,7 @@ impl MeshModel {
     }
 
     pub fn cache_path(&self, msh: &str, dir: &Path) -> PathBuf {
-        dir.join(format!("mesh-{:016x}.bin", self.key(msh)))
+        entry_path(dir, self.key(msh))
     }
 
     /// Loads the matrices from `dir` if a file with this mesh's key is there, else builds and
@@ -391,7 +398,7 @@ impl MeshModel {
         let from_dense = || {
             let dense = MeshModel { tol: 0.0, ..*self };
             let key = dense.key_of(source);
-            let bytes = cache::read_cache(&dir.join(format!("mesh-{key:016x}.bin"))).ok()??;
+            let bytes = cache::read_cache(&entry_path(dir, key)).ok()??;
             Some(dense.decode(key, &bytes)?.compressed(self.tol))
         };
         let build = || match (self.tol > 0.0).then(from_dense).flatten() {
@@ -399,7 +406,7 @@ impl MeshModel {
             None => build(),
         };
         let (mut inf, note) = cache::load_or_build(
-            &dir.join(format!("mesh-{key:016x}.bin")),
+            &entry_path(dir, key),
             |b| self.decode(key, b),
             build,
             |inf| encode(key, inf),
