@@ -9,6 +9,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "example-systems" / "variant-study"))
 import run_variants  # noqa: E402
 
+EXAMPLES = Path(__file__).resolve().parents[2] / "example-systems"
 H_MIN, CONTACT_TOL = 1e-7, 1e-8
 
 
@@ -135,3 +136,25 @@ def test_a_tiny_efficiency_map_runs_on_a_local_dask_cluster_and_resumes(fmu, tmp
     for start in ({"d_K": 19.0e-3}, {"shaft_speed": 3000.0 * np.pi / 30.0}, {"map_file": ""}):
         with pytest.raises(Exception):
             map_mode(1500.0, 320.0, **start)
+
+
+def test_the_nine_piston_pump_runs_alike_on_libcosim_and_fmpy_and_builds_up_its_chambers(fmu, tmp_path):
+    """The same pump (chambers built up, neighbours connected) on both masters: equal results;
+    over a revolution the efficiencies lie where the chambers' compression and the gaps put them."""
+    sys.path.insert(0, str(EXAMPLES / "nine-piston-pump"))
+    import run_pump
+
+    common = ["--fmu", str(fmu), "--grid", "16", "8"]
+    short = ["--revolutions", "0.05", "--out", str(tmp_path / "short")]
+    a, _ = run_pump.main(common + short + ["--master", "libcosim"])
+    b, _ = run_pump.main(common + short + ["--master", "fmpy"])
+    # Equal to the bit: the fmpy master steps by libcosim's nanosecond clock.
+    assert np.array_equal(a, b), np.abs(a - b).max(axis=(0, 1))
+    res, table = run_pump.main(common + ["--master", "fmpy", "--revolutions", "1", "--out", str(tmp_path / "rev")])
+    (row,) = table
+    # The chamber pressures: the high pressure over each displacement stroke.
+    p = res[:, :, run_pump.COL["p_chamber"]]
+    assert np.isclose(np.median(p.max(axis=0)), 320e5, rtol=0.1)
+    assert 0.95 < row["eta_vol"] < 0.99 and 0.995 < row["eta_vol_gaps"] < 1.0
+    assert 0.9 < row["eta_hm"] < 1.0 and 0.98 < row["eta_hm_gaps"] < 1.0
+    assert (tmp_path / "rev" / "pump.png").stat().st_size > 0

@@ -31,6 +31,7 @@ use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::map::{GapMap, MapOutputs};
 use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
+use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, Ports};
 use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
@@ -71,6 +72,10 @@ pub struct Inputs {
     /// (`model_mode = map`), which looks the operating point up by it.
     #[serde(default = "high_pressure")]
     pub p_hp: f64,
+    /// The low pressure (the valve plate's low-pressure port), absolute, Pa: used with
+    /// `chamber = build_up` only (as `p_hp` is).
+    #[serde(default = "atmosphere")]
+    pub p_lp: f64,
 }
 
 fn atmosphere() -> f64 {
@@ -100,6 +105,7 @@ impl Default for Inputs {
             t_dc: chamber_oil(),
             t_case: case_oil(),
             p_hp: high_pressure(),
+            p_lp: atmosphere(),
         }
     }
 }
@@ -135,6 +141,7 @@ impl Inputs {
         in_range("T_DC", self.t_dc, lo, hi)?;
         in_range("T_case", self.t_case, lo, hi)?;
         in_range("p_HP", self.p_hp, 0.0, P_DC_MAX)?;
+        in_range("p_LP", self.p_lp, 0.0, P_DC_MAX)?;
         Ok(())
     }
 }
@@ -235,6 +242,26 @@ pub struct Outputs {
     pub p_sensor: [f64; SENSORS],
     #[serde(default)]
     pub p_film_sensor: [f64; SENSORS],
+    /// The chamber ([`crate::motion::chamber`]): its pressure (the input `p_DC`, or built
+    /// up), Pa; the flows out of it into the high- and the low-pressure port, m³/s (0 with
+    /// the input), at the end of the step and averaged over it; its volume, m³; the power the
+    /// piston gives its oil `p (-dV/dt)`, W, at the end and averaged.
+    #[serde(default)]
+    pub p_chamber: f64,
+    #[serde(default)]
+    pub q_hp: f64,
+    #[serde(default)]
+    pub q_lp: f64,
+    #[serde(default)]
+    pub q_hp_mean: f64,
+    #[serde(default)]
+    pub q_lp_mean: f64,
+    #[serde(default)]
+    pub v_chamber: f64,
+    #[serde(default)]
+    pub p_displacement: f64,
+    #[serde(default)]
+    pub p_displacement_mean: f64,
 }
 
 /// The state that evolves (what a saved FMU state must hold).
@@ -322,6 +349,10 @@ pub struct State {
     /// The pressures in the sensors' volumes, Pa.
     #[serde(default)]
     pub sensor_pressure: [f64; SENSORS],
+    /// The displacement chamber: pressure, port flows, volume (with the input `p_DC`, its
+    /// pressure is the input's).
+    #[serde(default)]
+    pub chamber: ChamberState,
 }
 
 /// `T_film` must lie within the oil table's temperatures.
@@ -630,6 +661,7 @@ impl PistonGapModel {
             step_next: 0.0,
             jacobian: None,
             sensor_pressure: [0.0; SENSORS],
+            chamber: ChamberState::default(),
             pressure_before: Vec::new(),
             void_before: Vec::new(),
             dt_last: 0.0,
@@ -710,6 +742,94 @@ impl PistonGapModel {
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (q / h, e / h, f / h);
         Ok(StepReport::default())
+    }
+
+    /// The displacement chamber at the chamber oil's temperature `t_dc`.
+    fn chamber(&self, t_dc: f64) -> Chamber<'_> {
+        Chamber {
+            params: &self.params.chamber,
+            geometry: &self.params.geometry,
+            fluid: &self.fluid,
+            t_dc,
+            p_floor: self.params.p_cav,
+            p_ceiling: P_DC_MAX,
+        }
+    }
+
+    fn builds_up(&self) -> bool {
+        self.params.chamber.model == ChamberModel::BuildUp
+    }
+
+    /// `inputs` with the chamber pressure the film sees: the input `p_DC`, or with
+    /// `chamber = build_up` the chamber's own.
+    fn at_chamber(&self, inputs: &Inputs) -> Inputs {
+        let mut at = *inputs;
+        if self.builds_up() {
+            at.p_dc = self.state.chamber.p;
+        }
+        at
+    }
+
+    /// The chamber at the start of a run: built up, where the ports balance the
+    /// displacement (or, closed, at the pressure of the port it last left); with the input,
+    /// at `p_DC`.
+    fn start_chamber(&mut self, inputs: &Inputs) {
+        let (phi, omega, beta) = (self.state.phi, inputs.shaft_speed, inputs.swash_angle);
+        let chamber = self.chamber(inputs.t_dc);
+        let ports = Ports {
+            p_hp: inputs.p_hp,
+            p_lp: inputs.p_lp,
+        };
+        self.state.chamber = if self.builds_up() {
+            chamber.start(phi, omega, beta, 0.0, ports)
+        } else {
+            let (volume, dv) = chamber.volume(phi, omega, beta);
+            ChamberState {
+                p: inputs.p_dc,
+                volume,
+                p_displacement: -inputs.p_dc * dv,
+                ..ChamberState::default()
+            }
+        };
+    }
+
+    /// The chamber moved on over the internal step `dt` from the current shaft angle (its
+    /// start), with the gap's inflow of the last balance; what passed its ports added to
+    /// `flow`. The inputs of the step's end, with its chamber pressure.
+    fn advance_chamber(&mut self, inputs: &Inputs, dt: f64, flow: &mut ChamberFlow) -> Inputs {
+        let (phi, omega, beta) = (self.state.phi, inputs.shaft_speed, inputs.swash_angle);
+        let chamber = Chamber {
+            params: &self.params.chamber,
+            geometry: &self.params.geometry,
+            fluid: &self.fluid,
+            t_dc: inputs.t_dc,
+            p_floor: self.params.p_cav,
+            p_ceiling: P_DC_MAX,
+        };
+        let state = &mut self.state.chamber;
+        if self.params.chamber.model == ChamberModel::BuildUp {
+            let ports = Ports {
+                p_hp: inputs.p_hp,
+                p_lp: inputs.p_lp,
+            };
+            let q_gap = self.state.outputs.q_leak_dc;
+            let step = chamber.advance(state, phi, omega, beta, dt, q_gap, ports);
+            flow.v_hp += step.v_hp;
+            flow.v_lp += step.v_lp;
+            flow.work += step.work;
+        } else {
+            let (volume, dv) = chamber.volume(phi + omega * dt, omega, beta);
+            *state = ChamberState {
+                p: inputs.p_dc,
+                volume,
+                p_displacement: -inputs.p_dc * dv,
+                ..ChamberState::default()
+            };
+            flow.work += state.p_displacement * dt;
+        }
+        let mut at = *inputs;
+        at.p_dc = state.p;
+        at
     }
 
     /// The thermal model's work so far (`None` without it).
@@ -1570,6 +1690,9 @@ impl PistonGapModel {
         o.shaft_angle = self.state.phi;
         o.p_sensor = self.state.sensor_pressure;
         o.p_film_sensor = holes.map(|h| h.p);
+        let c = &self.state.chamber;
+        (o.p_chamber, o.q_hp, o.q_lp) = (c.p, c.q_hp, c.q_lp);
+        (o.v_chamber, o.p_displacement) = (c.volume, c.p_displacement);
         o.l_gap = inst.grid.length;
         o.f_side = (b.loads.radial[0].powi(2) + b.loads.radial[1].powi(2)).sqrt();
         o.balance_residual = b.residual;
@@ -1705,6 +1828,8 @@ impl PistonGapModel {
         }
         let dt = self.internal_step(inputs.shaft_speed);
         let mut report = StepReport::default();
+        self.start_chamber(inputs);
+        let inputs = &self.at_chamber(inputs);
         let (mut b, mut inst) = self.balance(inputs, dt, None)?;
         if self.thermal.is_some() {
             // The film's temperature of the start, and the balance again with its viscosity.
@@ -1742,6 +1867,8 @@ impl PistonGapModel {
             self.state.time += h;
             let o = &mut self.state.outputs;
             (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
+            (o.q_hp_mean, o.q_lp_mean) = (o.q_hp, o.q_lp);
+            o.p_displacement_mean = o.p_displacement;
             self.state.v_leak += o.q_leak * h;
             self.state.e_loss += o.p_loss * h;
             (o.v_leak, o.e_loss) = (self.state.v_leak, self.state.e_loss);
@@ -1882,6 +2009,8 @@ impl PistonGapModel {
 
     fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
         let mut report = StepReport::default();
+        let inputs = &self.at_chamber(inputs);
+        let mut chamber_flow = ChamberFlow::default();
         // The values at the start of the step, for the trapezoidal integrals: with new inputs
         // (or a changed tunable parameter) the balance there is solved again.
         let o = self.state.outputs;
@@ -1925,6 +2054,8 @@ impl PistonGapModel {
             self.state
                 .axis
                 .advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);
+            let step_inputs = self.advance_chamber(inputs, dt, &mut chamber_flow);
+            let inputs = &step_inputs;
             self.state.phi += inputs.shaft_speed * dt;
             self.state.time = if last { t_end } else { self.state.time + dt };
             // At standstill the step grows once the axis has settled.
@@ -1993,6 +2124,8 @@ impl PistonGapModel {
         }
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (int_q / h, int_p / h, int_f / h);
+        (o.q_hp_mean, o.q_lp_mean) = (chamber_flow.v_hp / h, chamber_flow.v_lp / h);
+        o.p_displacement_mean = chamber_flow.work / h;
         report.count_into(o);
         if o.as_array().iter().any(|v| !v.is_finite()) {
             return Err(ModelError::NonFinite("outputs"));
@@ -2004,7 +2137,7 @@ impl PistonGapModel {
 
 impl Outputs {
     /// All outputs, for checks that none is NaN.
-    pub fn as_array(&self) -> [f64; 39 + 2 * SENSORS] {
+    pub fn as_array(&self) -> [f64; 47 + 2 * SENSORS] {
         [
             self.f_friction,
             self.m_friction,
@@ -2051,6 +2184,14 @@ impl Outputs {
             self.p_film_sensor[0],
             self.p_film_sensor[1],
             self.p_film_sensor[2],
+            self.p_chamber,
+            self.q_hp,
+            self.q_lp,
+            self.q_hp_mean,
+            self.q_lp_mean,
+            self.v_chamber,
+            self.p_displacement,
+            self.p_displacement_mean,
         ]
     }
 }

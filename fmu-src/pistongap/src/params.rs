@@ -3,6 +3,7 @@
 //! values are SI.
 
 use crate::error::ParamError;
+pub use crate::motion::chamber::{ChamberModel, ChamberParams};
 use crate::sensors::SENSORS;
 pub use crate::sensors::SensorParams;
 use serde::{Deserialize, Serialize};
@@ -766,6 +767,9 @@ pub struct Parameters {
     /// The model, or the map of settled operating points.
     #[serde(default)]
     pub model_mode: ModelMode,
+    /// The displacement chamber: its pressure an input, or built up by the valve plate.
+    #[serde(default)]
+    pub chamber: ChamberParams,
 }
 
 impl Default for Parameters {
@@ -791,11 +795,12 @@ impl Default for Parameters {
             thermal: ThermalParams::default(),
             sensors: SensorParams::default(),
             model_mode: ModelMode::Full,
+            chamber: ChamberParams::default(),
         }
     }
 }
 
-fn positive(name: &'static str, v: f64) -> Result<(), ParamError> {
+pub(crate) fn positive(name: &'static str, v: f64) -> Result<(), ParamError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -959,6 +964,14 @@ impl Parameters {
         }
         self.thermal.validate()?;
         validate_sensors(&self.sensors)?;
+        self.chamber.validate()?;
+        if self.chamber.model == ChamberModel::BuildUp && self.model_mode == ModelMode::Map {
+            return Err(ParamError::new(
+                "chamber",
+                2.0,
+                "chamber = build_up needs the model (model_mode = full): the map mode has no film whose leakage the chamber could lose",
+            ));
+        }
         let chamber_bottom = g.length_b - g.length_canal_b;
         if g.l_e + g.l_f > chamber_bottom {
             return Err(ParamError::new(

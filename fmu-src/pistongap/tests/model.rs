@@ -16,6 +16,7 @@ const STANDSTILL: Inputs = Inputs {
     t_dc: 318.15,
     t_case: 333.15,
     p_hp: 301e5,
+    p_lp: 1e5,
 };
 
 /// Piezoviscous oil in a concentric annulus (no speed, no swash angle, so no side load): the
@@ -1462,4 +1463,95 @@ fn pressure_sensors_lag_the_film_as_a_first_order_system() {
         (swing.end - swing.start) * 1e-5,
         (slow_swing.end - slow_swing.start) * 1e-5
     );
+}
+
+/// The reference point with the chamber built up between the ports (320 / 1 bar).
+fn built_up(n_circ: usize, n_axial: usize) -> (Parameters, Inputs) {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = n_circ;
+    params.numerics.n_axial = n_axial;
+    params.chamber.model = pistongap::params::ChamberModel::BuildUp;
+    let inputs = Inputs {
+        p_hp: 320e5,
+        p_lp: 1e5,
+        ..Inputs::default()
+    };
+    (params, inputs)
+}
+
+#[test]
+fn a_chamber_between_equal_ports_holds_their_pressure_and_the_film_sees_it() {
+    // Both ports at 100 bar: over 30..120° from ODC, with the kidney wide open, the chamber
+    // stays there but for the port's throttling, and the film leaks as with p_DC = 100 bar
+    // given. (In the notch before, the displacement through the notch alone raises it by
+    // tens of bar.)
+    let (mut params, mut inputs) = built_up(24, 12);
+    params.phi0 = 30f64.to_radians();
+    (inputs.p_hp, inputs.p_lp, inputs.p_dc) = (100e5, 100e5, 100e5);
+    let h = 1f64.to_radians() / inputs.shaft_speed;
+    let run = |params: Parameters| {
+        let mut m = PistonGapModel::new(params).unwrap();
+        m.initialize(&inputs).unwrap();
+        let (mut leak, mut spread) = (0.0, 0.0f64);
+        for _ in 0..90 {
+            m.do_step(h, &inputs).unwrap();
+            let o = m.outputs();
+            leak += o.q_leak_mean / 90.0;
+            spread = spread.max((o.p_chamber - 100e5).abs());
+        }
+        (leak, spread)
+    };
+    let (leak, spread) = run(params);
+    params.chamber.model = pistongap::params::ChamberModel::Input;
+    let (leak_given, spread_given) = run(params);
+    assert_eq!(spread_given, 0.0);
+    assert!(spread < 0.6e5, "chamber {spread} Pa away from its ports");
+    assert!(
+        (leak / leak_given - 1.0).abs() < 5e-3,
+        "{leak} vs {leak_given}"
+    );
+}
+
+#[test]
+fn a_built_up_chamber_compresses_delivers_and_continues_from_its_state() {
+    let (params, inputs) = built_up(24, 12);
+    let mut m = PistonGapModel::new(params).unwrap();
+    m.initialize(&inputs).unwrap();
+    let h = 1f64.to_radians() / inputs.shaft_speed;
+    let (mut v_hp, mut v_lp, mut v_leak) = (0.0, 0.0, 0.0);
+    let mut at = Vec::with_capacity(720);
+    let mut saved = None;
+    for n in 0..720 {
+        if n == 400 {
+            saved = Some(m.state().clone());
+        }
+        m.do_step(h, &inputs).unwrap();
+        let o = m.outputs();
+        at.push(o.p_chamber);
+        if n >= 360 {
+            v_hp += o.q_hp_mean * h;
+            v_lp += o.q_lp_mean * h;
+            v_leak += o.q_leak_dc * h;
+        }
+    }
+    // Over the suction stroke near p_LP, over the displacement stroke near p_HP, built up
+    // through the notch in between (shaft angle n + 1 degrees).
+    let bar = |deg: usize| at[360 + deg - 1] / 1e5;
+    assert!((bar(90) - 320.0).abs() < 1.0, "{} bar at 90°", bar(90));
+    assert!((bar(270) - 1.0).abs() < 0.5, "{} bar at 270°", bar(270));
+    assert!(bar(5) > 5.0 && bar(5) < 300.0, "{} bar at 5°", bar(5));
+    // Delivered: the swept volume less the compression of the chamber's oil (2.5 %) and the
+    // leakage; drawn in: the swept volume.
+    let g = &params.geometry;
+    let swept = 0.25 * PI * g.d_k * g.d_k * 2.0 * g.r_b() * inputs.swash_angle.tan();
+    assert!((0.96..0.985).contains(&(v_hp / swept)), "{}", v_hp / swept);
+    assert!((-v_lp / swept - 1.0).abs() < 5e-3, "{}", -v_lp / swept);
+    assert!(v_leak > 0.0 && v_leak < 0.01 * swept);
+    // A restored state continues bit for bit.
+    let mut again = PistonGapModel::new(params).unwrap();
+    again.set_state(saved.unwrap()).unwrap();
+    for (n, p) in at.iter().enumerate().skip(400) {
+        again.do_step(h, &inputs).unwrap();
+        assert_eq!(again.outputs().p_chamber, *p, "step {n}");
+    }
 }
