@@ -37,7 +37,9 @@ use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
 use crate::params::in_range;
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
-use crate::params::{CorrectionMethod, ModelMode, NeighbourPressure, Parameters, TimeStepping};
+use crate::params::{
+    BushingSupport, CorrectionMethod, ModelMode, NeighbourPressure, Parameters, TimeStepping,
+};
 use crate::sensors::{self, AtHole, FilmAtHoles, SENSORS};
 use crate::solids::block_mesh::BORES;
 use crate::solids::coupling::{CouplingSettings, Placement, Solids};
@@ -760,12 +762,24 @@ impl PistonGapModel {
         self.params.chamber.model == ChamberModel::BuildUp
     }
 
-    /// `inputs` with the chamber pressure the film sees: the input `p_DC`, or with
-    /// `chamber = build_up` the chamber's own.
+    /// `inputs` as the model uses them: with `chamber = build_up` the chamber's own pressure
+    /// for `p_DC`; the ports' and the neighbouring chambers' pressures where the parameters
+    /// leave them unused at their defaults, so that a change of an unused input (an importer
+    /// that connects every input) does not solve the balance again.
     fn at_chamber(&self, inputs: &Inputs) -> Inputs {
         let mut at = *inputs;
+        let unused = Inputs::default();
         if self.builds_up() {
             at.p_dc = self.state.chamber.p;
+        } else {
+            (at.p_hp, at.p_lp) = (unused.p_hp, unused.p_lp);
+        }
+        let d = &self.params.deformation;
+        let neighbours = d.enabled
+            && d.bushing_support != BushingSupport::HeldTube
+            && d.neighbours == NeighbourPressure::Inputs;
+        if !neighbours {
+            (at.p_dc_lead, at.p_dc_trail) = (unused.p_dc_lead, unused.p_dc_trail);
         }
         at
     }

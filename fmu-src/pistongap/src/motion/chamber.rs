@@ -450,8 +450,13 @@ mod tests {
         let (v1, _) = c.volume(phi0 + omega * dt, omega, beta);
         let k = FluidParams::default().k_const;
         let exact = 1e5 + k * (v0 / v1).ln();
+        eprintln!(
+            "closed chamber: {} Pa rise, exact {}",
+            s.p - 1e5,
+            exact - 1e5
+        );
         assert!(
-            (s.p - exact).abs() < 2e-3 * (exact - 1e5),
+            (s.p - exact).abs() < 1e-4 * (exact - 1e5),
             "{} vs {exact}",
             s.p
         );
@@ -519,8 +524,13 @@ mod tests {
             }
         }
         let stroke_volume = area_k(&g) * 2.0 * g.r_b() * beta.tan();
+        eprintln!(
+            "over a revolution: net mass {:.2e} of the stroke, delivered {:.4}",
+            mass / stroke_volume,
+            v_hp / stroke_volume
+        );
         assert!(
-            (mass / stroke_volume).abs() < 2e-3,
+            (mass / stroke_volume).abs() < 1e-4,
             "net {mass} of {stroke_volume}"
         );
         // Delivered: the stroke less what compressing the chamber's oil costs (V_max dp / K,
