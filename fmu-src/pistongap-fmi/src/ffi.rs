@@ -12,7 +12,8 @@
 //! registry is the one piece of global state and holds only these keys; its lock is held for
 //! a lookup, so instances in different threads run in parallel.
 
-use crate::instance::{CallError, CallResult, Instance, LogSink, Phase, Snapshot, Status};
+use crate::machine::{CallError, CallResult, Phase, Status};
+use crate::shell::{Fmu, LogSink, Saved};
 use std::collections::{BTreeMap, HashSet};
 use std::ffi::{CStr, c_char, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -44,14 +45,14 @@ pub const WRITABLE: &[Phase] = &[
 
 /// One live instance and the FMU states it has handed out (their boxes' addresses).
 struct Slot {
-    inst: Instance,
+    inst: Box<dyn Fmu>,
     states: HashSet<usize>,
 }
 
 impl Drop for Slot {
     fn drop(&mut self) {
         for state in self.states.drain() {
-            drop(unsafe { Box::from_raw(state as *mut Snapshot) });
+            drop(unsafe { Box::from_raw(state as *mut Saved) });
         }
     }
 }
@@ -73,7 +74,7 @@ fn live() -> MutexGuard<'static, BTreeMap<usize, Shared>> {
 }
 
 /// Makes `inst` live; its handle for the host.
-pub fn register(inst: Instance) -> *mut c_void {
+pub fn register(inst: Box<dyn Fmu>) -> *mut c_void {
     let log = inst.sink();
     let shared = Arc::new(Entry {
         slot: Mutex::new(Slot {
@@ -153,7 +154,7 @@ pub unsafe fn call(
     c: *mut c_void,
     function: &str,
     allowed: &[Phase],
-    f: impl FnOnce(&mut Instance) -> CallResult,
+    f: impl FnOnce(&mut dyn Fmu) -> CallResult,
 ) -> Code {
     unsafe { call_with_states(c, function, allowed, |inst, _| f(inst)) }
 }
@@ -163,7 +164,7 @@ pub unsafe fn call_with_states(
     c: *mut c_void,
     function: &str,
     allowed: &[Phase],
-    f: impl FnOnce(&mut Instance, &mut States) -> CallResult,
+    f: impl FnOnce(&mut dyn Fmu, &mut States) -> CallResult,
 ) -> Code {
     let Some(shared) = live().get(&(c as usize)).cloned() else {
         return ERROR;
@@ -188,7 +189,7 @@ pub unsafe fn call_with_states(
     let Slot { inst, states } = &mut *guard;
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         inst.require(function, allowed)?;
-        f(&mut *inst, &mut States(states))
+        f(&mut **inst, &mut States(states))
     }));
     match outcome {
         Ok(Ok(s)) => code(s),
@@ -205,7 +206,7 @@ pub struct States<'a>(&'a mut HashSet<usize>);
 
 impl States<'_> {
     /// The snapshot behind an FMU state this instance handed out and has not freed.
-    pub fn get(&self, s: *mut c_void) -> Result<&Snapshot, CallError> {
+    pub fn get(&self, s: *mut c_void) -> Result<&Saved, CallError> {
         if s.is_null() {
             Err(CallError::Refused("the FMU state is null".into()))
         } else if !self.0.contains(&(s as usize)) {
@@ -214,13 +215,13 @@ impl States<'_> {
                     .into(),
             ))
         } else {
-            Ok(unsafe { &*(s as *const Snapshot) })
+            Ok(unsafe { &*(s as *const Saved) })
         }
     }
 
     /// Stores `snap` in `*state`: a new state if it is null, else over the one it points to
     /// (which must be this instance's).
-    pub unsafe fn put(&mut self, state: *mut *mut c_void, snap: Snapshot) -> CallResult {
+    pub unsafe fn put(&mut self, state: *mut *mut c_void, snap: Saved) -> CallResult {
         if state.is_null() {
             return Err(CallError::Refused("FMU state pointer is null".into()));
         }
@@ -231,7 +232,7 @@ impl States<'_> {
             unsafe { *state = new as *mut c_void };
         } else {
             self.get(old)?;
-            unsafe { *(old as *mut Snapshot) = snap };
+            unsafe { *(old as *mut Saved) = snap };
         }
         Ok(Status::Ok)
     }
@@ -245,7 +246,7 @@ impl States<'_> {
         let s = unsafe { *state };
         self.get(s)?;
         self.0.remove(&(s as usize));
-        drop(unsafe { Box::from_raw(s as *mut Snapshot) });
+        drop(unsafe { Box::from_raw(s as *mut Saved) });
         unsafe { *state = std::ptr::null_mut() };
         Ok(Status::Ok)
     }
@@ -275,8 +276,7 @@ impl States<'_> {
         size: usize,
         state: *mut *mut c_void,
     ) -> CallResult {
-        let snap =
-            Snapshot::from_bytes(unsafe { slice(bytes, size)? }).map_err(CallError::Refused)?;
+        let snap = Saved::from_bytes(unsafe { slice(bytes, size)? }).map_err(CallError::Refused)?;
         unsafe { self.put(state, snap) }
     }
 }

@@ -7,8 +7,9 @@
 #![allow(non_snake_case, clippy::missing_safety_doc)]
 
 use crate::ffi::*;
-use crate::instance::{Instance, LogSink, Phase, Status};
-use crate::vars::{GUID, Kind};
+use crate::machine::{Category, Phase, Status};
+use crate::shell::{Core, LogSink, instance_for};
+use crate::vars::Kind;
 use fmi_sys::fmi2::*;
 use std::ffi::{CString, c_char};
 use std::panic::catch_unwind;
@@ -26,7 +27,7 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
 
-/// The host's logger as a sink for [`Instance::log`].
+/// The host's logger as a sink for [`Core::log`].
 fn sink(functions: &fmi2CallbackFunctions, name: &str) -> Option<LogSink> {
     let logger = functions.logger?;
     let env = functions.componentEnvironment as usize;
@@ -67,25 +68,27 @@ pub unsafe extern "C" fn fmi2Instantiate(
         } else {
             sink(unsafe { &*functions }, &name)
         };
-        let inst = Instance::new(&name, sink, loggingOn != 0);
+        let logger = Core::new(&name, sink.clone(), loggingOn != 0);
         let guid = unsafe { string(fmuGUID) };
         if fmuType != fmi2Type_fmi2CoSimulation {
-            inst.log(
-                crate::instance::Category::Error,
+            logger.log(
+                Category::Error,
                 Status::Error,
                 "fmi2Instantiate: PistonGap supports co-simulation only",
             );
             return std::ptr::null_mut();
         }
-        if guid != GUID {
-            inst.log(
-                crate::instance::Category::Error,
-                Status::Error,
-                &format!("fmi2Instantiate: GUID {guid} does not match this FMU's {GUID}"),
-            );
-            return std::ptr::null_mut();
+        match instance_for(&guid, &name, sink, loggingOn != 0) {
+            Ok(inst) => register(inst) as fmi2Component,
+            Err(m) => {
+                logger.log(
+                    Category::Error,
+                    Status::Error,
+                    &format!("fmi2Instantiate: GUID {m}"),
+                );
+                std::ptr::null_mut()
+            }
         }
-        register(inst) as fmi2Component
     });
     result.unwrap_or(std::ptr::null_mut())
 }
@@ -136,7 +139,7 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2St
             c,
             "fmi2EnterInitializationMode",
             &[Phase::Instantiated],
-            Instance::enter_initialization_mode,
+            |inst| inst.enter_initialization_mode(),
         )
     }
 }
@@ -148,7 +151,7 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Sta
             c,
             "fmi2ExitInitializationMode",
             &[Phase::InitializationMode],
-            Instance::exit_initialization_mode,
+            |inst| inst.exit_initialization_mode(),
         )
     }
 }
@@ -156,18 +159,15 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Sta
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
     unsafe {
-        call(
-            c,
-            "fmi2Terminate",
-            &[Phase::StepComplete],
-            Instance::terminate,
-        )
+        call(c, "fmi2Terminate", &[Phase::StepComplete], |inst| {
+            inst.terminate()
+        })
     }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
-    unsafe { call(c, "fmi2Reset", ANY, Instance::reset) }
+    unsafe { call(c, "fmi2Reset", ANY, |inst| inst.reset()) }
 }
 
 unsafe fn get<T>(

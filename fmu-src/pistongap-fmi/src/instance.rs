@@ -4,7 +4,8 @@
 //! [`crate::machine`]. The exported C functions (`fmi2.rs`, `fmi3/`) only convert arguments
 //! and call in here.
 
-use crate::vars::{self, Causality, Kind, LOG_CATEGORIES, Slot, Var, VarInfo, Variability, lookup};
+use crate::shell::{self, Core, Fmu, Saved, check_range, info_of};
+use crate::vars::{self, Causality, Kind, Slot, Var, VarInfo};
 use pistongap::film::profile::SurfaceProfile;
 use pistongap::fluid::OilTable;
 use pistongap::map::GapMap;
@@ -13,8 +14,9 @@ use pistongap::params::{BushingSupport, FluidModel, ModelMode};
 use pistongap::{Inputs, ModelError, Number, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
 
+use crate::machine::refuse;
 pub use crate::machine::{CallError, CallResult, Category, Phase, Status};
-use crate::machine::{check_phase, refuse};
+pub use crate::shell::LogSink;
 
 /// All of an instance but its logger: what `fmi2GetFMUstate` saves and
 /// `fmi2SetFMUstate` restores, and what `fmi2SerializeFMUstate` writes.
@@ -37,18 +39,11 @@ const STATE_TAG: &[u8] = b"PistonGap state 1\0";
 
 impl Snapshot {
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut bytes = STATE_TAG.to_vec();
-        bytes.extend_from_slice(crate::vars::GUID.as_bytes());
-        bytes.extend(postcard::to_allocvec(self).expect("a snapshot always serializes"));
-        bytes
+        shell::encode(STATE_TAG, vars::GUID, self)
     }
 
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
-        let head = [STATE_TAG, crate::vars::GUID.as_bytes()].concat();
-        let body = bytes
-            .strip_prefix(&head[..])
-            .ok_or("the bytes are not a state of this FMU (tag or GUID differ)")?;
-        postcard::from_bytes(body).map_err(|e| format!("the serialized state does not parse: {e}"))
+        shell::decode(STATE_TAG, vars::GUID, bytes)
     }
 }
 
@@ -86,17 +81,7 @@ fn read_regular_file(path: &str, limit: u64) -> Result<String, String> {
 /// and the input limits that depend on parameters.
 fn check_value(info: &VarInfo, value: f64, params: &Parameters) -> CallResult<()> {
     let shown = Number(value);
-    if !value.is_finite() {
-        return refuse(format!("{} = {shown} is not a finite number", info.name));
-    }
-    if info.min.is_some_and(|m| value < m) || info.max.is_some_and(|m| value > m) {
-        return refuse(format!(
-            "{} = {shown} is outside [{}, {}]",
-            info.name,
-            Number(info.min.unwrap_or(f64::MIN)),
-            Number(info.max.unwrap_or(f64::MAX))
-        ));
-    }
+    check_range(info, value)?;
     if info.var == Var::swash_angle && value.abs() > swash_angle_max(params) {
         return refuse(format!(
             "swash_angle = {shown} rad exceeds beta_max = {} rad",
@@ -144,9 +129,6 @@ fn check_values(params: &Parameters, inputs: &Inputs) -> CallResult<()> {
     Ok(())
 }
 
-/// The host's logger, called only for enabled categories.
-pub type LogSink = std::sync::Arc<dyn Fn(Status, &str, &str) + Send + Sync>;
-
 /// The String parameters: paths of the bushing's mesh (empty: the held tube), of the oil
 /// table (empty: the reference oil's), of the fields' folder (empty: none), of the piston's
 /// and the bore's surface profiles (empty: nominal) and of the map mode's map.
@@ -162,128 +144,59 @@ struct Files {
 }
 
 pub struct Instance {
-    pub name: String,
-    phase: Phase,
-    sink: Option<LogSink>,
-    enabled: [bool; LOG_CATEGORIES.len()],
+    core: Core,
     params: Parameters,
     files: Files,
-    /// The texts the last String getter handed out (valid until the next call, as FMI says).
-    string_buffer: Vec<std::ffi::CString>,
     inputs: Inputs,
     model: Option<PistonGapModel>,
     /// Parameters or inputs changed since the model was built in initialisation mode.
     model_stale: bool,
-    start_time: f64,
-    stop_time: Option<f64>,
-    time: f64,
 }
 
 impl Instance {
     pub fn new(name: &str, sink: Option<LogSink>, logging_on: bool) -> Self {
-        let mut enabled = [logging_on; LOG_CATEGORIES.len()];
-        // Errors and warnings are reported unless the host switches them off.
-        enabled[Category::Error as usize] = true;
-        enabled[Category::Warning as usize] = true;
         Self {
-            name: name.to_string(),
-            phase: Phase::Instantiated,
-            sink,
-            enabled,
+            core: Core::new(name, sink, logging_on),
             params: Parameters::default(),
             files: Files::default(),
-            string_buffer: Vec::new(),
             inputs: Inputs::default(),
             model: None,
             model_stale: true,
-            start_time: 0.0,
-            stop_time: None,
-            time: 0.0,
         }
     }
 
+    pub fn name(&self) -> &str {
+        &self.core.name
+    }
+
     pub fn phase(&self) -> Phase {
-        self.phase
+        self.core.phase
     }
 
     pub fn time(&self) -> f64 {
-        self.time
+        self.core.time
     }
 
     /// The host's logger, if it gave one.
     pub fn sink(&self) -> Option<LogSink> {
-        self.sink.clone()
+        self.core.sink()
     }
 
     /// Passes a message to the host's logger if its category is enabled; errors always.
     pub fn log(&self, category: Category, status: Status, msg: &str) {
-        if (self.enabled[category as usize] || status >= Status::Error)
-            && let Some(sink) = &self.sink
-        {
-            sink(status, LOG_CATEGORIES[category as usize], msg);
-        }
+        self.core.log(category, status, msg)
     }
 
-    /// Logs a failed call and moves to the error phase when it was a failure.
-    pub fn report(&mut self, function: &str, err: CallError) -> Status {
-        let msg = match &err {
-            CallError::Refused(m) | CallError::Failed(m) => format!("{function}: {m}"),
-        };
-        if let CallError::Failed(_) = err {
-            self.phase = Phase::Error;
-        }
-        self.log(Category::Error, Status::Error, &msg);
-        Status::Error
-    }
-
-    /// Refuses a call made in the wrong phase, naming the phase.
-    pub fn require(&self, function: &str, allowed: &[Phase]) -> CallResult<()> {
-        self.log(Category::Calls, Status::Ok, function);
-        check_phase(self.phase, allowed)
-    }
-
-    /// FMI's rule: no categories switch all; with categories, `on` logs only those and `off`
-    /// silences those. Errors are passed to the logger whatever is enabled.
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> CallResult {
-        let mut listed = Vec::with_capacity(categories.len());
-        for c in categories {
-            let Some(i) = LOG_CATEGORIES.iter().position(|k| k == c) else {
-                return refuse(format!(
-                    "unknown log category '{c}' (known: {LOG_CATEGORIES:?})"
-                ));
-            };
-            listed.push(i);
-        }
-        if listed.is_empty() {
-            self.enabled = [on; LOG_CATEGORIES.len()];
-        } else {
-            if on {
-                self.enabled = [false; LOG_CATEGORIES.len()];
-            }
-            listed.iter().for_each(|&i| self.enabled[i] = on);
-        }
-        Ok(Status::Ok)
+        self.core.set_debug_logging(on, categories)
     }
 
     pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> CallResult {
-        if !start.is_finite() {
-            return refuse(format!("startTime = {start} is not finite"));
-        }
-        if let Some(stop) = stop
-            && !(stop.is_finite() && stop >= start)
-        {
-            return refuse(format!(
-                "stopTime = {stop} must be finite and >= startTime = {start}"
-            ));
-        }
-        self.start_time = start;
-        self.stop_time = stop;
-        self.time = start;
-        Ok(Status::Ok)
+        self.core.setup_experiment(start, stop)
     }
 
     pub fn enter_initialization_mode(&mut self) -> CallResult {
-        self.phase = Phase::InitializationMode;
+        self.core.phase = Phase::InitializationMode;
         Ok(Status::Ok)
     }
 
@@ -422,13 +335,13 @@ impl Instance {
 
     pub fn exit_initialization_mode(&mut self) -> CallResult {
         let status = self.ensure_model()?;
-        self.phase = Phase::StepComplete;
+        self.core.phase = Phase::StepComplete;
         Ok(status)
     }
 
     /// Ends the simulation; logs the work of the whole run (category `logSolver`).
     pub fn terminate(&mut self) -> CallResult {
-        self.phase = Phase::Terminated;
+        self.core.phase = Phase::Terminated;
         if let Some(model) = &self.model {
             let c = model.counters;
             let per = |n: usize| n as f64 / c.balances.max(1) as f64;
@@ -465,10 +378,9 @@ impl Instance {
     }
 
     pub fn reset(&mut self) -> CallResult {
-        let sink = self.sink.take();
-        let enabled = self.enabled;
-        *self = Instance::new(&self.name, sink, false);
-        self.enabled = enabled;
+        self.core.reset();
+        (self.params, self.files, self.inputs) = Default::default();
+        (self.model, self.model_stale) = (None, true);
         Ok(Status::Ok)
     }
 
@@ -541,28 +453,9 @@ impl Instance {
     }
 
     pub fn do_step(&mut self, current: f64, h: f64) -> CallResult {
-        let tol = 1e-9 * self.time.abs().max(h).max(1e-12);
-        if !(current.is_finite() && (current - self.time).abs() <= tol) {
-            return refuse(format!(
-                "currentCommunicationPoint = {current} does not match the FMU's time {}",
-                self.time
-            ));
-        }
-        if !(h.is_finite() && h > 0.0) {
-            return refuse(format!(
-                "communicationStepSize = {h} must be finite and > 0"
-            ));
-        }
-        if let Some(stop) = self.stop_time
-            && current + h > stop + tol
-        {
-            return refuse(format!(
-                "the step to {} would pass stopTime = {stop}",
-                current + h
-            ));
-        }
+        self.core.check_step(current, h)?;
         #[cfg(feature = "fault-injection")]
-        if self.name.starts_with("panic-in-do-step") {
+        if self.core.name.starts_with("panic-in-do-step") {
             panic!("injected panic in the core");
         }
         let model = self
@@ -580,13 +473,13 @@ impl Instance {
             }
         };
         let c = model.counters;
-        self.time = current + h;
+        self.core.time = current + h;
         self.log(
             Category::Solver,
             Status::Ok,
             &format!(
                 "t = {:.6e} s: {} internal steps, {} balances, {} Newton iterations, {} pressure solves",
-                self.time,
+                self.core.time,
                 report.internal_steps,
                 c.balances - before.balances,
                 c.newton_iterations - before.newton_iterations,
@@ -598,15 +491,15 @@ impl Instance {
 
     pub fn snapshot(&self) -> Snapshot {
         Snapshot {
-            phase: self.phase,
+            phase: self.core.phase,
             params: self.params,
             files: self.files.clone(),
             inputs: self.inputs,
             model: self.model.as_ref().map(|m| m.state().clone()),
             model_stale: self.model_stale,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
-            time: self.time,
+            start_time: self.core.start_time,
+            stop_time: self.core.stop_time,
+            time: self.core.time,
         }
     }
 
@@ -631,13 +524,13 @@ impl Instance {
             }
         };
         self.model = model;
-        self.phase = s.phase;
+        self.core.phase = s.phase;
         self.params = s.params;
         self.inputs = s.inputs;
         self.model_stale = s.model_stale;
-        self.start_time = s.start_time;
-        self.stop_time = s.stop_time;
-        self.time = s.time;
+        self.core.start_time = s.start_time;
+        self.core.stop_time = s.stop_time;
+        self.core.time = s.time;
         Ok(Status::Ok)
     }
 
@@ -666,24 +559,17 @@ impl Instance {
     }
 
     fn info(vr: u32, kinds: &[Kind]) -> CallResult<&'static VarInfo> {
-        match lookup(vr) {
-            Some(v) if kinds.contains(&v.kind) => Ok(v),
-            Some(v) => refuse(format!(
-                "value reference {vr} is {} of type {:?}, not {kinds:?}",
-                v.name, v.kind
-            )),
-            None => refuse(format!("unknown value reference {vr}")),
-        }
+        info_of(vars::lookup, vr, kinds)
     }
 
     /// Reads a variable of any kind as `f64` (Integer, Boolean and Enumeration exactly).
     pub fn get(&mut self, vr: u32, kinds: &[Kind]) -> CallResult<f64> {
         let info = Self::info(vr, kinds)?;
         if info.var == Var::time {
-            return Ok(self.time);
+            return Ok(self.core.time);
         }
         if info.causality == Causality::Output {
-            if self.phase == Phase::InitializationMode {
+            if self.core.phase == Phase::InitializationMode {
                 self.ensure_model()?;
             }
             let Some(model) = &self.model else {
@@ -709,17 +595,13 @@ impl Instance {
                 other => unreachable!("{other:?} is not a String"),
             });
         }
-        self.string_buffer = texts
-            .into_iter()
-            .map(|t| std::ffi::CString::new(t).unwrap_or_default())
-            .collect();
-        Ok(self.string_buffer.iter().map(|c| c.as_ptr()).collect())
+        Ok(self.core.hand_out(texts))
     }
 
     /// Writes a String variable after checking phase and causality.
     pub fn set_string(&mut self, vr: u32, text: &str) -> CallResult {
         let info = Self::info(vr, &[Kind::String])?;
-        self.check_settable(info)?;
+        self.core.check_settable(info)?;
         match info.var {
             Var::bushing_mesh => {
                 self.files.bushing_mesh = text.to_string();
@@ -741,36 +623,17 @@ impl Instance {
         Ok(Status::Ok)
     }
 
-    /// Refuses writing a variable of this causality and variability in the current phase.
-    fn check_settable(&self, info: &VarInfo) -> CallResult<()> {
-        let allowed = match (self.phase, info.causality, info.variability) {
-            (_, Causality::Output | Causality::Independent, _) => false,
-            (Phase::Instantiated | Phase::InitializationMode, _, _) => true,
-            (Phase::StepComplete, Causality::Input, _)
-            | (Phase::StepComplete, _, Variability::Tunable) => true,
-            _ => false,
-        };
-        if allowed {
-            Ok(())
-        } else {
-            refuse(format!(
-                "{} ({:?}, {:?}) cannot be set in phase {:?}",
-                info.name, info.causality, info.variability, self.phase
-            ))
-        }
-    }
-
     /// Writes a variable after checking phase, causality, finiteness and range.
     pub fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult {
         let info = Self::info(vr, kinds)?;
-        self.check_settable(info)?;
+        self.core.check_settable(info)?;
         check_value(info, value, &self.params)?;
         let old = self.slot(info.var).map_err(CallError::Refused)?.value();
         let var = info.var;
         if !self.slot(var).map_err(CallError::Refused)?.assign(value) {
             return refuse(format!("{var:?} = {value} is the value of no item"));
         }
-        if self.phase == Phase::StepComplete && info.causality == Causality::Parameter {
+        if self.core.phase == Phase::StepComplete && info.causality == Causality::Parameter {
             // A tunable parameter during the run: the model validates and takes it.
             let params = self.params;
             let model = self
@@ -781,7 +644,7 @@ impl Instance {
                 self.slot(info.var).map_err(CallError::Refused)?.assign(old);
                 return refuse(e.to_string());
             }
-        } else if info.causality == Causality::Parameter || self.phase != Phase::StepComplete {
+        } else if info.causality == Causality::Parameter || self.core.phase != Phase::StepComplete {
             self.model_stale = true;
         }
         Ok(Status::Ok)
@@ -791,6 +654,50 @@ impl Instance {
     fn slot(&mut self, var: Var) -> Result<Slot<'_>, String> {
         vars::slot(var, &mut self.params, &mut self.inputs)
             .ok_or_else(|| format!("{var:?} is an output or the time"))
+    }
+}
+
+impl Fmu for Instance {
+    fn core(&self) -> &Core {
+        &self.core
+    }
+    fn core_mut(&mut self) -> &mut Core {
+        &mut self.core
+    }
+    fn exit_initialization_mode(&mut self) -> CallResult {
+        Instance::exit_initialization_mode(self)
+    }
+    fn terminate(&mut self) -> CallResult {
+        Instance::terminate(self)
+    }
+    fn reset(&mut self) -> CallResult {
+        Instance::reset(self)
+    }
+    fn do_step(&mut self, current: f64, h: f64) -> CallResult {
+        Instance::do_step(self, current, h)
+    }
+    fn get(&mut self, vr: u32, kinds: &[Kind]) -> CallResult<f64> {
+        Instance::get(self, vr, kinds)
+    }
+    fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult {
+        Instance::set(self, vr, kinds, value)
+    }
+    fn get_strings(&mut self, vrs: &[u32]) -> CallResult<Vec<*const std::ffi::c_char>> {
+        Instance::get_strings(self, vrs)
+    }
+    fn set_string(&mut self, vr: u32, text: &str) -> CallResult {
+        Instance::set_string(self, vr, text)
+    }
+    fn snapshot(&self) -> Saved {
+        Saved::Gap(Box::new(Instance::snapshot(self)))
+    }
+    fn restore(&mut self, s: &Saved) -> CallResult {
+        match s {
+            Saved::Gap(s) => Instance::restore(self, s),
+            Saved::Circuit(_) => {
+                refuse("the FMU state is a PistonGapCircuit state, not a PistonGap one")
+            }
+        }
     }
 }
 

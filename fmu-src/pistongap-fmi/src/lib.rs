@@ -7,9 +7,11 @@
 //! values), the source of modelDescription.xml too. There is no global mutable state: every instance owns its
 //! model, so many pistons run in one process.
 
+pub mod circuit;
 mod ffi;
 pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
 pub mod machine;
+pub mod shell;
 pub mod vars;

@@ -1,5 +1,6 @@
-//! The FMU's variables, generated at build time from `modelDescription/variables.toml` (the
-//! same source as modelDescription.xml, so the two cannot drift).
+//! The FMUs' variables, generated at build time from `modelDescription/variables.toml` (the
+//! PistonGap FMU, this module) and `modelDescription/circuit.toml` (the circuit FMU,
+//! [`circuit`]), the same sources as their modelDescription.xml, so the two cannot drift.
 
 // Start values like 1.5707963267948966 (90°) are data, not approximations of a constant.
 #![allow(clippy::approx_constant)]
@@ -29,10 +30,10 @@ pub enum Variability {
     Continuous,
 }
 
-/// One variable as modelDescription.xml declares it.
+/// One variable as modelDescription.xml declares it; `V` the model's variable enum.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct VarInfo {
-    pub var: Var,
+pub struct VarInfoOf<V> {
+    pub var: V,
     pub name: &'static str,
     pub vr: u32,
     pub kind: Kind,
@@ -83,4 +84,18 @@ impl Slot<'_> {
     }
 }
 
+/// A PistonGap variable.
+pub type VarInfo = VarInfoOf<Var>;
+
 include!(concat!(env!("OUT_DIR"), "/variables.rs"));
+
+/// The circuit FMU's variables.
+pub mod circuit {
+    #![allow(clippy::approx_constant)]
+    use super::{Causality, Kind, Slot, Variability};
+
+    /// A circuit variable.
+    pub type VarInfo = super::VarInfoOf<Var>;
+
+    include!(concat!(env!("OUT_DIR"), "/circuit_variables.rs"));
+}

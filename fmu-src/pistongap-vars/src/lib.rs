@@ -22,6 +22,24 @@ pub struct Model {
     pub copyright: String,
     pub default_stop_time: f64,
     pub default_step_size: f64,
+    /// The Rust types the variables bind to (`params.…`, `inputs.…`, `outputs.…`), paths from
+    /// the FMU crate.
+    #[serde(default = "gap_params")]
+    pub params_type: String,
+    #[serde(default = "gap_inputs")]
+    pub inputs_type: String,
+    #[serde(default = "gap_outputs")]
+    pub outputs_type: String,
+}
+
+fn gap_params() -> String {
+    "pistongap::Parameters".into()
+}
+fn gap_inputs() -> String {
+    "pistongap::Inputs".into()
+}
+fn gap_outputs() -> String {
+    "pistongap::Outputs".into()
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -699,6 +717,11 @@ impl ModelVariables {
             .filter(|(_, b)| b.starts_with("params.") && !NOT.iter().any(|n| b.starts_with(n)))
             .map(|(v, _)| format!("Var::{}", v.name))
             .collect();
+        if names.is_empty() {
+            return "/// Whether a map of the map mode must have been made with this parameter's value.\n\
+                    pub fn map_checked(_var: Var) -> bool {\n    false\n}\n\n"
+                .into();
+        }
         s.push_str(&format!(
             "        {}\n    )\n}}\n\n",
             names.join("\n            | ")
@@ -712,9 +735,11 @@ impl ModelVariables {
         let mut s = String::from(
             "/// The storage of a parameter or input in the model binding (`None`: an output, the\n\
              /// time, or a String parameter, which the shell keeps).\n\
-             pub fn slot<'a>(\n    var: Var,\n    params: &'a mut pistongap::Parameters,\n    \
-             inputs: &'a mut pistongap::Inputs,\n) -> Option<Slot<'a>> {\n    match var {\n",
-        );
+             pub fn slot<'a>(\n    var: Var,\n    params: &'a mut PARAMS,\n    \
+             inputs: &'a mut INPUTS,\n) -> Option<Slot<'a>> {\n    match var {\n",
+        )
+        .replace("PARAMS", &self.model.params_type)
+        .replace("INPUTS", &self.model.inputs_type);
         for v in &self.variables {
             let Some(bind) = v.bind.as_ref().filter(|b| !b.starts_with("outputs.")) else {
                 continue;
@@ -733,10 +758,11 @@ impl ModelVariables {
         }
         s.push_str("        _ => None,\n    }\n}\n\n");
         s.push_str(&self.map_checked_rust());
-        s.push_str(
+        s.push_str(&format!(
             "/// The value of an output (`None`: not an output).\n\
-             pub fn output(var: Var, outputs: &pistongap::Outputs) -> Option<f64> {\n    match var {\n",
-        );
+             pub fn output(var: Var, outputs: &{}) -> Option<f64> {{\n    match var {{\n",
+            self.model.outputs_type
+        ));
         for v in &self.variables {
             if let Some(field) = v.bind.as_ref().and_then(|b| b.strip_prefix("outputs.")) {
                 s.push_str(&format!(
@@ -746,6 +772,13 @@ impl ModelVariables {
             }
         }
         s.push_str("        _ => None,\n    }\n}\n\n");
+        if self.enumerations.is_empty() {
+            s.push_str(
+                "/// The value of an Enumeration variable's item, by the item's name (none here).\n\
+                 pub fn enumeration_value(_var: Var, _item: &str) -> Option<i32> {\n    None\n}\n",
+            );
+            return s;
+        }
         s.push_str(
             "/// The value of an Enumeration variable's item, by the item's name.\n\
              pub fn enumeration_value(var: Var, item: &str) -> Option<i32> {\n    match (var, item) {\n",
@@ -1008,6 +1041,34 @@ mod tests {
             ModelVariables::parse(&no_unit)
                 .unwrap_err()
                 .contains("not defined")
+        );
+    }
+
+    #[test]
+    fn the_circuit_source_generates_and_its_table_is_the_generated_one() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../");
+        let mv = ModelVariables::load(&root.join("modelDescription/circuit.toml")).unwrap();
+        assert_ne!(mv.guid, source().guid);
+        assert_eq!(
+            mv.log_categories
+                .iter()
+                .map(|c| &c.name)
+                .collect::<Vec<_>>(),
+            source()
+                .log_categories
+                .iter()
+                .map(|c| &c.name)
+                .collect::<Vec<_>>(),
+            "the shell's log categories are the same for every model"
+        );
+        assert!(
+            mv.to_rust()
+                .contains("params: &'a mut pistongap::circuit::CircuitParams")
+        );
+        let doc = std::fs::read_to_string(root.join("docs/circuit-variables.md")).unwrap();
+        assert!(
+            doc == replace_readme_table(&doc, &mv.to_markdown_table()).unwrap(),
+            "docs/circuit-variables.md is stale: run `cargo run -p pistongap-vars -- readme modelDescription/circuit.toml docs/circuit-variables.md`"
         );
     }
 

@@ -14,14 +14,18 @@
 //! - [`thermal`]: the film's energy equation and conduction in the solids;
 //! - [`fluid`]: oil properties to 1 GPa; [`grid`]: the unwrapped gap and its topology;
 //!   [`numerics`]: the direct solver, interpolation, Anderson acceleration;
+//! - [`circuit`]: the pump's high-pressure line, load and relief valve; [`hydraulics`]: the
+//!   orifice law and a lumped volume's step;
 //! - [`model`]: [`PistonGapModel`], the state and the time stepping; [`fields`]: the gap's
 //!   fields as VTK files for ParaView.
 
+pub mod circuit;
 pub mod error;
 pub mod fields;
 pub mod film;
 pub mod fluid;
 pub mod grid;
+pub mod hydraulics;
 pub mod map;
 pub mod model;
 pub mod motion;

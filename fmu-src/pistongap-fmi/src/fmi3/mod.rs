@@ -1,13 +1,14 @@
 //! The FMI 3.0 co-simulation functions exported by the shared library, over the same
-//! [`Instance`] as FMI 2.0. Model exchange, scheduled execution, event mode, clocks and
+//! instances ([`crate::shell::Fmu`]) as FMI 2.0. Model exchange, scheduled execution, event mode, clocks and
 //! intermediate updates are not declared; their functions are exported (importers load them
 //! all) and refuse with a message.
 
 #![allow(non_snake_case, clippy::missing_safety_doc, clippy::too_many_arguments)]
 
 use crate::ffi::*;
-use crate::instance::{CallError, Category, Instance, LogSink, Phase, Status};
-use crate::vars::{GUID, Kind};
+use crate::machine::{CallError, Category, Phase, Status};
+use crate::shell::{Core, LogSink, instance_for};
+use crate::vars::Kind;
 use fmi_sys::fmi3::*;
 use std::ffi::{CString, c_char};
 use std::panic::catch_unwind;
@@ -53,25 +54,24 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
 ) -> fmi3Instance {
     let result = catch_unwind(|| {
         let name = unsafe { string(instanceName) };
-        let inst = Instance::new(&name, sink(instanceEnvironment, logMessage), loggingOn);
+        let sink = sink(instanceEnvironment, logMessage);
+        let logger = Core::new(&name, sink.clone(), loggingOn);
         let token = unsafe { string(instantiationToken) };
         let refuse = |m: &str| {
-            inst.log(
+            logger.log(
                 Category::Error,
                 Status::Error,
                 &format!("fmi3InstantiateCoSimulation: {m}"),
             );
             std::ptr::null_mut()
         };
-        if token != GUID {
-            return refuse(&format!(
-                "instantiationToken {token} does not match this FMU's {GUID}"
-            ));
-        }
         if eventModeUsed || earlyReturnAllowed {
             return refuse("event mode and early return are not supported (hasEventMode=false)");
         }
-        register(inst) as fmi3Instance
+        match instance_for(&token, &name, sink, loggingOn) {
+            Ok(inst) => register(inst) as fmi3Instance,
+            Err(m) => refuse(&format!("instantiationToken {m}")),
+        }
     });
     result.unwrap_or(std::ptr::null_mut())
 }
@@ -185,7 +185,7 @@ pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> f
             instance,
             "fmi3ExitInitializationMode",
             &[Phase::InitializationMode],
-            Instance::exit_initialization_mode,
+            |inst| inst.exit_initialization_mode(),
         )
     }
 }
@@ -193,22 +193,19 @@ pub unsafe extern "C" fn fmi3ExitInitializationMode(instance: fmi3Instance) -> f
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Terminate(instance: fmi3Instance) -> fmi3Status {
     unsafe {
-        call(
-            instance,
-            "fmi3Terminate",
-            &[Phase::StepComplete],
-            Instance::terminate,
-        )
+        call(instance, "fmi3Terminate", &[Phase::StepComplete], |inst| {
+            inst.terminate()
+        })
     }
 }
 
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Reset(instance: fmi3Instance) -> fmi3Status {
-    unsafe { call(instance, "fmi3Reset", ANY, Instance::reset) }
+    unsafe { call(instance, "fmi3Reset", ANY, |inst| inst.reset()) }
 }
 
 /// PistonGap's variables are scalars: as many values as value references.
-fn scalar_counts(n_refs: usize, n_values: usize) -> crate::instance::CallResult<()> {
+fn scalar_counts(n_refs: usize, n_values: usize) -> crate::machine::CallResult<()> {
     if n_refs == n_values {
         Ok(())
     } else {

@@ -33,6 +33,7 @@
 
 use crate::error::ParamError;
 use crate::fluid::Fluid;
+use crate::hydraulics;
 use crate::motion::kinematics::piston_motion;
 use crate::params::{Geometry, in_range, positive};
 use serde::{Deserialize, Serialize};
@@ -246,15 +247,8 @@ impl Chamber<'_> {
 
     /// A port's flow out of the chamber at chamber pressure `p`, with its derivative by `p`.
     fn orifice(&self, area: f64, p: f64, p_port: f64, rho: f64) -> (f64, f64) {
-        if area <= 0.0 {
-            return (0.0, 0.0);
-        }
-        let c = self.params.cd * area * (2.0 / rho).sqrt();
-        let dp = p - p_port;
-        let s = dp * dp + self.params.dp_laminar * self.params.dp_laminar;
-        let root = s.powf(0.25);
-        // d/dp [dp s^(-1/4)] = s^(-1/4) - dp² s^(-5/4) / 2
-        (c * dp / root, c * (1.0 - 0.5 * dp * dp / s) / root)
+        let c = self.params;
+        hydraulics::orifice(c.cd, area, rho, p - p_port, c.dp_laminar)
     }
 
     /// The state at shaft angle `phi` where the port flows balance the displacement and the
@@ -337,36 +331,7 @@ impl Chamber<'_> {
             let (q_lp, d_lp) = self.orifice(a_lp, p, ports.p_lp, rho);
             (c * (p - p_old) + q_hp + q_lp + q_out, c + d_hp + d_lp)
         };
-        let (mut lo, mut hi) = (self.p_floor, self.p_ceiling);
-        if residual(lo).0 >= 0.0 {
-            return lo;
-        }
-        if residual(hi).0 <= 0.0 {
-            return hi;
-        }
-        let mut p = p_old.clamp(lo, hi);
-        for _ in 0..200 {
-            let (r, dr) = residual(p);
-            let step = r / dr;
-            if step.abs() <= 1e-12 * p.abs().max(1.0) {
-                break;
-            }
-            if r > 0.0 {
-                hi = p;
-            } else {
-                lo = p;
-            }
-            let newton = p - step;
-            p = if newton > lo && newton < hi {
-                newton
-            } else {
-                0.5 * (lo + hi)
-            };
-            if hi - lo <= 1e-12 * hi {
-                break;
-            }
-        }
-        p
+        hydraulics::rising_root(residual, self.p_floor, self.p_ceiling, p_old)
     }
 }
 

@@ -1,0 +1,400 @@
+//! The pump's circuit (the `PistonGapCircuit` FMU): the high-pressure line between the pump's
+//! chambers and its load, the relief valve that limits its pressure, the tank on the
+//! low-pressure side and the case the gaps leak into,
+//!
+//! ```text
+//! V_line / K_line dp/dt = sum_k Q_in,k - Q_load(p) - Q_relief(p),
+//! Q_load   = load_cd A_load sqrt(2 / rho) dp / (dp² + dp_lam²)^(1/4),   dp = p - p_tank,
+//! Q_relief = relief_gradient (p - p_relief)  where p > p_relief, else 0,
+//! ```
+//!
+//! `Q_in,k` the flow of chamber `k` into the high-pressure port (the PistonGap instances'
+//! `Q_HP_port_mean`), `A_load` an input (a throttle the system opens or closes). The tank and
+//! the case hold their pressures; the case drain is the sum of the gaps' leakage. Backward
+//! Euler in sub-steps of at most `step_max`, each solved exactly (the residual rises with the
+//! pressure).
+//!
+//! Simplifications, named: one pressure in the line (no wave propagation: a line short
+//! against the wavelength of the flow ripple); an effective bulk modulus `K_line` and density
+//! constant (the hose's compliance goes into `K_line`); a relief valve without dynamics
+//! (its flow a linear function of the pressure above cracking); up to [`CHAMBERS`] chambers
+//! (unconnected inputs are 0).
+
+use crate::error::ParamError;
+use crate::hydraulics::{orifice, rising_root};
+use crate::params::{in_range, positive};
+use serde::{Deserialize, Serialize};
+
+/// Chambers whose flows the circuit takes (a nine-piston pump).
+pub const CHAMBERS: usize = 9;
+
+/// Largest flow accepted at an input, m³/s.
+pub const FLOW_MAX: f64 = 1.0;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CircuitParams {
+    /// Volume of the high-pressure line, m³.
+    pub v_line: f64,
+    /// Effective bulk modulus of the line (oil and hose), Pa.
+    pub k_line: f64,
+    /// Oil density, kg/m³.
+    pub rho: f64,
+    /// Discharge coefficient of the load orifice.
+    pub load_cd: f64,
+    /// Pressure difference below which the load orifice's flow is laminar, Pa.
+    pub dp_laminar: f64,
+    /// Cracking pressure of the relief valve (absolute), Pa.
+    pub p_relief: f64,
+    /// The relief valve's flow per pressure above cracking, m³/(s Pa).
+    pub relief_gradient: f64,
+    /// Tank (low-pressure port) and case pressures (absolute), Pa.
+    pub p_tank: f64,
+    pub p_case: f64,
+    /// The line's pressure at the start (absolute), Pa.
+    pub p_start: f64,
+    /// Longest sub-step, s.
+    pub step_max: f64,
+}
+
+impl Default for CircuitParams {
+    /// A one-litre line of the reference oil (rigid walls), the tank and the case at 1 bar,
+    /// a relief valve cracking at 350 bar that passes the pump's full flow (140 l/min) 20 bar
+    /// above, the line starting at the tank's pressure.
+    fn default() -> Self {
+        Self {
+            v_line: 1e-3,
+            k_line: 1.586e9,
+            rho: 871.0,
+            load_cd: 0.7,
+            dp_laminar: 1e4,
+            p_relief: 350e5,
+            relief_gradient: 140.0 / 6e4 / 20e5,
+            p_tank: 1e5,
+            p_case: 1e5,
+            p_start: 1e5,
+            step_max: 1e-5,
+        }
+    }
+}
+
+impl CircuitParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("V_line", self.v_line)?;
+        in_range("K_line", self.k_line, 1e6, 1e11)?;
+        in_range("rho_line", self.rho, 100.0, 3000.0)?;
+        in_range("load_cd", self.load_cd, 1e-3, 1.0)?;
+        positive("load_dp_laminar", self.dp_laminar)?;
+        in_range("p_relief", self.p_relief, 0.0, 1e9)?;
+        in_range("relief_gradient", self.relief_gradient, 0.0, 1.0)?;
+        in_range("p_tank", self.p_tank, 0.0, 1e9)?;
+        in_range("p_case", self.p_case, 0.0, 1e9)?;
+        in_range("p_start", self.p_start, 0.0, 1e9)?;
+        in_range("step_max", self.step_max, 1e-9, 1.0)?;
+        Ok(())
+    }
+}
+
+/// What the pump and the system give the circuit.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CircuitInputs {
+    /// Flow of each chamber into the high-pressure port, m³/s (negative: back into it).
+    pub q_in: [f64; CHAMBERS],
+    /// Leakage of each piston's gap into the case, m³/s.
+    pub q_leak: [f64; CHAMBERS],
+    /// Open area of the load orifice, m².
+    pub a_load: f64,
+}
+
+impl Default for CircuitInputs {
+    /// No flow; the load orifice that passes the reference pump's 140 l/min at 320 bar.
+    fn default() -> Self {
+        Self {
+            q_in: [0.0; CHAMBERS],
+            q_leak: [0.0; CHAMBERS],
+            a_load: 12.3e-6,
+        }
+    }
+}
+
+const Q_IN: [&str; CHAMBERS] = [
+    "Q_in_1", "Q_in_2", "Q_in_3", "Q_in_4", "Q_in_5", "Q_in_6", "Q_in_7", "Q_in_8", "Q_in_9",
+];
+const Q_LEAK: [&str; CHAMBERS] = [
+    "Q_leak_1", "Q_leak_2", "Q_leak_3", "Q_leak_4", "Q_leak_5", "Q_leak_6", "Q_leak_7", "Q_leak_8",
+    "Q_leak_9",
+];
+
+impl CircuitInputs {
+    /// Refuses NaN, infinities and values outside the contract, naming the variable.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for k in 0..CHAMBERS {
+            in_range(Q_IN[k], self.q_in[k], -FLOW_MAX, FLOW_MAX)?;
+            in_range(Q_LEAK[k], self.q_leak[k], -FLOW_MAX, FLOW_MAX)?;
+        }
+        in_range("A_load", self.a_load, 0.0, 1.0)
+    }
+}
+
+/// What the circuit reports.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct CircuitOutputs {
+    /// The high-pressure line's pressure, the tank's and the case's, Pa.
+    pub p_hp: f64,
+    pub p_lp: f64,
+    pub p_case: f64,
+    /// Flows through the load orifice and the relief valve, m³/s: at the end of the step and
+    /// averaged over it.
+    pub q_load: f64,
+    pub q_relief: f64,
+    pub q_load_mean: f64,
+    pub q_relief_mean: f64,
+    /// The chambers' flow into the line and the gaps' into the case, m³/s.
+    pub q_in: f64,
+    pub q_drain: f64,
+    /// Hydraulic power into the load, `(p_HP - p_tank) Q_load`, W.
+    pub p_load: f64,
+}
+
+/// The circuit's state (the FMU state).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CircuitState {
+    pub time: f64,
+    pub p_line: f64,
+    pub outputs: CircuitOutputs,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Circuit {
+    params: CircuitParams,
+    state: CircuitState,
+}
+
+impl Circuit {
+    pub fn new(params: CircuitParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        let mut circuit = Self {
+            params,
+            state: CircuitState {
+                time: 0.0,
+                p_line: params.p_start,
+                outputs: CircuitOutputs::default(),
+            },
+        };
+        circuit.set_outputs(&CircuitInputs::default(), (0.0, 0.0));
+        Ok(circuit)
+    }
+
+    pub fn params(&self) -> &CircuitParams {
+        &self.params
+    }
+
+    pub fn state(&self) -> &CircuitState {
+        &self.state
+    }
+
+    pub fn outputs(&self) -> &CircuitOutputs {
+        &self.state.outputs
+    }
+
+    /// Takes a saved state (checked: finite, within the pressure range).
+    pub fn set_state(&mut self, state: CircuitState) -> Result<(), ParamError> {
+        in_range("the state's line pressure", state.p_line, 0.0, 1e9)?;
+        if !state.time.is_finite() {
+            return Err(ParamError::new(
+                "the state's time",
+                state.time,
+                "must be finite",
+            ));
+        }
+        self.state = state;
+        Ok(())
+    }
+
+    /// The outputs at the start: the line at `p_start`.
+    pub fn initialize(&mut self, inputs: &CircuitInputs) -> Result<(), ParamError> {
+        inputs.validate()?;
+        self.state.p_line = self.params.p_start;
+        let (q_load, q_relief) = self.flows(self.state.p_line, inputs.a_load);
+        self.set_outputs(inputs, (q_load, q_relief));
+        Ok(())
+    }
+
+    /// Flows through the load orifice and the relief valve at line pressure `p`, with their
+    /// derivatives' sum.
+    fn flows_with_slope(&self, p: f64, a_load: f64) -> (f64, f64, f64) {
+        let c = &self.params;
+        let (q_load, d_load) = orifice(c.load_cd, a_load, c.rho, p - c.p_tank, c.dp_laminar);
+        let (q_relief, d_relief) = if p > c.p_relief {
+            (c.relief_gradient * (p - c.p_relief), c.relief_gradient)
+        } else {
+            (0.0, 0.0)
+        };
+        (q_load, q_relief, d_load + d_relief)
+    }
+
+    fn flows(&self, p: f64, a_load: f64) -> (f64, f64) {
+        let (q_load, q_relief, _) = self.flows_with_slope(p, a_load);
+        (q_load, q_relief)
+    }
+
+    /// Advances by `h` seconds with `inputs` held; on error the state is unchanged.
+    pub fn do_step(&mut self, h: f64, inputs: &CircuitInputs) -> Result<(), ParamError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(ParamError::new(
+                "communicationStepSize",
+                h,
+                "must be finite and > 0",
+            ));
+        }
+        inputs.validate()?;
+        let n = (h / self.params.step_max).ceil().clamp(1.0, 1e7) as usize;
+        let tau = h / n as f64;
+        let q_in: f64 = inputs.q_in.iter().sum();
+        let c = self.params.v_line / (self.params.k_line * tau);
+        let (mut v_load, mut v_relief) = (0.0, 0.0);
+        let mut p = self.state.p_line;
+        for _ in 0..n {
+            let p_old = p;
+            let residual = |p: f64| {
+                let (q_load, q_relief, slope) = self.flows_with_slope(p, inputs.a_load);
+                (c * (p - p_old) + q_load + q_relief - q_in, c + slope)
+            };
+            p = rising_root(residual, 0.0, 1e9, p_old);
+            let (q_load, q_relief) = self.flows(p, inputs.a_load);
+            v_load += q_load * tau;
+            v_relief += q_relief * tau;
+        }
+        self.state.p_line = p;
+        self.state.time += h;
+        let flows = self.flows(p, inputs.a_load);
+        self.set_outputs(inputs, flows);
+        let o = &mut self.state.outputs;
+        (o.q_load_mean, o.q_relief_mean) = (v_load / h, v_relief / h);
+        Ok(())
+    }
+
+    fn set_outputs(&mut self, inputs: &CircuitInputs, (q_load, q_relief): (f64, f64)) {
+        let c = &self.params;
+        let p = self.state.p_line;
+        self.state.outputs = CircuitOutputs {
+            p_hp: p,
+            p_lp: c.p_tank,
+            p_case: c.p_case,
+            q_load,
+            q_relief,
+            q_load_mean: q_load,
+            q_relief_mean: q_relief,
+            q_in: inputs.q_in.iter().sum(),
+            q_drain: inputs.q_leak.iter().sum(),
+            p_load: (p - c.p_tank) * q_load,
+        };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn delivering(q: f64) -> CircuitInputs {
+        CircuitInputs {
+            q_in: [q / CHAMBERS as f64; CHAMBERS],
+            ..CircuitInputs::default()
+        }
+    }
+
+    #[test]
+    fn the_line_settles_where_the_load_orifice_passes_the_pump_flow() {
+        // 140 l/min through the reference load orifice: p - p_tank = rho/2 (Q / (cd A))².
+        let q = 140.0 / 6e4;
+        let mut c = Circuit::new(CircuitParams::default()).unwrap();
+        let inputs = delivering(q);
+        c.initialize(&inputs).unwrap();
+        // 0.6 s: 35 of the line's time constants at this load.
+        for _ in 0..600 {
+            c.do_step(1e-3, &inputs).unwrap();
+        }
+        let p = CircuitParams::default();
+        let dp = c.outputs().p_hp - p.p_tank;
+        let turbulent = 0.5 * p.rho * (q / (p.load_cd * inputs.a_load)).powi(2);
+        let blended = dp * dp / (dp * dp + p.dp_laminar * p.dp_laminar).sqrt();
+        assert!(
+            (blended / turbulent - 1.0).abs() < 1e-6,
+            "{dp} vs {turbulent}"
+        );
+        assert!((c.outputs().q_load - q).abs() < 1e-9 * q);
+        assert_eq!(c.outputs().q_relief, 0.0);
+    }
+
+    #[test]
+    fn the_line_fills_with_its_compliance_as_time_constant() {
+        // Laminar load (a laminar band far above the pressures reached): V/K dp/dt = Q - G dp,
+        // so dp(t) = Q/G (1 - exp(-t G K / V)); here Q/G is 10 bar.
+        let params = CircuitParams {
+            dp_laminar: 1e10,
+            ..CircuitParams::default()
+        };
+        let mut c = Circuit::new(params).unwrap();
+        let a_load = CircuitInputs::default().a_load;
+        let g = orifice(params.load_cd, a_load, params.rho, 0.0, params.dp_laminar).1;
+        let q = 1e6 * g;
+        let inputs = delivering(q);
+        c.initialize(&inputs).unwrap();
+        let tau = params.v_line / (params.k_line * g);
+        let steps = 400;
+        let h = 2.0 * tau / steps as f64;
+        for _ in 0..steps {
+            c.do_step(h, &inputs).unwrap();
+        }
+        let exact = q / g * (1.0 - (-2.0f64).exp());
+        let dp = c.outputs().p_hp - params.p_tank;
+        assert!((dp / exact - 1.0).abs() < 2e-3, "{dp} vs {exact}");
+    }
+
+    #[test]
+    fn the_relief_valve_caps_the_pressure_of_a_closed_load() {
+        // Load shut: the pump's flow goes through the relief valve, p = p_relief + Q / G.
+        let q = 140.0 / 6e4;
+        let mut c = Circuit::new(CircuitParams::default()).unwrap();
+        let inputs = CircuitInputs {
+            a_load: 0.0,
+            ..delivering(q)
+        };
+        c.initialize(&inputs).unwrap();
+        for _ in 0..400 {
+            c.do_step(1e-3, &inputs).unwrap();
+        }
+        let p = CircuitParams::default();
+        let expected = p.p_relief + q / p.relief_gradient;
+        assert!((c.outputs().p_hp / expected - 1.0).abs() < 1e-9);
+        assert!((c.outputs().q_relief_mean - q).abs() < 1e-6 * q);
+    }
+
+    #[test]
+    fn bad_inputs_are_refused_by_name_and_leave_the_state() {
+        let mut c = Circuit::new(CircuitParams::default()).unwrap();
+        let before = *c.state();
+        let mut inputs = delivering(1e-3);
+        inputs.q_in[3] = f64::NAN;
+        let e = c.do_step(1e-4, &inputs).unwrap_err();
+        assert!(e.to_string().contains("Q_in_4"), "{e}");
+        inputs.q_in[3] = 0.0;
+        inputs.a_load = -1.0;
+        assert!(
+            c.do_step(1e-4, &inputs)
+                .unwrap_err()
+                .to_string()
+                .contains("A_load")
+        );
+        assert_eq!(*c.state(), before);
+        let bad = CircuitParams {
+            v_line: 0.0,
+            ..CircuitParams::default()
+        };
+        assert!(
+            Circuit::new(bad)
+                .unwrap_err()
+                .to_string()
+                .contains("V_line")
+        );
+    }
+}
