@@ -22,3 +22,12 @@ def fmu3():
     if not path.exists():
         pytest.fail(f"{path} not found: run ./build-fmu first")
     return str(path)
+
+
+@pytest.fixture(scope="session")
+def circuit_fmu(fmu):
+    """The pump circuit's FMU, built beside PistonGap.fmu."""
+    path = Path(fmu).with_name("PistonGapCircuit.fmu")
+    if not path.exists():
+        pytest.fail(f"{path} not found: run ./build-fmu first")
+    return str(path)

@@ -139,22 +139,36 @@ def test_a_tiny_efficiency_map_runs_on_a_local_dask_cluster_and_resumes(fmu, tmp
 
 
 def test_the_nine_piston_pump_runs_alike_on_libcosim_and_fmpy_and_builds_up_its_chambers(fmu, tmp_path):
-    """The same pump (chambers built up, neighbours connected) on both masters: equal results;
-    over a revolution the efficiencies lie where the chambers' compression and the gaps put them."""
+    """The same pump (chambers built up, neighbours connected, the circuit FMU's line or a
+    pressure source) on both masters: equal to the bit; over a revolution the line settles
+    where its load passes the delivered flow, and the efficiencies lie where the chambers'
+    compression and the gaps put them."""
     sys.path.insert(0, str(EXAMPLES / "nine-piston-pump"))
     import run_pump
 
-    common = ["--fmu", str(fmu), "--grid", "16", "8"]
-    short = ["--revolutions", "0.05", "--out", str(tmp_path / "short")]
-    a, _ = run_pump.main(common + short + ["--master", "libcosim"])
-    b, _ = run_pump.main(common + short + ["--master", "fmpy"])
-    # Equal to the bit: the fmpy master steps by libcosim's nanosecond clock.
-    assert np.array_equal(a, b), np.abs(a - b).max(axis=(0, 1))
-    res, table = run_pump.main(common + ["--master", "fmpy", "--revolutions", "1", "--out", str(tmp_path / "rev")])
+    common = ["--fmu", str(fmu), "--circuit-fmu", str(Path(fmu).with_name("PistonGapCircuit.fmu")),
+              "--grid", "16", "8"]
+    for circuit in ["line", "source"]:
+        short = ["--circuit", circuit, "--revolutions", "0.05", "--out", str(tmp_path / circuit)]
+        a, _, _ = run_pump.main(common + short + ["--master", "libcosim"])
+        b, _, _ = run_pump.main(common + short + ["--master", "fmpy"])
+        assert a.keys() == b.keys()
+        for name in a:
+            assert np.array_equal(a[name], b[name]), (circuit, name, np.abs(a[name] - b[name]).max(axis=0))
+    res, pistons, table = run_pump.main(common + ["--master", "fmpy", "--revolutions", "1", "--out", str(tmp_path / "rev")])
     (row,) = table
-    # The chamber pressures: the high pressure over each displacement stroke.
-    p = res[:, :, run_pump.COL["p_chamber"]]
-    assert np.isclose(np.median(p.max(axis=0)), 320e5, rtol=0.1)
+    # The line: what its load orifice passes is what the chambers deliver (the load chosen
+    # for 320 bar at the swept flow; the pump delivers about 3 % less, so about 6 % less
+    # pressure), and its chambers reach it over each displacement stroke.
+    circuit = res["circuit"]
+    c = {name: i for i, name in enumerate(run_pump.CIRCUIT_OUTPUTS)}
+    last = slice(-90, None)
+    assert np.isclose(circuit[last, c["Q_load_mean"]].mean(), circuit[last, c["Q_in_total"]].mean(), rtol=0.02)
+    assert 280e5 < circuit[-1, c["p_HP"]] < 320e5
+    # The case drain of a step: the gaps' leakage of the step before (the Jacobi coupling).
+    assert np.isclose(circuit[-1, c["Q_drain"]], pistons[-2, :, run_pump.COL["Q_leak_mean"]].sum())
+    p = pistons[:, :, run_pump.COL["p_chamber"]]
+    assert np.all(p.max(axis=0) > 0.9 * circuit[:, c["p_HP"]].min())
     assert 0.95 < row["eta_vol"] < 0.99 and 0.995 < row["eta_vol_gaps"] < 1.0
     assert 0.9 < row["eta_hm"] < 1.0 and 0.98 < row["eta_hm_gaps"] < 1.0
     assert (tmp_path / "rev" / "pump.png").stat().st_size > 0
