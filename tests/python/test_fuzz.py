@@ -28,11 +28,12 @@ BAD = [float("nan"), float("inf"), -float("inf"), 1e308, -1e308, 0.0, -1.0, 1e-3
 INTS = [-2**31, -1, 0, 1, 2, 3, 4, 7, 2**31 - 1, 100000]
 
 def instance(name="fuzz"):
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="PistonGap", instanceName=name)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName=name)
     s.instantiate()
-    n_circ = next(v.valueReference for v in variables if v.name == "n_circ")
-    n_axial = next(v.valueReference for v in variables if v.name == "n_axial")
-    s.setInteger([n_circ, n_axial], [12, 6])
+    grid = [v.valueReference for v in variables if v.name in ("n_circ", "n_axial")]
+    if grid:
+        s.setInteger(grid, [12, 6])
     return s
 
 def status(f, *a):
@@ -163,7 +164,6 @@ def run_handles():
     for x in (a, b):
         x.setupExperiment(startTime=0.0); x.enterInitializationMode(); x.exitInitializationMode()
     fmi2 = a.dll
-    vr_q = next(v.valueReference for v in variables if v.name == "Q_leak")
     st = a.getFMUstate()
     a.freeFMUstate(st)
     cases = [
@@ -192,12 +192,16 @@ def run_handles():
 {"values": run_values, "files": run_files, "states": run_states, "handles": run_handles}[group]()
 """
 
-GROUPS = [("values", 200), ("files", 80), ("states", 150), ("handles", 0)]
+GROUPS = [("PistonGap", "values", 200), ("PistonGap", "files", 80), ("PistonGap", "states", 150),
+          ("PistonGap", "handles", 0),
+          # The circuit has no String variables (no files to fuzz).
+          ("PistonGapCircuit", "values", 100), ("PistonGapCircuit", "states", 100),
+          ("PistonGapCircuit", "handles", 0)]
 
 
-@pytest.mark.parametrize("group, n", GROUPS)
-def test_fuzzed_calls_end_in_clean_errors_or_sensible_results(fmu, tmp_path, group, n):
-    unzipdir = extract(fmu, str(tmp_path / "unzip"))
+@pytest.mark.parametrize("model, group, n", GROUPS)
+def test_fuzzed_calls_end_in_clean_errors_or_sensible_results(fmu, circuit_fmu, tmp_path, model, group, n):
+    unzipdir = extract(circuit_fmu if model == "PistonGapCircuit" else fmu, str(tmp_path / "unzip"))
     try:
         out = subprocess.run([sys.executable, "-c", CASES, unzipdir, group, "20261217", str(n)],
                              capture_output=True, text=True, timeout=300)
