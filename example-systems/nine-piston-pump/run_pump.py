@@ -3,7 +3,10 @@ chamber pressure between the valve plate's ports (`chamber = build_up`), in a ci
 a high-pressure source (`--circuit source`: constant, or ramped over the run) or the
 PistonGapCircuit FMU (`--circuit line`, the default: the high-pressure line fed by the nine
 chambers, its load orifice and relief valve), the tank on the low-pressure side, and the case
-into which the gaps leak. Each piston gets its neighbours' chamber pressures (`p_chamber` of
+into which the gaps leak. With `--chambers circuit` the circuit FMU builds up the nine chamber
+pressures itself (each losing its gap's leakage, an input) and gives them to the pistons as
+`p_DC` (`chamber = input`): the same pump with the chambers on the other side of the
+communication step. Each piston gets its neighbours' chamber pressures (`p_chamber` of
 the pistons one pitch ahead and behind, connected to `p_DC_lead` and `p_DC_trail`), which a
 deformed block sector (`--deformation`) feels.
 
@@ -11,7 +14,8 @@ The same system runs on libcosim (connections, an override manipulator for what 
 prescribes) or on fmpy (a master loop here with the same Jacobi coupling), with equal results.
 
     python run_pump.py [--fmu out/PistonGap.fmu] [--circuit-fmu out/PistonGapCircuit.fmu]
-                       [--circuit line|source] [--master libcosim|fmpy] [--revolutions 1]
+                       [--circuit line|source] [--chambers pistons|circuit]
+                       [--master libcosim|fmpy] [--revolutions 1]
                        [--grid 35 25] [--p-hp 320] [--ramp 50 320] [--out DIR] [--deformation]
                        [--ideal-valve-plate]
 
@@ -69,6 +73,8 @@ class System:
         self.steps = int(round(args.revolutions * 360.0 / args.step_deg))
         self.p_lp = REFERENCE["p_lp"]
         self.line = args.circuit == "line"
+        # The chambers in the circuit FMU (only with its line).
+        self.chambers_here = self.line and args.chambers == "circuit"
         self.pistons = [f"piston{k + 1}" for k in range(PISTONS)]
         self.instances = {name: args.fmu for name in self.pistons}
         if self.line:
@@ -99,7 +105,7 @@ class System:
                  ("phi0", "real", np.radians(PITCH_DEG * k)),
                  ("neighbour_pressure", "integer", NEIGHBOUR_INPUTS),
                  ("p_HP", "real", self.p_target(0)), ("p_LP", "real", self.p_lp)]
-            if not a.ideal_valve_plate:
+            if not (a.ideal_valve_plate or self.chambers_here):
                 v.append(("chamber", "integer", BUILD_UP))
             if a.deformation:
                 v += [("deformation", "boolean", True), ("bushing_support", "integer", BLOCK_SECTOR),
@@ -108,6 +114,10 @@ class System:
         if self.line:
             values["circuit"] = [("p_start", "real", self.p_target(0)), ("p_tank", "real", self.p_lp),
                                  ("A_load", "real", self.load_area(0))]
+            if self.chambers_here:
+                values["circuit"] += [("chambers", "integer", 2), ("phi0", "real", 0.0),
+                                      ("shaft_speed", "real", self.omega),
+                                      ("swash_angle", "real", np.radians(REFERENCE["swash_deg"]))]
         return values
 
     def connections(self):
@@ -117,7 +127,10 @@ class System:
             lead, trail = neighbours(k)
             c += [(self.pistons[lead], "p_chamber", name, "p_DC_lead"),
                   (self.pistons[trail], "p_chamber", name, "p_DC_trail")]
-            if self.line:
+            if self.chambers_here:
+                c += [("circuit", f"p_DC_{k + 1}", name, "p_DC"),
+                      (name, "Q_leak_mean", "circuit", f"Q_leak_{k + 1}")]
+            elif self.line:
                 c += [("circuit", "p_HP", name, "p_HP"), ("circuit", "p_LP", name, "p_LP"),
                       (name, "Q_HP_port_mean", "circuit", f"Q_in_{k + 1}"),
                       (name, "Q_leak_mean", "circuit", f"Q_leak_{k + 1}")]
@@ -239,19 +252,20 @@ def run_fmpy(system):
     return res
 
 
-def efficiencies(pistons, system, rows):
+def efficiencies(pistons, q_hp, p_hp, system, rows):
     """The pump's efficiencies over the steps `rows` (whole revolutions); `pistons` the
-    outputs (steps, pistons, OUTPUTS)."""
+    outputs (steps, pistons, OUTPUTS), `q_hp` the delivered flow and `p_hp` the high
+    pressure per step."""
     col = lambda name: pistons[rows][:, :, COL[name]]  # noqa: E731
     speed = system.omega / (2 * np.pi)
     # Swept volume per revolution: each chamber's largest less its smallest volume.
     v = pistons[:, :, COL["V_chamber"]]
     q_th = (v.max(axis=0) - v.min(axis=0)).sum() * speed
-    q_hp = col("Q_HP_port_mean").sum(axis=1).mean()
+    q_hp = q_hp[rows].mean()
     q_leak = col("Q_leak_mean").sum(axis=1).mean()
     p_disp = col("P_displacement_mean").sum(axis=1).mean()
     p_mech = col("P_loss_mech").sum(axis=1).mean()
-    p_hp = col("p_HP")[:, 0].mean()
+    p_hp = p_hp[rows].mean()
     p_shaft = p_disp + p_mech
     eta_v = q_hp / q_th
     eta_hm = (p_hp - system.p_lp) * q_th / p_shaft
@@ -267,6 +281,8 @@ def main(argv=None):
     ap.add_argument("--fmu", default=str(out_default / "PistonGap.fmu"))
     ap.add_argument("--circuit-fmu", default=str(out_default / "PistonGapCircuit.fmu"))
     ap.add_argument("--circuit", choices=["line", "source"], default="line")
+    ap.add_argument("--chambers", choices=["pistons", "circuit"], default="pistons",
+                    help="where the chamber pressures are built up (circuit: only with the line)")
     ap.add_argument("--master", choices=["libcosim", "fmpy"], default="libcosim")
     ap.add_argument("--revolutions", type=float, default=1.0)
     ap.add_argument("--grid", type=int, nargs=2, default=[35, 25], metavar=("N_CIRC", "N_AXIAL"))
@@ -294,11 +310,14 @@ def main(argv=None):
     per_rev = int(round(360.0 / args.step_deg))
     deg = args.step_deg * np.arange(1, system.steps + 1)
     revs = [np.arange(r * per_rev, (r + 1) * per_rev) for r in range(system.steps // per_rev)]
-    table = [efficiencies(pistons, system, rows) for rows in revs]
+    if system.chambers_here:
+        c = {name: i for i, name in enumerate(CIRCUIT_OUTPUTS)}
+        q_hp, p_hp = res["circuit"][:, c["Q_in_total"]], res["circuit"][:, c["p_HP"]]
+    else:
+        q_hp, p_hp = pistons[:, :, COL["Q_HP_port_mean"]].sum(axis=1), pistons[:, 0, COL["p_HP"]]
+    table = [efficiencies(pistons, q_hp, p_hp, system, rows) for rows in revs]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    p_hp = pistons[:, 0, COL["p_HP"]]
-    q_hp = pistons[:, :, COL["Q_HP_port_mean"]].sum(axis=1)
     q_leak = pistons[:, :, COL["Q_leak_mean"]].sum(axis=1)
     p_loss = pistons[:, :, COL["P_loss_mean"]].sum(axis=1)
     header = ["shaft_angle_deg", "p_HP_Pa", "Q_delivered_m3_s", "Q_leak_total_m3_s", "P_loss_total_W"] + \
@@ -331,10 +350,11 @@ def main(argv=None):
         ax[3].legend()
     for a in ax:
         a.grid(alpha=0.3)
-    fig.suptitle(f"Reference pump, 9 pistons ({args.circuit}) on {args.master}: {REFERENCE['speed_rpm']:.0f} rpm, 14°")
+    setup = f"{args.circuit}, chambers in the {'circuit' if system.chambers_here else 'pistons'}"
+    fig.suptitle(f"Reference pump, 9 pistons ({setup}) on {args.master}: {REFERENCE['speed_rpm']:.0f} rpm, 14°")
     fig.tight_layout()
     fig.savefig(out / "pump.png", dpi=110)
-    print(f"{PISTONS} pistons ({args.circuit}) on {args.master}, {args.revolutions:g} revolution(s), "
+    print(f"{PISTONS} pistons ({setup}) on {args.master}, {args.revolutions:g} revolution(s), "
           f"{args.grid[0]} x {args.grid[1]} cells: {wall:.1f} s wall time")
     for r, row in enumerate(table):
         print(f"revolution {r + 1}: p_HP {row['p_hp_bar']:.0f} bar, delivered {row['Q_delivered_l_min']:.2f} of "

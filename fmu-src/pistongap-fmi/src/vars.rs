@@ -92,7 +92,7 @@ include!(concat!(env!("OUT_DIR"), "/variables.rs"));
 /// The circuit FMU's variables.
 pub mod circuit {
     #![allow(clippy::approx_constant)]
-    use super::{Causality, Kind, Slot, Variability};
+    use super::{Causality, EnumSlot, Kind, Slot, Variability};
 
     /// A circuit variable.
     pub type VarInfo = super::VarInfoOf<Var>;

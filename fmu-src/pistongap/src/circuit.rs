@@ -8,11 +8,18 @@
 //! Q_relief = relief_gradient (p - p_relief)  where p > p_relief, else 0,
 //! ```
 //!
-//! `Q_in,k` the flow of chamber `k` into the high-pressure port (the PistonGap instances'
-//! `Q_HP_port_mean`), `A_load` an input (a throttle the system opens or closes). The tank and
-//! the case hold their pressures; the case drain is the sum of the gaps' leakage. Backward
-//! Euler in sub-steps of at most `step_max`, each solved exactly (the residual rises with the
-//! pressure).
+//! `Q_in,k` the flow of chamber `k` into the high-pressure port, `A_load` an input (a throttle
+//! the system opens or closes). The tank and the case hold their pressures; the case drain is
+//! the sum of the gaps' leakage. Backward Euler in sub-steps of at most `step_max`, each solved
+//! exactly (the residual rises with the pressure).
+//!
+//! **Where the chambers are** ([`ChamberSite`]): in the pistons (each PistonGap instance with
+//! `chamber = build_up` gives its `Q_HP_port_mean` as `Q_in,k`), or here: the circuit then
+//! holds the nine displacement chambers ([`crate::motion::chamber`], 40° apart, at the inputs
+//! shaft speed and swash angle), each losing its gap's leakage (the input `Q_leak_k`, held
+//! over the step), and gives their pressures `p_DC_k` to PistonGap instances with
+//! `chamber = input`. In sub-steps of at most `chamber_step` of shaft angle the chambers move
+//! first, at the line's pressure of the sub-step before, then the line with their flows.
 //!
 //! Simplifications, named: one pressure in the line (no wave propagation: a line short
 //! against the wavelength of the flow ripple); an effective bulk modulus `K_line` and density
@@ -21,8 +28,10 @@
 //! (unconnected inputs are 0).
 
 use crate::error::ParamError;
+use crate::fluid::Fluid;
 use crate::hydraulics::{orifice, rising_root};
-use crate::params::{in_range, positive};
+use crate::motion::chamber::{Chamber, ChamberParams, ChamberState, Ports};
+use crate::params::{FluidModel, FluidParams, Geometry, in_range, positive};
 use serde::{Deserialize, Serialize};
 
 /// Chambers whose flows the circuit takes (a nine-piston pump).
@@ -31,8 +40,27 @@ pub const CHAMBERS: usize = 9;
 /// Largest flow accepted at an input, m³/s.
 pub const FLOW_MAX: f64 = 1.0;
 
+/// Where the displacement chambers are modelled.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum ChamberSite {
+    /// In the PistonGap instances (`chamber = build_up`): their port flows are the inputs.
+    #[default]
+    Pistons,
+    /// In the circuit: the chamber pressures are outputs for the pistons' `p_DC`.
+    Circuit,
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CircuitParams {
+    /// Where the chambers are.
+    pub chambers: ChamberSite,
+    /// With the chambers here: the pump's geometry (piston diameter, pitch diameter, chamber
+    /// length at ODC), the chambers and ports, chamber 1's shaft angle at the start (rad, 0 =
+    /// ODC; chamber `k` is `(k - 1) 40°` ahead), the chambers' pressure floor (Pa).
+    pub geometry: Geometry,
+    pub chamber: ChamberParams,
+    pub phi0: f64,
+    pub p_cav: f64,
     /// Volume of the high-pressure line, m³.
     pub v_line: f64,
     /// Effective bulk modulus of the line (oil and hose), Pa.
@@ -62,6 +90,11 @@ impl Default for CircuitParams {
     /// above, the line starting at the tank's pressure.
     fn default() -> Self {
         Self {
+            chambers: ChamberSite::Pistons,
+            geometry: Geometry::default(),
+            chamber: ChamberParams::default(),
+            phi0: 0.0,
+            p_cav: 0.2e5,
             v_line: 1e-3,
             k_line: 1.586e9,
             rho: 871.0,
@@ -90,6 +123,15 @@ impl CircuitParams {
         in_range("p_case", self.p_case, 0.0, 1e9)?;
         in_range("p_start", self.p_start, 0.0, 1e9)?;
         in_range("step_max", self.step_max, 1e-9, 1.0)?;
+        if self.chambers == ChamberSite::Circuit {
+            let g = &self.geometry;
+            in_range("d_K", g.d_k, 1e-3, 1.0)?;
+            in_range("d_B", g.d_b, g.d_k, 10.0)?;
+            in_range("l_Z0", g.l_z0, 1e-3, 1.0)?;
+            self.chamber.validate()?;
+            in_range("phi0", self.phi0, -1e3, 1e3)?;
+            in_range("p_cav", self.p_cav, 0.0, self.p_tank)?;
+        }
         Ok(())
     }
 }
@@ -103,6 +145,9 @@ pub struct CircuitInputs {
     pub q_leak: [f64; CHAMBERS],
     /// Open area of the load orifice, m².
     pub a_load: f64,
+    /// With the chambers here: shaft speed (rad/s, >= 0) and swash angle (rad).
+    pub shaft_speed: f64,
+    pub swash_angle: f64,
 }
 
 impl Default for CircuitInputs {
@@ -112,6 +157,8 @@ impl Default for CircuitInputs {
             q_in: [0.0; CHAMBERS],
             q_leak: [0.0; CHAMBERS],
             a_load: 12.3e-6,
+            shaft_speed: 2500.0 * std::f64::consts::PI / 30.0,
+            swash_angle: 14f64.to_radians(),
         }
     }
 }
@@ -131,7 +178,14 @@ impl CircuitInputs {
             in_range(Q_IN[k], self.q_in[k], -FLOW_MAX, FLOW_MAX)?;
             in_range(Q_LEAK[k], self.q_leak[k], -FLOW_MAX, FLOW_MAX)?;
         }
-        in_range("A_load", self.a_load, 0.0, 1.0)
+        in_range("A_load", self.a_load, 0.0, 1.0)?;
+        in_range(
+            "shaft_speed",
+            self.shaft_speed,
+            0.0,
+            crate::model::SHAFT_SPEED_MAX,
+        )?;
+        in_range("swash_angle", self.swash_angle, -0.5, 0.5)
     }
 }
 
@@ -153,6 +207,9 @@ pub struct CircuitOutputs {
     pub q_drain: f64,
     /// Hydraulic power into the load, `(p_HP - p_tank) Q_load`, W.
     pub p_load: f64,
+    /// With the chambers here: their pressures, Pa (0 otherwise).
+    #[serde(default)]
+    pub p_dc: [f64; CHAMBERS],
 }
 
 /// The circuit's state (the FMU state).
@@ -161,24 +218,43 @@ pub struct CircuitState {
     pub time: f64,
     pub p_line: f64,
     pub outputs: CircuitOutputs,
+    /// With the chambers here: chamber 1's shaft angle (rad, unwrapped) and the chambers.
+    #[serde(default)]
+    pub phi: f64,
+    #[serde(default)]
+    pub chambers: [ChamberState; CHAMBERS],
 }
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Circuit {
     params: CircuitParams,
     state: CircuitState,
+    /// The oil of the chambers here: constant, the line's density and bulk modulus.
+    fluid: Fluid,
 }
+
+/// The pitch between neighbouring chambers, rad.
+const PITCH: f64 = std::f64::consts::TAU / CHAMBERS as f64;
 
 impl Circuit {
     pub fn new(params: CircuitParams) -> Result<Self, ParamError> {
         params.validate()?;
+        let fluid = Fluid::new(FluidParams {
+            model: FluidModel::Constant,
+            rho_const: params.rho,
+            k_const: params.k_line,
+            ..FluidParams::default()
+        });
         let mut circuit = Self {
             params,
             state: CircuitState {
                 time: 0.0,
                 p_line: params.p_start,
                 outputs: CircuitOutputs::default(),
+                phi: params.phi0,
+                chambers: [ChamberState::default(); CHAMBERS],
             },
+            fluid,
         };
         circuit.set_outputs(&CircuitInputs::default(), (0.0, 0.0));
         Ok(circuit)
@@ -210,10 +286,43 @@ impl Circuit {
         Ok(())
     }
 
-    /// The outputs at the start: the line at `p_start`.
+    /// With the chambers here, the chambers of the circuit.
+    fn chambers(&self) -> Option<Chamber<'_>> {
+        (self.params.chambers == ChamberSite::Circuit).then_some(Chamber {
+            params: &self.params.chamber,
+            geometry: &self.params.geometry,
+            fluid: &self.fluid,
+            t_dc: 318.15,
+            p_floor: self.params.p_cav,
+            p_ceiling: 1e9,
+        })
+    }
+
+    fn ports(&self, p_line: f64) -> Ports {
+        Ports {
+            p_hp: p_line,
+            p_lp: self.params.p_tank,
+        }
+    }
+
+    /// The outputs at the start: the line at `p_start` (the chambers here where their ports
+    /// balance the displacement).
     pub fn initialize(&mut self, inputs: &CircuitInputs) -> Result<(), ParamError> {
         inputs.validate()?;
         self.state.p_line = self.params.p_start;
+        self.state.phi = self.params.phi0;
+        if let Some(chamber) = self.chambers() {
+            let ports = self.ports(self.state.p_line);
+            let (omega, beta) = (inputs.shaft_speed, inputs.swash_angle);
+            // Without the gaps' leakage: the start's outputs depend on the parameters and the
+            // speed and swash angle alone, so that an importer's initialisation iterations
+            // (which pass the pistons' leakage in) settle at once.
+            let start: [ChamberState; CHAMBERS] = std::array::from_fn(|k| {
+                let phi = self.state.phi + PITCH * k as f64;
+                chamber.start(phi, omega, beta, 0.0, ports)
+            });
+            self.state.chambers = start;
+        }
         let (q_load, q_relief) = self.flows(self.state.p_line, inputs.a_load);
         self.set_outputs(inputs, (q_load, q_relief));
         Ok(())
@@ -247,13 +356,36 @@ impl Circuit {
             ));
         }
         inputs.validate()?;
-        let n = (h / self.params.step_max).ceil().clamp(1.0, 1e7) as usize;
+        let here = self.params.chambers == ChamberSite::Circuit;
+        let mut n = (h / self.params.step_max).ceil();
+        if here {
+            n = n.max((inputs.shaft_speed * h / self.params.chamber.step_angle).ceil());
+        }
+        let n = n.clamp(1.0, 1e7) as usize;
         let tau = h / n as f64;
-        let q_in: f64 = inputs.q_in.iter().sum();
         let c = self.params.v_line / (self.params.k_line * tau);
-        let (mut v_load, mut v_relief) = (0.0, 0.0);
+        let (mut v_load, mut v_relief, mut v_in) = (0.0, 0.0, 0.0);
         let mut p = self.state.p_line;
+        let mut chambers = self.state.chambers;
+        let mut phi = self.state.phi;
         for _ in 0..n {
+            let q_in = match self.chambers() {
+                Some(chamber) => {
+                    // The chambers at the line's pressure of the sub-step before.
+                    let ports = self.ports(p);
+                    let (omega, beta) = (inputs.shaft_speed, inputs.swash_angle);
+                    let mut q = 0.0;
+                    for (k, state) in chambers.iter_mut().enumerate() {
+                        let at = phi + PITCH * k as f64;
+                        let flow =
+                            chamber.advance(state, at, omega, beta, tau, inputs.q_leak[k], ports);
+                        q += flow.v_hp / tau;
+                    }
+                    phi += omega * tau;
+                    q
+                }
+                None => inputs.q_in.iter().sum(),
+            };
             let p_old = p;
             let residual = |p: f64| {
                 let (q_load, q_relief, slope) = self.flows_with_slope(p, inputs.a_load);
@@ -263,13 +395,19 @@ impl Circuit {
             let (q_load, q_relief) = self.flows(p, inputs.a_load);
             v_load += q_load * tau;
             v_relief += q_relief * tau;
+            v_in += q_in * tau;
         }
         self.state.p_line = p;
+        self.state.chambers = chambers;
+        self.state.phi = phi;
         self.state.time += h;
         let flows = self.flows(p, inputs.a_load);
         self.set_outputs(inputs, flows);
         let o = &mut self.state.outputs;
         (o.q_load_mean, o.q_relief_mean) = (v_load / h, v_relief / h);
+        if here {
+            o.q_in = v_in / h;
+        }
         Ok(())
     }
 
@@ -287,7 +425,16 @@ impl Circuit {
             q_in: inputs.q_in.iter().sum(),
             q_drain: inputs.q_leak.iter().sum(),
             p_load: (p - c.p_tank) * q_load,
+            p_dc: if c.chambers == ChamberSite::Circuit {
+                self.state.chambers.map(|ch| ch.p)
+            } else {
+                [0.0; CHAMBERS]
+            },
         };
+        if c.chambers == ChamberSite::Circuit {
+            // The chambers' flow into the line at the end of the step.
+            self.state.outputs.q_in = self.state.chambers.iter().map(|ch| ch.q_hp).sum();
+        }
     }
 }
 
@@ -367,6 +514,47 @@ mod tests {
         let expected = p.p_relief + q / p.relief_gradient;
         assert!((c.outputs().p_hp / expected - 1.0).abs() < 1e-9);
         assert!((c.outputs().q_relief_mean - q).abs() < 1e-6 * q);
+    }
+
+    #[test]
+    fn chambers_in_the_circuit_deliver_the_swept_flow_less_compression_into_the_line() {
+        let params = CircuitParams {
+            chambers: ChamberSite::Circuit,
+            p_start: 300e5,
+            ..CircuitParams::default()
+        };
+        let mut c = Circuit::new(params).unwrap();
+        let inputs = CircuitInputs::default();
+        c.initialize(&inputs).unwrap();
+        let h = 1f64.to_radians() / inputs.shaft_speed;
+        let (mut q_in, mut q_load) = (0.0, 0.0);
+        let mut p1 = Vec::new();
+        for n in 0..1440 {
+            c.do_step(h, &inputs).unwrap();
+            let o = c.outputs();
+            if n >= 1080 {
+                q_in += o.q_in / 360.0;
+                q_load += o.q_load_mean / 360.0;
+                p1.push((o.p_dc[0], o.p_hp));
+            }
+        }
+        let g = &params.geometry;
+        let area = 0.25 * std::f64::consts::PI * g.d_k * g.d_k;
+        let swept =
+            CHAMBERS as f64 * area * 2.0 * g.r_b() * inputs.swash_angle.tan() * inputs.shaft_speed
+                / std::f64::consts::TAU;
+        eprintln!(
+            "delivered {:.4} of the swept flow, load {:.4}",
+            q_in / swept,
+            q_load / swept
+        );
+        assert!((0.96..0.985).contains(&(q_in / swept)), "{}", q_in / swept);
+        assert!((q_load / q_in - 1.0).abs() < 1e-3, "{q_load} vs {q_in}");
+        // Chamber 1 (shaft angle n + 1 degrees) at the line over its displacement stroke, at
+        // the tank over its suction stroke.
+        let (p_dc, p_hp) = p1[89];
+        assert!((p_dc - p_hp).abs() < 1e5, "{p_dc} vs {p_hp}");
+        assert!((p1[269].0 - 1e5).abs() < 0.5e5, "{}", p1[269].0);
     }
 
     #[test]

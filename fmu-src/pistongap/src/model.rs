@@ -152,6 +152,12 @@ impl Inputs {
 /// advances without a solve.
 pub const ROUND_OFF_STEP: f64 = 1e-9;
 
+/// The last fixed internal step of a communication step is stretched by up to this fraction
+/// to land on the communication point rather than leave a sliver: an importer's clock (whole
+/// nanoseconds, say) makes steps a hair longer than a multiple of the internal step, and a
+/// sliver of a nanosecond would weigh the film's storage and squeeze terms by its inverse.
+const STRETCH_LAST: f64 = 0.01;
+
 /// Relative slack of the input limits that depend on parameters: an importer that
 /// interpolates a constant signal as `(1 - w) a + w a` may land an ulp beyond `a`.
 const INPUT_SLACK: f64 = 1e-12;
@@ -1922,7 +1928,7 @@ impl PistonGapModel {
         if omega <= 0.0 {
             dt_nominal = dt_nominal.max(grown);
         }
-        if remaining <= dt_nominal * (1.0 + 1e-9) {
+        if remaining <= dt_nominal * (1.0 + STRETCH_LAST) {
             (remaining, true)
         } else {
             (dt_nominal, false)

@@ -1555,3 +1555,36 @@ fn a_built_up_chamber_compresses_delivers_and_continues_from_its_state() {
         assert_eq!(again.outputs().p_chamber, *p, "step {n}");
     }
 }
+
+#[test]
+fn a_communication_step_a_hair_longer_than_its_internal_steps_leaves_no_sliver() {
+    // libcosim's clock counts whole nanoseconds: 1° at 2500 rpm is 66 667 ns, 1.3 ns more
+    // than four internal steps of 0.25°. The last internal step stretches to the point
+    // instead of leaving a 1.3 ns sliver, whose storage and squeeze terms weigh 1e4 times a
+    // step's (with slivers the leakage here was 0.8 % off over a quarter revolution; with
+    // 0.25° communication steps a nine-piston pump's came out 30 % high).
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 16;
+    params.numerics.n_axial = 8;
+    params.phi0 = 40f64.to_radians();
+    let inputs = Inputs::reference_pump;
+    let exact = 1f64.to_radians() / inputs(0.0).shaft_speed;
+    let run = |h: f64| {
+        let mut m = PistonGapModel::new(params).unwrap();
+        m.initialize(&inputs(m.state().phi)).unwrap();
+        let mut leak = 0.0;
+        for _ in 0..90 {
+            m.do_step(h, &inputs(m.state().phi)).unwrap();
+            leak += m.outputs().q_leak_mean * h;
+        }
+        (leak, m.counters.steps)
+    };
+    let (a, steps_a) = run(exact);
+    let (b, steps_b) = run((exact * 1e9).round() / 1e9);
+    eprintln!(
+        "nanosecond clock: leakage {:+.2e} relative, {steps_b} internal steps against {steps_a}",
+        b / a - 1.0
+    );
+    assert_eq!(steps_a, steps_b, "no extra internal steps");
+    assert!((b / a - 1.0).abs() < 1e-3, "{b} vs {a}");
+}
