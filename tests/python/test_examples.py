@@ -172,3 +172,14 @@ def test_the_nine_piston_pump_runs_alike_on_libcosim_and_fmpy_and_builds_up_its_
     assert 0.95 < row["eta_vol"] < 0.99 and 0.995 < row["eta_vol_gaps"] < 1.0
     assert 0.9 < row["eta_hm"] < 1.0 and 0.98 < row["eta_hm_gaps"] < 1.0
     assert (tmp_path / "rev" / "pump.png").stat().st_size > 0
+    # The same pump with the chambers built up in the circuit FMU (the pistons take their
+    # p_DC, the circuit their leakage): in the second revolution within 0.1 % of the
+    # chambers in the pistons in delivered flow and line pressure, 1 % in leakage.
+    rows = {}
+    for chambers in ["pistons", "circuit"]:
+        _, _, table = run_pump.main(common + ["--master", "fmpy", "--chambers", chambers, "--revolutions", "2",
+                                              "--out", str(tmp_path / chambers)])
+        rows[chambers] = table[1]
+    a, b = rows["pistons"], rows["circuit"]
+    for key, tol in [("Q_delivered_l_min", 1e-3), ("p_hp_bar", 1e-3), ("Q_leak_l_min", 1e-2), ("eta_total", 1e-3)]:
+        assert np.isclose(a[key], b[key], rtol=tol), (key, a[key], b[key])
