@@ -11,7 +11,8 @@
 //!   multigrid solver, and the forces, leakage and losses of the film;
 //! - [`solids`]: finite elements, influence matrices, meshers, and the pressure–deformation
 //!   coupling;
-//! - [`thermal`]: the film's energy equation and conduction in the solids;
+//! - [`thermal`]: the film's energy equation and conduction in the solids; [`hd`]: the
+//!   high-definition model's patches and half-space deformation;
 //! - [`fluid`]: oil properties to 1 GPa; [`grid`]: the unwrapped gap and its topology;
 //!   [`numerics`]: the direct solver, interpolation, Anderson acceleration;
 //! - [`circuit`]: the pump's high-pressure line, load and relief valve; [`hydraulics`]: the
@@ -25,6 +26,7 @@ pub mod fields;
 pub mod film;
 pub mod fluid;
 pub mod grid;
+pub mod hd;
 pub mod hydraulics;
 pub mod map;
 pub mod model;

@@ -1,0 +1,13 @@
+//! The high-definition model (physics.md §11, thesis ch. 5–6): where the standard grid lets
+//! the film collapse, patches of the film resolved on refined levels, with the half-space
+//! deformation of the pressure they add.
+//!
+//! What is here so far: [`patch`] finds the patches (the cells with correction stress, grown
+//! over the thin film around them) and [`halfspace`] is the elastic half-space of both
+//! surfaces under uniform pressure on rectangles (Love), with the factor of the thesis' (5.1)
+//! settled against the exact solution. The refined levels, their multilevel solve and the
+//! patch analysis build on these.
+
+pub mod halfspace;
+pub mod levels;
+pub mod patch;
