@@ -80,7 +80,8 @@ fn fmi2_fmu_loads_and_steps_in_the_fmi_crate() {
 fn with_lowercase_kelvin(path: &std::path::Path) -> PathBuf {
     use std::io::{Read, Write};
     let mut archive = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
-    let out = std::env::temp_dir().join(format!("pistongap-fmi3-{}.fmu", std::process::id()));
+    let stem = path.file_stem().unwrap().to_string_lossy();
+    let out = std::env::temp_dir().join(format!("{stem}-{}.fmu", std::process::id()));
     let mut writer = zip::ZipWriter::new(std::fs::File::create(&out).unwrap());
     for i in 0..archive.len() {
         let mut file = archive.by_index(i).unwrap();
@@ -134,5 +135,64 @@ fn fmi3_fmu_loads_and_steps_in_the_fmi_crate() {
     let mut leak = [0.0f64];
     cs.get_float64(&[102], &mut leak).unwrap();
     assert!(leak[0].is_finite() && leak[0] > 0.0);
+    Common3::terminate(&mut cs).unwrap();
+}
+
+#[test]
+fn the_circuit_fmus_load_and_step_in_the_fmi_crate() {
+    let (Some(v2), Some(v3)) = (
+        fmu("PistonGapCircuit.fmu"),
+        fmu("PistonGapCircuit-fmi3.fmu"),
+    ) else {
+        return;
+    };
+    // FMI 2.0: 140 l/min into the line; its pressure rises from the start towards where
+    // the load orifice passes the flow.
+    let import: Fmi2Import = fmi::import::from_path(v2).unwrap();
+    let md = import.model_description();
+    let find = |n: &str| {
+        md.model_variables
+            .variables
+            .iter()
+            .find(|v| v.name == n)
+            .unwrap()
+            .value_reference
+    };
+    let (q_in, p_hp) = (find("Q_in_1"), find("p_HP"));
+    let mut cs = import.instantiate_cs("circuit", false, true).unwrap();
+    cs.setup_experiment(None, 0.0, None).unwrap();
+    Common2::enter_initialization_mode(&mut cs).unwrap();
+    cs.set_real(&[q_in], &[140.0 / 6e4]).unwrap();
+    Common2::exit_initialization_mode(&mut cs).unwrap();
+    let (mut p, mut last) = ([0.0], 0.0);
+    for k in 0..20 {
+        cs.do_step(k as f64 * 1e-3, 1e-3, true).unwrap();
+        cs.get_real(&[p_hp], &mut p).unwrap();
+        assert!(p[0] > last && p[0] < 330e5, "p_HP {}", p[0]);
+        last = p[0];
+    }
+    assert!(cs.set_real(&[q_in], &[f64::NAN]).is_err());
+    Common2::terminate(&mut cs).unwrap();
+    // FMI 3.0: the same library under the circuit's instantiation token.
+    let import: Fmi3Import = fmi::import::from_path(with_lowercase_kelvin(&v3)).unwrap();
+    let mut cs = import
+        .instantiate_cs("circuit-3", false, true, false, false, &[])
+        .unwrap();
+    Common3::enter_initialization_mode(&mut cs, None, 0.0, None).unwrap();
+    Common3::exit_initialization_mode(&mut cs).unwrap();
+    let (mut event, mut terminate, mut early, mut t) = (false, false, false, 0.0);
+    cs.do_step(
+        0.0,
+        1e-3,
+        true,
+        &mut event,
+        &mut terminate,
+        &mut early,
+        &mut t,
+    )
+    .unwrap();
+    let mut p = [0.0f64];
+    cs.get_float64(&[p_hp], &mut p).unwrap();
+    assert!(p[0].is_finite() && p[0] > 0.0);
     Common3::terminate(&mut cs).unwrap();
 }
