@@ -11,3 +11,4 @@
 pub mod halfspace;
 pub mod levels;
 pub mod patch;
+pub mod solve;

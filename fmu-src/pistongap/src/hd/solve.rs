@@ -1,0 +1,413 @@
+//! The film of a patch on a refined grid (physics.md §11, thesis §5.1): the Reynolds equation
+//! in the patch's box with its border pressures from the standard solution, the surfaces
+//! deformed by the half-space under the pressure the refined film adds (5.2), and the
+//! vertical offset of the ch. 5 patch analysis.
+//!
+//! The box is refined uniformly to its finest level (a simplification of the adaptive
+//! levels of [`crate::hd::levels`], whose composite multilevel solve is still to come): cells
+//! of `hx × hy`, the film `h = h0 + offset + w`, `h0` the unsaturated film of the standard
+//! grid interpolated onto the cells, `w` the half-space's closing of the gap under
+//! `p - p_std`. Finite volumes as on the standard grid (harmonic conductances
+//! `rho h³ / (12 mu)`, central Couette fluxes `rho h U`, the film's squeeze as a source), the
+//! cavitation floor by projected Gauss–Seidel, the oil's viscosity and density at each cell's
+//! pressure at every sweep (not lagged). The deformation is updated between sweeps with
+//! under-relaxation.
+//!
+//! A cell whose film closes (`h <= 0`) collapses the patch: the solve reports it.
+
+use crate::fluid::Fluid;
+use crate::hd::halfspace::CellKernel;
+
+/// A patch's box on its finest cells and what the standard solution gives it.
+pub struct PatchProblem<'a> {
+    pub nx: usize,
+    pub ny: usize,
+    pub hx: f64,
+    pub hy: f64,
+    /// The unsaturated film per cell, m (row-major, `i + j nx`).
+    pub h0: &'a [f64],
+    /// The film's rate per cell (the squeeze), m/s.
+    pub dh_dt: &'a [f64],
+    /// Mean velocity of the two surfaces across `x` and along `y`, m/s.
+    pub u: (f64, f64),
+    /// Border pressures, Pa: along the south (`j = 0`) and north edges (`nx` each), the west
+    /// (`i = 0`) and east edges (`ny` each).
+    pub south: &'a [f64],
+    pub north: &'a [f64],
+    pub west: &'a [f64],
+    pub east: &'a [f64],
+    pub fluid: &'a Fluid,
+    /// The oil's temperature, K.
+    pub temperature: f64,
+    pub p_cav: f64,
+    /// The half-space of both surfaces and the pressure (fluid and contact) the standard
+    /// surfaces already carry, per cell: `None` keeps the surfaces rigid.
+    pub elastic: Option<(&'a CellKernel, &'a [f64])>,
+}
+
+/// A patch's refined film.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PatchFilm {
+    pub p: Vec<f64>,
+    pub h: Vec<f64>,
+    /// The load the film carries above the cavitation pressure, `sum (p - p_cav) hx hy`, N.
+    pub load: f64,
+    /// Sweeps done, and whether the pressure settled.
+    pub sweeps: usize,
+    pub converged: bool,
+    /// A cell's film closed.
+    pub collapsed: bool,
+}
+
+/// Gauss–Seidel settings: most sweeps, the relative change of the largest pressure that
+/// counts as settled, the over-relaxation, and how often (sweeps) the deformation is updated
+/// and by how much of its change.
+const MAX_SWEEPS: usize = 200_000;
+const SETTLED: f64 = 1e-10;
+const OVER_RELAXATION: f64 = 1.6;
+const DEFORMATION_EVERY: usize = 20;
+const DEFORMATION_RELAXATION: f64 = 0.3;
+
+impl PatchProblem<'_> {
+    /// The refined film at vertical `offset` (m), from the pressure `start` (the standard
+    /// pressure interpolated, or the last offset's).
+    pub fn solve(&self, offset: f64, start: &[f64]) -> PatchFilm {
+        let (nx, ny) = (self.nx, self.ny);
+        let n = nx * ny;
+        let mut p = start.to_vec();
+        let mut w = vec![0.0; n];
+        let mut h: Vec<f64> = self.h0.iter().map(|h| h + offset).collect();
+        let (mut sweeps, mut converged) = (0, false);
+        let mut cond = vec![0.0; n];
+        let mut rho_h = vec![0.0; n];
+        // With the half-space, settled only once an update of the deformation moved it by
+        // less than a millionth of the film.
+        let mut deformation_settled = self.elastic.is_none();
+        let film_scale = self.h0.iter().fold(0.0f64, |m, &x| m.max(x.abs()));
+        while sweeps < MAX_SWEEPS {
+            sweeps += 1;
+            if h.iter().any(|&h| h <= 0.0) {
+                return self.film(p, h, sweeps, false, true);
+            }
+            for k in 0..n {
+                let s = self.fluid.state(p[k], self.temperature);
+                cond[k] = s.rho * h[k].powi(3) / (12.0 * s.mu);
+                rho_h[k] = s.rho * h[k];
+            }
+            let mut largest_change = 0.0f64;
+            for j in 0..ny {
+                for i in 0..nx {
+                    let k = i + j * nx;
+                    let (diag, rhs) = self.row(i, j, &p, &cond, &rho_h);
+                    let target = (rhs / diag).max(self.p_cav);
+                    let next = (p[k] + OVER_RELAXATION * (target - p[k])).max(self.p_cav);
+                    largest_change = largest_change.max((next - p[k]).abs());
+                    p[k] = next;
+                }
+            }
+            let scale = p.iter().fold(1.0f64, |m, &x| m.max(x.abs()));
+            if let Some((kernel, p_std)) = self.elastic
+                && sweeps.is_multiple_of(DEFORMATION_EVERY)
+            {
+                let load: Vec<f64> = p.iter().zip(p_std).map(|(a, b)| a - b).collect();
+                let target = kernel.apply(&load);
+                let mut moved = 0.0f64;
+                for k in 0..n {
+                    let dw = DEFORMATION_RELAXATION * (target[k] - w[k]);
+                    w[k] += dw;
+                    moved = moved.max(dw.abs());
+                    h[k] = self.h0[k] + offset + w[k];
+                }
+                deformation_settled = moved <= 1e-6 * film_scale;
+            }
+            if largest_change <= SETTLED * scale && deformation_settled {
+                converged = true;
+                break;
+            }
+        }
+        self.film(p, h, sweeps, converged, false)
+    }
+
+    /// The diagonal and the rest of cell `(i, j)`'s equation: `diag p_k = rhs`.
+    fn row(&self, i: usize, j: usize, p: &[f64], cond: &[f64], rho_h: &[f64]) -> (f64, f64) {
+        let (nx, ny) = (self.nx, self.ny);
+        let k = i + j * nx;
+        let harmonic = |a: f64, b: f64| {
+            if a + b > 0.0 {
+                2.0 * a * b / (a + b)
+            } else {
+                0.0
+            }
+        };
+        let (ax, ay) = (1.0 / (self.hx * self.hx), 1.0 / (self.hy * self.hy));
+        let (mut diag, mut rhs) = (0.0, 0.0);
+        // Each face: its conductance, the neighbour's pressure (or the border's, half a cell
+        // away) and the Couette flux through it.
+        let mut face = |g: f64, p_nb: f64, weight: f64| {
+            diag += g * weight;
+            rhs += g * weight * p_nb;
+        };
+        let (ux, uy) = self.u;
+        // x faces
+        let (flux_w, flux_e);
+        if i > 0 {
+            face(harmonic(cond[k], cond[k - 1]), p[k - 1], ax);
+            flux_w = ux * 0.5 * (rho_h[k] + rho_h[k - 1]);
+        } else {
+            face(cond[k], self.west[j], 2.0 * ax);
+            flux_w = ux * rho_h[k];
+        }
+        if i + 1 < nx {
+            face(harmonic(cond[k], cond[k + 1]), p[k + 1], ax);
+            flux_e = ux * 0.5 * (rho_h[k] + rho_h[k + 1]);
+        } else {
+            face(cond[k], self.east[j], 2.0 * ax);
+            flux_e = ux * rho_h[k];
+        }
+        let (flux_s, flux_n);
+        if j > 0 {
+            face(harmonic(cond[k], cond[k - nx]), p[k - nx], ay);
+            flux_s = uy * 0.5 * (rho_h[k] + rho_h[k - nx]);
+        } else {
+            face(cond[k], self.south[i], 2.0 * ay);
+            flux_s = uy * rho_h[k];
+        }
+        if j + 1 < ny {
+            face(harmonic(cond[k], cond[k + nx]), p[k + nx], ay);
+            flux_n = uy * 0.5 * (rho_h[k] + rho_h[k + nx]);
+        } else {
+            face(cond[k], self.north[i], 2.0 * ay);
+            flux_n = uy * rho_h[k];
+        }
+        // div(cond grad p) = div(rho h U) + d(rho h)/dt, the density's rate left out (the
+        // film's squeeze at the cell's density).
+        let source = (flux_e - flux_w) / self.hx
+            + (flux_n - flux_s) / self.hy
+            + self.fluid.state(p[k], self.temperature).rho * self.dh_dt[k];
+        (diag, rhs - source)
+    }
+
+    fn film(
+        &self,
+        p: Vec<f64>,
+        h: Vec<f64>,
+        sweeps: usize,
+        converged: bool,
+        collapsed: bool,
+    ) -> PatchFilm {
+        let load = p
+            .iter()
+            .map(|&p| (p - self.p_cav) * self.hx * self.hy)
+            .sum();
+        PatchFilm {
+            p,
+            h,
+            load,
+            sweeps,
+            converged,
+            collapsed,
+        }
+    }
+
+    /// The ch. 5 patch analysis: the offset lowered from `offset_start` by `offset_step`
+    /// until the film carries `required` (N) or collapses. Returns the share of the required
+    /// load carried at the best offset (1 when carried) and that film.
+    pub fn support(
+        &self,
+        required: f64,
+        offset_start: f64,
+        offset_step: f64,
+        start: &[f64],
+    ) -> (f64, PatchFilm) {
+        let mut offset = offset_start;
+        let mut best = self.solve(offset, start);
+        let mut last = best.clone();
+        for _ in 0..10_000 {
+            if last.load >= required || last.collapsed {
+                break;
+            }
+            offset -= offset_step;
+            let next = self.solve(offset, &last.p);
+            if !next.collapsed && next.load > best.load {
+                best = next.clone();
+            }
+            last = next;
+        }
+        ((best.load / required).min(1.0), best)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{FluidModel, FluidParams};
+
+    fn oil() -> Fluid {
+        Fluid::new(FluidParams {
+            model: FluidModel::Constant,
+            ..FluidParams::default()
+        })
+    }
+
+    /// A plane slider across `x` (film from `h1` to `h2`), its borders along `y` at the
+    /// long bearing's pressure: the solution is the long bearing's everywhere.
+    fn slider(nx: usize, h1: f64, h2: f64, l: f64, u: f64, fluid: &Fluid) -> (Vec<f64>, Vec<f64>) {
+        let ny = 4;
+        let hx = l / nx as f64;
+        let film = |x: f64| h1 + (h2 - h1) * x / l;
+        let mu = fluid.state(1e5, 318.15).mu;
+        // Long bearing: p = 6 mu U / s [1/h1 - 1/h + h_m/2 (1/h² - 1/h1²)], s = dh/dx,
+        // h_m = 2 h1 h2 / (h1 + h2) (U the sliding speed, twice the mean).
+        let s = (h2 - h1) / l;
+        let hm = 2.0 * h1 * h2 / (h1 + h2);
+        let exact = |x: f64| {
+            let h = film(x);
+            6.0 * mu * u / s * (1.0 / h1 - 1.0 / h + 0.5 * hm * (1.0 / (h * h) - 1.0 / (h1 * h1)))
+        };
+        let h0: Vec<f64> = (0..nx * ny)
+            .map(|k| film((k % nx) as f64 * hx + 0.5 * hx))
+            .collect();
+        let border: Vec<f64> = (0..nx).map(|i| exact((i as f64 + 0.5) * hx)).collect();
+        let dh_dt = vec![0.0; nx * ny];
+        let zeros = vec![0.0; ny];
+        let problem = PatchProblem {
+            nx,
+            ny,
+            hx,
+            hy: hx,
+            h0: &h0,
+            dh_dt: &dh_dt,
+            u: (0.5 * u, 0.0),
+            south: &border,
+            north: &border,
+            west: &zeros,
+            east: &zeros,
+            fluid,
+            temperature: 318.15,
+            p_cav: -1e12,
+            elastic: None,
+        };
+        let film = problem.solve(0.0, &vec![0.0; nx * ny]);
+        assert!(film.converged && !film.collapsed);
+        let row: Vec<f64> = film.p[nx..2 * nx].to_vec();
+        (row, border)
+    }
+
+    #[test]
+    fn a_plane_slider_is_the_long_bearing_to_second_order() {
+        let fluid = oil();
+        let error = |nx: usize| {
+            let (p, exact) = slider(nx, 2e-6, 1e-6, 1e-3, 10.0, &fluid);
+            let peak = exact.iter().fold(0.0f64, |m, &x| m.max(x));
+            p.iter()
+                .zip(&exact)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+                / peak
+        };
+        let (coarse, fine) = (error(16), error(32));
+        eprintln!("plane slider: largest error {coarse:.2e} (16 cells), {fine:.2e} (32)");
+        assert!(fine < 1e-2, "{fine}");
+        assert!(coarse / fine > 3.0, "order: {}", (coarse / fine).log2());
+    }
+
+    /// A pad of `n × n` cells of 1 mm square between walls at the case pressure: a film
+    /// converging across `x` from `h1` to `h2`, the surface sliding at `u` (rigid or with the
+    /// half-space of steel on bronze).
+    fn pad(n: usize, h1: f64, h2: f64, u: f64, fluid: &Fluid, f: impl FnOnce(&PatchProblem)) {
+        let l = 1e-3;
+        let hx = l / n as f64;
+        let h0: Vec<f64> = (0..n * n)
+            .map(|k| h1 + (h2 - h1) * ((k % n) as f64 + 0.5) / n as f64)
+            .collect();
+        let dh_dt = vec![0.0; n * n];
+        let walls = vec![1e5; n];
+        let problem = PatchProblem {
+            nx: n,
+            ny: n,
+            hx,
+            hy: hx,
+            h0: &h0,
+            dh_dt: &dh_dt,
+            u: (0.5 * u, 0.0),
+            south: &walls,
+            north: &walls,
+            west: &walls,
+            east: &walls,
+            fluid,
+            temperature: 318.15,
+            p_cav: 0.2e5,
+            elastic: None,
+        };
+        f(&problem)
+    }
+
+    #[test]
+    fn the_elastic_film_opens_where_it_carries_pressure_and_is_consistent() {
+        use crate::hd::halfspace::{CellKernel, HalfSpace};
+        let fluid = oil();
+        let n = 16;
+        pad(n, 2e-6, 1e-6, 10.0, &fluid, |rigid| {
+            let start = vec![1e5; n * n];
+            let stiff = rigid.solve(0.0, &start);
+            let kernel = CellKernel::new(
+                &HalfSpace::two_bodies(210e9, 0.27, 130e9, 0.32),
+                n,
+                n,
+                rigid.hx,
+                rigid.hy,
+            );
+            let p_std = vec![1e5; n * n];
+            let elastic = PatchProblem {
+                elastic: Some((&kernel, &p_std)),
+                ..*rigid
+            };
+            let soft = elastic.solve(0.0, &stiff.p);
+            assert!(
+                stiff.converged && soft.converged,
+                "{} {}",
+                stiff.sweeps,
+                soft.sweeps
+            );
+            // The fixed point: the film is the rigid one opened by the half-space's closing
+            // under the pressure it carries.
+            let load: Vec<f64> = soft.p.iter().map(|p| p - 1e5).collect();
+            let w = kernel.apply(&load);
+            let peak_w = w.iter().fold(0.0f64, |m, &x| m.max(x));
+            for (k, (h, (h0, w))) in soft.h.iter().zip(rigid.h0.iter().zip(&w)).enumerate() {
+                assert!((h - h0 - w).abs() < 1e-3 * peak_w, "{k}");
+            }
+            // Pressed apart, the surfaces carry less than rigid ones at the same offset.
+            eprintln!(
+                "pad: rigid load {:.2} N, elastic {:.2} N, largest opening {:.1} nm",
+                stiff.load,
+                soft.load,
+                peak_w * 1e9
+            );
+            assert!(peak_w > 1e-9 && soft.load < stiff.load);
+        });
+    }
+
+    #[test]
+    fn the_offset_is_lowered_until_the_film_carries_the_load_or_collapses() {
+        let fluid = oil();
+        let n = 12;
+        pad(n, 2e-6, 1e-6, 10.0, &fluid, |problem| {
+            let start = vec![1e5; n * n];
+            let free = problem.solve(0.0, &start).load;
+            // Twice the load at the start: carried at a lower offset.
+            let (share, film) = problem.support(2.0 * free, 0.0, 0.05e-6, &start);
+            assert_eq!(share, 1.0);
+            assert!(film.load >= 2.0 * free && !film.collapsed);
+            // A load no film can carry before the surfaces touch: a share below one, from the
+            // last film before the collapse.
+            let (share, film) = problem.support(1e6 * free, 0.0, 0.05e-6, &start);
+            eprintln!(
+                "offset search: {:.2e} of a millionfold load, smallest film {:.3} um",
+                share,
+                film.h.iter().fold(f64::MAX, |m, &h| m.min(h)) * 1e6
+            );
+            assert!(share < 1.0 && share > 0.0 && !film.collapsed);
+            assert!(film.h.iter().fold(f64::MAX, |m, &h| m.min(h)) < 0.06e-6);
+        });
+    }
+}
