@@ -8,6 +8,7 @@
 //! settled against the exact solution. The refined levels, their multilevel solve and the
 //! patch analysis build on these.
 
+pub mod analysis;
 pub mod halfspace;
 pub mod levels;
 pub mod patch;

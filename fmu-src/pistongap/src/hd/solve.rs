@@ -57,6 +57,8 @@ pub struct PatchFilm {
     pub converged: bool,
     /// A cell's film closed.
     pub collapsed: bool,
+    /// The vertical offset of the film, m.
+    pub offset: f64,
 }
 
 /// Gauss–Seidel settings: most sweeps, the relative change of the largest pressure that
@@ -87,7 +89,7 @@ impl PatchProblem<'_> {
         while sweeps < MAX_SWEEPS {
             sweeps += 1;
             if h.iter().any(|&h| h <= 0.0) {
-                return self.film(p, h, sweeps, false, true);
+                return self.film(p, h, offset, sweeps, (false, true));
             }
             for k in 0..n {
                 let s = self.fluid.state(p[k], self.temperature);
@@ -125,7 +127,8 @@ impl PatchProblem<'_> {
                 break;
             }
         }
-        self.film(p, h, sweeps, converged, false)
+        let collapsed = h.iter().any(|&h| h <= 0.0);
+        self.film(p, h, offset, sweeps, (converged && !collapsed, collapsed))
     }
 
     /// The diagonal and the rest of cell `(i, j)`'s equation: `diag p_k = rhs`.
@@ -191,9 +194,9 @@ impl PatchProblem<'_> {
         &self,
         p: Vec<f64>,
         h: Vec<f64>,
+        offset: f64,
         sweeps: usize,
-        converged: bool,
-        collapsed: bool,
+        (converged, collapsed): (bool, bool),
     ) -> PatchFilm {
         let load = p
             .iter()
@@ -206,12 +209,16 @@ impl PatchProblem<'_> {
             sweeps,
             converged,
             collapsed,
+            offset,
         }
     }
 
     /// The ch. 5 patch analysis: the offset lowered from `offset_start` by `offset_step`
-    /// until the film carries `required` (N) or collapses. Returns the share of the required
-    /// load carried at the best offset (1 when carried) and that film.
+    /// until the film carries `required` (N) or collapses. Where the film collapses at the
+    /// start already (the surfaces spring back as the refined film takes over the standard
+    /// pressure and contact stress they carried), the offset is first raised until it does
+    /// not. Returns the share of the required load carried at the best offset (1 when
+    /// carried; 0 when no offset keeps the film open) and that film.
     pub fn support(
         &self,
         required: f64,
@@ -220,8 +227,18 @@ impl PatchProblem<'_> {
         start: &[f64],
     ) -> (f64, PatchFilm) {
         let mut offset = offset_start;
-        let mut best = self.solve(offset, start);
-        let mut last = best.clone();
+        let mut last = self.solve(offset, start);
+        for _ in 0..RAISES {
+            if !last.collapsed {
+                break;
+            }
+            offset += 4.0 * offset_step;
+            last = self.solve(offset, start);
+        }
+        if last.collapsed {
+            return (0.0, last);
+        }
+        let mut best = last.clone();
         for _ in 0..10_000 {
             if last.load >= required || last.collapsed {
                 break;
@@ -236,6 +253,9 @@ impl PatchProblem<'_> {
         ((best.load / required).min(1.0), best)
     }
 }
+
+/// Most raises of the starting offset (each four lowering steps).
+const RAISES: usize = 200;
 
 #[cfg(test)]
 mod tests {

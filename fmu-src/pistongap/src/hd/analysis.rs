@@ -1,0 +1,257 @@
+//! The patch analysis of the thesis' ch. 5 (physics.md §11, Fig. 5.7): at an instant of the
+//! standard model, each patch's film resolved on refined cells with the half-space, its
+//! vertical offset lowered step by step until it carries the load the standard model put on
+//! the patch (fluid and contact) or collapses; per patch the share of that load the refined
+//! film carries.
+//!
+//! The half-space carries the pressure the refined film adds to what the standard surfaces'
+//! deformation already carries (5.2): the film pressure with deformation on, with the contact
+//! stress where it loads the solids (the iterative correction); with rigid standard surfaces
+//! the whole pressure above the case's.
+//!
+//! Named simplifications of this first analysis: the patch's box is refined uniformly
+//! (`levels` times by two; not yet the adaptive levels); the refined film is steady at the
+//! instant (no squeeze); the surfaces slide at the piston's spin and stroke speeds.
+
+use crate::fields::GapFields;
+use crate::fluid::Fluid;
+use crate::grid::GapGrid;
+use crate::hd::halfspace::{CellKernel, HalfSpace};
+use crate::hd::levels::Level;
+use crate::hd::patch::{Patch, patches};
+use crate::hd::solve::PatchProblem;
+use crate::params::{CorrectionMethod, Parameters};
+
+/// One patch at one instant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PatchReport {
+    /// Standard cells of the patch and of them with correction stress.
+    pub cells: usize,
+    pub seeds: usize,
+    /// The load the standard model put on the patch's box (fluid above the cavitation
+    /// pressure, and contact), N; what the refined film carries at its best offset, N; their
+    /// ratio (1 when carried).
+    pub required: f64,
+    pub carried: f64,
+    pub share: f64,
+    /// The refined film's smallest value at that offset, and the offset, m.
+    pub smallest_film: f64,
+    pub offset: f64,
+}
+
+/// The box of standard cells around a patch with one cell more on each side: its first
+/// column (periodic), columns, first row and rows.
+fn patch_box(grid: &GapGrid, patch: &Patch) -> (usize, usize, usize, usize) {
+    let (nc, na) = (grid.n_circ, grid.n_axial);
+    let mut used = vec![false; nc];
+    let (mut j_lo, mut j_hi) = (na, 0);
+    for &k in &patch.cells {
+        used[k % nc] = true;
+        j_lo = j_lo.min(k / nc);
+        j_hi = j_hi.max(k / nc);
+    }
+    // The columns: the circular interval left when the longest run of unused ones is cut.
+    let (mut best_gap, mut best_end, mut run) = (0, 0, 0);
+    for i in 0..2 * nc {
+        if used[i % nc] {
+            run = 0;
+        } else {
+            run += 1;
+            if run > best_gap && run <= nc {
+                (best_gap, best_end) = (run, i % nc);
+            }
+        }
+    }
+    let (i0, columns) = if best_gap == 0 {
+        (0, nc)
+    } else {
+        ((best_end + 1) % nc, nc - best_gap)
+    };
+    let (i0, columns) = if columns + 2 <= nc {
+        ((i0 + nc - 1) % nc, columns + 2)
+    } else {
+        (i0, columns)
+    };
+    let j0 = j_lo.saturating_sub(1);
+    let j1 = (j_hi + 1).min(na - 1);
+    (i0, columns, j0, j1 - j0 + 1)
+}
+
+/// The patches of the standard model's instant `fields` analysed on refined cells
+/// (`levels` halvings of the standard cells). `surface_speed`: the piston's surface speed
+/// around the bore (spin) and along it (stroke, towards the case end positive), m/s.
+pub fn analyse(
+    fields: &GapFields,
+    params: &Parameters,
+    fluid: &Fluid,
+    surface_speed: (f64, f64),
+    levels: usize,
+) -> Vec<PatchReport> {
+    let grid = &fields.grid;
+    let get = |name: &str| fields.get(name).expect("a field of the model");
+    let (film, pressure, sigma) = (get("film_m"), get("pressure_Pa"), get("contact_stress_Pa"));
+    let h_min = params.h_min;
+    let m = params.materials;
+    let half_space = HalfSpace::two_bodies(m.e_k, m.nu_k, m.e_b, m.nu_b);
+    let found = patches(&grid.topology(), sigma, film, h_min);
+    found
+        .iter()
+        .map(|patch| {
+            let (i0, nx0, j0, ny0) = patch_box(grid, patch);
+            // The box's standard cells with the ring around them (rows held at the ends).
+            let ring = |f: &[f64]| -> Vec<f64> {
+                let mut v = Vec::with_capacity((nx0 + 2) * (ny0 + 2));
+                for jj in 0..ny0 + 2 {
+                    let j = (j0 + jj).saturating_sub(1).min(grid.n_axial - 1);
+                    for ii in 0..nx0 + 2 {
+                        let i = (i0 + ii + grid.n_circ - 1) % grid.n_circ;
+                        v.push(f[grid.index(i, j)]);
+                    }
+                }
+                v
+            };
+            let coarse = Level {
+                nx: nx0 + 2,
+                ny: ny0 + 2,
+                hx: grid.dx(),
+                hy: grid.dy(),
+                active: vec![true; (nx0 + 2) * (ny0 + 2)],
+                h: ring(film),
+            };
+            let p_ring = ring(pressure);
+            // What the standard surfaces' deformation already carries (5.2): their film
+            // pressure with deformation on, and the contact stress where it loads the solids
+            // (the iterative correction); nothing above the case pressure when rigid.
+            let d = &params.deformation;
+            let stress_loads = d.enabled && params.contact.method == CorrectionMethod::Iterative;
+            let carried_already: Vec<f64> = if d.enabled {
+                p_ring
+                    .iter()
+                    .zip(ring(sigma))
+                    .map(|(p, s)| if stress_loads { p + s } else { *p })
+                    .collect()
+            } else {
+                vec![params.p_case; p_ring.len()]
+            };
+            let loaded: Vec<f64> = p_ring.iter().zip(ring(sigma)).map(|(p, s)| p + s).collect();
+            let s = 1usize << levels;
+            let (nx, ny) = (nx0 * s, ny0 * s);
+            let (hx, hy) = (grid.dx() / s as f64, grid.dy() / s as f64);
+            // Fine cell centres in the ring's coordinates (the box starts one cell in).
+            let at = |i: usize, j: usize| {
+                (
+                    grid.dx() + (i as f64 + 0.5) * hx,
+                    grid.dy() + (j as f64 + 0.5) * hy,
+                )
+            };
+            let fine = |v: &[f64]| -> Vec<f64> {
+                (0..nx * ny)
+                    .map(|k| {
+                        let (x, y) = at(k % nx, k / nx);
+                        coarse.interpolate(v, x, y)
+                    })
+                    .collect()
+            };
+            let h0 = fine(&coarse.h);
+            let required_field = fine(&loaded);
+            let p_std = fine(&carried_already);
+            let start: Vec<f64> = fine(&p_ring).iter().map(|p| p.max(params.p_cav)).collect();
+            let border = |points: Vec<(f64, f64)>| -> Vec<f64> {
+                points
+                    .into_iter()
+                    .map(|(x, y)| coarse.interpolate(&p_ring, x, y))
+                    .collect()
+            };
+            let (x0, y0) = (grid.dx(), grid.dy());
+            let (x1, y1) = (x0 + nx0 as f64 * grid.dx(), y0 + ny0 as f64 * grid.dy());
+            let south = border((0..nx).map(|i| (at(i, 0).0, y0)).collect());
+            let north = border((0..nx).map(|i| (at(i, 0).0, y1)).collect());
+            let west = border((0..ny).map(|j| (x0, at(0, j).1)).collect());
+            let east = border((0..ny).map(|j| (x1, at(0, j).1)).collect());
+            let dh_dt = vec![0.0; nx * ny];
+            let kernel = CellKernel::new(&half_space, nx, ny, hx, hy);
+            let problem = PatchProblem {
+                nx,
+                ny,
+                hx,
+                hy,
+                h0: &h0,
+                dh_dt: &dh_dt,
+                u: (0.5 * surface_speed.0, 0.5 * surface_speed.1),
+                south: &south,
+                north: &north,
+                west: &west,
+                east: &east,
+                fluid,
+                temperature: params.fluid.t_film,
+                p_cav: params.p_cav,
+                elastic: Some((&kernel, &p_std)),
+            };
+            let required = required_field
+                .iter()
+                .map(|p| (p - params.p_cav) * hx * hy)
+                .sum::<f64>();
+            let smallest = h0.iter().fold(f64::MAX, |m, &h| m.min(h));
+            let offset_start = (3.0 * h_min - smallest).max(0.0);
+            let (share, best) = problem.support(required, offset_start, 0.25 * h_min, &start);
+            let smallest_film = best.h.iter().fold(f64::MAX, |m, &h| m.min(h));
+            PatchReport {
+                cells: patch.cells.len(),
+                seeds: patch.seeds,
+                required,
+                carried: best.load,
+                share,
+                smallest_film,
+                offset: best.offset,
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::motion::kinematics::piston_motion;
+    use crate::{Inputs, PistonGapModel};
+
+    #[test]
+    fn the_patches_of_a_collapsing_film_are_analysed_with_open_refined_films() {
+        // The rigid film of the reference point penetrates the bore during the displacement
+        // stroke: patches, each analysed one level finer.
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 35;
+        params.numerics.n_axial = 25;
+        let mut model = PistonGapModel::new(params).unwrap();
+        let inputs = Inputs::reference_pump;
+        model.initialize(&inputs(0.0)).unwrap();
+        let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
+        let mut reports = Vec::new();
+        for step in 1..=90 {
+            model.do_step(h, &inputs(model.state().phi)).unwrap();
+            if step == 90 {
+                let phi = model.state().phi;
+                let i = inputs(phi);
+                let g = &params.geometry;
+                let speeds = (
+                    g.speed_k * i.shaft_speed * 0.5 * g.d_k,
+                    -piston_motion(g, phi, i.shaft_speed, i.swash_angle).velocity,
+                );
+                let fluid = Fluid::new(params.fluid);
+                reports.extend(analyse(&model.fields(), &params, &fluid, speeds, 1));
+            }
+        }
+        assert!(
+            !reports.is_empty(),
+            "the coarse rigid film collapses somewhere"
+        );
+        for r in &reports {
+            assert!(r.required > 0.0 && r.carried > 0.0, "{r:?}");
+            assert!((0.0..=1.0).contains(&r.share), "{r:?}");
+            assert!(
+                r.smallest_film > 0.0,
+                "the best refined film is open: {r:?}"
+            );
+            assert!(r.seeds >= 1 && r.cells >= r.seeds);
+        }
+    }
+}
