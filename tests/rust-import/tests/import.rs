@@ -33,6 +33,16 @@ fn fmu(name: &str) -> Option<PathBuf> {
     None
 }
 
+/// The value reference of the FMI 2.0 variable `name`.
+fn value_reference(md: &fmi::fmi2::schema::Fmi2ModelDescription, name: &str) -> u32 {
+    md.model_variables
+        .variables
+        .iter()
+        .find(|v| v.name == name)
+        .unwrap()
+        .value_reference
+}
+
 #[test]
 fn fmi2_fmu_loads_and_steps_in_the_fmi_crate() {
     let Some(path) = fmu("PistonGap.fmu") else {
@@ -41,14 +51,7 @@ fn fmi2_fmu_loads_and_steps_in_the_fmi_crate() {
     let import: Fmi2Import = fmi::import::from_path(path).unwrap();
     let md = import.model_description();
     assert_eq!(md.fmi_version, "2.0");
-    let find = |n: &str| {
-        md.model_variables
-            .variables
-            .iter()
-            .find(|v| v.name == n)
-            .unwrap()
-            .value_reference
-    };
+    let find = |n: &str| value_reference(md, n);
     let (q, p_dc, n_circ, n_axial) = (
         find("Q_leak"),
         find("p_DC"),
@@ -149,15 +152,7 @@ fn the_circuit_fmus_load_and_step_in_the_fmi_crate() {
     // FMI 2.0: 140 l/min into the line; its pressure rises from the start towards where
     // the load orifice passes the flow.
     let import: Fmi2Import = fmi::import::from_path(v2).unwrap();
-    let md = import.model_description();
-    let find = |n: &str| {
-        md.model_variables
-            .variables
-            .iter()
-            .find(|v| v.name == n)
-            .unwrap()
-            .value_reference
-    };
+    let find = |n: &str| value_reference(import.model_description(), n);
     let (q_in, p_hp) = (find("Q_in_1"), find("p_HP"));
     let mut cs = import.instantiate_cs("circuit", false, true).unwrap();
     cs.setup_experiment(None, 0.0, None).unwrap();
