@@ -14,6 +14,8 @@
 //! supports and balance solvers), `--heat [--grid NxM] [--deformation-on]` (the film's
 //! energy, the solids' update, the settled operating point; rigid or with the held tube);
 //! `--shared [--grid NxM]` (nine block-sector instances in one process: memory);
+//! `--chamber [--grid NxM]` (the built-up chamber against the ideal valve plate, and the
+//! circuit's own cost);
 //! `--solves-only [--grid NxM]`, `--revolutions-only`.
 //!
 //! `--docs docs/performance.md` also writes the run's report into that document's section of
@@ -706,6 +708,50 @@ fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Va
     }
 }
 
+/// The displacement chamber's cost: the reference revolution with the ideal valve plate's
+/// pressure as input against the chamber built up between the ports (320 / 1 bar), side by
+/// side; then the circuit alone over a revolution at 1° steps, with its line fed by given
+/// flows and with the nine chambers in it.
+fn chamber_cost(grid: (usize, usize)) {
+    use pistongap::circuit::{ChamberSite, Circuit, CircuitInputs, CircuitParams};
+    use pistongap::params::ChamberModel;
+    compare_revolutions_on(
+        grid,
+        "chamber pressure",
+        &[
+            ("ideal valve plate (input p_DC)", &|_| {}),
+            ("built up (chamber = build_up)", &|p| {
+                p.chamber.model = ChamberModel::BuildUp
+            }),
+        ],
+    );
+    out!("");
+    out!("| circuit | one revolution at 1° steps |");
+    out!("|---|---|");
+    for (label, chambers) in [
+        ("line fed by the pistons' flows", ChamberSite::Pistons),
+        ("line with the nine chambers in it", ChamberSite::Circuit),
+    ] {
+        let params = CircuitParams {
+            chambers,
+            p_start: 300e5,
+            ..CircuitParams::default()
+        };
+        let inputs = CircuitInputs {
+            q_in: [15.0 / 6e4; 9],
+            ..CircuitInputs::default()
+        };
+        let mut c = Circuit::new(params).unwrap();
+        c.initialize(&inputs).unwrap();
+        let h = 1f64.to_radians() / inputs.shaft_speed;
+        let t = Instant::now();
+        for _ in 0..360 {
+            c.do_step(h, &inputs).unwrap();
+        }
+        out!("| {label} | {:.2} ms |", t.elapsed().as_secs_f64() * 1e3);
+    }
+}
+
 /// Heat at the reference point on a grid, Roelands oil: one revolution from film and solids at
 /// `T_film` in each form of the film's energy, side by side, with the cost of the film's
 /// solves and of the bodies' update; then the operating point settled (revolutions until the
@@ -1094,6 +1140,10 @@ fn studies(args: &[String]) -> &'static str {
     if has("--map") {
         map_mode(grid_arg(args).unwrap_or((35, 25)));
         return "map";
+    }
+    if has("--chamber") {
+        chamber_cost(grid_arg(args).unwrap_or((35, 25)));
+        return "chamber";
     }
     if has("--shared") {
         let grid = grid_arg(args).unwrap_or((70, 50));
