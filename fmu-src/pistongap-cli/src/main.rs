@@ -8,6 +8,7 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use pistongap::motion::kinematics::ideal_valve_plate;
 use pistongap_fmi::instance::{CallError, Instance, Status};
+use pistongap_fmi::shell::Fmu as _;
 use pistongap_fmi::vars::{self, Kind, VARIABLES, VarInfo};
 use std::f64::consts::{PI, TAU};
 use std::io::Write;

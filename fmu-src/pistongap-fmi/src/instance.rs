@@ -165,41 +165,6 @@ impl Instance {
         }
     }
 
-    pub fn name(&self) -> &str {
-        &self.core.name
-    }
-
-    pub fn phase(&self) -> Phase {
-        self.core.phase
-    }
-
-    pub fn time(&self) -> f64 {
-        self.core.time
-    }
-
-    /// The host's logger, if it gave one.
-    pub fn sink(&self) -> Option<LogSink> {
-        self.core.sink()
-    }
-
-    /// Passes a message to the host's logger if its category is enabled; errors always.
-    pub fn log(&self, category: Category, status: Status, msg: &str) {
-        self.core.log(category, status, msg)
-    }
-
-    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> CallResult {
-        self.core.set_debug_logging(on, categories)
-    }
-
-    pub fn setup_experiment(&mut self, start: f64, stop: Option<f64>) -> CallResult {
-        self.core.setup_experiment(start, stop)
-    }
-
-    pub fn enter_initialization_mode(&mut self) -> CallResult {
-        self.core.phase = Phase::InitializationMode;
-        Ok(Status::Ok)
-    }
-
     /// Builds the model from the parameters and solves the balance at the start, so that
     /// outputs are valid in initialisation mode and right after it.
     fn ensure_model(&mut self) -> CallResult {

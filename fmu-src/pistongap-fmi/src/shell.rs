@@ -41,7 +41,7 @@ pub trait Fmu: Send {
         self.core().time
     }
     fn sink(&self) -> Option<LogSink> {
-        self.core().sink.clone()
+        self.core().sink()
     }
     fn log(&self, category: Category, status: Status, msg: &str) {
         self.core().log(category, status, msg)

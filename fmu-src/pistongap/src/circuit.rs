@@ -256,7 +256,7 @@ impl Circuit {
             },
             fluid,
         };
-        circuit.set_outputs(&CircuitInputs::default(), (0.0, 0.0));
+        circuit.set_outputs(&CircuitInputs::default(), (0.0, 0.0), 0.0);
         Ok(circuit)
     }
 
@@ -323,8 +323,12 @@ impl Circuit {
             });
             self.state.chambers = start;
         }
-        let (q_load, q_relief) = self.flows(self.state.p_line, inputs.a_load);
-        self.set_outputs(inputs, (q_load, q_relief));
+        let flows = self.flows(self.state.p_line, inputs.a_load);
+        let q_in = match self.params.chambers {
+            ChamberSite::Circuit => self.state.chambers.iter().map(|ch| ch.q_hp).sum(),
+            ChamberSite::Pistons => inputs.q_in.iter().sum(),
+        };
+        self.set_outputs(inputs, flows, q_in);
         Ok(())
     }
 
@@ -402,16 +406,15 @@ impl Circuit {
         self.state.phi = phi;
         self.state.time += h;
         let flows = self.flows(p, inputs.a_load);
-        self.set_outputs(inputs, flows);
+        self.set_outputs(inputs, flows, v_in / h);
         let o = &mut self.state.outputs;
         (o.q_load_mean, o.q_relief_mean) = (v_load / h, v_relief / h);
-        if here {
-            o.q_in = v_in / h;
-        }
         Ok(())
     }
 
-    fn set_outputs(&mut self, inputs: &CircuitInputs, (q_load, q_relief): (f64, f64)) {
+    /// The outputs at the line's current pressure, with the flows through the load and the
+    /// relief valve and the chambers' flow into the line `q_in`.
+    fn set_outputs(&mut self, inputs: &CircuitInputs, (q_load, q_relief): (f64, f64), q_in: f64) {
         let c = &self.params;
         let p = self.state.p_line;
         self.state.outputs = CircuitOutputs {
@@ -422,7 +425,7 @@ impl Circuit {
             q_relief,
             q_load_mean: q_load,
             q_relief_mean: q_relief,
-            q_in: inputs.q_in.iter().sum(),
+            q_in,
             q_drain: inputs.q_leak.iter().sum(),
             p_load: (p - c.p_tank) * q_load,
             p_dc: if c.chambers == ChamberSite::Circuit {
@@ -431,10 +434,6 @@ impl Circuit {
                 [0.0; CHAMBERS]
             },
         };
-        if c.chambers == ChamberSite::Circuit {
-            // The chambers' flow into the line at the end of the step.
-            self.state.outputs.q_in = self.state.chambers.iter().map(|ch| ch.q_hp).sum();
-        }
     }
 }
 

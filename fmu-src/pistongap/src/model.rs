@@ -752,18 +752,6 @@ impl PistonGapModel {
         Ok(StepReport::default())
     }
 
-    /// The displacement chamber at the chamber oil's temperature `t_dc`.
-    fn chamber(&self, t_dc: f64) -> Chamber<'_> {
-        Chamber {
-            params: &self.params.chamber,
-            geometry: &self.params.geometry,
-            fluid: &self.fluid,
-            t_dc,
-            p_floor: self.params.p_cav,
-            p_ceiling: P_DC_MAX,
-        }
-    }
-
     fn builds_up(&self) -> bool {
         self.params.chamber.model == ChamberModel::BuildUp
     }
@@ -772,7 +760,7 @@ impl PistonGapModel {
     /// for `p_DC`; the ports' and the neighbouring chambers' pressures where the parameters
     /// leave them unused at their defaults, so that a change of an unused input (an importer
     /// that connects every input) does not solve the balance again.
-    fn at_chamber(&self, inputs: &Inputs) -> Inputs {
+    fn effective_inputs(&self, inputs: &Inputs) -> Inputs {
         let mut at = *inputs;
         let unused = Inputs::default();
         if self.builds_up() {
@@ -795,21 +783,11 @@ impl PistonGapModel {
     /// at `p_DC`.
     fn start_chamber(&mut self, inputs: &Inputs) {
         let (phi, omega, beta) = (self.state.phi, inputs.shaft_speed, inputs.swash_angle);
-        let chamber = self.chamber(inputs.t_dc);
-        let ports = Ports {
-            p_hp: inputs.p_hp,
-            p_lp: inputs.p_lp,
-        };
+        let chamber = chamber_of(&self.params, &self.fluid, inputs.t_dc);
         self.state.chamber = if self.builds_up() {
-            chamber.start(phi, omega, beta, 0.0, ports)
+            chamber.start(phi, omega, beta, 0.0, ports_of(inputs))
         } else {
-            let (volume, dv) = chamber.volume(phi, omega, beta);
-            ChamberState {
-                p: inputs.p_dc,
-                volume,
-                p_displacement: -inputs.p_dc * dv,
-                ..ChamberState::default()
-            }
+            chamber.held(inputs.p_dc, phi, omega, beta)
         };
     }
 
@@ -818,33 +796,16 @@ impl PistonGapModel {
     /// `flow`. The inputs of the step's end, with its chamber pressure.
     fn advance_chamber(&mut self, inputs: &Inputs, dt: f64, flow: &mut ChamberFlow) -> Inputs {
         let (phi, omega, beta) = (self.state.phi, inputs.shaft_speed, inputs.swash_angle);
-        let chamber = Chamber {
-            params: &self.params.chamber,
-            geometry: &self.params.geometry,
-            fluid: &self.fluid,
-            t_dc: inputs.t_dc,
-            p_floor: self.params.p_cav,
-            p_ceiling: P_DC_MAX,
-        };
+        let chamber = chamber_of(&self.params, &self.fluid, inputs.t_dc);
         let state = &mut self.state.chamber;
         if self.params.chamber.model == ChamberModel::BuildUp {
-            let ports = Ports {
-                p_hp: inputs.p_hp,
-                p_lp: inputs.p_lp,
-            };
             let q_gap = self.state.outputs.q_leak_dc;
-            let step = chamber.advance(state, phi, omega, beta, dt, q_gap, ports);
+            let step = chamber.advance(state, phi, omega, beta, dt, q_gap, ports_of(inputs));
             flow.v_hp += step.v_hp;
             flow.v_lp += step.v_lp;
             flow.work += step.work;
         } else {
-            let (volume, dv) = chamber.volume(phi + omega * dt, omega, beta);
-            *state = ChamberState {
-                p: inputs.p_dc,
-                volume,
-                p_displacement: -inputs.p_dc * dv,
-                ..ChamberState::default()
-            };
+            *state = chamber.held(inputs.p_dc, phi + omega * dt, omega, beta);
             flow.work += state.p_displacement * dt;
         }
         let mut at = *inputs;
@@ -1849,7 +1810,7 @@ impl PistonGapModel {
         let dt = self.internal_step(inputs.shaft_speed);
         let mut report = StepReport::default();
         self.start_chamber(inputs);
-        let inputs = &self.at_chamber(inputs);
+        let inputs = &self.effective_inputs(inputs);
         let (mut b, mut inst) = self.balance(inputs, dt, None)?;
         if self.thermal.is_some() {
             // The film's temperature of the start, and the balance again with its viscosity.
@@ -2029,7 +1990,7 @@ impl PistonGapModel {
 
     fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
         let mut report = StepReport::default();
-        let inputs = &self.at_chamber(inputs);
+        let inputs = &self.effective_inputs(inputs);
         let mut chamber_flow = ChamberFlow::default();
         // The values at the start of the step, for the trapezoidal integrals: with new inputs
         // (or a changed tunable parameter) the balance there is solved again.
@@ -2152,6 +2113,26 @@ impl PistonGapModel {
         }
         report.internal_steps = n_steps;
         Ok(report)
+    }
+}
+
+/// The displacement chamber of `params`, its oil at `t_dc`.
+fn chamber_of<'a>(params: &'a Parameters, fluid: &'a Fluid, t_dc: f64) -> Chamber<'a> {
+    Chamber {
+        params: &params.chamber,
+        geometry: &params.geometry,
+        fluid,
+        t_dc,
+        p_floor: params.p_cav,
+        p_ceiling: P_DC_MAX,
+    }
+}
+
+/// The valve plate's port pressures of `inputs`.
+fn ports_of(inputs: &Inputs) -> Ports {
+    Ports {
+        p_hp: inputs.p_hp,
+        p_lp: inputs.p_lp,
     }
 }
 

@@ -118,7 +118,7 @@ pub fn analyse(
                 active: vec![true; (nx0 + 2) * (ny0 + 2)],
                 h: ring(film),
             };
-            let p_ring = ring(pressure);
+            let (p_ring, sigma_ring) = (ring(pressure), ring(sigma));
             // What the standard surfaces' deformation already carries (5.2): their film
             // pressure with deformation on, and the contact stress where it loads the solids
             // (the iterative correction); nothing above the case pressure when rigid.
@@ -127,13 +127,13 @@ pub fn analyse(
             let carried_already: Vec<f64> = if d.enabled {
                 p_ring
                     .iter()
-                    .zip(ring(sigma))
+                    .zip(&sigma_ring)
                     .map(|(p, s)| if stress_loads { p + s } else { *p })
                     .collect()
             } else {
                 vec![params.p_case; p_ring.len()]
             };
-            let loaded: Vec<f64> = p_ring.iter().zip(ring(sigma)).map(|(p, s)| p + s).collect();
+            let loaded: Vec<f64> = p_ring.iter().zip(&sigma_ring).map(|(p, s)| p + s).collect();
             let s = 1usize << levels;
             let (nx, ny) = (nx0 * s, ny0 * s);
             let (hx, hy) = (grid.dx() / s as f64, grid.dy() / s as f64);

@@ -132,8 +132,8 @@ impl Hierarchy {
         Self { levels }
     }
 
-    /// All cells of every level active down to `levels` levels (a test's and an analysis'
-    /// uniformly refined box), with no film.
+    /// A uniformly refined box: every cell of every level active down to `levels` levels,
+    /// with no film.
     pub fn uniform(nx: usize, ny: usize, (hx, hy): (f64, f64), levels: usize) -> Self {
         let levels = (0..=levels)
             .map(|l| {

@@ -82,6 +82,7 @@ impl PatchProblem<'_> {
         let (mut sweeps, mut converged) = (0, false);
         let mut cond = vec![0.0; n];
         let mut rho_h = vec![0.0; n];
+        let mut squeeze = vec![0.0; n];
         // With the half-space, settled only once an update of the deformation moved it by
         // less than a millionth of the film.
         let mut deformation_settled = self.elastic.is_none();
@@ -95,12 +96,13 @@ impl PatchProblem<'_> {
                 let s = self.fluid.state(p[k], self.temperature);
                 cond[k] = s.rho * h[k].powi(3) / (12.0 * s.mu);
                 rho_h[k] = s.rho * h[k];
+                squeeze[k] = s.rho * self.dh_dt[k];
             }
             let mut largest_change = 0.0f64;
             for j in 0..ny {
                 for i in 0..nx {
                     let k = i + j * nx;
-                    let (diag, rhs) = self.row(i, j, &p, &cond, &rho_h);
+                    let (diag, rhs) = self.row(i, j, &p, &cond, &rho_h, squeeze[k]);
                     let target = (rhs / diag).max(self.p_cav);
                     let next = (p[k] + OVER_RELAXATION * (target - p[k])).max(self.p_cav);
                     largest_change = largest_change.max((next - p[k]).abs());
@@ -132,7 +134,16 @@ impl PatchProblem<'_> {
     }
 
     /// The diagonal and the rest of cell `(i, j)`'s equation: `diag p_k = rhs`.
-    fn row(&self, i: usize, j: usize, p: &[f64], cond: &[f64], rho_h: &[f64]) -> (f64, f64) {
+    /// `squeeze`: the cell's `rho dh/dt`.
+    fn row(
+        &self,
+        i: usize,
+        j: usize,
+        p: &[f64],
+        cond: &[f64],
+        rho_h: &[f64],
+        squeeze: f64,
+    ) -> (f64, f64) {
         let (nx, ny) = (self.nx, self.ny);
         let k = i + j * nx;
         let harmonic = |a: f64, b: f64| {
@@ -184,9 +195,7 @@ impl PatchProblem<'_> {
         }
         // div(cond grad p) = div(rho h U) + d(rho h)/dt, the density's rate left out (the
         // film's squeeze at the cell's density).
-        let source = (flux_e - flux_w) / self.hx
-            + (flux_n - flux_s) / self.hy
-            + self.fluid.state(p[k], self.temperature).rho * self.dh_dt[k];
+        let source = (flux_e - flux_w) / self.hx + (flux_n - flux_s) / self.hy + squeeze;
         (diag, rhs - source)
     }
 

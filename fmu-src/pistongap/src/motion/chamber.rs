@@ -245,6 +245,17 @@ impl Chamber<'_> {
         )
     }
 
+    /// The chamber at a pressure `p` given from outside (the input `p_DC`): no port flows.
+    pub fn held(&self, p: f64, phi: f64, omega: f64, beta: f64) -> ChamberState {
+        let (volume, dv) = self.volume(phi, omega, beta);
+        ChamberState {
+            p,
+            volume,
+            p_displacement: -p * dv,
+            ..ChamberState::default()
+        }
+    }
+
     /// A port's flow out of the chamber at chamber pressure `p`, with its derivative by `p`.
     fn orifice(&self, area: f64, p: f64, p_port: f64, rho: f64) -> (f64, f64) {
         let c = self.params;
