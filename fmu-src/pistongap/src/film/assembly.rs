@@ -297,19 +297,33 @@ impl Operator {
         d
     }
 
-    /// `out = A p` with the full operator (no cell held).
+    /// `out = A p` with the full operator (no cell held), row by row.
     pub fn apply(&self, p: &[f64], out: &mut [f64]) {
         let Topology { nx, ny } = self.topology;
-        for k in 0..nx * ny {
-            out[k] = self.diagonal(k) * p[k];
-        }
-        for k in 0..nx * ny {
-            let ke = self.topology.east(k);
-            out[k] -= self.c_east[k] * p[ke];
-            out[ke] -= self.c_east[k] * p[k];
-            if let Some(kn) = self.topology.north(k) {
-                out[k] -= self.c_north[k] * p[kn];
-                out[kn] -= self.c_north[k] * p[k];
+        for j in 0..ny {
+            let k0 = j * nx;
+            for i in 0..nx {
+                let k = k0 + i;
+                let (west, east) = (
+                    k0 + if i == 0 { nx - 1 } else { i - 1 },
+                    k0 + if i + 1 == nx { 0 } else { i + 1 },
+                );
+                let (ce, cw) = (self.c_east[k], self.c_east[west]);
+                let mut d = self.c_storage[k] + ce + cw;
+                let mut y = -ce * p[east] - cw * p[west];
+                if j + 1 < ny {
+                    d += self.c_north[k];
+                    y -= self.c_north[k] * p[k + nx];
+                } else {
+                    d += self.c_case[i];
+                }
+                if j > 0 {
+                    d += self.c_north[k - nx];
+                    y -= self.c_north[k - nx] * p[k - nx];
+                } else {
+                    d += self.c_dc[i];
+                }
+                out[k] = d * p[k] + y;
             }
         }
     }

@@ -136,27 +136,31 @@ impl Floor {
         let topo = self.topology;
         let mut a = FivePoint::empty(topo.nx, topo.ny, op.aspect);
         a.fixed.copy_from_slice(&self.active);
-        for k in 0..topo.len() {
-            let (i, j) = topo.coords(k);
-            a.boundary[k] += op.c_storage[k];
-            if j == 0 {
-                a.boundary[k] += op.c_dc[i];
-            }
-            if j + 1 == topo.ny {
-                a.boundary[k] += op.c_case[i];
-            }
-            let face = |other: usize, c: f64, slot: &mut f64, boundary: &mut Vec<f64>| match (
-                self.active[k],
-                self.active[other],
-            ) {
-                (false, false) => *slot = c,
-                (false, true) => boundary[k] += c,
-                (true, false) => boundary[other] += c,
-                (true, true) => {}
-            };
-            face(topo.east(k), op.c_east[k], &mut a.east[k], &mut a.boundary);
-            if let Some(kn) = topo.north(k) {
-                face(kn, op.c_north[k], &mut a.north[k], &mut a.boundary);
+        let (nx, ny) = (topo.nx, topo.ny);
+        for j in 0..ny {
+            for i in 0..nx {
+                let k = j * nx + i;
+                a.boundary[k] += op.c_storage[k];
+                if j == 0 {
+                    a.boundary[k] += op.c_dc[i];
+                }
+                if j + 1 == ny {
+                    a.boundary[k] += op.c_case[i];
+                }
+                let face = |other: usize, c: f64, slot: &mut f64, boundary: &mut Vec<f64>| match (
+                    self.active[k],
+                    self.active[other],
+                ) {
+                    (false, false) => *slot = c,
+                    (false, true) => boundary[k] += c,
+                    (true, false) => boundary[other] += c,
+                    (true, true) => {}
+                };
+                let east = if i + 1 == nx { k + 1 - nx } else { k + 1 };
+                face(east, op.c_east[k], &mut a.east[k], &mut a.boundary);
+                if j + 1 < ny {
+                    face(k + nx, op.c_north[k], &mut a.north[k], &mut a.boundary);
+                }
             }
         }
         for k in 0..topo.len() {
@@ -276,35 +280,36 @@ impl Floor {
         floor: bool,
         out: &mut [f64],
     ) {
-        let topo = self.topology;
-        for (k, o) in out.iter_mut().enumerate() {
-            if self.active[k] {
-                *o = p_cav;
-                continue;
+        let Topology { nx, ny } = self.topology;
+        for j in 0..ny {
+            let k0 = j * nx;
+            for i in 0..nx {
+                let k = k0 + i;
+                if self.active[k] {
+                    out[k] = p_cav;
+                    continue;
+                }
+                out[k] = b[k];
+                if !floor {
+                    continue;
+                }
+                let west = k0 + if i == 0 { nx - 1 } else { i - 1 };
+                let east = k0 + if i + 1 == nx { 0 } else { i + 1 };
+                let mut coupling = 0.0;
+                if self.active[east] {
+                    coupling += op.c_east[k];
+                }
+                if self.active[west] {
+                    coupling += op.c_east[west];
+                }
+                if j + 1 < ny && self.active[k + nx] {
+                    coupling += op.c_north[k];
+                }
+                if j > 0 && self.active[k - nx] {
+                    coupling += op.c_north[k - nx];
+                }
+                out[k] += coupling * p_cav;
             }
-            *o = b[k];
-            if !floor {
-                continue;
-            }
-            let (west, east) = (topo.west(k), topo.east(k));
-            let mut coupling = 0.0;
-            if self.active[east] {
-                coupling += op.c_east[k];
-            }
-            if self.active[west] {
-                coupling += op.c_east[west];
-            }
-            if let Some(kn) = topo.north(k)
-                && self.active[kn]
-            {
-                coupling += op.c_north[k];
-            }
-            if let Some(ks) = topo.south(k)
-                && self.active[ks]
-            {
-                coupling += op.c_north[ks];
-            }
-            *o += coupling * p_cav;
         }
     }
 

@@ -94,8 +94,21 @@ pub struct Film {
 impl Film {
     /// Film of a function `h(theta, y)` sampled at centres and faces.
     pub fn from_fn(grid: &GapGrid, h: impl Fn(f64, f64) -> f64) -> Self {
+        Self::from_columns(grid, |theta| theta, |&theta, y| h(theta, y))
+    }
+
+    /// Film of `h(column(theta), y)`: `column` is evaluated once per circumferential
+    /// position (at the centres and the east faces), for films whose angular part is
+    /// costly (the rigid film's sine and cosine) and the same along the axis.
+    pub fn from_columns<C>(
+        grid: &GapGrid,
+        column: impl Fn(f64) -> C,
+        h: impl Fn(&C, f64) -> f64,
+    ) -> Self {
         let (nx, ny) = (grid.n_circ, grid.n_axial);
         let half = 0.5 * grid.dtheta();
+        let centres: Vec<C> = (0..nx).map(|i| column(grid.theta(i))).collect();
+        let easts: Vec<C> = (0..nx).map(|i| column(grid.theta(i) + half)).collect();
         let mut centre = Field::filled(grid, 0.0);
         let mut h_east = vec![0.0; nx * ny];
         let mut h_north = vec![0.0; nx * (ny + 1)];
@@ -103,14 +116,14 @@ impl Film {
             let y = grid.y(j);
             for i in 0..nx {
                 let k = grid.index(i, j);
-                centre.values[k] = h(grid.theta(i), y);
-                h_east[k] = h(grid.theta(i) + half, y);
+                centre.values[k] = h(&centres[i], y);
+                h_east[k] = h(&easts[i], y);
             }
         }
         for j in 0..=ny {
             let y = grid.y_face(j);
             for i in 0..nx {
-                h_north[j * nx + i] = h(grid.theta(i), y);
+                h_north[j * nx + i] = h(&centres[i], y);
             }
         }
         Self {
@@ -163,13 +176,16 @@ impl Film {
     /// gap ends (`[ex_dc, ey_dc, ex_case, ey_case]`).
     pub fn rigid(grid: &GapGrid, c: f64, e: &Vec4) -> Self {
         let l = grid.length;
-        Self::from_fn(grid, |theta, y| {
-            let s = y / l;
-            let ex = e[0] + s * (e[2] - e[0]);
-            let ey = e[1] + s * (e[3] - e[1]);
-            let (sin, cos) = theta.sin_cos();
-            c - ex * cos - ey * sin
-        })
+        Self::from_columns(
+            grid,
+            |theta| theta.sin_cos(),
+            |&(sin, cos), y| {
+                let s = y / l;
+                let ex = e[0] + s * (e[2] - e[0]);
+                let ey = e[1] + s * (e[3] - e[1]);
+                c - ex * cos - ey * sin
+            },
+        )
     }
 }
 

@@ -119,9 +119,28 @@ impl FivePoint {
         d
     }
 
+    /// The diagonal of every row into `out` (row by row: no division per cell).
+    fn diagonals_into(&self, out: &mut Vec<f64>) {
+        out.clear();
+        let nx = self.nx;
+        for j in 0..self.ny {
+            let k0 = j * nx;
+            for i in 0..nx {
+                let k = k0 + i;
+                let west = k0 + if i == 0 { nx - 1 } else { i - 1 };
+                let mut d = self.boundary[k] + self.east[k] + self.east[west] + self.north[k];
+                if j > 0 {
+                    d += self.north[k - nx];
+                }
+                out.push(if self.fixed[k] { 1.0 } else { d });
+            }
+        }
+    }
+
     /// `y = A x`.
     pub fn apply(&self, x: &[f64], y: &mut [f64]) {
-        let diag: Vec<f64> = (0..self.len()).map(|k| self.diagonal(k)).collect();
+        let mut diag = Vec::with_capacity(self.len());
+        self.diagonals_into(&mut diag);
         self.apply_with(&diag, x, y);
     }
 
@@ -203,14 +222,34 @@ impl FivePoint {
         {
             return Err("five-point operator: array lengths differ from the grid".into());
         }
-        for k in 0..n {
+        // Branch-free passes (this runs at every rebuild); the cell is looked for only when
+        // something is wrong.
+        let nx = self.nx;
+        let faults = |k: usize, east: usize| {
             let faces = [self.east[k], self.north[k], self.boundary[k]];
-            if faces.iter().any(|c| !c.is_finite() || *c < 0.0) {
-                return Err(format!("five-point operator: bad coefficient at cell {k}"));
-            }
-            let touches_fixed = self.fixed[k] || self.fixed[self.east_of(k)];
-            if touches_fixed && self.east[k] != 0.0 {
-                return Err(format!("five-point operator: face of fixed cell {k}"));
+            let bad_value = faces.iter().any(|c| !c.is_finite() || *c < 0.0);
+            let fixed_face = (self.fixed[k] || self.fixed[east]) && self.east[k] != 0.0;
+            (bad_value, fixed_face)
+        };
+        let valid = |ok: bool, c: &f64| ok & (*c >= 0.0) & (*c < f64::INFINITY);
+        let mut any = !(self.east.iter().fold(true, valid)
+            && self.north.iter().fold(true, valid)
+            && self.boundary.iter().fold(true, valid));
+        for k in (0..n).filter(|&k| self.fixed[k]) {
+            let west = if k % nx == 0 { k + nx - 1 } else { k - 1 };
+            any |= self.east[k] != 0.0 || self.east[west] != 0.0;
+        }
+        if any {
+            for k in 0..n {
+                match faults(k, self.east_of(k)) {
+                    (true, _) => {
+                        return Err(format!("five-point operator: bad coefficient at cell {k}"));
+                    }
+                    (_, true) => {
+                        return Err(format!("five-point operator: face of fixed cell {k}"));
+                    }
+                    _ => {}
+                }
             }
         }
         Ok(())
@@ -253,9 +292,7 @@ impl Level {
     /// Recomputes everything that depends on the operator's values (same grid), reusing
     /// the storage.
     fn refresh(&mut self) {
-        let n = self.a.len();
-        self.diag.clear();
-        self.diag.extend((0..n).map(|k| self.a.diagonal(k)));
+        self.a.diagonals_into(&mut self.diag);
         self.factor_lines();
     }
 
@@ -266,7 +303,8 @@ impl Level {
             Lines::Circumferential
         };
         let n = a.len();
-        let diag: Vec<f64> = (0..n).map(|k| a.diagonal(k)).collect();
+        let mut diag = Vec::with_capacity(n);
+        a.diagonals_into(&mut diag);
         let mut level = Self {
             diag,
             lines,
@@ -904,16 +942,7 @@ impl Multigrid {
                     break;
                 }
                 let alpha = rz / dq;
-                let (mut worst, mut x_max, mut step) = (0.0f64, 0.0f64, 0.0f64);
-                let updates = x.iter_mut().zip(r.iter_mut()).zip(d.iter().zip(&q));
-                for (((xk, rk), (dk, qk)), ik) in updates.zip(&inv_diag) {
-                    let dx = alpha * dk;
-                    *xk += dx;
-                    *rk -= alpha * qk;
-                    worst = larger(worst, (*rk * ik).abs());
-                    x_max = larger(x_max, xk.abs());
-                    step = larger(step, dx.abs());
-                }
+                let [worst, x_max, step] = cg_update(alpha, x, &mut r, &d, &q, &inv_diag);
                 rel = worst / x_max.max(b_scale);
                 if rel <= residual_tol {
                     stats.converged = true;
@@ -1146,6 +1175,35 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// The conjugate-gradient update `x += alpha d`, `r -= alpha q`, returning the largest
+/// scaled residual `|r_k / a_kk|`, the largest `|x_k|` and the largest step `|alpha d_k|`.
+/// The maxima run in four lanes: a single running maximum waits on each comparison.
+fn cg_update(
+    alpha: f64,
+    x: &mut [f64],
+    r: &mut [f64],
+    d: &[f64],
+    q: &[f64],
+    inv_diag: &[f64],
+) -> [f64; 3] {
+    let mut acc = [[0.0f64; 4]; 3];
+    let chunks = x
+        .chunks_mut(4)
+        .zip(r.chunks_mut(4))
+        .zip(d.chunks(4).zip(q.chunks(4)).zip(inv_diag.chunks(4)));
+    for ((xc, rc), ((dc, qc), ic)) in chunks {
+        for l in 0..xc.len() {
+            let dx = alpha * dc[l];
+            xc[l] += dx;
+            rc[l] -= alpha * qc[l];
+            acc[0][l] = larger(acc[0][l], (rc[l] * ic[l]).abs());
+            acc[1][l] = larger(acc[1][l], xc[l].abs());
+            acc[2][l] = larger(acc[2][l], dx.abs());
+        }
+    }
+    acc.map(lanes_max)
+}
+
 /// The larger of two non-negative numbers. Like `f64::max` it passes over a NaN in `b` (the
 /// model checks the pressure for NaN after each solve), but without its NaN handling.
 fn larger(a: f64, b: f64) -> f64 {
@@ -1163,13 +1221,27 @@ pub fn scaled_residual(diag: &[f64], b: &[f64], r: &[f64], x: &[f64]) -> f64 {
 }
 
 fn scaled_residual_inv(inv_diag: &[f64], b: &[f64], r: &[f64], x: &[f64]) -> f64 {
-    let mut worst = 0.0f64;
-    let mut scale = f64::MIN_POSITIVE;
-    for k in 0..inv_diag.len() {
-        worst = worst.max((r[k] * inv_diag[k]).abs());
-        scale = scale.max(x[k].abs()).max((b[k] * inv_diag[k]).abs());
+    // Four lanes over exact chunks, as in `cg_update`; the tail in the first lane.
+    let lane = |worst: &mut f64, scale: &mut f64, k: usize| {
+        *worst = larger(*worst, (r[k] * inv_diag[k]).abs());
+        *scale = larger(larger(*scale, x[k].abs()), (b[k] * inv_diag[k]).abs());
+    };
+    let (mut worst, mut scale) = ([0.0f64; 4], [f64::MIN_POSITIVE; 4]);
+    let n = inv_diag.len();
+    let whole = n - n % 4;
+    for k in (0..whole).step_by(4) {
+        for l in 0..4 {
+            lane(&mut worst[l], &mut scale[l], k + l);
+        }
     }
-    worst / scale
+    for k in whole..n {
+        lane(&mut worst[0], &mut scale[0], k);
+    }
+    lanes_max(worst) / lanes_max(scale)
+}
+
+fn lanes_max(a: [f64; 4]) -> f64 {
+    larger(larger(a[0], a[1]), larger(a[2], a[3]))
 }
 
 #[cfg(test)]
