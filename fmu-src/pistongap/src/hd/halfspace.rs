@@ -106,6 +106,14 @@ impl CellKernel {
         }
     }
 
+    /// The deflection at cell `at` per unit pressure on cell `loaded` (`(i, j)` each), m/Pa:
+    /// the influence coefficient `dw_at / dp_loaded`.
+    pub fn coefficient(&self, at: (usize, usize), loaded: (usize, usize)) -> f64 {
+        let di = at.0 + self.nx - 1 - loaded.0;
+        let dj = at.1 + self.ny - 1 - loaded.1;
+        self.compliance * self.kernel[di + dj * (2 * self.nx - 1)]
+    }
+
     /// The deflection at every cell of cell pressures `p` (row-major, `i + j nx`), m.
     pub fn apply(&self, p: &[f64]) -> Vec<f64> {
         let (nx, ny) = (self.nx, self.ny);

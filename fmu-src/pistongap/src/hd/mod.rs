@@ -11,5 +11,6 @@
 pub mod analysis;
 pub mod halfspace;
 pub mod levels;
+pub mod line_contact;
 pub mod patch;
 pub mod solve;
