@@ -5,8 +5,9 @@
 //! What is here so far: [`patch`] finds the patches (the cells with correction stress, grown
 //! over the thin film around them) and [`halfspace`] is the elastic half-space of both
 //! surfaces under uniform pressure on rectangles (Love), with the factor of the thesis' (5.1)
-//! settled against the exact solution. The refined levels, their multilevel solve and the
-//! patch analysis build on these.
+//! settled against the exact solution. [`levels`] refines a patch, [`solve`] solves its film,
+//! [`analysis`] is the thesis' ch. 5 patch study, and [`line_contact`] checks the ingredients
+//! at GPa pressures on a smooth EHL line contact.
 
 pub mod analysis;
 pub mod halfspace;
