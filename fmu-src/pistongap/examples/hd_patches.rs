@@ -11,7 +11,8 @@
 //! correction (the FMU's default).
 //!
 //! Writes per patch: shaft angle, cells, cells with correction stress, the required load,
-//! what the refined film carries, the share, the smallest refined film and the offset.
+//! what the refined film carries, the share, the smallest refined film, the offset, and whether
+//! the refined pressure settled (and in how many sweeps).
 //! `example-systems/hd/plot_patches.py` draws it.
 
 use pistongap::fluid::Fluid;
@@ -44,7 +45,7 @@ fn main() {
     let mut csv = std::fs::File::create(&out).expect("the CSV");
     writeln!(
         csv,
-        "shaft_angle_deg,cells,stressed_cells,required_N,carried_N,share,smallest_film_m,offset_m"
+        "shaft_angle_deg,cells,stressed_cells,required_N,carried_N,share,smallest_film_m,offset_m,converged,sweeps"
     )
     .unwrap();
     let started = std::time::Instant::now();
@@ -67,7 +68,7 @@ fn main() {
             carried += usize::from(r.share >= 1.0);
             writeln!(
                 csv,
-                "{:.3},{},{},{:.6e},{:.6e},{:.6},{:.6e},{:.6e}",
+                "{:.3},{},{},{:.6e},{:.6e},{:.6},{:.6e},{:.6e},{},{}",
                 phi.to_degrees(),
                 r.cells,
                 r.seeds,
@@ -75,7 +76,9 @@ fn main() {
                 r.carried,
                 r.share,
                 r.smallest_film,
-                r.offset
+                r.offset,
+                r.converged,
+                r.sweeps
             )
             .unwrap();
         }

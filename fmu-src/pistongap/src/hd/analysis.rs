@@ -37,6 +37,9 @@ pub struct PatchReport {
     /// The refined film's smallest value at that offset, and the offset, m.
     pub smallest_film: f64,
     pub offset: f64,
+    /// Whether the refined film's pressure settled at that offset, and in how many sweeps.
+    pub converged: bool,
+    pub sweeps: usize,
 }
 
 /// The box of standard cells around a patch with one cell more on each side: its first
@@ -203,6 +206,8 @@ pub fn analyse(
                 share,
                 smallest_film,
                 offset: best.offset,
+                converged: best.converged,
+                sweeps: best.sweeps,
             }
         })
         .collect()

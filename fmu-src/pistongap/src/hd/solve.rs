@@ -223,7 +223,8 @@ impl PatchProblem<'_> {
     }
 
     /// The ch. 5 patch analysis: the offset lowered from `offset_start` by `offset_step`
-    /// until the film carries `required` (N) or collapses. Where the film collapses at the
+    /// until the film carries `required` (N) or collapses, the last step then halved
+    /// `BISECTIONS` times towards the collapse. Where the film collapses at the
     /// start already (the surfaces spring back as the refined film takes over the standard
     /// pressure and contact stress they carried), the offset is first raised until it does
     /// not. Returns the share of the required load carried at the best offset (1 when
@@ -248,23 +249,52 @@ impl PatchProblem<'_> {
             return (0.0, last);
         }
         let mut best = last.clone();
+        let mut closed = None;
         for _ in 0..10_000 {
-            if last.load >= required || last.collapsed {
+            if last.load >= required {
                 break;
             }
             offset -= offset_step;
             let next = self.solve(offset, &last.p);
-            if !next.collapsed && next.load > best.load {
+            if next.collapsed {
+                closed = Some(offset);
+                break;
+            }
+            if next.load > best.load {
                 best = next.clone();
             }
             last = next;
+        }
+        // Between the last open film and the first collapsed one, the step halved: the
+        // largest load carried before the surfaces meet, to `offset_step / 2^BISECTIONS` in
+        // the offset (without it the share depends on where the steps happen to fall).
+        if let Some(mut closed) = closed {
+            let mut open = last.offset;
+            for _ in 0..BISECTIONS {
+                let middle = 0.5 * (open + closed);
+                let film = self.solve(middle, &last.p);
+                if film.collapsed {
+                    closed = middle;
+                    continue;
+                }
+                open = middle;
+                if film.load > best.load {
+                    best = film.clone();
+                }
+                last = film;
+                if last.load >= required {
+                    break;
+                }
+            }
         }
         ((best.load / required).min(1.0), best)
     }
 }
 
-/// Most raises of the starting offset (each four lowering steps).
+/// Most raises of the starting offset (each four lowering steps), and halvings of the last
+/// step before the film collapses.
 const RAISES: usize = 200;
+const BISECTIONS: usize = 6;
 
 #[cfg(test)]
 mod tests {
@@ -427,16 +457,25 @@ mod tests {
             let (share, film) = problem.support(2.0 * free, 0.0, 0.05e-6, &start);
             assert_eq!(share, 1.0);
             assert!(film.load >= 2.0 * free && !film.collapsed);
-            // A load no film can carry before the surfaces touch: a share below one, from the
-            // last film before the collapse.
+            // A rigid film's load grows without bound as it closes (`p ~ 1/h²`): the last
+            // step halved towards the collapse carries even a millionfold load, at a film of
+            // nanometres, and the film returned is open.
             let (share, film) = problem.support(1e6 * free, 0.0, 0.05e-6, &start);
+            let smallest = film.h.iter().fold(f64::MAX, |m, &h| m.min(h));
             eprintln!(
-                "offset search: {:.2e} of a millionfold load, smallest film {:.3} um",
-                share,
-                film.h.iter().fold(f64::MAX, |m, &h| m.min(h)) * 1e6
+                "offset search: {share:.2e} of a millionfold load, smallest film {:.4} um",
+                smallest * 1e6
             );
-            assert!(share < 1.0 && share > 0.0 && !film.collapsed);
-            assert!(film.h.iter().fold(f64::MAX, |m, &h| m.min(h)) < 0.06e-6);
+            assert!(share == 1.0 && !film.collapsed);
+            assert!(smallest > 0.0 && smallest < 0.01e-6);
+            // With a step that jumps from an open film straight into contact, the halving
+            // finds the film within `step / 2^BISECTIONS` of it (the rigid film closes by
+            // the offset's change).
+            let step = 1.5e-6;
+            let (share, film) = problem.support(1e6 * free, 0.0, step, &start);
+            let smallest = film.h.iter().fold(f64::MAX, |m, &h| m.min(h));
+            assert!(share > 0.0 && !film.collapsed);
+            assert!(smallest > 0.0 && smallest <= 1.001 * step / 2f64.powi(BISECTIONS as i32));
         });
     }
 }

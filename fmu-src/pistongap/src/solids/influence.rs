@@ -426,8 +426,9 @@ impl Influence {
 
 /// The influence matrices in Fourier space around the circumference. Rotational symmetry
 /// makes every ring-to-ring block a circular convolution, so one deformation field costs
-/// `n_axial` FFTs forward, `n_axial²·n_circ` complex multiply-adds and `n_axial` FFTs back
-/// instead of `(n_circ·n_axial)²` multiply-adds.
+/// `n_axial` FFTs forward, `n_axial²·(n_circ/2 + 1)` complex multiply-adds (the spectra of
+/// real fields are Hermitian) and `n_axial` FFTs back instead of `(n_circ·n_axial)²`
+/// multiply-adds.
 pub struct SpectralInfluence {
     n_circ: usize,
     n_axial: usize,
@@ -503,14 +504,22 @@ impl SpectralInfluence {
         self.out_hat
             .iter_mut()
             .for_each(|v| *v = Complex64::default());
+        // Loads and responses are real, so their spectra are Hermitian: the modes above
+        // `nc / 2` are the conjugates of those below, and only the lower half is multiplied.
+        let half = nc / 2 + 1;
         for j in 0..na {
-            let load = &self.load_hat[j * nc..(j + 1) * nc];
+            let load = &self.load_hat[j * nc..j * nc + half];
             for jj in 0..na {
-                let s = &self.spectra[(j * na + jj) * nc..(j * na + jj + 1) * nc];
-                let o = &mut self.out_hat[jj * nc..(jj + 1) * nc];
-                for m in 0..nc {
+                let s = &self.spectra[(j * na + jj) * nc..(j * na + jj) * nc + half];
+                let o = &mut self.out_hat[jj * nc..jj * nc + half];
+                for m in 0..half {
                     o[m] += s[m] * load[m];
                 }
+            }
+        }
+        for ring in self.out_hat.chunks_exact_mut(nc) {
+            for m in half..nc {
+                ring[m] = ring[nc - m].conj();
             }
         }
         for ring in self.out_hat.chunks_exact_mut(nc) {
