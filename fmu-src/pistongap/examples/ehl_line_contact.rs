@@ -10,10 +10,7 @@
 //! Prints a markdown table; writes the pressure and film across the contact for each load at
 //! the finest grid as CSV (`x/b, p/p_H, h` per load).
 
-use pistongap::fluid::P_ATM;
-use pistongap::hd::line_contact::{
-    LineContact, LineFilm, Upwind, dowson_higginson_min, pan_hamrock,
-};
+use pistongap::hd::line_contact::{LineContact, LineFilm, Upwind};
 use std::io::Write;
 
 fn main() {
@@ -46,17 +43,12 @@ fn main() {
                     }
                 };
                 let seconds = start.elapsed().as_secs_f64();
-                let e = c.reduced_modulus();
-                let mu0 = c.fluid.state(P_ATM, c.temperature).mu;
-                let alpha = c.pressure_viscosity();
-                let (h_c, h_min) = pan_hamrock(c.radius, c.load, c.speed, e, alpha, mu0);
-                let h_dh = dowson_higginson_min(c.radius, c.load, c.speed, e, alpha, mu0);
-                let w = c.load / (e * c.radius);
-                let u = mu0 * c.speed / (e * c.radius);
-                let gm = alpha * e;
-                // Moes' parameters, with the sum velocity as he defines them.
-                let u_sum = 2.0 * u;
-                let (m, l) = (w / u_sum.sqrt(), gm * u_sum.powf(0.25));
+                let groups = c.groups();
+                let (h_c, h_min) = groups.pan_hamrock();
+                let (h_c, h_min) = (h_c * c.radius, h_min * c.radius);
+                let h_dh = groups.dowson_higginson_min() * c.radius;
+                let (w, u, gm) = (groups.load, groups.speed, groups.material);
+                let (m, l) = groups.moes();
                 let pct = |a: f64, b: f64| format!("{:+.1} %", 100.0 * (a / b - 1.0));
                 println!(
                     "| {:.1} GPa | {w:.2e} | {u:.2e} | {gm:.0} | {m:.1} | {l:.1} | {cells} | {upwind:?} | {:.4} µm | {} | {:.4} µm | {} | {} | {:.3} GPa | {} | {seconds:.2} s |",

@@ -3,7 +3,7 @@
 //! film carries GPa pressures: the oil's viscosity and density at the local pressure inside
 //! the solve (Roelands, Dowson–Higginson), the half-space of [`crate::hd::halfspace`] and a
 //! solve that couples the two, against the published film thickness of such contacts
-//! ([`pan_hamrock`]).
+//! ([`Groups::pan_hamrock`]).
 //!
 //! The contact: reduced radius `R`, load `w` per unit length, mean surface velocity `u_m`
 //! along `+x`. The gap `h(x) = h0 + x²/(2R) + v(x)`, `v` the opening of both surfaces under
@@ -137,6 +137,17 @@ impl LineContact {
     pub fn pressure_viscosity(&self) -> f64 {
         let ln_mu = |p: f64| self.fluid.state(P_ATM + p, self.temperature).mu.ln();
         (ln_mu(1e3) - ln_mu(0.0)) / 1e3
+    }
+
+    /// Hamrock's dimensionless groups of this contact.
+    pub fn groups(&self) -> Groups {
+        let e = self.reduced_modulus();
+        let mu0 = self.fluid.state(P_ATM, self.temperature).mu;
+        Groups {
+            load: self.load / (e * self.radius),
+            speed: mu0 * self.speed / (e * self.radius),
+            material: self.pressure_viscosity() * e,
+        }
     }
 
     /// Hamrock's reduced modulus `E' = 2 / sum (1 - nu²) / E`, Pa.
@@ -463,41 +474,40 @@ fn norm(r: &[f64]) -> f64 {
     r.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
-/// Pan and Hamrock's fits to their numerical line contacts (isothermal, Roelands and
-/// Dowson–Higginson; ASME J. Tribol. 111, 1989): central and minimum film, m,
-/// `h_c / R = 2.922 W^-0.166 U^0.692 G^0.470`, `h_min / R = 1.714 W^-0.128 U^0.694 G^0.568`,
-/// with `W = w / (E' R)`, `U = mu0 u_m / (E' R)`, `G = alpha E'`, `E'` Hamrock's.
-pub fn pan_hamrock(
-    radius: f64,
-    load: f64,
-    speed: f64,
-    e_reduced: f64,
-    alpha: f64,
-    mu0: f64,
-) -> (f64, f64) {
-    let w = load / (e_reduced * radius);
-    let u = mu0 * speed / (e_reduced * radius);
-    let g = alpha * e_reduced;
-    (
-        radius * 2.922 * w.powf(-0.166) * u.powf(0.692) * g.powf(0.470),
-        radius * 1.714 * w.powf(-0.128) * u.powf(0.694) * g.powf(0.568),
-    )
+/// Hamrock's dimensionless groups of a line contact: load `W = w / (E' R)`, speed
+/// `U = mu0 u_m / (E' R)` (mean surface velocity), material `G = alpha E'`, with Hamrock's
+/// `E'` and the oil's pressure–viscosity coefficient at ambient pressure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Groups {
+    pub load: f64,
+    pub speed: f64,
+    pub material: f64,
 }
 
-/// Dowson and Higginson's smallest film of a line contact (as revised by Dowson, 1968;
-/// Hamrock's form), `h_min / R = 2.65 U^0.70 G^0.54 W^-0.13`, m, in the parameters of
-/// [`pan_hamrock`].
-pub fn dowson_higginson_min(
-    radius: f64,
-    load: f64,
-    speed: f64,
-    e_reduced: f64,
-    alpha: f64,
-    mu0: f64,
-) -> f64 {
-    let w = load / (e_reduced * radius);
-    let u = mu0 * speed / (e_reduced * radius);
-    radius * 2.65 * u.powf(0.70) * (alpha * e_reduced).powf(0.54) * w.powf(-0.13)
+impl Groups {
+    /// Pan and Hamrock's fits to their numerical line contacts (isothermal, Roelands and
+    /// Dowson–Higginson; ASME J. Tribol. 111, 1989), central and smallest film over `R`:
+    /// `2.922 W^-0.166 U^0.692 G^0.470`, `1.714 W^-0.128 U^0.694 G^0.568`.
+    pub fn pan_hamrock(&self) -> (f64, f64) {
+        let (w, u, g) = (self.load, self.speed, self.material);
+        (
+            2.922 * w.powf(-0.166) * u.powf(0.692) * g.powf(0.470),
+            1.714 * w.powf(-0.128) * u.powf(0.694) * g.powf(0.568),
+        )
+    }
+
+    /// Dowson and Higginson's smallest film over `R` (as revised by Dowson, 1968; Hamrock's
+    /// form), `2.65 U^0.70 G^0.54 W^-0.13`.
+    pub fn dowson_higginson_min(&self) -> f64 {
+        2.65 * self.speed.powf(0.70) * self.material.powf(0.54) * self.load.powf(-0.13)
+    }
+
+    /// Moes' load and material parameters `M = W (2U)^-1/2`, `L = G (2U)^1/4` (he takes
+    /// the sum of the surface velocities).
+    pub fn moes(&self) -> (f64, f64) {
+        let u_sum = 2.0 * self.speed;
+        (self.load / u_sum.sqrt(), self.material * u_sum.powf(0.25))
+    }
 }
 
 #[cfg(test)]

@@ -64,15 +64,8 @@ fn the_film_matches_pan_and_hamrock_over_loads() {
     for p_hertz in [0.3e9, 0.5e9, 0.7e9] {
         let c = contact(p_hertz, 400, Upwind::Second);
         let film = c.solve().expect("solved");
-        let mu0 = c.fluid.state(P_ATM, c.temperature).mu;
-        let (h_c, h_min) = pan_hamrock(
-            c.radius,
-            c.load,
-            c.speed,
-            c.reduced_modulus(),
-            c.pressure_viscosity(),
-            mu0,
-        );
+        let (h_c, h_min) = c.groups().pan_hamrock();
+        let (h_c, h_min) = (h_c * c.radius, h_min * c.radius);
         let (ec, em) = (film.h_central / h_c - 1.0, film.h_min / h_min - 1.0);
         eprintln!(
             "p_H {:.1} GPa: h_c {:.4} um ({:+.1} %), h_min {:.4} um ({:+.1} %), p_max {:.3} GPa, \
