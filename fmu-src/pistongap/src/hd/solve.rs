@@ -15,6 +15,8 @@
 //!
 //! A cell whose film closes (`h <= 0`) collapses the patch: the solve reports it.
 
+use nalgebra::{DMatrix, DVector};
+
 use crate::fluid::Fluid;
 use crate::hd::halfspace::CellKernel;
 
@@ -52,13 +54,21 @@ pub struct PatchFilm {
     pub h: Vec<f64>,
     /// The load the film carries above the cavitation pressure, `sum (p - p_cav) hx hy`, N.
     pub load: f64,
-    /// Sweeps done, and whether the pressure settled.
+    /// Sweeps (Gauss–Seidel) or Newton iterations done, and whether the pressure settled.
     pub sweeps: usize,
     pub converged: bool,
     /// A cell's film closed.
     pub collapsed: bool,
     /// The vertical offset of the film, m.
     pub offset: f64,
+}
+
+impl PatchFilm {
+    /// Ranks the films of an offset search: a settled film before an unsettled one, then the
+    /// larger load.
+    fn better_than(&self, other: &PatchFilm) -> bool {
+        (self.converged, self.load) > (other.converged, other.load)
+    }
 }
 
 /// Gauss–Seidel settings: most sweeps, the relative change of the largest pressure that
@@ -72,8 +82,22 @@ const DEFORMATION_RELAXATION: f64 = 0.3;
 
 impl PatchProblem<'_> {
     /// The refined film at vertical `offset` (m), from the pressure `start` (the standard
-    /// pressure interpolated, or the last offset's).
+    /// pressure interpolated, or the last offset's): with the half-space and at most
+    /// [`COUPLED_CELLS`] cells by the coupled Newton solve, else by Gauss–Seidel.
     pub fn solve(&self, offset: f64, start: &[f64]) -> PatchFilm {
+        match self.elastic {
+            Some((kernel, p_std)) if self.nx * self.ny <= COUPLED_CELLS => {
+                self.solve_coupled(offset, start, kernel, p_std)
+            }
+            _ => self.relax(offset, start),
+        }
+    }
+
+    /// Projected Gauss–Seidel with the deformation lagged and under-relaxed. With the
+    /// half-space it does not settle where the film carries a large share of the contact
+    /// (the pressure and the deformation keep trading: after the most sweeps the pressure
+    /// still changes by 1e-5 to 1e-4 per sweep); the result then says so (`converged`).
+    fn relax(&self, offset: f64, start: &[f64]) -> PatchFilm {
         let (nx, ny) = (self.nx, self.ny);
         let n = nx * ny;
         let mut p = start.to_vec();
@@ -238,8 +262,11 @@ impl PatchProblem<'_> {
     ) -> (f64, PatchFilm) {
         let mut offset = offset_start;
         let mut last = self.solve(offset, start);
+        // The coupled solve settles where the relaxation does not; where it does not settle
+        // at the start either, a thicker film (less coupling) is the way in.
+        let coupled = self.elastic.is_some() && self.nx * self.ny <= COUPLED_CELLS;
         for _ in 0..RAISES {
-            if !last.collapsed {
+            if !last.collapsed && (last.converged || !coupled) {
                 break;
             }
             offset += 4.0 * offset_step;
@@ -250,17 +277,22 @@ impl PatchProblem<'_> {
         }
         let mut best = last.clone();
         let mut closed = None;
+        // Each solve starts from the last settled pressure.
+        let mut warm = last.p.clone();
         for _ in 0..10_000 {
             if last.load >= required {
                 break;
             }
             offset -= offset_step;
-            let next = self.solve(offset, &last.p);
+            let next = self.solve(offset, &warm);
+            if next.converged {
+                warm.clone_from(&next.p);
+            }
             if next.collapsed {
                 closed = Some(offset);
                 break;
             }
-            if next.load > best.load {
+            if next.better_than(&best) {
                 best = next.clone();
             }
             last = next;
@@ -272,13 +304,16 @@ impl PatchProblem<'_> {
             let mut open = last.offset;
             for _ in 0..BISECTIONS {
                 let middle = 0.5 * (open + closed);
-                let film = self.solve(middle, &last.p);
+                let film = self.solve(middle, &warm);
                 if film.collapsed {
                     closed = middle;
                     continue;
                 }
                 open = middle;
-                if film.load > best.load {
+                if film.converged {
+                    warm.clone_from(&film.p);
+                }
+                if film.better_than(&best) {
                     best = film.clone();
                 }
                 last = film;
@@ -288,6 +323,216 @@ impl PatchProblem<'_> {
             }
         }
         ((best.load / required).min(1.0), best)
+    }
+}
+
+/// Most cells of a patch's box that the coupled Newton solve takes (it is dense: its cost
+/// grows as the cube of the cells; beyond, Gauss–Seidel).
+pub const COUPLED_CELLS: usize = 1600;
+/// Newton iterations at most, and the largest scaled residual that counts as solved.
+const NEWTON_ITERATIONS: usize = 60;
+const NEWTON_TOLERANCE: f64 = 1e-9;
+
+impl PatchProblem<'_> {
+    /// Newton's method on the cell pressures with the film `h0 + offset + w(p - p_std)`, the
+    /// half-space's influence coefficients the exact `dh/dp` (the line contact's method,
+    /// [`crate::hd::line_contact`]): per cell the flux balance where the film is full and
+    /// `p = p_cav` where it cavitates (a semi-smooth `min` row), the local derivatives by
+    /// differences, a backtracking line search that keeps the film open. A film that no step
+    /// keeps open has collapsed.
+    fn solve_coupled(
+        &self,
+        offset: f64,
+        start: &[f64],
+        kernel: &CellKernel,
+        p_std: &[f64],
+    ) -> PatchFilm {
+        let n = self.nx * self.ny;
+        let p_unit = start
+            .iter()
+            .fold(1e5f64, |m, &p| m.max((p - self.p_cav).abs()));
+        let film_of = |p: &[f64]| -> Vec<f64> {
+            let load: Vec<f64> = p.iter().zip(p_std).map(|(a, b)| a - b).collect();
+            let w = kernel.apply(&load);
+            self.h0
+                .iter()
+                .zip(&w)
+                .map(|(h0, w)| h0 + offset + w)
+                .collect()
+        };
+        let mut p: Vec<f64> = start.iter().map(|&p| p.max(self.p_cav)).collect();
+        let mut h = film_of(&p);
+        if h.iter().any(|&h| h.is_nan() || h <= 0.0) {
+            return self.film(p, h, offset, 0, (false, true));
+        }
+        // The scale of each cell's flux residual: its conductance on the starting film.
+        let scale: Vec<f64> = {
+            let fields = self.fields(&p, &h);
+            (0..n)
+                .map(|k| {
+                    self.row(k % self.nx, k / self.nx, &p, &fields.0, &fields.1, 0.0)
+                        .0
+                })
+                .map(|d| d.max(f64::MIN_POSITIVE) * p_unit)
+                .collect()
+        };
+        let residual = |p: &[f64], h: &[f64]| -> Vec<f64> {
+            let (cond, rho_h, squeeze) = self.fields(p, h);
+            (0..n)
+                .map(|k| {
+                    let (diag, rhs) =
+                        self.row(k % self.nx, k / self.nx, p, &cond, &rho_h, squeeze[k]);
+                    ((p[k] - self.p_cav) / p_unit).min((diag * p[k] - rhs) / scale[k])
+                })
+                .collect()
+        };
+        let norm = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        // The line search's merit: Newton's step descends on the sum of squares.
+        let merit = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+        let mut r = residual(&p, &h);
+        let mut iterations = 0;
+        while norm(&r) > NEWTON_TOLERANCE {
+            if iterations == NEWTON_ITERATIONS {
+                return self.film(p, h, offset, iterations, (false, false));
+            }
+            iterations += 1;
+            let Some(step) = self.newton_step(&p, &h, &r, &scale, p_unit, kernel) else {
+                return self.film(p, h, offset, iterations, (false, false));
+            };
+            let mut t = 1.0;
+            let mut open = false;
+            loop {
+                // Projected on the floor: a cavitated cell's row asks for `p = p_cav`, and a
+                // step short of it must not leave the pressure below.
+                let trial: Vec<f64> = p
+                    .iter()
+                    .zip(&step)
+                    .map(|(p, d)| (p + t * d).max(self.p_cav))
+                    .collect();
+                let h_trial = film_of(&trial);
+                if h_trial.iter().all(|&h| h > 0.0) {
+                    open = true;
+                    let r_trial = residual(&trial, &h_trial);
+                    if merit(&r_trial) < merit(&r) {
+                        (p, h, r) = (trial, h_trial, r_trial);
+                        break;
+                    }
+                }
+                t *= 0.5;
+                if t < 1e-6 {
+                    // No step lowers the residual: the surfaces meet if none kept the film
+                    // open, else the solve is stuck.
+                    return self.film(p, h, offset, iterations, (false, !open));
+                }
+            }
+        }
+        self.film(p, h, offset, iterations, (true, false))
+    }
+
+    /// The cells' conductance `rho h³ / (12 mu)`, `rho h` and `rho dh/dt` at the oil's
+    /// properties of their pressure.
+    fn fields(&self, p: &[f64], h: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let n = p.len();
+        let (mut cond, mut rho_h, mut squeeze) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        for k in 0..n {
+            let s = self.fluid.state(p[k], self.temperature);
+            cond[k] = s.rho * h[k].powi(3) / (12.0 * s.mu);
+            rho_h[k] = s.rho * h[k];
+            squeeze[k] = s.rho * self.dh_dt[k];
+        }
+        (cond, rho_h, squeeze)
+    }
+
+    /// Newton's step for the residual `r` (scaled as in [`Self::solve_coupled`]).
+    fn newton_step(
+        &self,
+        p: &[f64],
+        h: &[f64],
+        r: &[f64],
+        scale: &[f64],
+        p_unit: f64,
+        kernel: &CellKernel,
+    ) -> Option<Vec<f64>> {
+        let (nx, ny) = (self.nx, self.ny);
+        let n = nx * ny;
+        let (mut cond, mut rho_h, mut squeeze) = self.fields(p, h);
+        let stencil = |k: usize| {
+            let (i, j) = (k % nx, k / nx);
+            let mut s = vec![k];
+            if i > 0 {
+                s.push(k - 1);
+            }
+            if i + 1 < nx {
+                s.push(k + 1);
+            }
+            if j > 0 {
+                s.push(k - nx);
+            }
+            if j + 1 < ny {
+                s.push(k + nx);
+            }
+            s
+        };
+        let flux = |k: usize, p: &[f64], cond: &[f64], rho_h: &[f64], squeeze: &[f64]| {
+            let (diag, rhs) = self.row(k % nx, k / nx, p, cond, rho_h, squeeze[k]);
+            (diag * p[k] - rhs) / scale[k]
+        };
+        let base: Vec<f64> = (0..n)
+            .map(|k| flux(k, p, &cond, &rho_h, &squeeze))
+            .collect();
+        let cavitated: Vec<bool> = (0..n)
+            .map(|k| (p[k] - self.p_cav) / p_unit <= base[k])
+            .collect();
+        // Local derivatives by differences: perturbing cell m moves the flux balance of m and
+        // its neighbours, through its pressure and through its film.
+        let mut d_p = vec![Vec::new(); n];
+        let mut d_h = vec![Vec::new(); n];
+        let mut p_t = p.to_vec();
+        for m in 0..n {
+            let saved = (cond[m], rho_h[m], squeeze[m]);
+            let set =
+                |pm: f64, hm: f64, cond: &mut [f64], rho_h: &mut [f64], squeeze: &mut [f64]| {
+                    let s = self.fluid.state(pm, self.temperature);
+                    cond[m] = s.rho * hm.powi(3) / (12.0 * s.mu);
+                    rho_h[m] = s.rho * hm;
+                    squeeze[m] = s.rho * self.dh_dt[m];
+                };
+            let dp = 1e-7 * p_unit;
+            p_t[m] = p[m] + dp;
+            set(p_t[m], h[m], &mut cond, &mut rho_h, &mut squeeze);
+            for k in stencil(m) {
+                let d = (flux(k, &p_t, &cond, &rho_h, &squeeze) - base[k]) / dp * p_unit;
+                d_p[k].push((m, d));
+            }
+            p_t[m] = p[m];
+            let dh = 1e-7 * h[m];
+            set(p[m], h[m] + dh, &mut cond, &mut rho_h, &mut squeeze);
+            for k in stencil(m) {
+                let d = (flux(k, p, &cond, &rho_h, &squeeze) - base[k]) / dh;
+                d_h[k].push((m, d));
+            }
+            (cond[m], rho_h[m], squeeze[m]) = saved;
+        }
+        let mut jac = DMatrix::<f64>::zeros(n, n);
+        for k in 0..n {
+            if cavitated[k] {
+                jac[(k, k)] = 1.0;
+                continue;
+            }
+            for &(m, d) in &d_p[k] {
+                jac[(k, m)] += d;
+            }
+            // Through the film: `dh_m / dp_l` is the half-space's coefficient.
+            for &(m, d) in &d_h[k] {
+                let at = (m % nx, m / nx);
+                for l in 0..n {
+                    jac[(k, l)] += d * kernel.coefficient(at, (l % nx, l / nx)) * p_unit;
+                }
+            }
+        }
+        let rhs = DVector::from_iterator(n, r.iter().map(|v| -v));
+        let step = jac.lu().solve(&rhs)?;
+        Some(step.iter().map(|s| s * p_unit).collect())
     }
 }
 
@@ -443,6 +688,18 @@ mod tests {
                 peak_w * 1e9
             );
             assert!(peak_w > 1e-9 && soft.load < stiff.load);
+            // The coupled Newton solve (the default here) and the relaxation find the same
+            // film where the relaxation settles; Newton's is the fixed point to round-off.
+            let relaxed = elastic.relax(0.0, &stiff.p);
+            assert!(relaxed.converged);
+            eprintln!(
+                "pad: Newton {:.6} N in {} iterations, relaxation {:.6} N in {} sweeps",
+                soft.load, soft.sweeps, relaxed.load, relaxed.sweeps
+            );
+            assert!((soft.load / relaxed.load - 1.0).abs() < 1e-4);
+            for (k, (h, (h0, w))) in soft.h.iter().zip(rigid.h0.iter().zip(&w)).enumerate() {
+                assert!((h - h0 - w).abs() < 1e-9 * peak_w, "{k}");
+            }
         });
     }
 
