@@ -9,9 +9,15 @@
 //! grid interpolated onto the cells, `w` the half-space's closing of the gap under
 //! `p - p_std`. Finite volumes as on the standard grid (harmonic conductances
 //! `rho h³ / (12 mu)`, central Couette fluxes `rho h U`, the film's squeeze as a source), the
-//! cavitation floor by projected Gauss–Seidel, the oil's viscosity and density at each cell's
-//! pressure at every sweep (not lagged). The deformation is updated between sweeps with
-//! under-relaxation.
+//! cavitation floor, the oil's viscosity and density at each cell's pressure inside the solve
+//! (not lagged).
+//!
+//! With the half-space the pressure and the deformation are solved together by Newton's
+//! method, the influence coefficients the exact `dh/dp` (up to [`COUPLED_CELLS`] cells: it
+//! is dense). Projected Gauss–Seidel with the deformation lagged and under-relaxed, the rigid
+//! film's solver and the fallback beyond, does not settle where the refined film carries a
+//! large load: after 200 000 sweeps the pressure still changes by 1e-5 to 1e-4 of its largest
+//! value per sweep. Every film says whether it settled.
 //!
 //! A cell whose film closes (`h <= 0`) collapses the patch: the solve reports it.
 
