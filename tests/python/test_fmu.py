@@ -401,3 +401,20 @@ def test_a_grid_beyond_the_memory_limit_is_refused_when_set(fmu, capfd):
         simulate_fmu(fmu, stop_time=t_end, output_interval=t_end, input=sig,
                      start_values={"memory_limit": 16, "n_circ": 400, "n_axial": 400})
     assert "memory_limit = 16 MiB" in capfd.readouterr().out
+
+
+def test_hd_analysis_reports_patches_through_the_fmu(fmu):
+    """hd_model = analysis: the patches of the rigid film's collapse over the suction stroke
+    and the share of their load the refined films carry, in [0, 1]; the standard outputs are
+    those of hd_model = off."""
+    step = np.radians(30.0) / OMEGA
+    sig, _ = reference_inputs(1.0)
+    run = lambda hd: simulate_fmu(fmu, stop_time=12 * step, output_interval=step, input=sig,
+                                  start_values={"n_circ": 35, "n_axial": 25, "hd_model": hd, "hd_levels": 1},
+                                  output=["P_loss", "hd_patches", "hd_refined_cells", "hd_support", "hd_unsettled"])
+    off, on = run(1), run(2)
+    assert np.array_equal(off["P_loss"], on["P_loss"])
+    assert np.all(off["hd_patches"] == 0)
+    assert np.any(on["hd_patches"] > 0)
+    assert np.all((on["hd_support"] >= 0) & (on["hd_support"] <= 1))
+    assert np.all(on["hd_refined_cells"][on["hd_patches"] > 0] > 0)

@@ -29,6 +29,7 @@ use crate::film::reynolds::{
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
+use crate::hd::analysis::analyse;
 use crate::map::{GapMap, MapOutputs};
 use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
 use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, Ports};
@@ -38,7 +39,8 @@ use crate::motion::loads::{LoadCase, external_loads};
 use crate::params::in_range;
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
 use crate::params::{
-    BushingSupport, CorrectionMethod, ModelMode, NeighbourPressure, Parameters, TimeStepping,
+    BushingSupport, CorrectionMethod, HdModel, ModelMode, NeighbourPressure, Parameters,
+    TimeStepping,
 };
 use crate::sensors::{self, AtHole, FilmAtHoles, SENSORS};
 use crate::solids::block_mesh::BORES;
@@ -270,6 +272,18 @@ pub struct Outputs {
     pub p_displacement: f64,
     #[serde(default)]
     pub p_displacement_mean: f64,
+    /// The HD patch analysis at the end of the step (`hd_model = analysis`; else 0): its
+    /// patches, their refined cells, the share of their load the refined films carry
+    /// (`sum carried / sum required`; 1 without patches), and the patches whose refined film
+    /// did not settle (not counted as carried).
+    #[serde(default)]
+    pub hd_patches: f64,
+    #[serde(default)]
+    pub hd_refined_cells: f64,
+    #[serde(default)]
+    pub hd_support: f64,
+    #[serde(default)]
+    pub hd_unsettled: f64,
 }
 
 /// The state that evolves (what a saved FMU state must hold).
@@ -1861,8 +1875,46 @@ impl PistonGapModel {
         if result.is_err() {
             self.solver.set_active_set(&saved.cavitated);
             self.state = saved;
+        } else if self.params.hd.model == HdModel::Analysis {
+            self.hd_analysis();
         }
         result
+    }
+
+    /// The ch. 5 patch analysis of the current state into the outputs (the standard model's
+    /// state is not changed).
+    fn hd_analysis(&mut self) {
+        let inputs = self.state.inputs;
+        let g = &self.params.geometry;
+        let spin = g.speed_k * inputs.shaft_speed * 0.5 * g.d_k;
+        // Into the bore is towards the DC end, against the grid's y.
+        let stroke =
+            -piston_motion(g, self.state.phi, inputs.shaft_speed, inputs.swash_angle).velocity;
+        let fields = self.fields();
+        let reports = analyse(
+            &fields,
+            &self.params,
+            &self.fluid,
+            (spin, stroke),
+            self.params.hd.levels,
+        );
+        // An unsettled film carries nothing here; a settled one at most its patch's load.
+        let carried: f64 = reports
+            .iter()
+            .filter(|r| r.converged)
+            .map(|r| r.carried.min(r.required))
+            .sum();
+        let unsettled = reports.iter().filter(|r| !r.converged).count();
+        let required_all: f64 = reports.iter().map(|r| r.required).sum();
+        let o = &mut self.state.outputs;
+        o.hd_patches = reports.len() as f64;
+        o.hd_refined_cells = reports.iter().map(|r| r.refined_cells).sum::<usize>() as f64;
+        o.hd_support = if required_all > 0.0 {
+            carried / required_all
+        } else {
+            1.0
+        };
+        o.hd_unsettled = unsettled as f64;
     }
 
     /// The next internal step from shaft angle `phi` with `remaining` seconds to the
@@ -2138,7 +2190,7 @@ fn ports_of(inputs: &Inputs) -> Ports {
 
 impl Outputs {
     /// All outputs, for checks that none is NaN.
-    pub fn as_array(&self) -> [f64; 47 + 2 * SENSORS] {
+    pub fn as_array(&self) -> [f64; 51 + 2 * SENSORS] {
         [
             self.f_friction,
             self.m_friction,
@@ -2193,6 +2245,10 @@ impl Outputs {
             self.v_chamber,
             self.p_displacement,
             self.p_displacement_mean,
+            self.hd_patches,
+            self.hd_refined_cells,
+            self.hd_support,
+            self.hd_unsettled,
         ]
     }
 }

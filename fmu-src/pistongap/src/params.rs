@@ -770,6 +770,56 @@ pub struct Parameters {
     /// The displacement chamber: its pressure an input, or built up by the valve plate.
     #[serde(default)]
     pub chamber: ChamberParams,
+    /// The high-definition model.
+    #[serde(default)]
+    pub hd: HdParams,
+}
+
+/// The high-definition model (physics.md §11, thesis ch. 5–6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum HdModel {
+    /// The standard model alone.
+    #[default]
+    Off,
+    /// The thesis' ch. 5 patch analysis alongside the standard model, at the end of every
+    /// communication step ([`crate::hd::analysis`]): each patch's film resolved on refined
+    /// cells with the half-space, its offset lowered until it carries the patch's load or
+    /// collapses. The standard model's motion is not changed by it.
+    Analysis,
+}
+
+/// The high-definition model's settings.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct HdParams {
+    pub model: HdModel,
+    /// Levels of uniform refinement of a patch's box (each halves the cells' sides).
+    pub levels: usize,
+}
+
+/// The most levels of the patch analysis: its boxes are solved densely (the cost grows as
+/// the cube of the cells), and 4–5 levels need the adaptive levels' composite solve.
+pub const HD_MAX_LEVELS: usize = 3;
+
+impl Default for HdParams {
+    fn default() -> Self {
+        Self {
+            model: HdModel::Off,
+            levels: 2,
+        }
+    }
+}
+
+impl HdParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        if !(1..=HD_MAX_LEVELS).contains(&self.levels) {
+            return Err(ParamError::new(
+                "hd_levels",
+                self.levels as f64,
+                format!("must be 1 to {HD_MAX_LEVELS} (more need the adaptive levels)"),
+            ));
+        }
+        Ok(())
+    }
 }
 
 impl Default for Parameters {
@@ -796,6 +846,7 @@ impl Default for Parameters {
             sensors: SensorParams::default(),
             model_mode: ModelMode::Full,
             chamber: ChamberParams::default(),
+            hd: HdParams::default(),
         }
     }
 }
@@ -965,6 +1016,7 @@ impl Parameters {
         self.thermal.validate()?;
         validate_sensors(&self.sensors)?;
         self.chamber.validate()?;
+        self.hd.validate()?;
         if self.chamber.model == ChamberModel::BuildUp && self.model_mode == ModelMode::Map {
             return Err(ParamError::new(
                 "chamber",

@@ -1588,3 +1588,71 @@ fn a_communication_step_a_hair_longer_than_its_internal_steps_leaves_no_sliver()
     assert_eq!(steps_a, steps_b, "no extra internal steps");
     assert!((b / a - 1.0).abs() < 1e-3, "{b} vs {a}");
 }
+
+/// `hd_model = analysis`: the ch. 5 patch analysis of the state at the end of each
+/// communication step, in the outputs; the standard model's motion is not changed by it.
+#[test]
+fn the_hd_analysis_reports_the_patches_of_the_standard_state() {
+    use pistongap::hd::analysis::analyse;
+    use pistongap::motion::kinematics::piston_motion;
+    use pistongap::params::HdModel;
+    let run = |hd: HdModel| {
+        let mut p = Parameters::default();
+        p.numerics.n_circ = 35;
+        p.numerics.n_axial = 25;
+        p.hd.model = hd;
+        p.hd.levels = 1;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        let h = 30f64.to_radians() / Inputs::reference_pump(0.0).shaft_speed;
+        let mut seen = Vec::new();
+        for _ in 0..12 {
+            let phi = m.state().phi;
+            m.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+            seen.push(*m.outputs());
+        }
+        (m, seen)
+    };
+    let (_, off) = run(HdModel::Off);
+    let (mut on, analysed) = run(HdModel::Analysis);
+    for (a, b) in off.iter().zip(&analysed) {
+        // The standard model is the same, the analysis' outputs 0 without it.
+        assert_eq!(a.p_loss, b.p_loss);
+        assert_eq!((a.hd_patches, a.hd_support), (0.0, 0.0));
+        assert!(b.as_array().iter().all(|v| v.is_finite()));
+        assert!((0.0..=1.0).contains(&b.hd_support));
+    }
+    let with_patches = analysed.iter().filter(|o| o.hd_patches > 0.0).count();
+    assert!(
+        with_patches > 0,
+        "the rigid film collapses somewhere over a revolution"
+    );
+    // The last step's outputs are the analysis of the state it left.
+    let p = *on.params();
+    let inputs = on.state().inputs;
+    let g = &p.geometry;
+    let spin = g.speed_k * inputs.shaft_speed * 0.5 * g.d_k;
+    let stroke = -piston_motion(g, on.state().phi, inputs.shaft_speed, inputs.swash_angle).velocity;
+    let fluid = Fluid::new(p.fluid);
+    let reports = analyse(&on.fields(), &p, &fluid, (spin, stroke), 1);
+    let last = analysed.last().unwrap();
+    assert_eq!(last.hd_patches, reports.len() as f64);
+    let cells: usize = reports.iter().map(|r| r.refined_cells).sum();
+    assert_eq!(last.hd_refined_cells, cells as f64);
+    eprintln!(
+        "hd analysis: patches per 30 deg step {:?}, support {:?}",
+        analysed.iter().map(|o| o.hd_patches).collect::<Vec<_>>(),
+        analysed
+            .iter()
+            .map(|o| (o.hd_support * 1000.0).round() / 1000.0)
+            .collect::<Vec<_>>()
+    );
+}
+
+#[test]
+fn hd_levels_beyond_the_coupled_solve_are_refused_by_name() {
+    let mut p = Parameters::default();
+    p.hd.levels = 4;
+    let e = PistonGapModel::new(p).err().expect("refused").to_string();
+    assert!(e.contains("hd_levels"), "{e}");
+}

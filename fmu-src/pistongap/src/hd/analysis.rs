@@ -19,7 +19,7 @@ use crate::grid::GapGrid;
 use crate::hd::halfspace::{CellKernel, HalfSpace};
 use crate::hd::levels::Level;
 use crate::hd::patch::{Patch, patches};
-use crate::hd::solve::PatchProblem;
+use crate::hd::solve::{COUPLED_CELLS, PatchProblem};
 use crate::params::{CorrectionMethod, Parameters};
 
 /// One patch at one instant.
@@ -40,6 +40,8 @@ pub struct PatchReport {
     /// Whether the refined film's pressure settled at that offset, and in how many sweeps.
     pub converged: bool,
     pub sweeps: usize,
+    /// Refined cells of the patch's box.
+    pub refined_cells: usize,
 }
 
 /// The box of standard cells around a patch with one cell more on each side: its first
@@ -195,6 +197,22 @@ pub fn analyse(
                 .map(|p| (p - params.p_cav) * hx * hy)
                 .sum::<f64>();
             let smallest = h0.iter().fold(f64::MAX, |m, &h| m.min(h));
+            if nx * ny > COUPLED_CELLS {
+                // Beyond the coupled solve the relaxation does not settle (and takes minutes):
+                // the patch is reported, not analysed.
+                return PatchReport {
+                    cells: patch.cells.len(),
+                    seeds: patch.seeds,
+                    required,
+                    carried: 0.0,
+                    share: 0.0,
+                    smallest_film: smallest,
+                    offset: 0.0,
+                    converged: false,
+                    sweeps: 0,
+                    refined_cells: nx * ny,
+                };
+            }
             let offset_start = (3.0 * h_min - smallest).max(0.0);
             let (share, best) = problem.support(required, offset_start, 0.25 * h_min, &start);
             let smallest_film = best.h.iter().fold(f64::MAX, |m, &h| m.min(h));
@@ -208,6 +226,7 @@ pub fn analyse(
                 offset: best.offset,
                 converged: best.converged,
                 sweeps: best.sweeps,
+                refined_cells: nx * ny,
             }
         })
         .collect()
