@@ -16,8 +16,7 @@
 //! `example-systems/hd/plot_patches.py` draws it.
 
 use pistongap::fluid::Fluid;
-use pistongap::hd::analysis::analyse;
-use pistongap::motion::kinematics::piston_motion;
+use pistongap::hd::analysis::{analyse, surface_speed};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 use std::io::Write;
 
@@ -57,13 +56,9 @@ fn main() {
             continue;
         }
         let phi = model.state().phi;
-        let input = inputs(phi);
-        let g = &params.geometry;
-        let spin = g.speed_k * input.shaft_speed * 0.5 * g.d_k;
-        // Into the bore is towards the DC end, against the grid's y.
-        let stroke = -piston_motion(g, phi, input.shaft_speed, input.swash_angle).velocity;
+        let speed = surface_speed(&params.geometry, phi, &inputs(phi));
         let fields = model.fields();
-        for r in analyse(&fields, &params, &fluid, (spin, stroke), levels) {
+        for r in analyse(&fields, &params, &fluid, speed, levels) {
             count += 1;
             carried += usize::from(r.share >= 1.0);
             writeln!(

@@ -29,7 +29,7 @@ use crate::film::reynolds::{
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
-use crate::hd::analysis::analyse;
+use crate::hd::analysis::{analyse, surface_speed};
 use crate::map::{GapMap, MapOutputs};
 use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
 use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, Ports};
@@ -1884,18 +1884,13 @@ impl PistonGapModel {
     /// The ch. 5 patch analysis of the current state into the outputs (the standard model's
     /// state is not changed).
     fn hd_analysis(&mut self) {
-        let inputs = self.state.inputs;
-        let g = &self.params.geometry;
-        let spin = g.speed_k * inputs.shaft_speed * 0.5 * g.d_k;
-        // Into the bore is towards the DC end, against the grid's y.
-        let stroke =
-            -piston_motion(g, self.state.phi, inputs.shaft_speed, inputs.swash_angle).velocity;
+        let speed = surface_speed(&self.params.geometry, self.state.phi, &self.state.inputs);
         let fields = self.fields();
         let reports = analyse(
             &fields,
             &self.params,
             &self.fluid,
-            (spin, stroke),
+            speed,
             self.params.hd.levels,
         );
         // An unsettled film carries nothing here; a settled one at most its patch's load.

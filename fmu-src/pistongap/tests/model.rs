@@ -1593,8 +1593,7 @@ fn a_communication_step_a_hair_longer_than_its_internal_steps_leaves_no_sliver()
 /// communication step, in the outputs; the standard model's motion is not changed by it.
 #[test]
 fn the_hd_analysis_reports_the_patches_of_the_standard_state() {
-    use pistongap::hd::analysis::analyse;
-    use pistongap::motion::kinematics::piston_motion;
+    use pistongap::hd::analysis::{analyse, surface_speed};
     use pistongap::params::HdModel;
     let run = |hd: HdModel| {
         let mut p = Parameters::default();
@@ -1629,12 +1628,9 @@ fn the_hd_analysis_reports_the_patches_of_the_standard_state() {
     );
     // The last step's outputs are the analysis of the state it left.
     let p = *on.params();
-    let inputs = on.state().inputs;
-    let g = &p.geometry;
-    let spin = g.speed_k * inputs.shaft_speed * 0.5 * g.d_k;
-    let stroke = -piston_motion(g, on.state().phi, inputs.shaft_speed, inputs.swash_angle).velocity;
+    let speed = surface_speed(&p.geometry, on.state().phi, &on.state().inputs);
     let fluid = Fluid::new(p.fluid);
-    let reports = analyse(&on.fields(), &p, &fluid, (spin, stroke), 1);
+    let reports = analyse(&on.fields(), &p, &fluid, speed, 1);
     let last = analysed.last().unwrap();
     assert_eq!(last.hd_patches, reports.len() as f64);
     let cells: usize = reports.iter().map(|r| r.refined_cells).sum();

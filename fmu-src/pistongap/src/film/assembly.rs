@@ -299,15 +299,13 @@ impl Operator {
 
     /// `out = A p` with the full operator (no cell held), row by row.
     pub fn apply(&self, p: &[f64], out: &mut [f64]) {
-        let Topology { nx, ny } = self.topology;
+        let topo = self.topology;
+        let Topology { nx, ny } = topo;
         for j in 0..ny {
             let k0 = j * nx;
             for i in 0..nx {
                 let k = k0 + i;
-                let (west, east) = (
-                    k0 + if i == 0 { nx - 1 } else { i - 1 },
-                    k0 + if i + 1 == nx { 0 } else { i + 1 },
-                );
+                let (west, east) = (k0 + topo.west_column(i), k0 + topo.east_column(i));
                 let (ce, cw) = (self.c_east[k], self.c_east[west]);
                 let mut d = self.c_storage[k] + ce + cw;
                 let mut y = -ce * p[east] - cw * p[west];

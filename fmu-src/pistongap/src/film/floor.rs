@@ -156,7 +156,7 @@ impl Floor {
                     (true, false) => boundary[other] += c,
                     (true, true) => {}
                 };
-                let east = if i + 1 == nx { k + 1 - nx } else { k + 1 };
+                let east = j * nx + topo.east_column(i);
                 face(east, op.c_east[k], &mut a.east[k], &mut a.boundary);
                 if j + 1 < ny {
                     face(k + nx, op.c_north[k], &mut a.north[k], &mut a.boundary);
@@ -280,7 +280,8 @@ impl Floor {
         floor: bool,
         out: &mut [f64],
     ) {
-        let Topology { nx, ny } = self.topology;
+        let topo = self.topology;
+        let Topology { nx, ny } = topo;
         for j in 0..ny {
             let k0 = j * nx;
             for i in 0..nx {
@@ -293,8 +294,7 @@ impl Floor {
                 if !floor {
                     continue;
                 }
-                let west = k0 + if i == 0 { nx - 1 } else { i - 1 };
-                let east = k0 + if i + 1 == nx { 0 } else { i + 1 };
+                let (west, east) = (k0 + topo.west_column(i), k0 + topo.east_column(i));
                 let mut coupling = 0.0;
                 if self.active[east] {
                     coupling += op.c_east[k];

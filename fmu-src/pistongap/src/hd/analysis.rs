@@ -11,16 +11,20 @@
 //!
 //! Named simplifications of this first analysis: the patch's box is refined uniformly
 //! (`levels` times by two; not yet the adaptive levels); the refined film is steady at the
-//! instant (no squeeze); the surfaces slide at the piston's spin and stroke speeds.
+//! instant (no squeeze); the surfaces slide at the piston's spin and stroke speeds; the oil
+//! has one temperature per patch (with heat, the film's mean over the patch's box; else the
+//! isothermal model's `T_film`).
 
+use crate::Inputs;
 use crate::fields::GapFields;
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::hd::halfspace::{CellKernel, HalfSpace};
 use crate::hd::levels::Level;
 use crate::hd::patch::{Patch, patches};
-use crate::hd::solve::{COUPLED_CELLS, PatchProblem};
-use crate::params::{CorrectionMethod, Parameters};
+use crate::hd::solve::{PatchFilm, PatchProblem};
+use crate::motion::kinematics::piston_motion;
+use crate::params::{CorrectionMethod, Geometry, Parameters};
 
 /// One patch at one instant.
 #[derive(Debug, Clone, PartialEq)]
@@ -82,6 +86,16 @@ fn patch_box(grid: &GapGrid, patch: &Patch) -> (usize, usize, usize, usize) {
     (i0, columns, j0, j1 - j0 + 1)
 }
 
+/// The piston surface's speed at shaft angle `phi` (rad) with `inputs`, the `surface_speed`
+/// of [`analyse`]: around the bore (the spin at the piston's radius) and along it (the
+/// stroke, into the bore towards the DC end, so against the grid's `y`), m/s.
+pub fn surface_speed(g: &Geometry, phi: f64, inputs: &Inputs) -> (f64, f64) {
+    (
+        g.speed_k * inputs.shaft_speed * 0.5 * g.d_k,
+        -piston_motion(g, phi, inputs.shaft_speed, inputs.swash_angle).velocity,
+    )
+}
+
 /// The patches of the standard model's instant `fields` analysed on refined cells
 /// (`levels` halvings of the standard cells). `surface_speed`: the piston's surface speed
 /// around the bore (spin) and along it (stroke, towards the case end positive), m/s.
@@ -95,6 +109,8 @@ pub fn analyse(
     let grid = &fields.grid;
     let get = |name: &str| fields.get(name).expect("a field of the model");
     let (film, pressure, sigma) = (get("film_m"), get("pressure_Pa"), get("contact_stress_Pa"));
+    // With heat, the film's temperature field (else the isothermal model's one temperature).
+    let film_temperature = fields.get("temperature_film_K");
     let h_min = params.h_min;
     let m = params.materials;
     let half_space = HalfSpace::two_bodies(m.e_k, m.nu_k, m.e_b, m.nu_b);
@@ -174,6 +190,11 @@ pub fn analyse(
             let west = border((0..ny).map(|j| (x0, at(0, j).1)).collect());
             let east = border((0..ny).map(|j| (x1, at(0, j).1)).collect());
             let dh_dt = vec![0.0; nx * ny];
+            // One oil temperature per patch: the film's mean over the box's standard cells.
+            let temperature = film_temperature.map_or(params.fluid.t_film, |t| {
+                let box_t = ring(t);
+                box_t.iter().sum::<f64>() / box_t.len() as f64
+            });
             let kernel = CellKernel::new(&half_space, nx, ny, hx, hy);
             let problem = PatchProblem {
                 nx,
@@ -188,7 +209,7 @@ pub fn analyse(
                 west: &west,
                 east: &east,
                 fluid,
-                temperature: params.fluid.t_film,
+                temperature,
                 p_cav: params.p_cav,
                 elastic: Some((&kernel, &p_std)),
             };
@@ -197,37 +218,27 @@ pub fn analyse(
                 .map(|p| (p - params.p_cav) * hx * hy)
                 .sum::<f64>();
             let smallest = h0.iter().fold(f64::MAX, |m, &h| m.min(h));
-            if nx * ny > COUPLED_CELLS {
-                // Beyond the coupled solve the relaxation does not settle (and takes minutes):
-                // the patch is reported, not analysed.
-                return PatchReport {
-                    cells: patch.cells.len(),
-                    seeds: patch.seeds,
-                    required,
-                    carried: 0.0,
-                    share: 0.0,
-                    smallest_film: smallest,
-                    offset: 0.0,
-                    converged: false,
-                    sweeps: 0,
-                    refined_cells: nx * ny,
-                };
-            }
-            let offset_start = (3.0 * h_min - smallest).max(0.0);
-            let (share, best) = problem.support(required, offset_start, 0.25 * h_min, &start);
-            let smallest_film = best.h.iter().fold(f64::MAX, |m, &h| m.min(h));
-            PatchReport {
+            let report = |share: f64, best: Option<&PatchFilm>| PatchReport {
                 cells: patch.cells.len(),
                 seeds: patch.seeds,
                 required,
-                carried: best.load,
+                carried: best.map_or(0.0, |b| b.load),
                 share,
-                smallest_film,
-                offset: best.offset,
-                converged: best.converged,
-                sweeps: best.sweeps,
+                smallest_film: best
+                    .map_or(smallest, |b| b.h.iter().fold(f64::MAX, |m, &h| m.min(h))),
+                offset: best.map_or(0.0, |b| b.offset),
+                converged: best.is_some_and(|b| b.converged),
+                sweeps: best.map_or(0, |b| b.sweeps),
                 refined_cells: nx * ny,
+            };
+            if !problem.coupled() {
+                // Beyond the coupled solve the relaxation does not settle (and takes minutes):
+                // the patch is reported, not analysed.
+                return report(0.0, None);
             }
+            let offset_start = (3.0 * h_min - smallest).max(0.0);
+            let (share, best) = problem.support(required, offset_start, 0.25 * h_min, &start);
+            report(share, Some(&best))
         })
         .collect()
 }
@@ -235,8 +246,7 @@ pub fn analyse(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::motion::kinematics::piston_motion;
-    use crate::{Inputs, PistonGapModel};
+    use crate::PistonGapModel;
 
     #[test]
     fn the_patches_of_a_collapsing_film_are_analysed_with_open_refined_films() {
@@ -254,12 +264,7 @@ mod tests {
             model.do_step(h, &inputs(model.state().phi)).unwrap();
             if step == 90 {
                 let phi = model.state().phi;
-                let i = inputs(phi);
-                let g = &params.geometry;
-                let speeds = (
-                    g.speed_k * i.shaft_speed * 0.5 * g.d_k,
-                    -piston_motion(g, phi, i.shaft_speed, i.swash_angle).velocity,
-                );
+                let speeds = surface_speed(&params.geometry, phi, &inputs(phi));
                 let fluid = Fluid::new(params.fluid);
                 reports.extend(analyse(&model.fields(), &params, &fluid, speeds, 1));
             }
@@ -276,6 +281,45 @@ mod tests {
                 "the best refined film is open: {r:?}"
             );
             assert!(r.seeds >= 1 && r.cells >= r.seeds);
+        }
+    }
+
+    #[test]
+    fn with_heat_the_patch_oil_is_at_the_film_temperature() {
+        // Roelands oil: the same instant with the film 40 K hotter than `T_film` (as a heat
+        // model's field would say) asks the same load and carries less at the same offset.
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 35;
+        params.numerics.n_axial = 25;
+        params.fluid.model = crate::params::FluidModel::RoelandsDowsonHigginson;
+        let mut model = PistonGapModel::new(params).unwrap();
+        let inputs = Inputs::reference_pump;
+        model.initialize(&inputs(0.0)).unwrap();
+        let h = 30f64.to_radians() / inputs(0.0).shaft_speed;
+        let fluid = Fluid::new(params.fluid);
+        // The first communication point with a patch.
+        let cold = (0..12)
+            .find_map(|_| {
+                model.do_step(h, &inputs(model.state().phi)).unwrap();
+                let fields = model.fields();
+                let sigma = fields.get("contact_stress_Pa").unwrap();
+                sigma.iter().any(|&s| s > 0.0).then_some(fields)
+            })
+            .expect("the rigid film collapses somewhere over a revolution");
+        let phi = cold.shaft_angle;
+        let speeds = surface_speed(&params.geometry, phi, &inputs(phi));
+        let mut hot = cold.clone();
+        let n = hot.grid.len();
+        hot.cells
+            .push(("temperature_film_K", vec![params.fluid.t_film + 40.0; n]));
+        let (a, b) = (
+            analyse(&cold, &params, &fluid, speeds, 1),
+            analyse(&hot, &params, &fluid, speeds, 1),
+        );
+        assert!(!a.is_empty() && a.len() == b.len());
+        for (a, b) in a.iter().zip(&b) {
+            assert_eq!(a.required, b.required);
+            assert!(b.carried < a.carried || b.share < a.share, "{a:?} {b:?}");
         }
     }
 }

@@ -220,7 +220,8 @@ impl LineContact {
             }
             iterations += 1;
             let step = discrete.newton_step(&z, &phi)?;
-            // Backtracking: the full step unless it closes the film or raises the residual.
+            // Backtracking: the full step unless it closes the film or raises the sum of
+            // squares of the residual (on which Newton's step descends).
             let mut t = 1.0;
             loop {
                 let trial = Unknowns {
@@ -233,7 +234,7 @@ impl LineContact {
                     h0: z.h0 + t * step[discrete.n],
                 };
                 if let Some(r) = discrete.residual(&trial)
-                    && (norm(&r) < norm(&phi) || t < 1e-3)
+                    && merit(&r) < merit(&phi)
                 {
                     (z, phi) = (trial, r);
                     break;
@@ -262,9 +263,8 @@ struct Discrete<'a> {
     /// deform), Pa, and of the film (`b² / R` or Martin's film, the larger), m.
     p_unit: f64,
     h_unit: f64,
+    /// The half-space's cells: their coefficients are `dh_m / dp_k` (m/Pa).
     kernel: CellKernel,
-    /// `dh_m / dp_k` (m/Pa), row-major.
-    influence: Vec<f64>,
     /// Scale of each cell's flux residual: the conductance of its faces with the ambient
     /// oil and the rigid gap, so that the floor's `min` compares like with like where the
     /// film cavitates (near ambient pressure), kg/(s m Pa).
@@ -280,9 +280,6 @@ impl<'a> Discrete<'a> {
         let dx = (c.outlet - c.inlet) / n as f64;
         let x: Vec<f64> = (0..n).map(|i| c.inlet + (i as f64 + 0.5) * dx).collect();
         let kernel = CellKernel::new(&c.half_space, n, 1, dx, STRIP_LENGTH * length);
-        let influence = (0..n * n)
-            .map(|mk| kernel.coefficient((mk / n, 0), (mk % n, 0)))
-            .collect();
         let ambient = c.fluid.state(P_ATM, c.temperature);
         let h_unit = (b * b / c.radius).max(martin);
         let scale = x
@@ -301,7 +298,6 @@ impl<'a> Discrete<'a> {
             p_unit: 2.0 * c.load / (PI * length),
             h_unit,
             kernel,
-            influence,
             scale,
         }
     }
@@ -425,11 +421,11 @@ impl<'a> Discrete<'a> {
                 d_film[slot] = (m, (self.flux_balance(i, &p, &h_t) / unit - f) / dh);
                 h_t[m] = h[m];
             }
-            // Through the film: `dh_m / dP_k = influence p_unit`, `dh_m / dh0 = h_unit`.
+            // Through the film: `dh_m / dP_k` is the half-space's coefficient times `p_unit`,
+            // `dh_m / dh0 = h_unit`.
             for &(m, dfh) in d_film.iter().take(stencil.len()) {
-                let row = &self.influence[m * n..(m + 1) * n];
                 for k in 0..n {
-                    jac[(i, k)] += dfh * row[k] * self.p_unit;
+                    jac[(i, k)] += dfh * self.kernel.coefficient((m, 0), (k, 0)) * self.p_unit;
                 }
                 jac[(i, n)] += dfh * self.h_unit;
             }
@@ -472,6 +468,10 @@ impl<'a> Discrete<'a> {
 
 fn norm(r: &[f64]) -> f64 {
     r.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+fn merit(r: &[f64]) -> f64 {
+    r.iter().map(|v| v * v).sum()
 }
 
 /// Hamrock's dimensionless groups of a line contact: load `W = w / (E' R)`, speed

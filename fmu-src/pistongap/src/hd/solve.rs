@@ -92,11 +92,17 @@ impl PatchProblem<'_> {
     /// [`COUPLED_CELLS`] cells by the coupled Newton solve, else by Gauss–Seidel.
     pub fn solve(&self, offset: f64, start: &[f64]) -> PatchFilm {
         match self.elastic {
-            Some((kernel, p_std)) if self.nx * self.ny <= COUPLED_CELLS => {
+            Some((kernel, p_std)) if self.coupled() => {
                 self.solve_coupled(offset, start, kernel, p_std)
             }
             _ => self.relax(offset, start),
         }
+    }
+
+    /// Whether [`Self::solve`] takes the coupled Newton solve (with the half-space, at most
+    /// [`COUPLED_CELLS`] cells).
+    pub fn coupled(&self) -> bool {
+        self.elastic.is_some() && self.nx * self.ny <= COUPLED_CELLS
     }
 
     /// Projected Gauss–Seidel with the deformation lagged and under-relaxed. With the
@@ -123,10 +129,7 @@ impl PatchProblem<'_> {
                 return self.film(p, h, offset, sweeps, (false, true));
             }
             for k in 0..n {
-                let s = self.fluid.state(p[k], self.temperature);
-                cond[k] = s.rho * h[k].powi(3) / (12.0 * s.mu);
-                rho_h[k] = s.rho * h[k];
-                squeeze[k] = s.rho * self.dh_dt[k];
+                (cond[k], rho_h[k], squeeze[k]) = self.cell(k, p[k], h[k]);
             }
             let mut largest_change = 0.0f64;
             for j in 0..ny {
@@ -270,9 +273,8 @@ impl PatchProblem<'_> {
         let mut last = self.solve(offset, start);
         // The coupled solve settles where the relaxation does not; where it does not settle
         // at the start either, a thicker film (less coupling) is the way in.
-        let coupled = self.elastic.is_some() && self.nx * self.ny <= COUPLED_CELLS;
         for _ in 0..RAISES {
-            if !last.collapsed && (last.converged || !coupled) {
+            if !last.collapsed && (last.converged || !self.coupled()) {
                 break;
             }
             offset += 4.0 * offset_step;
@@ -435,16 +437,23 @@ impl PatchProblem<'_> {
         self.film(p, h, offset, iterations, (true, false))
     }
 
-    /// The cells' conductance `rho h³ / (12 mu)`, `rho h` and `rho dh/dt` at the oil's
-    /// properties of their pressure.
+    /// Cell `k`'s conductance `rho h³ / (12 mu)`, `rho h` and `rho dh/dt` at pressure `p`
+    /// and film `h`, the oil's properties at that pressure.
+    fn cell(&self, k: usize, p: f64, h: f64) -> (f64, f64, f64) {
+        let s = self.fluid.state(p, self.temperature);
+        (
+            s.rho * h.powi(3) / (12.0 * s.mu),
+            s.rho * h,
+            s.rho * self.dh_dt[k],
+        )
+    }
+
+    /// [`Self::cell`] of every cell.
     fn fields(&self, p: &[f64], h: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let n = p.len();
         let (mut cond, mut rho_h, mut squeeze) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         for k in 0..n {
-            let s = self.fluid.state(p[k], self.temperature);
-            cond[k] = s.rho * h[k].powi(3) / (12.0 * s.mu);
-            rho_h[k] = s.rho * h[k];
-            squeeze[k] = s.rho * self.dh_dt[k];
+            (cond[k], rho_h[k], squeeze[k]) = self.cell(k, p[k], h[k]);
         }
         (cond, rho_h, squeeze)
     }
@@ -496,23 +505,16 @@ impl PatchProblem<'_> {
         let mut p_t = p.to_vec();
         for m in 0..n {
             let saved = (cond[m], rho_h[m], squeeze[m]);
-            let set =
-                |pm: f64, hm: f64, cond: &mut [f64], rho_h: &mut [f64], squeeze: &mut [f64]| {
-                    let s = self.fluid.state(pm, self.temperature);
-                    cond[m] = s.rho * hm.powi(3) / (12.0 * s.mu);
-                    rho_h[m] = s.rho * hm;
-                    squeeze[m] = s.rho * self.dh_dt[m];
-                };
             let dp = 1e-7 * p_unit;
             p_t[m] = p[m] + dp;
-            set(p_t[m], h[m], &mut cond, &mut rho_h, &mut squeeze);
+            (cond[m], rho_h[m], squeeze[m]) = self.cell(m, p_t[m], h[m]);
             for k in stencil(m) {
                 let d = (flux(k, &p_t, &cond, &rho_h, &squeeze) - base[k]) / dp * p_unit;
                 d_p[k].push((m, d));
             }
             p_t[m] = p[m];
             let dh = 1e-7 * h[m];
-            set(p[m], h[m] + dh, &mut cond, &mut rho_h, &mut squeeze);
+            (cond[m], rho_h[m], squeeze[m]) = self.cell(m, p[m], h[m] + dh);
             for k in stencil(m) {
                 let d = (flux(k, p, &cond, &rho_h, &squeeze) - base[k]) / dh;
                 d_h[k].push((m, d));
@@ -699,10 +701,14 @@ mod tests {
             let relaxed = elastic.relax(0.0, &stiff.p);
             assert!(relaxed.converged);
             eprintln!(
-                "pad: Newton {:.6} N in {} iterations, relaxation {:.6} N in {} sweeps",
-                soft.load, soft.sweeps, relaxed.load, relaxed.sweeps
+                "pad: Newton {:.6} N in {} iterations, relaxation {:.6} N in {} sweeps ({:.1e})",
+                soft.load,
+                soft.sweeps,
+                relaxed.load,
+                relaxed.sweeps,
+                soft.load / relaxed.load - 1.0
             );
-            assert!((soft.load / relaxed.load - 1.0).abs() < 1e-4);
+            assert!((soft.load / relaxed.load - 1.0).abs() < 1e-7);
             for (k, (h, (h0, w))) in soft.h.iter().zip(rigid.h0.iter().zip(&w)).enumerate() {
                 assert!((h - h0 - w).abs() < 1e-9 * peak_w, "{k}");
             }

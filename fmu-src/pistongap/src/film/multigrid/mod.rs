@@ -122,12 +122,12 @@ impl FivePoint {
     /// The diagonal of every row into `out` (row by row: no division per cell).
     fn diagonals_into(&self, out: &mut Vec<f64>) {
         out.clear();
-        let nx = self.nx;
+        let (nx, topo) = (self.nx, self.topology());
         for j in 0..self.ny {
             let k0 = j * nx;
             for i in 0..nx {
                 let k = k0 + i;
-                let west = k0 + if i == 0 { nx - 1 } else { i - 1 };
+                let west = k0 + topo.west_column(i);
                 let mut d = self.boundary[k] + self.east[k] + self.east[west] + self.north[k];
                 if j > 0 {
                     d += self.north[k - nx];
@@ -222,34 +222,26 @@ impl FivePoint {
         {
             return Err("five-point operator: array lengths differ from the grid".into());
         }
-        // Branch-free passes (this runs at every rebuild); the cell is looked for only when
-        // something is wrong.
-        let nx = self.nx;
-        let faults = |k: usize, east: usize| {
-            let faces = [self.east[k], self.north[k], self.boundary[k]];
-            let bad_value = faces.iter().any(|c| !c.is_finite() || *c < 0.0);
-            let fixed_face = (self.fixed[k] || self.fixed[east]) && self.east[k] != 0.0;
-            (bad_value, fixed_face)
-        };
+        // Branch-free passes first (this runs at every rebuild); the cell is looked for only
+        // when something is wrong.
         let valid = |ok: bool, c: &f64| ok & (*c >= 0.0) & (*c < f64::INFINITY);
-        let mut any = !(self.east.iter().fold(true, valid)
+        let values_ok = self.east.iter().fold(true, valid)
             && self.north.iter().fold(true, valid)
-            && self.boundary.iter().fold(true, valid));
-        for k in (0..n).filter(|&k| self.fixed[k]) {
-            let west = if k % nx == 0 { k + nx - 1 } else { k - 1 };
-            any |= self.east[k] != 0.0 || self.east[west] != 0.0;
+            && self.boundary.iter().fold(true, valid);
+        let fixed_ok = (0..n)
+            .filter(|&k| self.fixed[k])
+            .all(|k| self.east[k] == 0.0 && self.east[self.west(k)] == 0.0);
+        if values_ok && fixed_ok {
+            return Ok(());
         }
-        if any {
-            for k in 0..n {
-                match faults(k, self.east_of(k)) {
-                    (true, _) => {
-                        return Err(format!("five-point operator: bad coefficient at cell {k}"));
-                    }
-                    (_, true) => {
-                        return Err(format!("five-point operator: face of fixed cell {k}"));
-                    }
-                    _ => {}
-                }
+        for k in 0..n {
+            let faces = [self.east[k], self.north[k], self.boundary[k]];
+            if faces.iter().any(|c| !c.is_finite() || *c < 0.0) {
+                return Err(format!("five-point operator: bad coefficient at cell {k}"));
+            }
+            let touches_fixed = self.fixed[k] || self.fixed[self.east_of(k)];
+            if touches_fixed && self.east[k] != 0.0 {
+                return Err(format!("five-point operator: face of fixed cell {k}"));
             }
         }
         Ok(())
