@@ -22,7 +22,7 @@ use crate::grid::GapGrid;
 use crate::hd::halfspace::{CellKernel, HalfSpace};
 use crate::hd::levels::Level;
 use crate::hd::patch::{Patch, patches};
-use crate::hd::solve::{PatchFilm, PatchProblem};
+use crate::hd::solve::{PatchFilm, PatchProblem, RefinedFilm};
 use crate::motion::kinematics::piston_motion;
 use crate::params::{CorrectionMethod, Geometry, Parameters};
 

@@ -60,7 +60,7 @@ impl Level {
     }
 
     /// Whether cell `k` and an active 4-neighbour differ in film by more than `threshold`.
-    fn non_uniform(&self, k: usize, threshold: f64) -> bool {
+    pub(crate) fn non_uniform(&self, k: usize, threshold: f64) -> bool {
         let (i, j) = (k % self.nx, k / self.nx);
         let mut neighbours = Vec::with_capacity(4);
         if i > 0 {

@@ -69,6 +69,118 @@ pub struct PatchFilm {
     pub offset: f64,
 }
 
+/// A patch's refined film, solved at a vertical offset: the uniform grid's
+/// ([`PatchProblem`]) or the adaptive composite grid's
+/// ([`crate::hd::composite::CompositeProblem`]).
+pub trait RefinedFilm {
+    /// The film at vertical `offset` (m), from the pressure `start`.
+    fn solve(&self, offset: f64, start: &[f64]) -> PatchFilm;
+    /// Whether the solve is the coupled Newton one (which settles where the relaxation does
+    /// not).
+    fn coupled(&self) -> bool;
+
+    /// The ch. 5 patch analysis: the offset lowered from `offset_start` by `offset_step`
+    /// until the film carries `required` (N) or collapses, the last step then halved
+    /// `BISECTIONS` times towards the collapse. Where the film collapses at the
+    /// start already (the surfaces spring back as the refined film takes over the standard
+    /// pressure and contact stress they carried), the offset is first raised until it does
+    /// not. Returns the share of the required load carried at the best offset (1 when
+    /// carried; 0 when no offset keeps the film open) and that film.
+    fn support(
+        &self,
+        required: f64,
+        offset_start: f64,
+        offset_step: f64,
+        start: &[f64],
+    ) -> (f64, PatchFilm) {
+        let mut offset = offset_start;
+        let mut last = self.solve(offset, start);
+        // The coupled solve settles where the relaxation does not; where it does not settle
+        // at the start either, a thicker film (less coupling) is the way in.
+        for _ in 0..RAISES {
+            if !last.collapsed && (last.converged || !self.coupled()) {
+                break;
+            }
+            offset += 4.0 * offset_step;
+            last = self.solve(offset, start);
+        }
+        if last.collapsed {
+            return (0.0, last);
+        }
+        let mut best = last.clone();
+        let mut closed = None;
+        // Each solve starts from the last settled pressure.
+        let mut warm = last.p.clone();
+        for _ in 0..10_000 {
+            if last.load >= required {
+                break;
+            }
+            offset -= offset_step;
+            let next = self.solve(offset, &warm);
+            if next.converged {
+                warm.clone_from(&next.p);
+            }
+            if next.collapsed {
+                closed = Some(offset);
+                break;
+            }
+            if next.better_than(&best) {
+                best = next.clone();
+            }
+            last = next;
+        }
+        // Between the last open film and the first collapsed one, the step halved: the
+        // largest load carried before the surfaces meet, to `offset_step / 2^BISECTIONS` in
+        // the offset (without it the share depends on where the steps happen to fall).
+        if let Some(mut closed) = closed {
+            let mut open = last.offset;
+            for _ in 0..BISECTIONS {
+                let middle = 0.5 * (open + closed);
+                let film = self.solve(middle, &warm);
+                if film.collapsed {
+                    closed = middle;
+                    continue;
+                }
+                open = middle;
+                if film.converged {
+                    warm.clone_from(&film.p);
+                }
+                if film.better_than(&best) {
+                    best = film.clone();
+                }
+                last = film;
+                if last.load >= required {
+                    break;
+                }
+            }
+        }
+        ((best.load / required).min(1.0), best)
+    }
+}
+
+impl RefinedFilm for PatchProblem<'_> {
+    fn solve(&self, offset: f64, start: &[f64]) -> PatchFilm {
+        PatchProblem::solve(self, offset, start)
+    }
+
+    fn coupled(&self) -> bool {
+        PatchProblem::coupled(self)
+    }
+}
+
+/// A cell's conductance `rho h³ / (12 mu)`, `rho h` and `rho dh/dt` at pressure `p` and film
+/// `h` (rate `dh_dt`), the oil's properties at that pressure and `temperature`.
+pub(crate) fn cell_state(
+    fluid: &Fluid,
+    temperature: f64,
+    p: f64,
+    h: f64,
+    dh_dt: f64,
+) -> (f64, f64, f64) {
+    let s = fluid.state(p, temperature);
+    (s.rho * h.powi(3) / (12.0 * s.mu), s.rho * h, s.rho * dh_dt)
+}
+
 impl PatchFilm {
     /// Ranks the films of an offset search: a settled film before an unsettled one, then the
     /// larger load.
@@ -254,84 +366,6 @@ impl PatchProblem<'_> {
             offset,
         }
     }
-
-    /// The ch. 5 patch analysis: the offset lowered from `offset_start` by `offset_step`
-    /// until the film carries `required` (N) or collapses, the last step then halved
-    /// `BISECTIONS` times towards the collapse. Where the film collapses at the
-    /// start already (the surfaces spring back as the refined film takes over the standard
-    /// pressure and contact stress they carried), the offset is first raised until it does
-    /// not. Returns the share of the required load carried at the best offset (1 when
-    /// carried; 0 when no offset keeps the film open) and that film.
-    pub fn support(
-        &self,
-        required: f64,
-        offset_start: f64,
-        offset_step: f64,
-        start: &[f64],
-    ) -> (f64, PatchFilm) {
-        let mut offset = offset_start;
-        let mut last = self.solve(offset, start);
-        // The coupled solve settles where the relaxation does not; where it does not settle
-        // at the start either, a thicker film (less coupling) is the way in.
-        for _ in 0..RAISES {
-            if !last.collapsed && (last.converged || !self.coupled()) {
-                break;
-            }
-            offset += 4.0 * offset_step;
-            last = self.solve(offset, start);
-        }
-        if last.collapsed {
-            return (0.0, last);
-        }
-        let mut best = last.clone();
-        let mut closed = None;
-        // Each solve starts from the last settled pressure.
-        let mut warm = last.p.clone();
-        for _ in 0..10_000 {
-            if last.load >= required {
-                break;
-            }
-            offset -= offset_step;
-            let next = self.solve(offset, &warm);
-            if next.converged {
-                warm.clone_from(&next.p);
-            }
-            if next.collapsed {
-                closed = Some(offset);
-                break;
-            }
-            if next.better_than(&best) {
-                best = next.clone();
-            }
-            last = next;
-        }
-        // Between the last open film and the first collapsed one, the step halved: the
-        // largest load carried before the surfaces meet, to `offset_step / 2^BISECTIONS` in
-        // the offset (without it the share depends on where the steps happen to fall).
-        if let Some(mut closed) = closed {
-            let mut open = last.offset;
-            for _ in 0..BISECTIONS {
-                let middle = 0.5 * (open + closed);
-                let film = self.solve(middle, &warm);
-                if film.collapsed {
-                    closed = middle;
-                    continue;
-                }
-                open = middle;
-                if film.converged {
-                    warm.clone_from(&film.p);
-                }
-                if film.better_than(&best) {
-                    best = film.clone();
-                }
-                last = film;
-                if last.load >= required {
-                    break;
-                }
-            }
-        }
-        ((best.load / required).min(1.0), best)
-    }
 }
 
 /// Most cells of a patch's box that the coupled Newton solve takes (it is dense: its cost
@@ -440,12 +474,7 @@ impl PatchProblem<'_> {
     /// Cell `k`'s conductance `rho h³ / (12 mu)`, `rho h` and `rho dh/dt` at pressure `p`
     /// and film `h`, the oil's properties at that pressure.
     fn cell(&self, k: usize, p: f64, h: f64) -> (f64, f64, f64) {
-        let s = self.fluid.state(p, self.temperature);
-        (
-            s.rho * h.powi(3) / (12.0 * s.mu),
-            s.rho * h,
-            s.rho * self.dh_dt[k],
-        )
+        cell_state(self.fluid, self.temperature, p, h, self.dh_dt[k])
     }
 
     /// [`Self::cell`] of every cell.

@@ -1,0 +1,751 @@
+//! A patch's film on its adaptive composite grid (physics.md §11, thesis §5.1.3, 6.3): the
+//! leaves of the refined levels — each standard cell of the patch's box split 2 × 2 where the
+//! film's non-uniformity `U_h` to a neighbour exceeds the threshold, level by level — solved
+//! as one problem.
+//!
+//! The finite volumes are those of the uniform solve ([`crate::hd::solve`]) on cells of
+//! several sizes: every face between two leaves (of the same level, or a finer leaf's side on
+//! a coarser one) carries the two-point flux `g (p_a - p_b)` with
+//! `g = L / (d_a / c_a + d_b / c_b)` (`c = rho h³ / (12 mu)`, `d` the half-widths across the
+//! face, `L` the finer side's length: the harmonic conductance of the uniform grid where the
+//! sizes agree) and the central Couette flux `u rho h L`; the box's border faces see the
+//! standard pressure half a leaf away. Where a finer leaf meets a coarser one the two centres
+//! are not on one normal to the face: the flux is then first order there (no 2 : 1 grading
+//! is imposed; `U_h` refines the film's steep parts together).
+//!
+//! The half-space loads each leaf's rectangle with its own pressure difference to the
+//! standard one: the level-by-level loading of [`crate::hd::levels`] with the coarser cell's
+//! own pressure ([`crate::hd::levels::Difference::Cell`]) telescopes to exactly this. Its
+//! coefficients are a dense leaf-to-leaf matrix (Love's rectangle), and the pressure and the
+//! deformation are solved together by Newton's method as on the uniform grid, up to
+//! [`COUPLED_CELLS`] leaves. The adaptive grid is what lets 4 and 5 levels stay within that:
+//! only the film's steep parts are refined.
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::fluid::Fluid;
+use crate::hd::halfspace::{HalfSpace, love};
+use crate::hd::levels::Level;
+use crate::hd::solve::{COUPLED_CELLS, PatchFilm, RefinedFilm, cell_state};
+
+/// A leaf of the composite grid: its level, centre and size, m (from the box's corner).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leaf {
+    pub level: usize,
+    pub x: f64,
+    pub y: f64,
+    pub hx: f64,
+    pub hy: f64,
+}
+
+impl Leaf {
+    pub fn area(&self) -> f64 {
+        self.hx * self.hy
+    }
+}
+
+/// A face of the composite grid, from leaf `a` to leaf `b` (or to the box's border) along
+/// `x` or `y`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Face {
+    a: usize,
+    /// The leaf beyond, or the border point's index.
+    b: Beyond,
+    /// The face's normal is along `x` (else `y`), pointing from `a` in `sign` (±1).
+    along_x: bool,
+    sign: f64,
+    length: f64,
+    /// Half-widths of `a` and `b` across the face (the border is half of `a` away).
+    d_a: f64,
+    d_b: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Beyond {
+    Leaf(usize),
+    Border(usize),
+}
+
+/// The composite grid of a patch's box.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Composite {
+    pub leaves: Vec<Leaf>,
+    /// The film at each leaf's centre, m.
+    pub film: Vec<f64>,
+    faces: Vec<Face>,
+    /// Each leaf's faces.
+    faces_of: Vec<Vec<usize>>,
+    /// Where each border face meets the border, m from the box's corner.
+    pub border: Vec<(f64, f64)>,
+    /// Levels beyond the standard one that have leaves.
+    pub depth: usize,
+}
+
+impl Composite {
+    /// The box of `nx × ny` standard cells of `hx × hy`, refined where the film `film(x, y)`
+    /// (m, from the box's corner) is non-uniform by more than `threshold`, up to `max_levels`
+    /// levels beyond the standard one; each new cell's film sampled at its centre.
+    pub fn refine(
+        nx: usize,
+        ny: usize,
+        (hx, hy): (f64, f64),
+        film: impl Fn(f64, f64) -> f64,
+        threshold: f64,
+        max_levels: usize,
+    ) -> Self {
+        Self::build(nx, ny, (hx, hy), film, max_levels, |level, k| {
+            level.non_uniform(k, threshold)
+        })
+    }
+
+    /// Every cell split down to `levels` levels (the uniform grid, as a composite one).
+    pub fn uniform(
+        nx: usize,
+        ny: usize,
+        (hx, hy): (f64, f64),
+        film: impl Fn(f64, f64) -> f64,
+        levels: usize,
+    ) -> Self {
+        Self::build(nx, ny, (hx, hy), film, levels, |_, _| true)
+    }
+
+    fn build(
+        nx: usize,
+        ny: usize,
+        (hx, hy): (f64, f64),
+        film: impl Fn(f64, f64) -> f64,
+        max_levels: usize,
+        split: impl Fn(&Level, usize) -> bool,
+    ) -> Self {
+        let sample = |level: &mut Level| {
+            for k in 0..level.nx * level.ny {
+                if level.active[k] {
+                    let (x, y) = level.centre(k % level.nx, k / level.nx);
+                    level.h[k] = film(x, y);
+                }
+            }
+        };
+        let mut first = Level {
+            nx,
+            ny,
+            hx,
+            hy,
+            active: vec![true; nx * ny],
+            h: vec![0.0; nx * ny],
+        };
+        sample(&mut first);
+        let mut levels = vec![first];
+        while levels.len() <= max_levels {
+            let coarse = levels.last().expect("the standard level");
+            let marked: Vec<bool> = (0..coarse.nx * coarse.ny)
+                .map(|k| coarse.active[k] && split(coarse, k))
+                .collect();
+            if !marked.contains(&true) {
+                break;
+            }
+            let (fx, fy) = (2 * coarse.nx, 2 * coarse.ny);
+            let active: Vec<bool> = (0..fx * fy)
+                .map(|k| marked[(k % fx) / 2 + (k / fx / 2) * coarse.nx])
+                .collect();
+            let mut fine = Level {
+                nx: fx,
+                ny: fy,
+                hx: 0.5 * coarse.hx,
+                hy: 0.5 * coarse.hy,
+                active,
+                h: vec![0.0; fx * fy],
+            };
+            sample(&mut fine);
+            levels.push(fine);
+        }
+        Self::from_levels(&levels)
+    }
+
+    /// The leaves of `levels` (active cells not split further) and their faces.
+    fn from_levels(levels: &[Level]) -> Self {
+        let split = |l: usize, k: usize| {
+            let Some(fine) = levels.get(l + 1) else {
+                return false;
+            };
+            let nx = levels[l].nx;
+            let (i, j) = (k % nx, k / nx);
+            fine.active[2 * i + 2 * j * fine.nx]
+        };
+        let mut leaf_of: Vec<Vec<Option<usize>>> = Vec::with_capacity(levels.len());
+        let (mut leaves, mut film) = (Vec::new(), Vec::new());
+        for (l, level) in levels.iter().enumerate() {
+            let ids = (0..level.nx * level.ny)
+                .map(|k| {
+                    (level.active[k] && !split(l, k)).then(|| {
+                        let (x, y) = level.centre(k % level.nx, k / level.nx);
+                        leaves.push(Leaf {
+                            level: l,
+                            x,
+                            y,
+                            hx: level.hx,
+                            hy: level.hy,
+                        });
+                        film.push(level.h[k]);
+                        leaves.len() - 1
+                    })
+                })
+                .collect();
+            leaf_of.push(ids);
+        }
+        let (mut faces, mut border) = (Vec::new(), Vec::new());
+        let (width, height) = (
+            levels[0].nx as f64 * levels[0].hx,
+            levels[0].ny as f64 * levels[0].hy,
+        );
+        for (a, leaf) in leaves.iter().enumerate() {
+            let level = &levels[leaf.level];
+            let (nx, ny) = (level.nx as isize, level.ny as isize);
+            let k = leaf_of[leaf.level]
+                .iter()
+                .position(|&id| id == Some(a))
+                .expect("a leaf's cell");
+            let (i, j) = ((k % level.nx) as isize, (k / level.nx) as isize);
+            for (di, dj) in [(1isize, 0isize), (-1, 0), (0, 1), (0, -1)] {
+                let along_x = di != 0;
+                let sign = (di + dj) as f64;
+                let (length, d_a) = if along_x {
+                    (leaf.hy, 0.5 * leaf.hx)
+                } else {
+                    (leaf.hx, 0.5 * leaf.hy)
+                };
+                let (ni, nj) = (i + di, j + dj);
+                if ni < 0 || nj < 0 || ni >= nx || nj >= ny {
+                    let point = if along_x {
+                        (if di > 0 { width } else { 0.0 }, leaf.y)
+                    } else {
+                        (leaf.x, if dj > 0 { height } else { 0.0 })
+                    };
+                    border.push(point);
+                    faces.push(Face {
+                        a,
+                        b: Beyond::Border(border.len() - 1),
+                        along_x,
+                        sign,
+                        length,
+                        d_a,
+                        d_b: 0.0,
+                    });
+                    continue;
+                }
+                let m = (ni + nj * nx) as usize;
+                let neighbour = if level.active[m] {
+                    // The same level: a leaf (its face taken once, from the west or south
+                    // side), or split (its finer leaves take the face).
+                    match leaf_of[leaf.level][m] {
+                        Some(b) if di + dj > 0 => Some(b),
+                        _ => None,
+                    }
+                } else {
+                    // A coarser leaf: the first ancestor that is one.
+                    let (mut ci, mut cj, mut l) = (ni as usize, nj as usize, leaf.level);
+                    loop {
+                        (ci, cj, l) = (ci / 2, cj / 2, l - 1);
+                        if let Some(b) = leaf_of[l][ci + cj * levels[l].nx] {
+                            break Some(b);
+                        }
+                    }
+                };
+                if let Some(b) = neighbour {
+                    let other = &leaves[b];
+                    let d_b = 0.5 * if along_x { other.hx } else { other.hy };
+                    faces.push(Face {
+                        a,
+                        b: Beyond::Leaf(b),
+                        along_x,
+                        sign,
+                        length,
+                        d_a,
+                        d_b,
+                    });
+                }
+            }
+        }
+        let mut faces_of = vec![Vec::new(); leaves.len()];
+        for (f, face) in faces.iter().enumerate() {
+            faces_of[face.a].push(f);
+            if let Beyond::Leaf(b) = face.b {
+                faces_of[b].push(f);
+            }
+        }
+        Self {
+            leaves,
+            film,
+            faces,
+            faces_of,
+            border,
+            depth: levels.len() - 1,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.leaves.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.leaves.is_empty()
+    }
+
+    /// The leaves that share a face with leaf `k`, and `k` itself.
+    fn stencil(&self, k: usize) -> Vec<usize> {
+        let mut s = vec![k];
+        for &f in &self.faces_of[k] {
+            let face = &self.faces[f];
+            if let Beyond::Leaf(b) = face.b {
+                s.push(if face.a == k { b } else { face.a });
+            }
+        }
+        s
+    }
+}
+
+/// The half-space's coefficients between the leaves: `dw_m / dp_l`, m/Pa, dense.
+pub struct LeafKernel {
+    matrix: DMatrix<f64>,
+}
+
+impl LeafKernel {
+    pub fn new(half_space: &HalfSpace, grid: &Composite) -> Self {
+        let n = grid.len();
+        let matrix = DMatrix::from_fn(n, n, |m, l| {
+            let (at, loaded) = (&grid.leaves[m], &grid.leaves[l]);
+            half_space.compliance
+                * love(
+                    at.x - loaded.x,
+                    at.y - loaded.y,
+                    0.5 * loaded.hx,
+                    0.5 * loaded.hy,
+                )
+        });
+        Self { matrix }
+    }
+
+    /// The closing of the gap at every leaf under the pressure `load` (Pa) on each leaf.
+    pub fn apply(&self, load: &[f64]) -> Vec<f64> {
+        (&self.matrix * DVector::from_column_slice(load))
+            .iter()
+            .copied()
+            .collect()
+    }
+}
+
+/// A patch's film on its composite grid: what the standard solution gives it, per leaf.
+pub struct CompositeProblem<'a> {
+    pub grid: &'a Composite,
+    /// The unsaturated film per leaf, m, and its rate (the squeeze), m/s.
+    pub h0: &'a [f64],
+    pub dh_dt: &'a [f64],
+    /// Mean velocity of the two surfaces across `x` and along `y`, m/s.
+    pub u: (f64, f64),
+    /// The standard pressure at each of the grid's border points, Pa.
+    pub border: &'a [f64],
+    pub fluid: &'a Fluid,
+    /// The oil's temperature, K.
+    pub temperature: f64,
+    pub p_cav: f64,
+    /// The half-space between the leaves and the pressure the standard surfaces already
+    /// carry, per leaf: `None` keeps the surfaces rigid.
+    pub elastic: Option<(&'a LeafKernel, &'a [f64])>,
+}
+
+/// Per leaf: conductance, `rho h` and `rho dh/dt`.
+struct Fields {
+    cond: Vec<f64>,
+    rho_h: Vec<f64>,
+    squeeze: Vec<f64>,
+}
+
+/// Newton iterations at most, and the largest scaled residual that counts as solved.
+const NEWTON_ITERATIONS: usize = 60;
+const NEWTON_TOLERANCE: f64 = 1e-9;
+
+impl CompositeProblem<'_> {
+    fn cell(&self, k: usize, p: f64, h: f64) -> (f64, f64, f64) {
+        cell_state(self.fluid, self.temperature, p, h, self.dh_dt[k])
+    }
+
+    fn fields(&self, p: &[f64], h: &[f64]) -> Fields {
+        let n = p.len();
+        let mut f = Fields {
+            cond: vec![0.0; n],
+            rho_h: vec![0.0; n],
+            squeeze: vec![0.0; n],
+        };
+        for k in 0..n {
+            (f.cond[k], f.rho_h[k], f.squeeze[k]) = self.cell(k, p[k], h[k]);
+        }
+        f
+    }
+
+    /// Leaf `k`'s mass balance per unit area, `sum of its faces' outflows / area + squeeze`,
+    /// and its diagonal (the pressure terms' `sum g / area`).
+    fn balance(&self, k: usize, p: &[f64], f: &Fields) -> (f64, f64) {
+        let grid = self.grid;
+        let (mut out, mut diag) = (0.0, 0.0);
+        for &i in &grid.faces_of[k] {
+            let face = &grid.faces[i];
+            let u = if face.along_x { self.u.0 } else { self.u.1 };
+            let a = face.a;
+            let (g, dp, rho_h) = match face.b {
+                Beyond::Leaf(b) => {
+                    let resistance = face.d_a / f.cond[a] + face.d_b / f.cond[b];
+                    let g = if resistance.is_finite() {
+                        face.length / resistance
+                    } else {
+                        0.0
+                    };
+                    (g, p[a] - p[b], 0.5 * (f.rho_h[a] + f.rho_h[b]))
+                }
+                Beyond::Border(q) => (
+                    face.length * f.cond[a] / face.d_a,
+                    p[a] - self.border[q],
+                    f.rho_h[a],
+                ),
+            };
+            // The outflow of `a` through the face; `b` sees it as an inflow.
+            let flow = g * dp + face.sign * u * rho_h * face.length;
+            if a == k {
+                out += flow;
+            } else {
+                out -= flow;
+            }
+            diag += g;
+        }
+        let area = grid.leaves[k].area();
+        (out / area + f.squeeze[k], diag / area)
+    }
+
+    fn film_of(&self, p: &[f64], offset: f64) -> Vec<f64> {
+        let w = match self.elastic {
+            Some((kernel, p_std)) => {
+                let load: Vec<f64> = p.iter().zip(p_std).map(|(a, b)| a - b).collect();
+                kernel.apply(&load)
+            }
+            None => vec![0.0; p.len()],
+        };
+        self.h0
+            .iter()
+            .zip(&w)
+            .map(|(h, w)| h + offset + w)
+            .collect()
+    }
+
+    fn result(
+        &self,
+        p: Vec<f64>,
+        h: Vec<f64>,
+        offset: f64,
+        sweeps: usize,
+        (converged, collapsed): (bool, bool),
+    ) -> PatchFilm {
+        let load = p
+            .iter()
+            .zip(&self.grid.leaves)
+            .map(|(p, leaf)| (p - self.p_cav) * leaf.area())
+            .sum();
+        PatchFilm {
+            p,
+            h,
+            load,
+            sweeps,
+            converged,
+            collapsed,
+            offset,
+        }
+    }
+
+    /// Newton's method on the leaf pressures with the film `h0 + offset + w(p - p_std)`, as
+    /// the uniform grid's coupled solve: per leaf the mass balance where the film is full and
+    /// `p = p_cav` where it cavitates (a semi-smooth `min` row), the local derivatives by
+    /// differences, the half-space's coefficients the exact `dh/dp`, a backtracking line
+    /// search on the sum of squares that keeps the film open.
+    fn newton(&self, offset: f64, start: &[f64]) -> PatchFilm {
+        let n = self.grid.len();
+        let p_unit = start
+            .iter()
+            .fold(1e5f64, |m, &p| m.max((p - self.p_cav).abs()));
+        let mut p: Vec<f64> = start.iter().map(|&p| p.max(self.p_cav)).collect();
+        let mut h = self.film_of(&p, offset);
+        if h.iter().any(|&h| h.is_nan() || h <= 0.0) {
+            return self.result(p, h, offset, 0, (false, true));
+        }
+        let scale: Vec<f64> = {
+            let f = self.fields(&p, &h);
+            (0..n)
+                .map(|k| self.balance(k, &p, &f).1.max(f64::MIN_POSITIVE) * p_unit)
+                .collect()
+        };
+        let residual = |p: &[f64], h: &[f64]| -> Vec<f64> {
+            let f = self.fields(p, h);
+            (0..n)
+                .map(|k| ((p[k] - self.p_cav) / p_unit).min(self.balance(k, p, &f).0 / scale[k]))
+                .collect()
+        };
+        let norm = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let merit = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+        let mut r = residual(&p, &h);
+        let mut iterations = 0;
+        while norm(&r) > NEWTON_TOLERANCE {
+            if iterations == NEWTON_ITERATIONS {
+                return self.result(p, h, offset, iterations, (false, false));
+            }
+            iterations += 1;
+            let Some(step) = self.newton_step(&p, &h, &r, &scale, p_unit) else {
+                return self.result(p, h, offset, iterations, (false, false));
+            };
+            let mut t = 1.0;
+            let mut open = false;
+            loop {
+                let trial: Vec<f64> = p
+                    .iter()
+                    .zip(&step)
+                    .map(|(p, d)| (p + t * d).max(self.p_cav))
+                    .collect();
+                let h_trial = self.film_of(&trial, offset);
+                if h_trial.iter().all(|&h| h > 0.0) {
+                    open = true;
+                    let r_trial = residual(&trial, &h_trial);
+                    if merit(&r_trial) < merit(&r) {
+                        (p, h, r) = (trial, h_trial, r_trial);
+                        break;
+                    }
+                }
+                t *= 0.5;
+                if t < 1e-6 {
+                    return self.result(p, h, offset, iterations, (false, !open));
+                }
+            }
+        }
+        self.result(p, h, offset, iterations, (true, false))
+    }
+
+    /// Newton's step for the residual `r`.
+    fn newton_step(
+        &self,
+        p: &[f64],
+        h: &[f64],
+        r: &[f64],
+        scale: &[f64],
+        p_unit: f64,
+    ) -> Option<Vec<f64>> {
+        let n = self.grid.len();
+        let mut f = self.fields(p, h);
+        let flux = |k: usize, p: &[f64], f: &Fields| self.balance(k, p, f).0 / scale[k];
+        let base: Vec<f64> = (0..n).map(|k| flux(k, p, &f)).collect();
+        let cavitated: Vec<bool> = (0..n)
+            .map(|k| (p[k] - self.p_cav) / p_unit <= base[k])
+            .collect();
+        let mut jac = DMatrix::<f64>::zeros(n, n);
+        let mut d_h: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+        let mut p_t = p.to_vec();
+        for m in 0..n {
+            let saved = (f.cond[m], f.rho_h[m], f.squeeze[m]);
+            let stencil = self.grid.stencil(m);
+            let dp = 1e-7 * p_unit;
+            p_t[m] = p[m] + dp;
+            (f.cond[m], f.rho_h[m], f.squeeze[m]) = self.cell(m, p_t[m], h[m]);
+            for &k in &stencil {
+                if !cavitated[k] {
+                    jac[(k, m)] += (flux(k, &p_t, &f) - base[k]) / dp * p_unit;
+                }
+            }
+            p_t[m] = p[m];
+            let dh = 1e-7 * h[m];
+            (f.cond[m], f.rho_h[m], f.squeeze[m]) = self.cell(m, p[m], h[m] + dh);
+            for &k in &stencil {
+                d_h[k].push((m, (flux(k, p, &f) - base[k]) / dh));
+            }
+            (f.cond[m], f.rho_h[m], f.squeeze[m]) = saved;
+        }
+        for k in 0..n {
+            if cavitated[k] {
+                jac[(k, k)] = 1.0;
+                continue;
+            }
+            // Through the film: `dh_m / dp_l` is the half-space's coefficient.
+            if let Some((kernel, _)) = self.elastic {
+                for &(m, d) in &d_h[k] {
+                    for l in 0..n {
+                        jac[(k, l)] += d * kernel.matrix[(m, l)] * p_unit;
+                    }
+                }
+            }
+        }
+        let rhs = DVector::from_iterator(n, r.iter().map(|v| -v));
+        let step = jac.lu().solve(&rhs)?;
+        Some(step.iter().map(|s| s * p_unit).collect())
+    }
+}
+
+impl RefinedFilm for CompositeProblem<'_> {
+    /// The leaves' film at `offset` by Newton's method (with or without the half-space).
+    fn solve(&self, offset: f64, start: &[f64]) -> PatchFilm {
+        self.newton(offset, start)
+    }
+
+    fn coupled(&self) -> bool {
+        self.grid.len() <= COUPLED_CELLS
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::hd::solve::PatchProblem;
+    use crate::params::{FluidModel, FluidParams};
+
+    fn oil() -> Fluid {
+        Fluid::new(FluidParams {
+            model: FluidModel::Constant,
+            ..FluidParams::default()
+        })
+    }
+
+    /// A tilted, converging film over a 4 × 3 box of 100 µm cells with a dimple.
+    fn film(x: f64, y: f64) -> f64 {
+        0.8e-6
+            + 2.0e-3 * x
+            + 1.0e-3 * y
+            + 0.6e-6 * (-((x - 2e-4).powi(2) + (y - 1.5e-4).powi(2)) / 4e-9).exp()
+    }
+
+    fn border_pressure((x, y): (f64, f64)) -> f64 {
+        1e5 + 2e7 * (1.0 - x / 4e-4) + 5e6 * y / 3e-4
+    }
+
+    #[test]
+    fn the_uniformly_refined_composite_grid_is_the_uniform_solve() {
+        // Every cell split twice: the composite grid's leaves are the uniform grid's cells,
+        // and both solves give the same film, pressure and load.
+        let (nx0, ny0, h) = (4, 3, 1e-4);
+        let grid = Composite::uniform(nx0, ny0, (h, h), film, 2);
+        let (nx, ny, hf) = (16, 12, 0.25e-4);
+        assert_eq!(grid.len(), nx * ny);
+        let fluid = oil();
+        let half_space = HalfSpace::two_bodies(2.1e11, 0.3, 2.1e11, 0.3);
+        let h0: Vec<f64> = grid.film.clone();
+        let dh_dt = vec![0.0; nx * ny];
+        let p_std = vec![1e5; nx * ny];
+        let border: Vec<f64> = grid.border.iter().map(|&q| border_pressure(q)).collect();
+        let side = |points: Vec<(f64, f64)>| -> Vec<f64> {
+            points.into_iter().map(border_pressure).collect()
+        };
+        let centre = |i: usize| (i as f64 + 0.5) * hf;
+        let (south, north) = (
+            side((0..nx).map(|i| (centre(i), 0.0)).collect()),
+            side((0..nx).map(|i| (centre(i), ny as f64 * hf)).collect()),
+        );
+        let (west, east) = (
+            side((0..ny).map(|j| (0.0, centre(j))).collect()),
+            side((0..ny).map(|j| (nx as f64 * hf, centre(j))).collect()),
+        );
+        let uniform_kernel = crate::hd::halfspace::CellKernel::new(&half_space, nx, ny, hf, hf);
+        let leaf_kernel = LeafKernel::new(&half_space, &grid);
+        let start = vec![1e5; nx * ny];
+        for elastic in [false, true] {
+            let uniform = PatchProblem {
+                nx,
+                ny,
+                hx: hf,
+                hy: hf,
+                h0: &h0,
+                dh_dt: &dh_dt,
+                u: (2.0, -1.0),
+                south: &south,
+                north: &north,
+                west: &west,
+                east: &east,
+                fluid: &fluid,
+                temperature: 323.15,
+                p_cav: 1e5,
+                elastic: elastic.then_some((&uniform_kernel, p_std.as_slice())),
+            };
+            let composite = CompositeProblem {
+                grid: &grid,
+                h0: &h0,
+                dh_dt: &dh_dt,
+                u: (2.0, -1.0),
+                border: &border,
+                fluid: &fluid,
+                temperature: 323.15,
+                p_cav: 1e5,
+                elastic: elastic.then_some((&leaf_kernel, p_std.as_slice())),
+            };
+            // The uniform grid's rigid film is solved by Gauss–Seidel, the composite's by Newton.
+            let (a, b) = (uniform.solve(0.0, &start), composite.solve(0.0, &start));
+            assert!(a.converged && b.converged, "{elastic}");
+            let p_max = a.p.iter().fold(0.0f64, |m, &p| m.max(p));
+            let dp =
+                a.p.iter()
+                    .zip(&b.p)
+                    .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(dp <= 1e-6 * p_max, "{elastic}: {dp} of {p_max}");
+            assert!(
+                (a.load - b.load).abs() <= 1e-6 * a.load,
+                "{} {}",
+                a.load,
+                b.load
+            );
+        }
+    }
+
+    /// A pad whose film closes to 50 nm in a narrow valley across the box: the steep part
+    /// is refined, the rest stays coarse.
+    fn valley(x: f64, y: f64) -> f64 {
+        let _ = y;
+        0.1e-6 + 1.5e-6 * (1.0 - (-((x - 2.2e-4) / 8e-5).powi(2)).exp()) + 2.0e-3 * x
+    }
+
+    fn load_on(grid: &Composite, fluid: &Fluid, kernel: Option<&LeafKernel>) -> (f64, bool) {
+        let n = grid.len();
+        let dh_dt = vec![0.0; n];
+        let p_std = vec![1e5; n];
+        let border: Vec<f64> = grid.border.iter().map(|&q| border_pressure(q)).collect();
+        let problem = CompositeProblem {
+            grid,
+            h0: &grid.film,
+            dh_dt: &dh_dt,
+            u: (2.0, 0.0),
+            border: &border,
+            fluid,
+            temperature: 323.15,
+            p_cav: 1e5,
+            elastic: kernel.map(|k| (k, p_std.as_slice())),
+        };
+        let film = problem.solve(0.0, &vec![1e5; n]);
+        (film.load, film.converged)
+    }
+
+    #[test]
+    fn the_adaptive_levels_converge_to_the_uniform_refinement_with_fewer_cells() {
+        // Three levels over a film that closes in a valley, with the half-space: the uniform
+        // refinement (768 cells) against the adaptive one. With the thesis' threshold the
+        // valley's flanks are refined and the load is within 3 % (the coarse cells keep the
+        // film of their centre, and a finer leaf's face on a coarser one is first order);
+        // a finer threshold refines more and converges to the uniform load.
+        let (nx0, ny0, h) = (4, 3, 1e-4);
+        let fluid = oil();
+        let half_space = HalfSpace::two_bodies(2.1e11, 0.3, 2.1e11, 0.3);
+        let uniform = Composite::uniform(nx0, ny0, (h, h), valley, 3);
+        let ku = LeafKernel::new(&half_space, &uniform);
+        let (reference, settled) = load_on(&uniform, &fluid, Some(&ku));
+        assert!(settled);
+        for (threshold, cells, within) in [(0.3, 0.1, 0.03), (0.05, 0.75, 1e-3)] {
+            let adaptive = Composite::refine(nx0, ny0, (h, h), valley, threshold, 3);
+            let ka = LeafKernel::new(&half_space, &adaptive);
+            let (load, settled) = load_on(&adaptive, &fluid, Some(&ka));
+            assert!(settled && adaptive.depth >= 2, "{threshold}");
+            assert!(
+                (adaptive.len() as f64) < cells * uniform.len() as f64,
+                "{threshold}: {} leaves",
+                adaptive.len()
+            );
+            let error = (load / reference - 1.0).abs();
+            assert!(error <= within, "{threshold}: {load} against {reference}");
+        }
+    }
+}
