@@ -3,7 +3,7 @@
 //! half-space, its offset lowered until it carries the patch's load or collapses.
 //!
 //! ```text
-//! cargo run --release -p pistongap --example hd_patches -- [out.csv] [n_circ n_axial] [levels] [every_deg] [deformed]
+//! cargo run --release -p pistongap --example hd_patches -- [out.csv] [n_circ n_axial] [levels] [every_deg] [deformed|rigid] [threshold]
 //! ```
 //!
 //! `deformed`: the standard model with the held tube and piston elastic and the iterative
@@ -12,7 +12,8 @@
 //!
 //! Writes per patch: shaft angle, cells, cells with correction stress, the required load,
 //! what the refined film carries, the share, the smallest refined film, the offset, and whether
-//! the refined pressure settled (and in how many sweeps).
+//! the refined pressure settled (and in how many Newton iterations), and the leaves of the
+//! patch's adaptive levels.
 //! `example-systems/hd/plot_patches.py` draws it.
 
 use pistongap::fluid::Fluid;
@@ -28,10 +29,11 @@ fn main() {
         .unwrap_or_else(|| "hd_patches.csv".into());
     let arg = |k: usize, default: f64| a.get(k).map_or(default, |v| v.parse().expect("a number"));
     let (nc, na) = (arg(1, 35.0) as usize, arg(2, 25.0) as usize);
-    let (levels, every) = (arg(3, 2.0) as usize, arg(4, 10.0));
+    let (levels, every) = (arg(3, 3.0) as usize, arg(4, 10.0));
     let mut params = Parameters::default();
     params.numerics.n_circ = nc;
     params.numerics.n_axial = na;
+    params.hd.threshold = arg(6, params.hd.threshold);
     if a.get(5).is_some_and(|v| v == "deformed") {
         params.deformation.enabled = true;
         params.contact.method = pistongap::params::CorrectionMethod::Iterative;
@@ -44,7 +46,7 @@ fn main() {
     let mut csv = std::fs::File::create(&out).expect("the CSV");
     writeln!(
         csv,
-        "shaft_angle_deg,cells,stressed_cells,required_N,carried_N,share,smallest_film_m,offset_m,converged,sweeps"
+        "shaft_angle_deg,cells,stressed_cells,required_N,carried_N,share,smallest_film_m,offset_m,converged,sweeps,refined_cells"
     )
     .unwrap();
     let started = std::time::Instant::now();
@@ -63,7 +65,7 @@ fn main() {
             carried += usize::from(r.share >= 1.0);
             writeln!(
                 csv,
-                "{:.3},{},{},{:.6e},{:.6e},{:.6},{:.6e},{:.6e},{},{}",
+                "{:.3},{},{},{:.6e},{:.6e},{:.6},{:.6e},{:.6e},{},{},{}",
                 phi.to_degrees(),
                 r.cells,
                 r.seeds,
@@ -73,13 +75,15 @@ fn main() {
                 r.smallest_film,
                 r.offset,
                 r.converged,
-                r.sweeps
+                r.sweeps,
+                r.refined_cells
             )
             .unwrap();
         }
     }
     println!(
-        "{count} patches over a revolution ({nc} x {na} cells, {levels} levels, every {every}°): {carried} carry their load; {:.1} s; wrote {out}",
+        "{count} patches over a revolution ({nc} x {na} cells, {levels} levels at U_h {}, every {every}°): {carried} carry their load; {:.1} s; wrote {out}",
+        params.hd.threshold,
         started.elapsed().as_secs_f64()
     );
 }

@@ -789,22 +789,31 @@ pub enum HdModel {
 }
 
 /// The high-definition model's settings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct HdParams {
     pub model: HdModel,
-    /// Levels of uniform refinement of a patch's box (each halves the cells' sides).
+    /// Most levels of refinement of a patch's box beyond the standard cells (each halves
+    /// the cells' sides where the film is non-uniform).
     pub levels: usize,
+    /// A cell is refined where the film's non-uniformity `U_h` to a neighbour exceeds this
+    /// (the thesis' 0.3).
+    #[serde(default = "hd_threshold")]
+    pub threshold: f64,
 }
 
-/// The most levels of the patch analysis: its boxes are solved densely (the cost grows as
-/// the cube of the cells), and 4–5 levels need the adaptive levels' composite solve.
-pub const HD_MAX_LEVELS: usize = 3;
+fn hd_threshold() -> f64 {
+    crate::hd::levels::THRESHOLD
+}
+
+/// The most levels of the patch analysis (the thesis' five).
+pub const HD_MAX_LEVELS: usize = crate::hd::levels::MAX_LEVELS;
 
 impl Default for HdParams {
     fn default() -> Self {
         Self {
             model: HdModel::Off,
-            levels: 2,
+            levels: 3,
+            threshold: hd_threshold(),
         }
     }
 }
@@ -815,10 +824,10 @@ impl HdParams {
             return Err(ParamError::new(
                 "hd_levels",
                 self.levels as f64,
-                format!("must be 1 to {HD_MAX_LEVELS} (more need the adaptive levels)"),
+                format!("must be 1 to {HD_MAX_LEVELS}"),
             ));
         }
-        Ok(())
+        in_range("hd_threshold", self.threshold, 1e-3, 0.99)
     }
 }
 

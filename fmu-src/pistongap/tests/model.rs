@@ -1646,9 +1646,17 @@ fn the_hd_analysis_reports_the_patches_of_the_standard_state() {
 }
 
 #[test]
-fn hd_levels_beyond_the_coupled_solve_are_refused_by_name() {
-    let mut p = Parameters::default();
-    p.hd.levels = 4;
-    let e = PistonGapModel::new(p).err().expect("refused").to_string();
-    assert!(e.contains("hd_levels"), "{e}");
+fn hd_levels_beyond_five_and_bad_thresholds_are_refused_by_name() {
+    for (levels, threshold, name) in [
+        (6, 0.3, "hd_levels"),
+        (0, 0.3, "hd_levels"),
+        (3, 0.0, "hd_threshold"),
+        (3, f64::NAN, "hd_threshold"),
+    ] {
+        let mut p = Parameters::default();
+        p.hd.levels = levels;
+        p.hd.threshold = threshold;
+        let e = PistonGapModel::new(p).err().expect("refused").to_string();
+        assert!(e.contains(name), "{e}");
+    }
 }

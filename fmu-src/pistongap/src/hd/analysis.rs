@@ -9,20 +9,22 @@
 //! stress where it loads the solids (the iterative correction); with rigid standard surfaces
 //! the whole pressure above the case's.
 //!
-//! Named simplifications of this first analysis: the patch's box is refined uniformly
-//! (`levels` times by two; not yet the adaptive levels); the refined film is steady at the
-//! instant (no squeeze); the surfaces slide at the piston's spin and stroke speeds; the oil
-//! has one temperature per patch (with heat, the film's mean over the patch's box; else the
-//! isothermal model's `T_film`).
+//! The patch's box is refined adaptively (up to `levels` levels where the film's `U_h`
+//! exceeds `hd_threshold`, [`crate::hd::composite`]), the leaves of all levels solved
+//! together. Named simplifications: the refined film is steady at the instant (no squeeze);
+//! the surfaces slide at the piston's spin and stroke speeds; the oil has one temperature per
+//! patch (with heat, the film's mean over the patch's box; else the isothermal model's
+//! `T_film`).
 
 use crate::Inputs;
 use crate::fields::GapFields;
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
-use crate::hd::halfspace::{CellKernel, HalfSpace};
+use crate::hd::composite::{Composite, CompositeProblem, LeafKernel};
+use crate::hd::halfspace::HalfSpace;
 use crate::hd::levels::Level;
 use crate::hd::patch::{Patch, patches};
-use crate::hd::solve::{PatchFilm, PatchProblem, RefinedFilm};
+use crate::hd::solve::{COUPLED_CELLS, PatchFilm, RefinedFilm};
 use crate::motion::kinematics::piston_motion;
 use crate::params::{CorrectionMethod, Geometry, Parameters};
 
@@ -44,7 +46,7 @@ pub struct PatchReport {
     /// Whether the refined film's pressure settled at that offset, and in how many sweeps.
     pub converged: bool,
     pub sweeps: usize,
-    /// Refined cells of the patch's box.
+    /// Leaves of the patch's adaptive levels (cells of every level not refined further).
     pub refined_cells: usize,
 }
 
@@ -96,8 +98,8 @@ pub fn surface_speed(g: &Geometry, phi: f64, inputs: &Inputs) -> (f64, f64) {
     )
 }
 
-/// The patches of the standard model's instant `fields` analysed on refined cells
-/// (`levels` halvings of the standard cells). `surface_speed`: the piston's surface speed
+/// The patches of the standard model's instant `fields` analysed on refined cells (up to
+/// `levels` halvings of the standard cells where the film is non-uniform). `surface_speed`: the piston's surface speed
 /// around the bore (spin) and along it (stroke, towards the case end positive), m/s.
 pub fn analyse(
     fields: &GapFields,
@@ -155,67 +157,55 @@ pub fn analyse(
                 vec![params.p_case; p_ring.len()]
             };
             let loaded: Vec<f64> = p_ring.iter().zip(&sigma_ring).map(|(p, s)| p + s).collect();
-            let s = 1usize << levels;
-            let (nx, ny) = (nx0 * s, ny0 * s);
-            let (hx, hy) = (grid.dx() / s as f64, grid.dy() / s as f64);
-            // Fine cell centres in the ring's coordinates (the box starts one cell in).
-            let at = |i: usize, j: usize| {
-                (
-                    grid.dx() + (i as f64 + 0.5) * hx,
-                    grid.dy() + (j as f64 + 0.5) * hy,
-                )
-            };
-            let fine = |v: &[f64]| -> Vec<f64> {
-                (0..nx * ny)
-                    .map(|k| {
-                        let (x, y) = at(k % nx, k / nx);
-                        coarse.interpolate(v, x, y)
-                    })
-                    .collect()
-            };
-            let h0 = fine(&coarse.h);
-            let required_field = fine(&loaded);
-            let p_std = fine(&carried_already);
-            let start: Vec<f64> = fine(&p_ring).iter().map(|p| p.max(params.p_cav)).collect();
-            let border = |points: Vec<(f64, f64)>| -> Vec<f64> {
-                points
-                    .into_iter()
-                    .map(|(x, y)| coarse.interpolate(&p_ring, x, y))
-                    .collect()
-            };
+            // The box's adaptive levels, in the ring's coordinates one standard cell in.
             let (x0, y0) = (grid.dx(), grid.dy());
-            let (x1, y1) = (x0 + nx0 as f64 * grid.dx(), y0 + ny0 as f64 * grid.dy());
-            let south = border((0..nx).map(|i| (at(i, 0).0, y0)).collect());
-            let north = border((0..nx).map(|i| (at(i, 0).0, y1)).collect());
-            let west = border((0..ny).map(|j| (x0, at(0, j).1)).collect());
-            let east = border((0..ny).map(|j| (x1, at(0, j).1)).collect());
-            let dh_dt = vec![0.0; nx * ny];
+            let in_ring = |v: &[f64], (x, y): (f64, f64)| coarse.interpolate(v, x0 + x, y0 + y);
+            let composite = Composite::refine(
+                nx0,
+                ny0,
+                (grid.dx(), grid.dy()),
+                |x, y| in_ring(&coarse.h, (x, y)),
+                params.hd.threshold,
+                levels,
+            );
+            let leaves = &composite.leaves;
+            let on_leaves =
+                |v: &[f64]| -> Vec<f64> { leaves.iter().map(|l| in_ring(v, (l.x, l.y))).collect() };
+            let h0 = &composite.film;
+            let required_field = on_leaves(&loaded);
+            let p_std = on_leaves(&carried_already);
+            let start: Vec<f64> = on_leaves(&p_ring)
+                .iter()
+                .map(|p| p.max(params.p_cav))
+                .collect();
+            let border: Vec<f64> = composite
+                .border
+                .iter()
+                .map(|&q| in_ring(&p_ring, q))
+                .collect();
+            let dh_dt = vec![0.0; composite.len()];
             // One oil temperature per patch: the film's mean over the box's standard cells.
             let temperature = film_temperature.map_or(params.fluid.t_film, |t| {
                 let box_t = ring(t);
                 box_t.iter().sum::<f64>() / box_t.len() as f64
             });
-            let kernel = CellKernel::new(&half_space, nx, ny, hx, hy);
-            let problem = PatchProblem {
-                nx,
-                ny,
-                hx,
-                hy,
-                h0: &h0,
+            let analysed = composite.len() <= COUPLED_CELLS;
+            let kernel = analysed.then(|| LeafKernel::new(&half_space, &composite));
+            let problem = CompositeProblem {
+                grid: &composite,
+                h0,
                 dh_dt: &dh_dt,
                 u: (0.5 * surface_speed.0, 0.5 * surface_speed.1),
-                south: &south,
-                north: &north,
-                west: &west,
-                east: &east,
+                border: &border,
                 fluid,
                 temperature,
                 p_cav: params.p_cav,
-                elastic: Some((&kernel, &p_std)),
+                elastic: kernel.as_ref().map(|k| (k, p_std.as_slice())),
             };
             let required = required_field
                 .iter()
-                .map(|p| (p - params.p_cav) * hx * hy)
+                .zip(leaves)
+                .map(|(p, leaf)| (p - params.p_cav) * leaf.area())
                 .sum::<f64>();
             let smallest = h0.iter().fold(f64::MAX, |m, &h| m.min(h));
             let report = |share: f64, best: Option<&PatchFilm>| PatchReport {
@@ -229,9 +219,9 @@ pub fn analyse(
                 offset: best.map_or(0.0, |b| b.offset),
                 converged: best.is_some_and(|b| b.converged),
                 sweeps: best.map_or(0, |b| b.sweeps),
-                refined_cells: nx * ny,
+                refined_cells: composite.len(),
             };
-            if !problem.coupled() {
+            if !analysed {
                 // Beyond the coupled solve the relaxation does not settle (and takes minutes):
                 // the patch is reported, not analysed.
                 return report(0.0, None);
