@@ -172,7 +172,7 @@ impl Composite {
             fine.active[2 * i + 2 * j * fine.nx]
         };
         let mut leaf_of: Vec<Vec<Option<usize>>> = Vec::with_capacity(levels.len());
-        let (mut leaves, mut film) = (Vec::new(), Vec::new());
+        let (mut leaves, mut film, mut cells) = (Vec::new(), Vec::new(), Vec::new());
         for (l, level) in levels.iter().enumerate() {
             let ids = (0..level.nx * level.ny)
                 .map(|k| {
@@ -186,6 +186,7 @@ impl Composite {
                             hy: level.hy,
                         });
                         film.push(level.h[k]);
+                        cells.push(k);
                         leaves.len() - 1
                     })
                 })
@@ -200,10 +201,7 @@ impl Composite {
         for (a, leaf) in leaves.iter().enumerate() {
             let level = &levels[leaf.level];
             let (nx, ny) = (level.nx as isize, level.ny as isize);
-            let k = leaf_of[leaf.level]
-                .iter()
-                .position(|&id| id == Some(a))
-                .expect("a leaf's cell");
+            let k = cells[a];
             let (i, j) = ((k % level.nx) as isize, (k / level.nx) as isize);
             for (di, dj) in [(1isize, 0isize), (-1, 0), (0, 1), (0, -1)] {
                 let along_x = di != 0;
@@ -746,6 +744,45 @@ mod tests {
             );
             let error = (load / reference - 1.0).abs();
             assert!(error <= within, "{threshold}: {load} against {reference}");
+        }
+    }
+
+    #[test]
+    fn every_leaf_side_is_covered_by_its_faces_once() {
+        // A sharp dimple refines a few cells four times beside coarse ones: leaves of levels
+        // that differ by more than one meet. Each side of every leaf is tiled by its faces
+        // (to finer leaves, one coarser leaf, or the border), each face counted once.
+        let dimple = |x: f64, y: f64| {
+            0.2e-6 + 3e-6 * (1.0 - (-((x - 1.4e-4).powi(2) + (y - 1.4e-4).powi(2)) / 2e-9).exp())
+        };
+        let grid = Composite::refine(4, 3, (1e-4, 1e-4), dimple, 0.3, 4);
+        assert!(grid.depth >= 3, "depth {}", grid.depth);
+        let jumps = grid.faces.iter().any(|f| match f.b {
+            Beyond::Leaf(b) => grid.leaves[f.a].level >= grid.leaves[b].level + 2,
+            Beyond::Border(_) => false,
+        });
+        assert!(jumps, "leaves two levels apart meet");
+        let area: f64 = grid.leaves.iter().map(Leaf::area).sum();
+        assert!(
+            (area / 12e-8 - 1.0).abs() < 1e-12,
+            "the leaves tile the box"
+        );
+        for (k, leaf) in grid.leaves.iter().enumerate() {
+            // Per side (normal along x or y, outwards sign): the faces' lengths.
+            let mut sides = [0.0; 4];
+            for &f in &grid.faces_of[k] {
+                let face = &grid.faces[f];
+                let outward = if face.a == k { face.sign } else { -face.sign };
+                let side = usize::from(face.along_x) * 2 + usize::from(outward > 0.0);
+                sides[side] += face.length;
+            }
+            for (side, length) in sides.iter().enumerate() {
+                let expected = if side >= 2 { leaf.hy } else { leaf.hx };
+                assert!(
+                    (length / expected - 1.0).abs() < 1e-12,
+                    "leaf {k} {leaf:?}: side {side} covered {length} of {expected}"
+                );
+            }
         }
     }
 }
