@@ -26,7 +26,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::fluid::Fluid;
 use crate::hd::halfspace::{HalfSpace, love};
 use crate::hd::levels::Level;
-use crate::hd::solve::{COUPLED_CELLS, PatchFilm, RefinedFilm, cell_state};
+use crate::hd::solve::{COUPLED_CELLS, PatchFilm, RefinedFilm, cell_state, newton_on_the_floor};
 
 /// A leaf of the composite grid: its level, centre and size, m (from the box's corner).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -357,10 +357,6 @@ struct Fields {
     squeeze: Vec<f64>,
 }
 
-/// Newton iterations at most, and the largest scaled residual that counts as solved.
-const NEWTON_ITERATIONS: usize = 60;
-const NEWTON_TOLERANCE: f64 = 1e-9;
-
 impl CompositeProblem<'_> {
     fn cell(&self, k: usize, p: f64, h: f64) -> (f64, f64, f64) {
         cell_state(self.fluid, self.temperature, p, h, self.dh_dt[k])
@@ -457,17 +453,16 @@ impl CompositeProblem<'_> {
     }
 
     /// Newton's method on the leaf pressures with the film `h0 + offset + w(p - p_std)`, as
-    /// the uniform grid's coupled solve: per leaf the mass balance where the film is full and
-    /// `p = p_cav` where it cavitates (a semi-smooth `min` row), the local derivatives by
-    /// differences, the half-space's coefficients the exact `dh/dp`, a backtracking line
-    /// search on the sum of squares that keeps the film open.
+    /// the uniform grid's coupled solve ([`newton_on_the_floor`]): per leaf the mass balance
+    /// where the film is full and `p = p_cav` where it cavitates (a semi-smooth `min` row),
+    /// the local derivatives by differences, the half-space's coefficients the exact `dh/dp`.
     fn newton(&self, offset: f64, start: &[f64]) -> PatchFilm {
         let n = self.grid.len();
         let p_unit = start
             .iter()
             .fold(1e5f64, |m, &p| m.max((p - self.p_cav).abs()));
-        let mut p: Vec<f64> = start.iter().map(|&p| p.max(self.p_cav)).collect();
-        let mut h = self.film_of(&p, offset);
+        let p: Vec<f64> = start.iter().map(|&p| p.max(self.p_cav)).collect();
+        let h = self.film_of(&p, offset);
         if h.iter().any(|&h| h.is_nan() || h <= 0.0) {
             return self.result(p, h, offset, 0, (false, true));
         }
@@ -483,42 +478,11 @@ impl CompositeProblem<'_> {
                 .map(|k| ((p[k] - self.p_cav) / p_unit).min(self.balance(k, p, &f).0 / scale[k]))
                 .collect()
         };
-        let norm = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let merit = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
-        let mut r = residual(&p, &h);
-        let mut iterations = 0;
-        while norm(&r) > NEWTON_TOLERANCE {
-            if iterations == NEWTON_ITERATIONS {
-                return self.result(p, h, offset, iterations, (false, false));
-            }
-            iterations += 1;
-            let Some(step) = self.newton_step(&p, &h, &r, &scale, p_unit) else {
-                return self.result(p, h, offset, iterations, (false, false));
-            };
-            let mut t = 1.0;
-            let mut open = false;
-            loop {
-                let trial: Vec<f64> = p
-                    .iter()
-                    .zip(&step)
-                    .map(|(p, d)| (p + t * d).max(self.p_cav))
-                    .collect();
-                let h_trial = self.film_of(&trial, offset);
-                if h_trial.iter().all(|&h| h > 0.0) {
-                    open = true;
-                    let r_trial = residual(&trial, &h_trial);
-                    if merit(&r_trial) < merit(&r) {
-                        (p, h, r) = (trial, h_trial, r_trial);
-                        break;
-                    }
-                }
-                t *= 0.5;
-                if t < 1e-6 {
-                    return self.result(p, h, offset, iterations, (false, !open));
-                }
-            }
-        }
-        self.result(p, h, offset, iterations, (true, false))
+        let step = |p: &[f64], h: &[f64], r: &[f64]| self.newton_step(p, h, r, &scale, p_unit);
+        let film_of = |p: &[f64]| self.film_of(p, offset);
+        let (p, h, iterations, status) =
+            newton_on_the_floor(p, h, self.p_cav, film_of, residual, step);
+        self.result(p, h, offset, iterations, status)
     }
 
     /// Newton's step for the residual `r`.

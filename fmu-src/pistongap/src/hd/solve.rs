@@ -375,6 +375,61 @@ pub const COUPLED_CELLS: usize = 1600;
 const NEWTON_ITERATIONS: usize = 60;
 const NEWTON_TOLERANCE: f64 = 1e-9;
 
+/// Newton's method on pressures above the floor `p_cav` whose film `film_of(p)` follows them
+/// (the refined films' coupled solve): from `(p, h)`, the step `step(p, h, r)` for the
+/// residual `r = residual(p, h)`, projected on the floor (a cavitated cell's row asks for
+/// `p = p_cav`, and a step short of it must not leave the pressure below) and halved until it
+/// keeps the film open and lowers the sum of squares (Newton's step descends on it), until
+/// the largest residual is below [`NEWTON_TOLERANCE`]. Returns the last iterate, the
+/// iterations, and whether it converged and whether the film collapsed (no step kept it open).
+pub(crate) fn newton_on_the_floor(
+    mut p: Vec<f64>,
+    mut h: Vec<f64>,
+    p_cav: f64,
+    film_of: impl Fn(&[f64]) -> Vec<f64>,
+    residual: impl Fn(&[f64], &[f64]) -> Vec<f64>,
+    step: impl Fn(&[f64], &[f64], &[f64]) -> Option<Vec<f64>>,
+) -> (Vec<f64>, Vec<f64>, usize, (bool, bool)) {
+    let norm = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let merit = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let mut r = residual(&p, &h);
+    let mut iterations = 0;
+    while norm(&r) > NEWTON_TOLERANCE {
+        if iterations == NEWTON_ITERATIONS {
+            return (p, h, iterations, (false, false));
+        }
+        iterations += 1;
+        let Some(d) = step(&p, &h, &r) else {
+            return (p, h, iterations, (false, false));
+        };
+        let mut t = 1.0;
+        let mut open = false;
+        loop {
+            let trial: Vec<f64> = p
+                .iter()
+                .zip(&d)
+                .map(|(p, d)| (p + t * d).max(p_cav))
+                .collect();
+            let h_trial = film_of(&trial);
+            if h_trial.iter().all(|&h| h > 0.0) {
+                open = true;
+                let r_trial = residual(&trial, &h_trial);
+                if merit(&r_trial) < merit(&r) {
+                    (p, h, r) = (trial, h_trial, r_trial);
+                    break;
+                }
+            }
+            t *= 0.5;
+            if t < 1e-6 {
+                // No step lowers the residual: the surfaces meet if none kept the film open,
+                // else the solve is stuck.
+                return (p, h, iterations, (false, !open));
+            }
+        }
+    }
+    (p, h, iterations, (true, false))
+}
+
 impl PatchProblem<'_> {
     /// Newton's method on the cell pressures with the film `h0 + offset + w(p - p_std)`, the
     /// half-space's influence coefficients the exact `dh/dp` (the line contact's method,
@@ -402,8 +457,8 @@ impl PatchProblem<'_> {
                 .map(|(h0, w)| h0 + offset + w)
                 .collect()
         };
-        let mut p: Vec<f64> = start.iter().map(|&p| p.max(self.p_cav)).collect();
-        let mut h = film_of(&p);
+        let p: Vec<f64> = start.iter().map(|&p| p.max(self.p_cav)).collect();
+        let h = film_of(&p);
         if h.iter().any(|&h| h.is_nan() || h <= 0.0) {
             return self.film(p, h, offset, 0, (false, true));
         }
@@ -428,47 +483,11 @@ impl PatchProblem<'_> {
                 })
                 .collect()
         };
-        let norm = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        // The line search's merit: Newton's step descends on the sum of squares.
-        let merit = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
-        let mut r = residual(&p, &h);
-        let mut iterations = 0;
-        while norm(&r) > NEWTON_TOLERANCE {
-            if iterations == NEWTON_ITERATIONS {
-                return self.film(p, h, offset, iterations, (false, false));
-            }
-            iterations += 1;
-            let Some(step) = self.newton_step(&p, &h, &r, &scale, p_unit, kernel) else {
-                return self.film(p, h, offset, iterations, (false, false));
-            };
-            let mut t = 1.0;
-            let mut open = false;
-            loop {
-                // Projected on the floor: a cavitated cell's row asks for `p = p_cav`, and a
-                // step short of it must not leave the pressure below.
-                let trial: Vec<f64> = p
-                    .iter()
-                    .zip(&step)
-                    .map(|(p, d)| (p + t * d).max(self.p_cav))
-                    .collect();
-                let h_trial = film_of(&trial);
-                if h_trial.iter().all(|&h| h > 0.0) {
-                    open = true;
-                    let r_trial = residual(&trial, &h_trial);
-                    if merit(&r_trial) < merit(&r) {
-                        (p, h, r) = (trial, h_trial, r_trial);
-                        break;
-                    }
-                }
-                t *= 0.5;
-                if t < 1e-6 {
-                    // No step lowers the residual: the surfaces meet if none kept the film
-                    // open, else the solve is stuck.
-                    return self.film(p, h, offset, iterations, (false, !open));
-                }
-            }
-        }
-        self.film(p, h, offset, iterations, (true, false))
+        let step =
+            |p: &[f64], h: &[f64], r: &[f64]| self.newton_step(p, h, r, &scale, p_unit, kernel);
+        let (p, h, iterations, status) =
+            newton_on_the_floor(p, h, self.p_cav, film_of, residual, step);
+        self.film(p, h, offset, iterations, status)
     }
 
     /// Cell `k`'s conductance `rho h³ / (12 mu)`, `rho h` and `rho dh/dt` at pressure `p`
