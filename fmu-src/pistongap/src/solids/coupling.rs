@@ -22,8 +22,10 @@ use crate::solids::influence::{SpectralInfluence, TubeKind, TubeModel};
 use crate::solids::mesh_influence::{MeshInfluence, MeshModel};
 use std::path::Path;
 
-/// History of the loop's Anderson acceleration.
+/// History of the loop's Anderson acceleration, and the iterations after which a loop that has
+/// not converged starts its acceleration afresh with half the relaxation.
 const ANDERSON_DEPTH: usize = 10;
+const RESTART_EVERY: usize = 20;
 
 /// The elastic bodies around the gap: their influence matrices, applied.
 #[derive(Debug)]
@@ -224,8 +226,11 @@ impl Solids {
     /// the current deformation, the deformation of the pressure it leaves (`pressure`), the
     /// next deformation by Anderson acceleration (IQN-ILS: the few cells where the film
     /// pressure reacts strongly to the deformation make a plain or relaxed iteration
-    /// oscillate), until it changes by less than `settings.tol`. Returns the best iterate: the
-    /// last one when the loop converged.
+    /// oscillate), until it changes by less than `settings.tol`; every [`RESTART_EVERY`]
+    /// iterations without convergence the acceleration starts afresh with half the relaxation
+    /// (where a loop stalls, the film's and the contact's active sets switch between iterates
+    /// and the old secant pairs mislead). Returns the best iterate: the last one when the loop
+    /// converged.
     ///
     /// With `contact` (the iterative correction) the loop's iterate is the deformation by the
     /// film pressure alone; at every iterate the contact stress `sigma` that keeps the film it
@@ -269,6 +274,7 @@ impl Solids {
         let mut new = vec![0.0; n];
         let mut piston_part = piston_start.to_vec();
         let mut acceleration = Anderson::new(ANDERSON_DEPTH, settings.relaxation);
+        let mut restarts = 0;
         let mut best: Option<(f64, Coupled<T>)> = None;
         let mut iterations = 0;
         loop {
@@ -341,6 +347,13 @@ impl Solids {
                 return Ok(best);
             }
             let r: Vec<f64> = new.iter().zip(&x).map(|(a, b)| a - b).collect();
+            if iterations.is_multiple_of(RESTART_EVERY) {
+                // Stalled: the secant pairs of a stalled loop are of active sets that switch
+                // between iterates; start afresh with half the relaxation.
+                restarts += 1;
+                let beta = settings.relaxation * 0.5f64.powi(restarts);
+                acceleration = Anderson::new(ANDERSON_DEPTH, beta);
+            }
             x = acceleration.next(&x, &r);
         }
     }
