@@ -26,7 +26,10 @@ use nalgebra::{DMatrix, DVector};
 use crate::fluid::Fluid;
 use crate::hd::halfspace::{HalfSpace, love};
 use crate::hd::levels::Level;
-use crate::hd::solve::{COUPLED_CELLS, PatchFilm, RefinedFilm, cell_state, newton_on_the_floor};
+use crate::hd::solve::{
+    COUPLED_CELLS, CellFields, PatchFilm, RefinedFilm, cell_state, newton_on_the_floor,
+    newton_step_by_differences,
+};
 
 /// A leaf of the composite grid: its level, centre and size, m (from the box's corner).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -350,34 +353,18 @@ pub struct CompositeProblem<'a> {
     pub elastic: Option<(&'a LeafKernel, &'a [f64])>,
 }
 
-/// Per leaf: conductance, `rho h` and `rho dh/dt`.
-struct Fields {
-    cond: Vec<f64>,
-    rho_h: Vec<f64>,
-    squeeze: Vec<f64>,
-}
-
 impl CompositeProblem<'_> {
     fn cell(&self, k: usize, p: f64, h: f64) -> (f64, f64, f64) {
         cell_state(self.fluid, self.temperature, p, h, self.dh_dt[k])
     }
 
-    fn fields(&self, p: &[f64], h: &[f64]) -> Fields {
-        let n = p.len();
-        let mut f = Fields {
-            cond: vec![0.0; n],
-            rho_h: vec![0.0; n],
-            squeeze: vec![0.0; n],
-        };
-        for k in 0..n {
-            (f.cond[k], f.rho_h[k], f.squeeze[k]) = self.cell(k, p[k], h[k]);
-        }
-        f
+    fn fields(&self, p: &[f64], h: &[f64]) -> CellFields {
+        CellFields::of(p, h, |k, p, h| self.cell(k, p, h))
     }
 
     /// Leaf `k`'s mass balance per unit area, `sum of its faces' outflows / area + squeeze`,
     /// and its diagonal (the pressure terms' `sum g / area`).
-    fn balance(&self, k: usize, p: &[f64], f: &Fields) -> (f64, f64) {
+    fn balance(&self, k: usize, p: &[f64], f: &CellFields) -> (f64, f64) {
         let grid = self.grid;
         let (mut out, mut diag) = (0.0, 0.0);
         for &i in &grid.faces_of[k] {
@@ -485,7 +472,7 @@ impl CompositeProblem<'_> {
         self.result(p, h, offset, iterations, status)
     }
 
-    /// Newton's step for the residual `r`.
+    /// Newton's step for the residual `r` ([`newton_step_by_differences`]).
     fn newton_step(
         &self,
         p: &[f64],
@@ -494,52 +481,22 @@ impl CompositeProblem<'_> {
         scale: &[f64],
         p_unit: f64,
     ) -> Option<Vec<f64>> {
-        let n = self.grid.len();
-        let mut f = self.fields(p, h);
-        let flux = |k: usize, p: &[f64], f: &Fields| self.balance(k, p, f).0 / scale[k];
-        let base: Vec<f64> = (0..n).map(|k| flux(k, p, &f)).collect();
-        let cavitated: Vec<bool> = (0..n)
-            .map(|k| (p[k] - self.p_cav) / p_unit <= base[k])
-            .collect();
-        let mut jac = DMatrix::<f64>::zeros(n, n);
-        let mut d_h: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-        let mut p_t = p.to_vec();
-        for m in 0..n {
-            let saved = (f.cond[m], f.rho_h[m], f.squeeze[m]);
-            let stencil = self.grid.stencil(m);
-            let dp = 1e-7 * p_unit;
-            p_t[m] = p[m] + dp;
-            (f.cond[m], f.rho_h[m], f.squeeze[m]) = self.cell(m, p_t[m], h[m]);
-            for &k in &stencil {
-                if !cavitated[k] {
-                    jac[(k, m)] += (flux(k, &p_t, &f) - base[k]) / dp * p_unit;
-                }
-            }
-            p_t[m] = p[m];
-            let dh = 1e-7 * h[m];
-            (f.cond[m], f.rho_h[m], f.squeeze[m]) = self.cell(m, p[m], h[m] + dh);
-            for &k in &stencil {
-                d_h[k].push((m, (flux(k, p, &f) - base[k]) / dh));
-            }
-            (f.cond[m], f.rho_h[m], f.squeeze[m]) = saved;
-        }
-        for k in 0..n {
-            if cavitated[k] {
-                jac[(k, k)] = 1.0;
-                continue;
-            }
-            // Through the film: `dh_m / dp_l` is the half-space's coefficient.
-            if let Some((kernel, _)) = self.elastic {
-                for &(m, d) in &d_h[k] {
-                    for l in 0..n {
-                        jac[(k, l)] += d * kernel.matrix[(m, l)] * p_unit;
-                    }
-                }
-            }
-        }
-        let rhs = DVector::from_iterator(n, r.iter().map(|v| -v));
-        let step = jac.lu().solve(&rhs)?;
-        Some(step.iter().map(|s| s * p_unit).collect())
+        let flux = |k: usize, p: &[f64], f: &CellFields| self.balance(k, p, f).0 / scale[k];
+        let coefficient = self
+            .elastic
+            .map(|(kernel, _)| move |m: usize, l: usize| kernel.matrix[(m, l)]);
+        newton_step_by_differences(
+            p,
+            h,
+            r,
+            (p_unit, self.p_cav),
+            |k, p, h| self.cell(k, p, h),
+            |m| self.grid.stencil(m),
+            flux,
+            coefficient
+                .as_ref()
+                .map(|c| c as &dyn Fn(usize, usize) -> f64),
+        )
     }
 }
 
@@ -582,7 +539,7 @@ mod tests {
     #[test]
     fn the_uniformly_refined_composite_grid_is_the_uniform_solve() {
         // Every cell split twice: the composite grid's leaves are the uniform grid's cells,
-        // and both solves give the same film, pressure and load.
+        // and both solves give the same pressure and load.
         let (nx0, ny0, h) = (4, 3, 1e-4);
         let grid = Composite::uniform(nx0, ny0, (h, h), film, 2);
         let (nx, ny, hf) = (16, 12, 0.25e-4);
@@ -655,10 +612,9 @@ mod tests {
         }
     }
 
-    /// A pad whose film closes to 50 nm in a narrow valley across the box: the steep part
-    /// is refined, the rest stays coarse.
-    fn valley(x: f64, y: f64) -> f64 {
-        let _ = y;
+    /// A pad whose film closes to 0.1 µm in a valley across the box: the steep part is
+    /// refined, the rest stays coarse.
+    fn valley(x: f64, _y: f64) -> f64 {
         0.1e-6 + 1.5e-6 * (1.0 - (-((x - 2.2e-4) / 8e-5).powi(2)).exp()) + 2.0e-3 * x
     }
 

@@ -181,6 +181,95 @@ pub(crate) fn cell_state(
     (s.rho * h.powi(3) / (12.0 * s.mu), s.rho * h, s.rho * dh_dt)
 }
 
+/// Per cell of a refined film: conductance `rho h³ / (12 mu)`, `rho h` and `rho dh/dt`.
+pub(crate) struct CellFields {
+    pub cond: Vec<f64>,
+    pub rho_h: Vec<f64>,
+    pub squeeze: Vec<f64>,
+}
+
+impl CellFields {
+    /// `cell(k, p_k, h_k)` of every cell.
+    pub(crate) fn of(
+        p: &[f64],
+        h: &[f64],
+        cell: impl Fn(usize, f64, f64) -> (f64, f64, f64),
+    ) -> Self {
+        let n = p.len();
+        let mut f = Self {
+            cond: vec![0.0; n],
+            rho_h: vec![0.0; n],
+            squeeze: vec![0.0; n],
+        };
+        for k in 0..n {
+            (f.cond[k], f.rho_h[k], f.squeeze[k]) = cell(k, p[k], h[k]);
+        }
+        f
+    }
+}
+
+/// Newton's step for the residual `r` of a refined film's coupled solve
+/// ([`newton_on_the_floor`]; pressures in units of `p_unit`): each cell's scaled flux balance
+/// `flux(k, p, fields)`, its local derivatives by differences — perturbing cell `m` moves the
+/// balance of the cells of `stencil(m)` through its pressure and through its film (`cell`
+/// gives its properties) —, the film's response to the pressure the half-space's
+/// `coefficient(m, l) = dh_m / dp_l` (none for rigid surfaces), and a cavitated cell's row
+/// `p = p_cav`. `None` where the Jacobian is singular.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn newton_step_by_differences(
+    p: &[f64],
+    h: &[f64],
+    r: &[f64],
+    (p_unit, p_cav): (f64, f64),
+    cell: impl Fn(usize, f64, f64) -> (f64, f64, f64),
+    stencil: impl Fn(usize) -> Vec<usize>,
+    flux: impl Fn(usize, &[f64], &CellFields) -> f64,
+    coefficient: Option<&dyn Fn(usize, usize) -> f64>,
+) -> Option<Vec<f64>> {
+    let n = p.len();
+    let mut f = CellFields::of(p, h, &cell);
+    let base: Vec<f64> = (0..n).map(|k| flux(k, p, &f)).collect();
+    let cavitated: Vec<bool> = (0..n).map(|k| (p[k] - p_cav) / p_unit <= base[k]).collect();
+    let mut jac = DMatrix::<f64>::zeros(n, n);
+    let mut d_h: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    let mut p_t = p.to_vec();
+    for m in 0..n {
+        let saved = (f.cond[m], f.rho_h[m], f.squeeze[m]);
+        let neighbours = stencil(m);
+        let dp = 1e-7 * p_unit;
+        p_t[m] = p[m] + dp;
+        (f.cond[m], f.rho_h[m], f.squeeze[m]) = cell(m, p_t[m], h[m]);
+        for &k in &neighbours {
+            if !cavitated[k] {
+                jac[(k, m)] += (flux(k, &p_t, &f) - base[k]) / dp * p_unit;
+            }
+        }
+        p_t[m] = p[m];
+        let dh = 1e-7 * h[m];
+        (f.cond[m], f.rho_h[m], f.squeeze[m]) = cell(m, p[m], h[m] + dh);
+        for &k in &neighbours {
+            d_h[k].push((m, (flux(k, p, &f) - base[k]) / dh));
+        }
+        (f.cond[m], f.rho_h[m], f.squeeze[m]) = saved;
+    }
+    for k in 0..n {
+        if cavitated[k] {
+            jac[(k, k)] = 1.0;
+            continue;
+        }
+        if let Some(coefficient) = coefficient {
+            for &(m, d) in &d_h[k] {
+                for l in 0..n {
+                    jac[(k, l)] += d * coefficient(m, l) * p_unit;
+                }
+            }
+        }
+    }
+    let rhs = DVector::from_iterator(n, r.iter().map(|v| -v));
+    let step = jac.lu().solve(&rhs)?;
+    Some(step.iter().map(|s| s * p_unit).collect())
+}
+
 impl PatchFilm {
     /// Ranks the films of an offset search: a settled film before an unsettled one, then the
     /// larger load.
@@ -463,22 +552,23 @@ impl PatchProblem<'_> {
             return self.film(p, h, offset, 0, (false, true));
         }
         // The scale of each cell's flux residual: its conductance on the starting film.
+        let cell = |k: usize, p: f64, h: f64| self.cell(k, p, h);
         let scale: Vec<f64> = {
-            let fields = self.fields(&p, &h);
+            let f = CellFields::of(&p, &h, cell);
             (0..n)
                 .map(|k| {
-                    self.row(k % self.nx, k / self.nx, &p, &fields.0, &fields.1, 0.0)
+                    self.row(k % self.nx, k / self.nx, &p, &f.cond, &f.rho_h, 0.0)
                         .0
                 })
                 .map(|d| d.max(f64::MIN_POSITIVE) * p_unit)
                 .collect()
         };
         let residual = |p: &[f64], h: &[f64]| -> Vec<f64> {
-            let (cond, rho_h, squeeze) = self.fields(p, h);
+            let f = CellFields::of(p, h, cell);
             (0..n)
                 .map(|k| {
                     let (diag, rhs) =
-                        self.row(k % self.nx, k / self.nx, p, &cond, &rho_h, squeeze[k]);
+                        self.row(k % self.nx, k / self.nx, p, &f.cond, &f.rho_h, f.squeeze[k]);
                     ((p[k] - self.p_cav) / p_unit).min((diag * p[k] - rhs) / scale[k])
                 })
                 .collect()
@@ -496,16 +586,6 @@ impl PatchProblem<'_> {
         cell_state(self.fluid, self.temperature, p, h, self.dh_dt[k])
     }
 
-    /// [`Self::cell`] of every cell.
-    fn fields(&self, p: &[f64], h: &[f64]) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-        let n = p.len();
-        let (mut cond, mut rho_h, mut squeeze) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        for k in 0..n {
-            (cond[k], rho_h[k], squeeze[k]) = self.cell(k, p[k], h[k]);
-        }
-        (cond, rho_h, squeeze)
-    }
-
     /// Newton's step for the residual `r` (scaled as in [`Self::solve_coupled`]).
     fn newton_step(
         &self,
@@ -517,8 +597,6 @@ impl PatchProblem<'_> {
         kernel: &CellKernel,
     ) -> Option<Vec<f64>> {
         let (nx, ny) = (self.nx, self.ny);
-        let n = nx * ny;
-        let (mut cond, mut rho_h, mut squeeze) = self.fields(p, h);
         let stencil = |k: usize| {
             let (i, j) = (k % nx, k / nx);
             let mut s = vec![k];
@@ -536,59 +614,23 @@ impl PatchProblem<'_> {
             }
             s
         };
-        let flux = |k: usize, p: &[f64], cond: &[f64], rho_h: &[f64], squeeze: &[f64]| {
-            let (diag, rhs) = self.row(k % nx, k / nx, p, cond, rho_h, squeeze[k]);
+        let flux = |k: usize, p: &[f64], f: &CellFields| {
+            let (diag, rhs) = self.row(k % nx, k / nx, p, &f.cond, &f.rho_h, f.squeeze[k]);
             (diag * p[k] - rhs) / scale[k]
         };
-        let base: Vec<f64> = (0..n)
-            .map(|k| flux(k, p, &cond, &rho_h, &squeeze))
-            .collect();
-        let cavitated: Vec<bool> = (0..n)
-            .map(|k| (p[k] - self.p_cav) / p_unit <= base[k])
-            .collect();
-        // Local derivatives by differences: perturbing cell m moves the flux balance of m and
-        // its neighbours, through its pressure and through its film.
-        let mut d_p = vec![Vec::new(); n];
-        let mut d_h = vec![Vec::new(); n];
-        let mut p_t = p.to_vec();
-        for m in 0..n {
-            let saved = (cond[m], rho_h[m], squeeze[m]);
-            let dp = 1e-7 * p_unit;
-            p_t[m] = p[m] + dp;
-            (cond[m], rho_h[m], squeeze[m]) = self.cell(m, p_t[m], h[m]);
-            for k in stencil(m) {
-                let d = (flux(k, &p_t, &cond, &rho_h, &squeeze) - base[k]) / dp * p_unit;
-                d_p[k].push((m, d));
-            }
-            p_t[m] = p[m];
-            let dh = 1e-7 * h[m];
-            (cond[m], rho_h[m], squeeze[m]) = self.cell(m, p[m], h[m] + dh);
-            for k in stencil(m) {
-                let d = (flux(k, p, &cond, &rho_h, &squeeze) - base[k]) / dh;
-                d_h[k].push((m, d));
-            }
-            (cond[m], rho_h[m], squeeze[m]) = saved;
-        }
-        let mut jac = DMatrix::<f64>::zeros(n, n);
-        for k in 0..n {
-            if cavitated[k] {
-                jac[(k, k)] = 1.0;
-                continue;
-            }
-            for &(m, d) in &d_p[k] {
-                jac[(k, m)] += d;
-            }
-            // Through the film: `dh_m / dp_l` is the half-space's coefficient.
-            for &(m, d) in &d_h[k] {
-                let at = (m % nx, m / nx);
-                for l in 0..n {
-                    jac[(k, l)] += d * kernel.coefficient(at, (l % nx, l / nx)) * p_unit;
-                }
-            }
-        }
-        let rhs = DVector::from_iterator(n, r.iter().map(|v| -v));
-        let step = jac.lu().solve(&rhs)?;
-        Some(step.iter().map(|s| s * p_unit).collect())
+        let coefficient =
+            |m: usize, l: usize| kernel.coefficient((m % nx, m / nx), (l % nx, l / nx));
+        let cell = |k: usize, p: f64, h: f64| self.cell(k, p, h);
+        newton_step_by_differences(
+            p,
+            h,
+            r,
+            (p_unit, self.p_cav),
+            cell,
+            stencil,
+            flux,
+            Some(&coefficient),
+        )
     }
 }
 
