@@ -25,7 +25,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::fluid::Fluid;
 use crate::hd::halfspace::{HalfSpace, love};
-use crate::hd::levels::Level;
+use crate::hd::levels::{Hierarchy, Level};
 use crate::hd::solve::{
     COUPLED_CELLS, CellFields, PatchFilm, RefinedFilm, cell_state, newton_on_the_floor,
     newton_step_by_differences,
@@ -137,31 +137,8 @@ impl Composite {
             h: vec![0.0; nx * ny],
         };
         sample(&mut first);
-        let mut levels = vec![first];
-        while levels.len() <= max_levels {
-            let coarse = levels.last().expect("the standard level");
-            let marked: Vec<bool> = (0..coarse.nx * coarse.ny)
-                .map(|k| coarse.active[k] && split(coarse, k))
-                .collect();
-            if !marked.contains(&true) {
-                break;
-            }
-            let (fx, fy) = (2 * coarse.nx, 2 * coarse.ny);
-            let active: Vec<bool> = (0..fx * fy)
-                .map(|k| marked[(k % fx) / 2 + (k / fx / 2) * coarse.nx])
-                .collect();
-            let mut fine = Level {
-                nx: fx,
-                ny: fy,
-                hx: 0.5 * coarse.hx,
-                hy: 0.5 * coarse.hy,
-                active,
-                h: vec![0.0; fx * fy],
-            };
-            sample(&mut fine);
-            levels.push(fine);
-        }
-        Self::from_levels(&levels)
+        let hierarchy = Hierarchy::grow(first, max_levels, split, |_, fine| sample(fine));
+        Self::from_levels(&hierarchy.levels)
     }
 
     /// The leaves of `levels` (active cells not split further) and their faces.

@@ -110,23 +110,44 @@ impl Hierarchy {
         max_levels: usize,
     ) -> Self {
         assert_eq!(h.len(), nx * ny, "one film per cell");
-        let mut levels = vec![Level {
+        let first = Level {
             nx,
             ny,
             hx,
             hy,
             active: vec![true; nx * ny],
             h,
-        }];
+        };
+        let interpolate = |coarse: &Level, fine: &mut Level| {
+            for k in (0..fine.nx * fine.ny).filter(|&k| fine.active[k]) {
+                let (x, y) = fine.centre(k % fine.nx, k / fine.nx);
+                fine.h[k] = coarse.interpolate(&coarse.h, x, y);
+            }
+        };
+        let non_uniform = |level: &Level, k: usize| level.non_uniform(k, threshold);
+        Self::grow(first, max_levels, non_uniform, interpolate)
+    }
+
+    /// The levels from `first`: each level's active cells for which `split(level, k)` holds
+    /// split 2 × 2 into the next, whose film `fill(coarser, finer)` sets, up to `max_levels`
+    /// levels beyond the first or until no cell splits.
+    pub(crate) fn grow(
+        first: Level,
+        max_levels: usize,
+        split: impl Fn(&Level, usize) -> bool,
+        fill: impl Fn(&Level, &mut Level),
+    ) -> Self {
+        let mut levels = vec![first];
         while levels.len() <= max_levels {
-            let coarse = levels.last().expect("level 0");
+            let coarse = levels.last().expect("the first level");
             let marked: Vec<bool> = (0..coarse.nx * coarse.ny)
-                .map(|k| coarse.active[k] && coarse.non_uniform(k, threshold))
+                .map(|k| coarse.active[k] && split(coarse, k))
                 .collect();
-            if !marked.iter().any(|&m| m) {
+            if !marked.contains(&true) {
                 break;
             }
-            let fine = coarse.split(&marked);
+            let mut fine = coarse.children(&marked);
+            fill(coarse, &mut fine);
             levels.push(fine);
         }
         Self { levels }
@@ -194,29 +215,19 @@ impl Hierarchy {
 }
 
 impl Level {
-    /// The next level: the `marked` cells split into 2 × 2, their film interpolated.
-    fn split(&self, marked: &[bool]) -> Level {
+    /// The next level: the `marked` cells split into 2 × 2 (their film zero).
+    fn children(&self, marked: &[bool]) -> Level {
         let (nx, ny) = (2 * self.nx, 2 * self.ny);
-        let (hx, hy) = (0.5 * self.hx, 0.5 * self.hy);
-        let mut active = vec![false; nx * ny];
-        let mut h = vec![0.0; nx * ny];
-        for j in 0..ny {
-            for i in 0..nx {
-                if marked[i / 2 + (j / 2) * self.nx] {
-                    let k = i + j * nx;
-                    active[k] = true;
-                    let (x, y) = ((i as f64 + 0.5) * hx, (j as f64 + 0.5) * hy);
-                    h[k] = self.interpolate(&self.h, x, y);
-                }
-            }
-        }
+        let active = (0..nx * ny)
+            .map(|k| marked[(k % nx) / 2 + (k / nx / 2) * self.nx])
+            .collect();
         Level {
             nx,
             ny,
-            hx,
-            hy,
+            hx: 0.5 * self.hx,
+            hy: 0.5 * self.hy,
             active,
-            h,
+            h: vec![0.0; nx * ny],
         }
     }
 }
