@@ -12,6 +12,8 @@
 //! The patch's box is refined adaptively (up to `levels` levels where the film's `U_h`
 //! exceeds `hd_threshold`, [`crate::hd::composite`]), the leaves of all levels solved
 //! together. Named simplifications: the refined film is steady at the instant (no squeeze);
+//! the part of the film that translates with the piston (a piston profile) is not carried
+//! into the patch separately (no translational squeeze there);
 //! the surfaces slide at the piston's spin and stroke speeds; the oil has one temperature per
 //! patch (with heat, the film's mean over the patch's box; else the isothermal model's
 //! `T_film`).
