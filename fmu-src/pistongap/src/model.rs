@@ -21,6 +21,7 @@
 use crate::Vec4;
 use crate::error::{ModelError, ParamError};
 use crate::fields::{FieldSeries, GapFields};
+use crate::film::assembly::translational_squeeze;
 use crate::film::multigrid::Stop;
 use crate::film::profile::SurfaceProfile;
 use crate::film::reynolds::{
@@ -30,6 +31,7 @@ use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::hd::analysis::{analyse, surface_speed};
+use crate::hd::integrated::{RefinedSummary, Refinement};
 use crate::map::{GapMap, MapOutputs};
 use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
 use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, Ports};
@@ -1565,6 +1567,43 @@ impl PistonGapModel {
             }
             (_, None) => BalanceContact::Given(Vec4::zeros(), 0),
         };
+        let integrated = self.params.hd.model == HdModel::Integrated;
+        let (other_rate, temperatures) = if integrated {
+            self.refinement_inputs(inst, film, transient)
+        } else {
+            (Vec::new(), None)
+        };
+        let t_film = self.params.fluid.t_film;
+        let fluid = &self.fluid;
+        // The rigid film of the axis (as `Film::rigid`), which the refined cells sample exactly.
+        let (c, length) = (self.params.geometry.clearance(), inst.grid.length);
+        let e = self
+            .state
+            .axis
+            .at_ends(inst.extent.zeta_dc, inst.extent.zeta_case);
+        let rigid = move |theta: f64, y: f64| {
+            let s = y / length;
+            let (sin, cos) = theta.sin_cos();
+            c - (e[0] + s * (e[2] - e[0])) * cos - (e[1] + s * (e[3] - e[1])) * sin
+        };
+        let refinement = integrated.then(|| {
+            Refinement::new(
+                &inst.grid,
+                film,
+                rigid,
+                inst.cond,
+                fluid,
+                &self.params.hd,
+                &other_rate,
+                |cells| {
+                    temperatures.as_ref().map_or(t_film, |t| {
+                        cells.iter().map(|&k| t[k]).sum::<f64>() / cells.len() as f64
+                    })
+                },
+            )
+        });
+        // Without a thin film the balance is the standard one.
+        let refinement = refinement.filter(|r| !r.is_empty());
         let problem = BalanceProblem {
             grid: &inst.grid,
             film,
@@ -1573,6 +1612,7 @@ impl PistonGapModel {
             omega_k: inst.omega_k,
             contact,
             loads: &loads,
+            refinement: refinement.as_ref(),
         };
         let n = &self.params.numerics;
         let settings = NewtonSettings {
@@ -1595,6 +1635,30 @@ impl PistonGapModel {
             &mut self.state.pressure,
             jacobian,
         )?;
+        if let Some(refinement) = &refinement {
+            let law = &self.contact;
+            let h = &film.h.values;
+            let weights = |k: usize| {
+                inst.grid
+                    .reduction_weights(k % inst.grid.n_circ, k / inst.grid.n_circ)
+            };
+            let e_dot = result.e_dot;
+            let sigma = |k: usize| match (law.method, contact_stress) {
+                (CorrectionMethod::Linear, _) => {
+                    let w = weights(k);
+                    let dh_dt = -(0..4).map(|q| e_dot[q] * w[q]).sum::<f64>();
+                    law.stress(h[k] + dt * dh_dt)
+                }
+                (_, Some(sigma)) => sigma[k],
+                (_, None) => law.stress(h[k]),
+            };
+            result.refined = Some(refinement.summary_with_support(&self.state.pressure, sigma));
+        } else if integrated {
+            result.refined = Some(RefinedSummary {
+                support: 1.0,
+                ..RefinedSummary::default()
+            });
+        }
         self.state.jacobian = result.jacobian.map(|j| {
             let mut a = [0.0; 16];
             a.copy_from_slice(j.as_slice());
@@ -1629,6 +1693,38 @@ impl PistonGapModel {
         self.state.inputs = *inputs;
         self.last_balance = Some(result.clone());
         Ok(result)
+    }
+
+    /// What the integrated HD model's refinement of the balance on `film` needs besides it
+    /// ([`crate::hd::integrated`]): per cell the film's rate besides the axis motion (the
+    /// translating features of the piston, the elastic deformation's rate), m/s, and with
+    /// heat the film's temperature, K.
+    fn refinement_inputs(
+        &self,
+        inst: &Instant,
+        film: &Film,
+        transient: Option<Transient>,
+    ) -> (Vec<f64>, Option<Vec<f64>>) {
+        let (grid, cond, terms) = (&inst.grid, inst.cond, &self.params.terms);
+        let area = grid.cell_area();
+        let other_rate = (0..grid.len())
+            .map(|k| {
+                let mut rate = 0.0;
+                if let (true, Some(r)) = (terms.ehd_squeeze, &film.rate) {
+                    rate += r[k];
+                }
+                if terms.translational_squeeze && film.moving.is_some() {
+                    let (i, j) = (k % grid.n_circ, k / grid.n_circ);
+                    rate -= translational_squeeze(grid, film, &cond, terms, transient, i, j) / area;
+                }
+                rate
+            })
+            .collect();
+        let temperatures = self
+            .thermal
+            .as_ref()
+            .and_then(|t| t.cell_temperatures(&self.state.thermal, grid.len()));
+        (other_rate, temperatures)
     }
 
     /// What the pressure sensors' holes see of the film just balanced.
@@ -1691,6 +1787,12 @@ impl PistonGapModel {
         o.l_gap = inst.grid.length;
         o.f_side = (b.loads.radial[0].powi(2) + b.loads.radial[1].powi(2)).sqrt();
         o.balance_residual = b.residual;
+        if let Some(r) = b.refined {
+            o.hd_patches = r.patches as f64;
+            o.hd_refined_cells = r.leaves as f64;
+            o.hd_support = r.support;
+            o.hd_unsettled = r.unsettled as f64;
+        }
         o.v_leak = self.state.v_leak;
         o.e_loss = self.state.e_loss;
         if self.thermal.is_some() {

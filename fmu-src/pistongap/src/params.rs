@@ -786,6 +786,10 @@ pub enum HdModel {
     /// cells with the half-space, its offset lowered until it carries the patch's load or
     /// collapses. The standard model's motion is not changed by it.
     Analysis,
+    /// The thesis' ch. 6 model: where the film is thinner than `3 h_min`, the pressure solved
+    /// again on the adaptive levels at every evaluation of the force balance, and the forces,
+    /// leakage and deformation of the refined pressure ([`crate::hd::integrated`]).
+    Integrated,
 }
 
 /// The high-definition model's settings.
@@ -1078,6 +1082,14 @@ impl Parameters {
             if d.piston {
                 in_range("d_piston_bore", d.d_piston_bore, 1e-4, 0.9 * g.d_k)?;
             }
+        }
+        if self.hd.model == HdModel::Integrated && !self.cavitation {
+            return Err(ParamError::new(
+                "hd_model",
+                3.0,
+                "the integrated HD model's refined film has the cavitation floor: switch \
+                 cavitation on",
+            ));
         }
         if self.mass_conserving && self.numerics.pressure_solver == PressureSolverKind::Multigrid {
             return Err(ParamError::new(

@@ -1645,6 +1645,79 @@ fn the_hd_analysis_reports_the_patches_of_the_standard_state() {
     );
 }
 
+/// `hd_model = integrated`: the standard model bit for bit until the film first thins below
+/// `3 h_min`, then the refined pressure in the balance (every box settled, outputs finite);
+/// a restored state continues bit for bit (the refinement is rebuilt from the state).
+#[test]
+fn the_integrated_hd_model_refines_the_balance_where_the_film_thins() {
+    use pistongap::params::HdModel;
+    let model = |hd: HdModel| {
+        let mut p = Parameters::default();
+        p.numerics.n_circ = 35;
+        p.numerics.n_axial = 25;
+        p.hd.model = hd;
+        p.hd.levels = 2;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        m
+    };
+    let h = 1f64.to_radians() / Inputs::reference_pump(0.0).shaft_speed;
+    let step = |m: &mut PistonGapModel| {
+        let phi = m.state().phi;
+        m.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+        *m.outputs()
+    };
+    let (mut off, mut on) = (model(HdModel::Off), model(HdModel::Integrated));
+    let mut refined = 0;
+    let mut saved = None;
+    for k in 0..100 {
+        let (a, b) = (step(&mut off), step(&mut on));
+        assert!(b.as_array().iter().all(|v| v.is_finite()), "step {k}");
+        assert_eq!(b.hd_unsettled, 0.0, "step {k}: every box settles");
+        assert!((0.0..=1.0).contains(&b.hd_support), "step {k}");
+        if refined == 0 && b.hd_patches == 0.0 {
+            let standard =
+                |o: &pistongap::Outputs| (o.p_loss, o.q_leak, o.f_friction, o.e_dc_x, o.h_min_film);
+            assert_eq!(
+                standard(&a),
+                standard(&b),
+                "step {k}: no patch, the standard model"
+            );
+        }
+        if b.hd_patches > 0.0 {
+            refined += 1;
+            assert!(b.hd_refined_cells > 0.0);
+        }
+        if k == 60 {
+            saved = Some(on.state().clone());
+        }
+    }
+    assert!(refined > 10, "the film thins over the displacement stroke");
+    assert_ne!(
+        off.outputs().e_dc_x,
+        on.outputs().e_dc_x,
+        "the refined pressure moves the piston"
+    );
+    // Restored at step 60, the next steps are the same bit for bit.
+    let mut again = model(HdModel::Integrated);
+    let end = *on.outputs();
+    again.set_state(saved.unwrap()).unwrap();
+    let mut last = None;
+    for _ in 61..100 {
+        last = Some(step(&mut again));
+    }
+    assert_eq!(last.unwrap().as_array(), end.as_array());
+}
+
+#[test]
+fn the_integrated_hd_model_asks_for_the_cavitation_floor() {
+    let mut p = Parameters::default();
+    p.hd.model = pistongap::params::HdModel::Integrated;
+    p.cavitation = false;
+    let e = PistonGapModel::new(p).err().expect("refused").to_string();
+    assert!(e.contains("hd_model") && e.contains("cavitation"), "{e}");
+}
+
 #[test]
 fn hd_levels_beyond_five_and_bad_thresholds_are_refused_by_name() {
     for (levels, threshold, name) in [

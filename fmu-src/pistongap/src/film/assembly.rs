@@ -482,7 +482,7 @@ fn wedge_faces(
 /// integrated over the cell, per unit density: `-U · grad h_K dA` in the gradient form, or
 /// Shang's `-(h_K now - h_K a step ago) dA / dt`, where a step ago the feature now at `x` was
 /// at `x - U dt`: `h_K(x + U dt)` now.
-fn translational_squeeze(
+pub(crate) fn translational_squeeze(
     grid: &GapGrid,
     film: &Film,
     cond: &FlowConditions,

@@ -52,42 +52,90 @@ pub struct PatchReport {
     pub refined_cells: usize,
 }
 
-/// The box of standard cells around a patch with one cell more on each side: its first
-/// column (periodic), columns, first row and rows.
-fn patch_box(grid: &GapGrid, patch: &Patch) -> (usize, usize, usize, usize) {
-    let (nc, na) = (grid.n_circ, grid.n_axial);
-    let mut used = vec![false; nc];
-    let (mut j_lo, mut j_hi) = (na, 0);
-    for &k in &patch.cells {
-        used[k % nc] = true;
-        j_lo = j_lo.min(k / nc);
-        j_hi = j_hi.max(k / nc);
-    }
-    // The columns: the circular interval left when the longest run of unused ones is cut.
-    let (mut best_gap, mut best_end, mut run) = (0, 0, 0);
-    for i in 0..2 * nc {
-        if used[i % nc] {
-            run = 0;
-        } else {
-            run += 1;
-            if run > best_gap && run <= nc {
-                (best_gap, best_end) = (run, i % nc);
+/// The box of standard cells around a patch, with one cell more on each side (the columns
+/// periodic, the rows within the gap): its first column, columns, first row and rows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct PatchBox {
+    pub i0: usize,
+    pub nx: usize,
+    pub j0: usize,
+    pub ny: usize,
+}
+
+impl PatchBox {
+    pub(crate) fn around(grid: &GapGrid, patch: &Patch) -> Self {
+        let (nc, na) = (grid.n_circ, grid.n_axial);
+        let mut used = vec![false; nc];
+        let (mut j_lo, mut j_hi) = (na, 0);
+        for &k in &patch.cells {
+            used[k % nc] = true;
+            j_lo = j_lo.min(k / nc);
+            j_hi = j_hi.max(k / nc);
+        }
+        // The columns: the circular interval left when the longest run of unused ones is cut.
+        let (mut best_gap, mut best_end, mut run) = (0, 0, 0);
+        for i in 0..2 * nc {
+            if used[i % nc] {
+                run = 0;
+            } else {
+                run += 1;
+                if run > best_gap && run <= nc {
+                    (best_gap, best_end) = (run, i % nc);
+                }
             }
         }
+        let (i0, columns) = if best_gap == 0 {
+            (0, nc)
+        } else {
+            ((best_end + 1) % nc, nc - best_gap)
+        };
+        let (i0, nx) = if columns + 2 <= nc {
+            ((i0 + nc - 1) % nc, columns + 2)
+        } else {
+            (i0, columns)
+        };
+        let j0 = j_lo.saturating_sub(1);
+        let j1 = (j_hi + 1).min(na - 1);
+        Self {
+            i0,
+            nx,
+            j0,
+            ny: j1 - j0 + 1,
+        }
     }
-    let (i0, columns) = if best_gap == 0 {
-        (0, nc)
-    } else {
-        ((best_end + 1) % nc, nc - best_gap)
-    };
-    let (i0, columns) = if columns + 2 <= nc {
-        ((i0 + nc - 1) % nc, columns + 2)
-    } else {
-        (i0, columns)
-    };
-    let j0 = j_lo.saturating_sub(1);
-    let j1 = (j_hi + 1).min(na - 1);
-    (i0, columns, j0, j1 - j0 + 1)
+
+    /// The standard cell of the box's cell `(ii, jj)`, counted from the ring one cell around
+    /// it (`ii, jj` from 0 to `nx + 1`, `ny + 1`; rows beyond the gap's ends held at them).
+    pub(crate) fn ring_cell(&self, grid: &GapGrid, ii: usize, jj: usize) -> usize {
+        let j = (self.j0 + jj).saturating_sub(1).min(grid.n_axial - 1);
+        let i = (self.i0 + ii + grid.n_circ - 1) % grid.n_circ;
+        grid.index(i, j)
+    }
+
+    /// The values of `f` on the box's cells and the ring around them, row-major.
+    pub(crate) fn ring(&self, grid: &GapGrid, f: &[f64]) -> Vec<f64> {
+        let mut v = Vec::with_capacity((self.nx + 2) * (self.ny + 2));
+        for jj in 0..self.ny + 2 {
+            for ii in 0..self.nx + 2 {
+                v.push(f[self.ring_cell(grid, ii, jj)]);
+            }
+        }
+        v
+    }
+
+    /// The box and its ring as a level of standard cells with the film `h` (for bilinear
+    /// interpolation: the box's corner is one cell in).
+    pub(crate) fn ring_level(&self, grid: &GapGrid, h: Vec<f64>) -> Level {
+        let (nx, ny) = (self.nx + 2, self.ny + 2);
+        Level {
+            nx,
+            ny,
+            hx: grid.dx(),
+            hy: grid.dy(),
+            active: vec![true; nx * ny],
+            h,
+        }
+    }
 }
 
 /// The piston surface's speed at shaft angle `phi` (rad) with `inputs`, the `surface_speed`
@@ -122,27 +170,10 @@ pub fn analyse(
     found
         .iter()
         .map(|patch| {
-            let (i0, nx0, j0, ny0) = patch_box(grid, patch);
-            // The box's standard cells with the ring around them (rows held at the ends).
-            let ring = |f: &[f64]| -> Vec<f64> {
-                let mut v = Vec::with_capacity((nx0 + 2) * (ny0 + 2));
-                for jj in 0..ny0 + 2 {
-                    let j = (j0 + jj).saturating_sub(1).min(grid.n_axial - 1);
-                    for ii in 0..nx0 + 2 {
-                        let i = (i0 + ii + grid.n_circ - 1) % grid.n_circ;
-                        v.push(f[grid.index(i, j)]);
-                    }
-                }
-                v
-            };
-            let coarse = Level {
-                nx: nx0 + 2,
-                ny: ny0 + 2,
-                hx: grid.dx(),
-                hy: grid.dy(),
-                active: vec![true; (nx0 + 2) * (ny0 + 2)],
-                h: ring(film),
-            };
+            let bx = PatchBox::around(grid, patch);
+            let (nx0, ny0) = (bx.nx, bx.ny);
+            let ring = |f: &[f64]| bx.ring(grid, f);
+            let coarse = bx.ring_level(grid, ring(film));
             let (p_ring, sigma_ring) = (ring(pressure), ring(sigma));
             // What the standard surfaces' deformation already carries (5.2): their film
             // pressure with deformation on, and the contact stress where it loads the solids
@@ -203,6 +234,9 @@ pub fn analyse(
                 temperature,
                 p_cav: params.p_cav,
                 elastic: kernel.as_ref().map(|k| (k, p_std.as_slice())),
+                beyond: None,
+                storage: None,
+                face_film: None,
             };
             let required = required_field
                 .iter()

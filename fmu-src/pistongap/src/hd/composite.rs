@@ -268,6 +268,21 @@ impl Composite {
         self.leaves.is_empty()
     }
 
+    /// The middle of every face, m from the box's corner (on the finer leaf's side).
+    pub fn face_points(&self) -> Vec<(f64, f64)> {
+        self.faces
+            .iter()
+            .map(|face| {
+                let a = &self.leaves[face.a];
+                if face.along_x {
+                    (a.x + face.sign * 0.5 * a.hx, a.y)
+                } else {
+                    (a.x, a.y + face.sign * 0.5 * a.hy)
+                }
+            })
+            .collect()
+    }
+
     /// The leaves that share a face with leaf `k`, and `k` itself.
     fn stencil(&self, k: usize) -> Vec<usize> {
         let mut s = vec![k];
@@ -328,6 +343,18 @@ pub struct CompositeProblem<'a> {
     /// The half-space between the leaves and the pressure the standard surfaces already
     /// carry, per leaf: `None` keeps the surfaces rigid.
     pub elastic: Option<(&'a LeafKernel, &'a [f64])>,
+    /// Per border point, the conductance `rho h³ / (12 mu)` of the film its pressure is taken
+    /// in and that point's distance beyond the border face, m (the two-point flux through the
+    /// face then has both sides' resistance); `None`: the border pressures are on the faces.
+    pub beyond: Option<&'a [(f64, f64)]>,
+    /// The oil's compressibility storage over a step: per leaf the pressure at the step's
+    /// start and `1 / (K dt)`, 1/(Pa s) (`h drho/dt = rho h (p - p_prev) / (K dt)`); `None`:
+    /// a steady film.
+    pub storage: Option<(&'a [f64], &'a [f64])>,
+    /// The film at each face's middle ([`Composite::face_points`]), m, for the Couette flux
+    /// `u rho h L` there (rigid surfaces at offset 0 only); `None`: the mean of the two
+    /// leaves' `rho h`.
+    pub face_film: Option<&'a [f64]>,
 }
 
 impl CompositeProblem<'_> {
@@ -348,6 +375,7 @@ impl CompositeProblem<'_> {
             let face = &grid.faces[i];
             let u = if face.along_x { self.u.0 } else { self.u.1 };
             let a = face.a;
+            let rho = |k: usize| f.rho_h[k] / self.h0[k];
             let (g, dp, rho_h) = match face.b {
                 Beyond::Leaf(b) => {
                     let resistance = face.d_a / f.cond[a] + face.d_b / f.cond[b];
@@ -356,13 +384,20 @@ impl CompositeProblem<'_> {
                     } else {
                         0.0
                     };
-                    (g, p[a] - p[b], 0.5 * (f.rho_h[a] + f.rho_h[b]))
+                    let rho_h = match self.face_film {
+                        Some(h) => 0.5 * (rho(a) + rho(b)) * h[i],
+                        None => 0.5 * (f.rho_h[a] + f.rho_h[b]),
+                    };
+                    (g, p[a] - p[b], rho_h)
                 }
-                Beyond::Border(q) => (
-                    face.length * f.cond[a] / face.d_a,
-                    p[a] - self.border[q],
-                    f.rho_h[a],
-                ),
+                Beyond::Border(q) => {
+                    let resistance = match self.beyond {
+                        Some(beyond) => face.d_a / f.cond[a] + beyond[q].1 / beyond[q].0,
+                        None => face.d_a / f.cond[a],
+                    };
+                    let rho_h = self.face_film.map_or(f.rho_h[a], |h| rho(a) * h[i]);
+                    (face.length / resistance, p[a] - self.border[q], rho_h)
+                }
             };
             // The outflow of `a` through the face; `b` sees it as an inflow.
             let flow = g * dp + face.sign * u * rho_h * face.length;
@@ -374,7 +409,17 @@ impl CompositeProblem<'_> {
             diag += g;
         }
         let area = grid.leaves[k].area();
-        (out / area + f.squeeze[k], diag / area)
+        let (storage, storage_diag) = match self.storage {
+            Some((p_prev, per_k_dt)) => {
+                let c = f.rho_h[k] * per_k_dt[k];
+                (c * (p[k] - p_prev[k]), c)
+            }
+            None => (0.0, 0.0),
+        };
+        (
+            out / area + f.squeeze[k] + storage,
+            diag / area + storage_diag,
+        )
     }
 
     fn film_of(&self, p: &[f64], offset: f64) -> Vec<f64> {
@@ -570,6 +615,9 @@ mod tests {
                 temperature: 323.15,
                 p_cav: 1e5,
                 elastic: elastic.then_some((&leaf_kernel, p_std.as_slice())),
+                beyond: None,
+                storage: None,
+                face_film: None,
             };
             // The uniform grid's rigid film is solved by Gauss–Seidel, the composite's by Newton.
             let (a, b) = (uniform.solve(0.0, &start), composite.solve(0.0, &start));
@@ -610,6 +658,9 @@ mod tests {
             temperature: 323.15,
             p_cav: 1e5,
             elastic: kernel.map(|k| (k, p_std.as_slice())),
+            beyond: None,
+            storage: None,
+            face_film: None,
         };
         let film = problem.solve(0.0, &vec![1e5; n]);
         (film.load, film.converged)

@@ -13,6 +13,7 @@
 pub mod analysis;
 pub mod composite;
 pub mod halfspace;
+pub mod integrated;
 pub mod levels;
 pub mod line_contact;
 pub mod patch;

@@ -21,6 +21,9 @@
 //!
 //! A cell whose film closes (`h <= 0`) collapses the patch: the solve reports it.
 
+use faer::MatMut;
+use faer::prelude::Solve;
+use faer::sparse::{SparseColMat, Triplet};
 use nalgebra::{DMatrix, DVector};
 
 use crate::fluid::Fluid;
@@ -230,7 +233,8 @@ pub(crate) fn newton_step_by_differences(
     let mut f = CellFields::of(p, h, &cell);
     let base: Vec<f64> = (0..n).map(|k| flux(k, p, &f)).collect();
     let cavitated: Vec<bool> = (0..n).map(|k| (p[k] - p_cav) / p_unit <= base[k]).collect();
-    let mut jac = DMatrix::<f64>::zeros(n, n);
+    // The local derivatives `(row, column, value)`, and each row's response to the films.
+    let mut local: Vec<(usize, usize, f64)> = Vec::with_capacity(6 * n);
     let mut d_h: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
     let mut p_t = p.to_vec();
     for m in 0..n {
@@ -241,33 +245,55 @@ pub(crate) fn newton_step_by_differences(
         (f.cond[m], f.rho_h[m], f.squeeze[m]) = cell(m, p_t[m], h[m]);
         for &k in &neighbours {
             if !cavitated[k] {
-                jac[(k, m)] += (flux(k, &p_t, &f) - base[k]) / dp * p_unit;
+                local.push((k, m, (flux(k, &p_t, &f) - base[k]) / dp * p_unit));
             }
         }
         p_t[m] = p[m];
-        let dh = 1e-7 * h[m];
-        (f.cond[m], f.rho_h[m], f.squeeze[m]) = cell(m, p[m], h[m] + dh);
-        for &k in &neighbours {
-            d_h[k].push((m, (flux(k, p, &f) - base[k]) / dh));
+        if coefficient.is_some() {
+            let dh = 1e-7 * h[m];
+            (f.cond[m], f.rho_h[m], f.squeeze[m]) = cell(m, p[m], h[m] + dh);
+            for &k in &neighbours {
+                d_h[k].push((m, (flux(k, p, &f) - base[k]) / dh));
+            }
         }
         (f.cond[m], f.rho_h[m], f.squeeze[m]) = saved;
     }
-    for k in 0..n {
-        if cavitated[k] {
-            jac[(k, k)] = 1.0;
-            continue;
-        }
-        if let Some(coefficient) = coefficient {
-            for &(m, d) in &d_h[k] {
-                for l in 0..n {
-                    jac[(k, l)] += d * coefficient(m, l) * p_unit;
+    local.extend((0..n).filter(|&k| cavitated[k]).map(|k| (k, k, 1.0)));
+    let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
+    let step = match coefficient {
+        // Rigid surfaces: the Jacobian has the stencil's sparsity.
+        None => sparse_solve(n, &local, &rhs)?,
+        Some(coefficient) => {
+            let mut jac = DMatrix::<f64>::zeros(n, n);
+            for &(k, m, v) in &local {
+                jac[(k, m)] += v;
+            }
+            for k in (0..n).filter(|&k| !cavitated[k]) {
+                for &(m, d) in &d_h[k] {
+                    for l in 0..n {
+                        jac[(k, l)] += d * coefficient(m, l) * p_unit;
+                    }
                 }
             }
+            let step = jac.lu().solve(&DVector::from_column_slice(&rhs))?;
+            step.iter().copied().collect()
         }
-    }
-    let rhs = DVector::from_iterator(n, r.iter().map(|v| -v));
-    let step = jac.lu().solve(&rhs)?;
+    };
     Some(step.iter().map(|s| s * p_unit).collect())
+}
+
+/// `A x = b` for the sparse `A` of `(row, column, value)` entries (repeated ones summed), by
+/// `faer`'s sparse LU; `None` where it is singular.
+fn sparse_solve(n: usize, entries: &[(usize, usize, f64)], b: &[f64]) -> Option<Vec<f64>> {
+    let triplets: Vec<Triplet<usize, usize, f64>> = entries
+        .iter()
+        .map(|&(row, col, val)| Triplet::new(row, col, val))
+        .collect();
+    let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).ok()?;
+    let lu = a.sp_lu().ok()?;
+    let mut x = b.to_vec();
+    lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut x, n, 1));
+    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 impl PatchFilm {

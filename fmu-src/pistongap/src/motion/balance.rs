@@ -28,6 +28,11 @@
 //! within the tolerance (if the step lowers `|dF|`): otherwise the velocities stick at the
 //! last balance's until the residual reaches the tolerance, and lag the motion.
 //!
+//! With the integrated HD model ([`BalanceProblem::refinement`]) every evaluation's pressure
+//! is the refined one in the thin film's boxes, and a Newton Jacobian's columns come from
+//! full evaluations at `e_dot + delta_v` (the refined boxes respond to the axis velocities
+//! otherwise than the standard grid's squeeze response says).
+//!
 //! Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms). Every evaluation is one
 //! pressure solve with the operator of the current film.
 
@@ -37,6 +42,7 @@ use crate::film::Film;
 use crate::film::forces::{self, GapResult};
 use crate::film::reynolds::{CellProperties, FlowConditions, ReynoldsSolver, SolveStats};
 use crate::grid::GapGrid;
+use crate::hd::integrated::{RefinedSummary, Refinement};
 use crate::motion::contact::ContactLaw;
 use crate::motion::loads::ExternalLoads;
 use crate::params::BalanceSolver;
@@ -63,6 +69,9 @@ pub struct BalanceProblem<'a> {
     pub omega_k: f64,
     pub contact: BalanceContact<'a>,
     pub loads: &'a dyn Fn(f64) -> ExternalLoads,
+    /// The integrated HD model: the refined pressure of the thin film's boxes replaces the
+    /// standard one there at every evaluation.
+    pub refinement: Option<&'a Refinement<'a>>,
 }
 
 /// Settings of the balance solver.
@@ -101,6 +110,8 @@ pub struct Balance {
     pub jacobian: Option<Jacobian>,
     /// Jacobians built from squeeze responses in this balance.
     pub jacobians_built: usize,
+    /// With the integrated HD model: what its refinement did at the solution.
+    pub refined: Option<RefinedSummary>,
 }
 
 struct Evaluation {
@@ -122,6 +133,9 @@ fn evaluate(
     p: &mut [f64],
 ) -> Result<Evaluation, ModelError> {
     let stats = solver.solve(e_dot, p)?;
+    if let Some(refinement) = problem.refinement {
+        refinement.apply(e_dot, p);
+    }
     let mut ev = evaluate_at(problem, solver, e_dot, p)?;
     ev.solve = stats;
     Ok(ev)
@@ -223,6 +237,7 @@ pub fn solve(
         first_solve,
         jacobian,
         jacobians_built,
+        refined: problem.refinement.map(Refinement::summary),
     })
 }
 
@@ -327,6 +342,13 @@ impl Iteration<'_, '_, '_> {
         for q in 0..4 {
             let mut xq = self.x;
             xq[q] += delta_v;
+            if self.problem.refinement.is_some() {
+                // The refined boxes' response is not the standard grid's: a column by a
+                // full evaluation (the standard solve and the refined boxes).
+                let ev = self.trial(&xq)?;
+                jac.set_column(q, &((ev.residual - self.cur.residual) / delta_v));
+                continue;
+            }
             self.solver.squeeze_response(q, &mut self.response)?;
             for ((w, pk), rk) in self.work.iter_mut().zip(self.p.iter()).zip(&self.response) {
                 *w = pk + delta_v * rk;

@@ -1,0 +1,446 @@
+//! The integrated HD model (physics.md §11, thesis ch. 6): the refined pressure inside the
+//! force balance. Where the film of an instant is thin, the pressure of the standard grid is
+//! computed again on adaptive levels of refined cells, at every evaluation of the balance, and
+//! the forces are those of the refined pressure.
+//!
+//! At every balance, the patches are the connected regions of the film thinner than
+//! [`GROWTH_FILMS`] `h_min` (the analysis' growth criterion, here also its seed, so that the
+//! refined film is in place before the standard one collapses), each in its box of standard
+//! cells with one more around it ([`PatchBox`]). Each box is refined where the film's `U_h` to
+//! a neighbour exceeds `hd_threshold`, up to `hd_levels` levels, the new cells' film sampled
+//! bilinearly from the film of the balance (with the deformation of the coupling's iterate);
+//! cells below `h_min` are collapsed as on the standard grid (`h = h_min`, no squeeze). At
+//! every evaluation of the balance (the axis velocities `e_dot` and the standard grid's
+//! pressure for them) the leaves' pressure is solved on the composite grid
+//! ([`crate::hd::composite`]): the border at the standard pressure (the gap's ends at theirs),
+//! the surfaces sliding as on the standard grid, the squeeze of the axis velocities and the
+//! film's other rates (the translating features of the piston, the elastic deformation's
+//! rate) at each leaf, the oil's properties at each leaf's own pressure (not lagged), the
+//! cavitation floor. Each standard cell of the box then takes the mean of its leaves'
+//! pressure, so that forces, friction, leakage and the deformation of the solids see the
+//! refined pressure.
+//!
+//! Named simplifications, each a switch to keep open: the surfaces' deformation is the
+//! standard grid's (the thesis' ch. 6 refines the pressure calculation only; the half-space of
+//! the analysis is not added inside the balance); the leaves' oil has no compressibility
+//! storage (the standard cells keep theirs: the storage needs each leaf's own pressure a step
+//! ago, and the coarse pressure interpolated onto the leaves instead pulls their peaks down at
+//! every step — on the reference revolution the smallest film fell from -0.27 to -1.4 µm with
+//! it); the standard pressure outside the boxes does not
+//! see the refined one inside (the border is one-way); the friction's Couette part and the
+//! correction stress stay those of the standard cells; a box whose refined film does not
+//! settle keeps the standard pressure (counted, `hd_unsettled`). The refinement is rebuilt
+//! from the film of every balance, which the FMU state holds, so a restored state continues
+//! bit for bit without the hierarchy in it.
+
+use std::cell::RefCell;
+
+use crate::Vec4;
+use crate::film::Film;
+use crate::film::assembly::{FlowConditions, open_share};
+use crate::fluid::Fluid;
+use crate::grid::GapGrid;
+use crate::hd::analysis::PatchBox;
+use crate::hd::composite::{Composite, CompositeProblem};
+use crate::hd::levels::Level;
+use crate::hd::patch::{GROWTH_FILMS, patches};
+use crate::hd::solve::{RefinedFilm, cell_state};
+use crate::params::HdParams;
+
+/// Most leaves of one box: beyond, the box keeps the standard pressure (counted unsettled).
+pub const MAX_LEAVES: usize = 20_000;
+
+/// What the refinement of the last evaluation did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RefinedSummary {
+    pub patches: usize,
+    /// Leaves of all boxes.
+    pub leaves: usize,
+    /// Boxes whose refined film did not settle (or exceeded [`MAX_LEAVES`]).
+    pub unsettled: usize,
+    /// Standard cells of all boxes.
+    pub cells: usize,
+    /// The share of the boxes' load (fluid above the cavitation pressure and correction
+    /// stress on their cells) that the fluid carries (1 without boxes).
+    pub support: f64,
+}
+
+/// One patch's box on its adaptive levels, with what the balance's film gives each leaf.
+struct RefinedBox {
+    place: PatchBox,
+    /// The box and its ring as standard cells (bilinear interpolation of the standard
+    /// pressure onto the border).
+    ring: Level,
+    composite: Composite,
+    /// Per leaf: the film's change per unit of each axis velocity, `-dh/dt / e_dot_q`, and its
+    /// other rate (translating features, elastic deformation), m/s; both 0 where collapsed.
+    weights: Vec<[f64; 4]>,
+    rate: Vec<f64>,
+    /// Per leaf its standard cell.
+    owner: Vec<usize>,
+    /// The film at each face's middle, m.
+    face_film: Vec<f64>,
+    /// Per border point: the pressure of a gap end it lies on, or where beyond the face (at
+    /// the centre of the standard cell there, m in the ring's coordinates) the standard
+    /// pressure is taken, and the film there.
+    border: Vec<Border>,
+    /// The box's standard cells and their area, m².
+    cells: Vec<usize>,
+    /// The oil's temperature in the box, K.
+    temperature: f64,
+}
+
+/// Where a border face of a box takes its pressure.
+#[derive(Debug, Clone, Copy)]
+enum Border {
+    /// On the face, a gap end's pressure.
+    End(f64),
+    /// The standard pressure at `(x, y)` in the ring, half a standard cell beyond the face
+    /// (`distance`), where the film is `h`.
+    Beyond {
+        x: f64,
+        y: f64,
+        distance: f64,
+        h: f64,
+    },
+}
+
+/// The refinement of one balance: the boxes of its film, and the leaves' pressure of the last
+/// evaluation (the next one's start).
+pub struct Refinement<'a> {
+    grid: &'a GapGrid,
+    fluid: &'a Fluid,
+    cond: FlowConditions,
+    p_cav: f64,
+    boxes: Vec<RefinedBox>,
+    last: RefCell<Vec<Vec<f64>>>,
+    summary: RefCell<RefinedSummary>,
+}
+
+impl<'a> Refinement<'a> {
+    /// The boxes of `film` on `grid` (the patches of film thinner than `GROWTH_FILMS h_min`),
+    /// refined by `hd`; `rigid(theta, y)`: the rigid film of the piston's axis (m, at the
+    /// angle, rad, and the distance from the DC end, m), which the refined cells sample
+    /// exactly (the rest of `film` bilinearly). `other_rate`: per standard cell the film's rate besides the axis
+    /// motion, m/s; `temperature(cells)`: the oil's temperature over a box's cells, K.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        grid: &'a GapGrid,
+        film: &Film,
+        rigid: impl Fn(f64, f64) -> f64,
+        cond: FlowConditions,
+        fluid: &'a Fluid,
+        hd: &HdParams,
+        other_rate: &[f64],
+        temperature: impl Fn(&[usize]) -> f64,
+    ) -> Self {
+        let h_min = cond.h_min;
+        let h = &film.h.values;
+        let thin: Vec<f64> = h
+            .iter()
+            .map(|&h| f64::from(u8::from(h < GROWTH_FILMS * h_min)))
+            .collect();
+        let (dx, dy, dtheta) = (grid.dx(), grid.dy(), grid.dtheta());
+        let rest: Vec<f64> = (0..grid.len())
+            .map(|k| {
+                let (i, j) = (k % grid.n_circ, k / grid.n_circ);
+                h[k] - rigid(grid.theta(i), grid.y(j))
+            })
+            .collect();
+        let box_cells = |place: &PatchBox| -> Vec<usize> {
+            (0..place.ny)
+                .flat_map(|jj| (0..place.nx).map(move |ii| (ii + 1, jj + 1)))
+                .map(|(ii, jj)| place.ring_cell(grid, ii, jj))
+                .collect()
+        };
+        let boxes = patches(&grid.topology(), &thin, h, h_min)
+            .iter()
+            .map(|patch| {
+                let place = PatchBox::around(grid, patch);
+                // The film anywhere in the box: the rigid film exactly (it is curved, and
+                // thinnest, where the piston nears the bore), the rest (profiles, deformation)
+                // bilinear between the standard cells.
+                let ring = place.ring_level(grid, place.ring(grid, &rest));
+                let in_ring = |v: &[f64], x: f64, y: f64| ring.interpolate(v, dx + x, dy + y);
+                let film_at = |x: f64, y: f64| {
+                    let theta = (place.i0 as f64 + x / dx) * dtheta;
+                    rigid(theta, place.j0 as f64 * dy + y) + in_ring(&ring.h, x, y)
+                };
+                let composite = Composite::refine(
+                    place.nx,
+                    place.ny,
+                    (dx, dy),
+                    |x, y| film_at(x, y).max(h_min),
+                    hd.threshold,
+                    hd.levels,
+                );
+                let face_film = composite
+                    .face_points()
+                    .into_iter()
+                    .map(|(x, y)| film_at(x, y).max(h_min))
+                    .collect();
+                let rates = place.ring(grid, other_rate);
+                let (mut weights, mut rate, mut owner) = (Vec::new(), Vec::new(), Vec::new());
+                for leaf in &composite.leaves {
+                    let open = open_share(film_at(leaf.x, leaf.y), h_min, cond.collapse_band);
+                    let theta = (place.i0 as f64 + leaf.x / dx) * dtheta;
+                    let s = (place.j0 as f64 * dy + leaf.y) / grid.length;
+                    let (sin, cos) = theta.sin_cos();
+                    weights.push(
+                        [(1.0 - s) * cos, (1.0 - s) * sin, s * cos, s * sin].map(|w| open * w),
+                    );
+                    rate.push(open * in_ring(&rates, leaf.x, leaf.y));
+                    let (i, j) = ((leaf.x / dx) as usize, (leaf.y / dy) as usize);
+                    owner.push(place.ring_cell(grid, i + 1, j + 1));
+                }
+                let width = place.nx as f64 * dx;
+                let border = composite
+                    .border
+                    .iter()
+                    .map(|&(x, y)| {
+                        let (bx, by, distance) = if x <= 0.0 {
+                            (x - 0.5 * dx, y, 0.5 * dx)
+                        } else if x >= width {
+                            (x + 0.5 * dx, y, 0.5 * dx)
+                        } else if y <= 0.0 {
+                            if place.j0 == 0 {
+                                return Border::End(cond.p_dc);
+                            }
+                            (x, y - 0.5 * dy, 0.5 * dy)
+                        } else {
+                            if place.j0 + place.ny == grid.n_axial {
+                                return Border::End(cond.p_case);
+                            }
+                            (x, y + 0.5 * dy, 0.5 * dy)
+                        };
+                        Border::Beyond {
+                            x: dx + bx,
+                            y: dy + by,
+                            distance,
+                            h: film_at(bx, by).max(h_min),
+                        }
+                    })
+                    .collect();
+                let cells = box_cells(&place);
+                RefinedBox {
+                    place,
+                    ring,
+                    temperature: temperature(&cells),
+                    composite,
+                    weights,
+                    rate,
+                    owner,
+                    face_film,
+                    border,
+                    cells,
+                }
+            })
+            .collect::<Vec<_>>();
+        let summary = RefinedSummary {
+            patches: boxes.len(),
+            leaves: boxes.iter().map(|b| b.composite.len()).sum(),
+            cells: boxes.iter().map(|b| b.cells.len()).sum(),
+            unsettled: 0,
+            support: 1.0,
+        };
+        Self {
+            grid,
+            fluid,
+            cond,
+            p_cav: cond.p_cav.unwrap_or(f64::NEG_INFINITY),
+            last: RefCell::new(vec![Vec::new(); boxes.len()]),
+            boxes,
+            summary: RefCell::new(summary),
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.boxes.is_empty()
+    }
+
+    /// What the last evaluation's refinement did.
+    pub fn summary(&self) -> RefinedSummary {
+        *self.summary.borrow()
+    }
+
+    /// [`Self::summary`] with the share of the boxes' load the fluid of the pressure `p`
+    /// carries against the correction stress `sigma(k)` (Pa) of each standard cell.
+    pub fn summary_with_support(&self, p: &[f64], sigma: impl Fn(usize) -> f64) -> RefinedSummary {
+        let mut cells: Vec<usize> = self.boxes.iter().flat_map(|b| b.cells.clone()).collect();
+        cells.sort_unstable();
+        cells.dedup();
+        let area = self.grid.cell_area();
+        let fluid: f64 = cells
+            .iter()
+            .map(|&k| (p[k] - self.p_cav).max(0.0) * area)
+            .sum();
+        let contact: f64 = cells.iter().map(|&k| sigma(k) * area).sum();
+        let mut summary = self.summary();
+        summary.support = if fluid + contact > 0.0 {
+            fluid / (fluid + contact)
+        } else {
+            1.0
+        };
+        summary
+    }
+
+    /// The refined pressure of the axis velocities `e_dot` into the standard pressure `p`
+    /// (solved for them on the standard grid): each box's cells take the mean of their leaves'
+    /// pressure where its refined film settles.
+    pub fn apply(&self, e_dot: &Vec4, p: &mut [f64]) {
+        let mut unsettled = 0;
+        let mut last = self.last.borrow_mut();
+        let (dx, dy) = (self.grid.dx(), self.grid.dy());
+        for (b, last) in self.boxes.iter().zip(last.iter_mut()) {
+            let n = b.composite.len();
+            if n > MAX_LEAVES {
+                unsettled += 1;
+                continue;
+            }
+            let p_ring = b.place.ring(self.grid, p);
+            let (mut border, mut beyond) = (Vec::new(), Vec::new());
+            for point in &b.border {
+                match *point {
+                    Border::End(p_end) => {
+                        border.push(p_end);
+                        beyond.push((1.0, 0.0));
+                    }
+                    Border::Beyond { x, y, distance, h } => {
+                        let p_b = b.ring.interpolate(&p_ring, x, y);
+                        let (cond, _, _) = cell_state(self.fluid, b.temperature, p_b, h, 0.0);
+                        border.push(p_b);
+                        beyond.push((cond, distance));
+                    }
+                }
+            }
+            let dh_dt: Vec<f64> = b
+                .weights
+                .iter()
+                .zip(&b.rate)
+                .map(|(w, r)| r - (0..4).map(|q| e_dot[q] * w[q]).sum::<f64>())
+                .collect();
+            if last.len() != n {
+                *last = b
+                    .composite
+                    .leaves
+                    .iter()
+                    .map(|l| {
+                        b.ring
+                            .interpolate(&p_ring, dx + l.x, dy + l.y)
+                            .max(self.p_cav)
+                    })
+                    .collect();
+            }
+            let problem = CompositeProblem {
+                grid: &b.composite,
+                h0: &b.composite.film,
+                dh_dt: &dh_dt,
+                u: (0.5 * self.cond.u, 0.5 * self.cond.v),
+                border: &border,
+                fluid: self.fluid,
+                temperature: b.temperature,
+                p_cav: self.p_cav,
+                elastic: None,
+                beyond: Some(&beyond),
+                face_film: Some(&b.face_film),
+                storage: None,
+            };
+            let film = problem.solve(0.0, last);
+            if !film.converged {
+                unsettled += 1;
+                continue;
+            }
+            let area = dx * dy;
+            for &k in &b.cells {
+                p[k] = 0.0;
+            }
+            for ((leaf, &k), pl) in b.composite.leaves.iter().zip(&b.owner).zip(&film.p) {
+                p[k] += pl * leaf.area() / area;
+            }
+            *last = film.p;
+        }
+        self.summary.borrow_mut().unsettled = unsettled;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::film::assembly::CellProperties;
+    use crate::film::floor::PressureSolver;
+    use crate::film::reynolds::ReynoldsSolver;
+    use crate::params::{FluidModel, FluidParams, HdModel};
+
+    const AXIS: [f64; 4] = [9.8e-6, 0.0, 8e-6, 0.0];
+
+    fn rigid_film(grid: &GapGrid, theta: f64, y: f64) -> f64 {
+        let s = y / grid.length;
+        let ex = AXIS[0] + s * (AXIS[2] - AXIS[0]);
+        let ey = AXIS[1] + s * (AXIS[3] - AXIS[1]);
+        10e-6 - ex * theta.cos() - ey * theta.sin()
+    }
+
+    /// A tilted piston close to the bore at its DC end: the thin film there is a patch.
+    fn setup(e_dot: Vec4) -> (GapGrid, Film, FlowConditions, Fluid, Vec<f64>) {
+        let grid = GapGrid::new(36, 24, 9.5e-3, 30e-3);
+        let c = 10e-6;
+        let film = Film::rigid(&grid, c, &Vec4::from(AXIS));
+        let fluid = Fluid::new(FluidParams {
+            model: FluidModel::Constant,
+            ..FluidParams::default()
+        });
+        let s = fluid.state(1e5, 323.15);
+        let props = CellProperties::uniform(&grid, s.mu, s.rho);
+        let cond = FlowConditions {
+            u: 2.0,
+            v: -1.0,
+            p_dc: 2e7,
+            p_case: 1e5,
+            h_min: 0.1e-6,
+            collapse_band: 0.0,
+            p_cav: Some(2e4),
+        };
+        let mut solver = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+        solver.prepare(&grid, &film, &props, &cond);
+        let mut p = vec![1e5; grid.len()];
+        solver.solve(&e_dot, &mut p).unwrap();
+        (grid, film, cond, fluid, p)
+    }
+
+    fn refined(e_dot: Vec4, threshold: f64, levels: usize) -> (Vec<f64>, Vec<f64>, Vec<usize>) {
+        let (grid, film, cond, fluid, p) = setup(e_dot);
+        let hd = HdParams {
+            model: HdModel::Integrated,
+            levels,
+            threshold,
+        };
+        let rate = vec![0.0; grid.len()];
+        let rigid = |theta: f64, y: f64| rigid_film(&grid, theta, y);
+        let refinement = Refinement::new(&grid, &film, rigid, cond, &fluid, &hd, &rate, |_| 323.15);
+        assert_eq!(refinement.summary().patches, 1);
+        let mut q = p.clone();
+        refinement.apply(&e_dot, &mut q);
+        assert_eq!(refinement.summary().unsettled, 0);
+        let cells = refinement.boxes[0].cells.clone();
+        (p, q, cells)
+    }
+
+    #[test]
+    fn an_unrefined_box_keeps_the_standard_pressure() {
+        // Nothing non-uniform enough to refine: the box's leaves are its standard cells, and
+        // the composite solve with the standard pressure beyond its border is the standard
+        // solve there, with and without a squeeze.
+        for e_dot in [Vec4::zeros(), Vec4::new(-2e-4, 0.0, 1e-4, 0.0)] {
+            let (p, q, cells) = refined(e_dot, 0.99, 1);
+            let p_max = cells.iter().fold(0.0f64, |m, &k| m.max(p[k]));
+            for &k in &cells {
+                assert!(
+                    (p[k] - q[k]).abs() <= 2e-3 * p_max,
+                    "{e_dot:?} cell {k}: {} against {}",
+                    q[k],
+                    p[k]
+                );
+            }
+        }
+    }
+}
