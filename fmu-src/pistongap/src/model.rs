@@ -31,7 +31,7 @@ use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::hd::analysis::{analyse, surface_speed};
-use crate::hd::integrated::{RefinedSummary, Refinement};
+use crate::hd::integrated::{Layout, LeafMemory, LeafPressure, RefinedSummary, Refinement};
 use crate::map::{GapMap, MapOutputs};
 use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
 use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, Ports};
@@ -327,6 +327,13 @@ pub struct State {
     /// otherwise): the start of the next instant's stress update.
     #[serde(default)]
     pub contact_stress: Vec<f64>,
+    /// The integrated HD model: the leaves of the last balance's refined boxes, and of the
+    /// balance at the start of the last internal step (their compressibility storage's memory;
+    /// empty without boxes).
+    #[serde(default)]
+    pub hd_leaves: Vec<LeafPressure>,
+    #[serde(default)]
+    pub hd_leaves_before: Vec<LeafPressure>,
     /// Velocity correction: the correction force of the last balance, N (the extra
     /// displacement of the next step).
     #[serde(default)]
@@ -423,6 +430,7 @@ struct BalanceState {
     cavitated: Vec<bool>,
     void_fraction: Vec<f64>,
     last_balance: Option<Balance>,
+    hd_leaves: Vec<LeafPressure>,
 }
 
 /// The pressure a balance left, for the deformation it causes.
@@ -448,6 +456,8 @@ struct StepStart {
     /// step to that one (the storage term's BDF2); no ratio: backward Euler.
     older: Vec<f64>,
     older_ratio: Option<f64>,
+    /// The integrated HD model's leaves then.
+    leaves: Vec<LeafPressure>,
 }
 
 /// Work counters, for benchmarks and the log.
@@ -561,6 +571,9 @@ pub struct PistonGapModel {
     map: Option<std::sync::Arc<GapMap>>,
     /// Whether the last balance's pressure–deformation loop converged, and its last change.
     last_coupling: Option<(bool, f64)>,
+    /// The integrated HD model: the boxes and leaves of the instant being balanced (rebuilt
+    /// at every instant from its first iterate's film).
+    hd_layout: Option<Layout>,
     last_balance: Option<Balance>,
     pub counters: Counters,
 }
@@ -676,6 +689,8 @@ impl PistonGapModel {
             piston_deformation: Vec::new(),
             deformation_rate: Vec::new(),
             contact_stress: Vec::new(),
+            hd_leaves: Vec::new(),
+            hd_leaves_before: Vec::new(),
             chamber_history: Vec::new(),
             standstill_step: 0.0,
             correction_force: [0.0; 4],
@@ -705,6 +720,7 @@ impl PistonGapModel {
             field_output: None,
             map: None,
             last_coupling: None,
+            hd_layout: None,
             last_balance: None,
             counters: Counters::default(),
         })
@@ -918,6 +934,11 @@ impl PistonGapModel {
             && state.pressure_older.iter().all(finite)
             && state.void_before.iter().all(|r| (0.0..=1.0).contains(r))
             && state.jacobian.iter().flatten().all(finite)
+            && state
+                .hd_leaves
+                .iter()
+                .chain(&state.hd_leaves_before)
+                .all(|l| l.is_valid(n))
             && state.outputs.as_array().iter().all(finite))
         {
             return bad("a non-finite value".into());
@@ -1161,6 +1182,7 @@ impl PistonGapModel {
         let mut start = std::mem::take(&mut self.start);
         start.pressure.clone_from(&self.state.pressure);
         start.void.clone_from(&self.state.void_fraction);
+        start.leaves.clone_from(&self.state.hd_leaves);
         start.older_ratio = self.bdf2_ratio(dt_back);
         if start.older_ratio.is_some() {
             start.older.clone_from(&self.state.pressure_older);
@@ -1188,6 +1210,7 @@ impl PistonGapModel {
         let mut start = std::mem::take(&mut self.start);
         start.pressure.clone_from(&self.state.pressure_before);
         start.void.clone_from(&self.state.void_before);
+        start.leaves.clone_from(&self.state.hd_leaves_before);
         start.older_ratio = None;
         let result = self.balance_from(inputs, dt, Some(self.state.dt_last), &start, true);
         self.start = start;
@@ -1218,6 +1241,7 @@ impl PistonGapModel {
         start: &StepStart,
         again: bool,
     ) -> Result<(Balance, Instant), ModelError> {
+        self.hd_layout = None;
         let mut inst = self.instant(inputs);
         let result = if self.deformation.is_none() {
             let film = inst.film.clone();
@@ -1511,6 +1535,7 @@ impl PistonGapModel {
             cavitated: self.state.cavitated.clone(),
             void_fraction: self.state.void_fraction.clone(),
             last_balance: self.last_balance.clone(),
+            hd_leaves: self.state.hd_leaves.clone(),
         }
     }
 
@@ -1522,6 +1547,7 @@ impl PistonGapModel {
         self.state.cavitated = b.cavitated;
         self.state.void_fraction = b.void_fraction;
         self.last_balance = b.last_balance;
+        self.state.hd_leaves = b.hd_leaves;
     }
 
     /// One force balance on a given film; `contact_stress` is the iterative method's stress
@@ -1574,7 +1600,17 @@ impl PistonGapModel {
             (Vec::new(), None)
         };
         let t_film = self.params.fluid.t_film;
+        // Within an instant the coupling's iterates keep the first one's boxes and leaves.
+        let layout = self.hd_layout.take();
         let fluid = &self.fluid;
+        // The leaves' storage, backward Euler (BDF2 steps keep it on the standard cells only).
+        let memory = transient
+            .filter(|_| self.params.terms.compressibility)
+            .map(|t| LeafMemory {
+                dt: t.dt,
+                p_prev: t.p_prev,
+                leaves: &start.leaves,
+            });
         // The rigid film of the axis (as `Film::rigid`), which the refined cells sample exactly.
         let (c, length) = (self.params.geometry.clearance(), inst.grid.length);
         let e = self
@@ -1595,6 +1631,8 @@ impl PistonGapModel {
                 fluid,
                 &self.params.hd,
                 &other_rate,
+                memory,
+                layout.as_ref(),
                 |cells| {
                     temperatures.as_ref().map_or(t_film, |t| {
                         cells.iter().map(|&k| t[k]).sum::<f64>() / cells.len() as f64
@@ -1602,6 +1640,9 @@ impl PistonGapModel {
                 },
             )
         });
+        if integrated {
+            self.hd_layout = layout.or_else(|| refinement.as_ref().map(Refinement::layout));
+        }
         // Without a thin film the balance is the standard one.
         let refinement = refinement.filter(|r| !r.is_empty());
         let problem = BalanceProblem {
@@ -1653,7 +1694,12 @@ impl PistonGapModel {
                 (_, None) => law.stress(h[k]),
             };
             result.refined = Some(refinement.summary_with_support(&self.state.pressure, sigma));
+            // The accepted velocities' leaves (the last evaluation may have been a trial).
+            let mut accepted = self.state.pressure.clone();
+            refinement.apply(&result.e_dot, &mut accepted);
+            self.state.hd_leaves = refinement.leaves();
         } else if integrated {
+            self.state.hd_leaves.clear();
             result.refined = Some(RefinedSummary {
                 support: 1.0,
                 ..RefinedSummary::default()
@@ -2215,6 +2261,9 @@ impl PistonGapModel {
             }
             self.state.pressure_before.clone_from(&self.state.pressure);
             self.state.void_before.clone_from(&self.state.void_fraction);
+            self.state
+                .hd_leaves_before
+                .clone_from(&self.state.hd_leaves);
             self.state.dt_last = dt;
             let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
             if adaptive {

@@ -34,6 +34,9 @@
 //! bit for bit without the hierarchy in it.
 
 use std::cell::RefCell;
+use std::collections::HashMap;
+
+use serde::{Deserialize, Serialize};
 
 use crate::Vec4;
 use crate::film::Film;
@@ -46,6 +49,43 @@ use crate::hd::levels::Level;
 use crate::hd::patch::{GROWTH_FILMS, patches};
 use crate::hd::solve::{RefinedFilm, cell_state};
 use crate::params::HdParams;
+
+/// A leaf of the last balance's refined boxes, as the FMU state keeps it: its standard cell,
+/// its rectangle within that cell (corner and size, in units of the cell's sides) and its
+/// pressure, Pa. The next step's leaves take their compressibility storage from it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LeafPressure {
+    pub cell: usize,
+    pub rect: [f64; 4],
+    pub p: f64,
+}
+
+impl LeafPressure {
+    fn contains(&self, x: f64, y: f64) -> bool {
+        let [x0, y0, w, h] = self.rect;
+        (x0..x0 + w).contains(&x) && (y0..y0 + h).contains(&y)
+    }
+
+    pub fn is_valid(&self, cells: usize) -> bool {
+        let [x0, y0, w, h] = self.rect;
+        let within = |a: f64, size: f64| a >= 0.0 && size > 0.0 && a + size <= 1.0 + 1e-9;
+        self.cell < cells && self.p.is_finite() && within(x0, w) && within(y0, h)
+    }
+}
+
+/// The film's memory for the leaves' compressibility storage: the step, the standard pressure
+/// at its start and the leaves of the balance then (newly refined leaves take the standard
+/// pressure, bilinearly).
+#[derive(Debug, Clone, Copy)]
+pub struct LeafMemory<'m> {
+    pub dt: f64,
+    pub p_prev: &'m [f64],
+    pub leaves: &'m [LeafPressure],
+}
+
+/// The boxes and their leaves of a refinement, without the film on them.
+#[derive(Debug, Clone)]
+pub struct Layout(Vec<(PatchBox, Composite)>);
 
 /// Most leaves of one box: beyond, the box keeps the standard pressure (counted unsettled).
 pub const MAX_LEAVES: usize = 20_000;
@@ -84,6 +124,9 @@ struct RefinedBox {
     /// the centre of the standard cell there, m in the ring's coordinates) the standard
     /// pressure is taken, and the film there.
     border: Vec<Border>,
+    /// With the oil's compressibility: per leaf the pressure at the step's start and
+    /// `1 / (K dt)`, 1/(Pa s).
+    storage: Option<(Vec<f64>, Vec<f64>)>,
     /// The box's standard cells and their area, m².
     cells: Vec<usize>,
     /// The oil's temperature in the box, K.
@@ -122,7 +165,11 @@ impl<'a> Refinement<'a> {
     /// refined by `hd`; `rigid(theta, y)`: the rigid film of the piston's axis (m, at the
     /// angle, rad, and the distance from the DC end, m), which the refined cells sample
     /// exactly (the rest of `film` bilinearly). `other_rate`: per standard cell the film's rate besides the axis
-    /// motion, m/s; `temperature(cells)`: the oil's temperature over a box's cells, K.
+    /// motion, m/s; `memory`: the step's start (with the oil's compressibility; `None`: a
+    /// steady film); `layout`: boxes and leaves to keep (the coupling's later iterates of an
+    /// instant keep its first one's, so that the refined pressure follows the deformation
+    /// continuously), else found in `film`; `temperature(cells)`: the oil's temperature over a
+    /// box's cells, K.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         grid: &'a GapGrid,
@@ -132,6 +179,8 @@ impl<'a> Refinement<'a> {
         fluid: &'a Fluid,
         hd: &HdParams,
         other_rate: &[f64],
+        memory: Option<LeafMemory>,
+        layout: Option<&Layout>,
         temperature: impl Fn(&[usize]) -> f64,
     ) -> Self {
         let h_min = cond.h_min;
@@ -141,6 +190,10 @@ impl<'a> Refinement<'a> {
             .map(|&h| f64::from(u8::from(h < GROWTH_FILMS * h_min)))
             .collect();
         let (dx, dy, dtheta) = (grid.dx(), grid.dy(), grid.dtheta());
+        let mut previous: HashMap<usize, Vec<LeafPressure>> = HashMap::new();
+        for leaf in memory.iter().flat_map(|m| m.leaves) {
+            previous.entry(leaf.cell).or_default().push(*leaf);
+        }
         let rest: Vec<f64> = (0..grid.len())
             .map(|k| {
                 let (i, j) = (k % grid.n_circ, k / grid.n_circ);
@@ -153,10 +206,20 @@ impl<'a> Refinement<'a> {
                 .map(|(ii, jj)| place.ring_cell(grid, ii, jj))
                 .collect()
         };
-        let boxes = patches(&grid.topology(), &thin, h, h_min)
-            .iter()
-            .map(|patch| {
-                let place = PatchBox::around(grid, patch);
+        let kept: Vec<(PatchBox, Option<Composite>)> = match layout {
+            Some(layout) => layout
+                .0
+                .iter()
+                .map(|(place, composite)| (*place, Some(composite.clone())))
+                .collect(),
+            None => patches(&grid.topology(), &thin, h, h_min)
+                .iter()
+                .map(|patch| (PatchBox::around(grid, patch), None))
+                .collect(),
+        };
+        let boxes = kept
+            .into_iter()
+            .map(|(place, kept)| {
                 // The film anywhere in the box: the rigid film exactly (it is curved, and
                 // thinnest, where the piston nears the bore), the rest (profiles, deformation)
                 // bilinear between the standard cells.
@@ -166,14 +229,25 @@ impl<'a> Refinement<'a> {
                     let theta = (place.i0 as f64 + x / dx) * dtheta;
                     rigid(theta, place.j0 as f64 * dy + y) + in_ring(&ring.h, x, y)
                 };
-                let composite = Composite::refine(
-                    place.nx,
-                    place.ny,
-                    (dx, dy),
-                    |x, y| film_at(x, y).max(h_min),
-                    hd.threshold,
-                    hd.levels,
-                );
+                let composite = match kept {
+                    // The leaves kept, their film sampled anew.
+                    Some(mut composite) => {
+                        composite.film = composite
+                            .leaves
+                            .iter()
+                            .map(|l| film_at(l.x, l.y).max(h_min))
+                            .collect();
+                        composite
+                    }
+                    None => Composite::refine(
+                        place.nx,
+                        place.ny,
+                        (dx, dy),
+                        |x, y| film_at(x, y).max(h_min),
+                        hd.threshold,
+                        hd.levels,
+                    ),
+                };
                 let face_film = composite
                     .face_points()
                     .into_iter()
@@ -221,6 +295,30 @@ impl<'a> Refinement<'a> {
                         }
                     })
                     .collect();
+                let storage = memory.map(|m| {
+                    let prev = place.ring(grid, m.p_prev);
+                    let t_box = temperature(&box_cells(&place));
+                    let p_prev: Vec<f64> = composite
+                        .leaves
+                        .iter()
+                        .zip(&owner)
+                        .map(|(l, k)| {
+                            // Where the leaf's centre lies in its cell: the leaf there a step
+                            // ago, else the standard pressure then.
+                            let (u, v) =
+                                (l.x / dx - (l.x / dx).floor(), l.y / dy - (l.y / dy).floor());
+                            previous
+                                .get(k)
+                                .and_then(|old| old.iter().find(|o| o.contains(u, v)))
+                                .map_or_else(|| in_ring(&prev, l.x, l.y), |o| o.p)
+                        })
+                        .collect();
+                    let per_k_dt = p_prev
+                        .iter()
+                        .map(|&p| 1.0 / (fluid.state(p, t_box).bulk_modulus * m.dt))
+                        .collect();
+                    (p_prev, per_k_dt)
+                });
                 let cells = box_cells(&place);
                 RefinedBox {
                     place,
@@ -232,6 +330,7 @@ impl<'a> Refinement<'a> {
                     owner,
                     face_film,
                     border,
+                    storage,
                     cells,
                 }
             })
@@ -248,7 +347,13 @@ impl<'a> Refinement<'a> {
             fluid,
             cond,
             p_cav: cond.p_cav.unwrap_or(f64::NEG_INFINITY),
-            last: RefCell::new(vec![Vec::new(); boxes.len()]),
+            // The first evaluation starts from the leaves' pressure a step ago.
+            last: RefCell::new(
+                boxes
+                    .iter()
+                    .map(|b| b.storage.as_ref().map_or_else(Vec::new, |(p, _)| p.clone()))
+                    .collect(),
+            ),
             boxes,
             summary: RefCell::new(summary),
         }
@@ -282,6 +387,43 @@ impl<'a> Refinement<'a> {
             1.0
         };
         summary
+    }
+
+    /// Its boxes and leaves.
+    pub fn layout(&self) -> Layout {
+        Layout(
+            self.boxes
+                .iter()
+                .map(|b| (b.place, b.composite.clone()))
+                .collect(),
+        )
+    }
+
+    /// The leaves of the last evaluation whose box settled, as the state keeps them.
+    pub fn leaves(&self) -> Vec<LeafPressure> {
+        let (dx, dy) = (self.grid.dx(), self.grid.dy());
+        let last = self.last.borrow();
+        let mut kept = Vec::new();
+        for (b, p) in self.boxes.iter().zip(last.iter()) {
+            if p.len() != b.composite.len() {
+                continue;
+            }
+            for ((leaf, &cell), &p) in b.composite.leaves.iter().zip(&b.owner).zip(p) {
+                let (u, v) = (leaf.x / dx, leaf.y / dy);
+                let (cu, cv) = (u.floor(), v.floor());
+                kept.push(LeafPressure {
+                    cell,
+                    rect: [
+                        (u - cu - 0.5 * leaf.hx / dx).clamp(0.0, 1.0),
+                        (v - cv - 0.5 * leaf.hy / dy).clamp(0.0, 1.0),
+                        leaf.hx / dx,
+                        leaf.hy / dy,
+                    ],
+                    p,
+                });
+            }
+        }
+        kept
     }
 
     /// The refined pressure of the axis velocities `e_dot` into the standard pressure `p`
@@ -343,7 +485,10 @@ impl<'a> Refinement<'a> {
                 elastic: None,
                 beyond: Some(&beyond),
                 face_film: Some(&b.face_film),
-                storage: None,
+                storage: b
+                    .storage
+                    .as_ref()
+                    .map(|(p, c)| (p.as_slice(), c.as_slice())),
             };
             let film = problem.solve(0.0, last);
             if !film.converged {
@@ -382,9 +527,18 @@ mod tests {
 
     /// A tilted piston close to the bore at its DC end: the thin film there is a patch.
     fn setup(e_dot: Vec4) -> (GapGrid, Film, FlowConditions, Fluid, Vec<f64>) {
-        let grid = GapGrid::new(36, 24, 9.5e-3, 30e-3);
+        setup_on(36, 24, AXIS, e_dot)
+    }
+
+    fn setup_on(
+        nc: usize,
+        na: usize,
+        axis: [f64; 4],
+        e_dot: Vec4,
+    ) -> (GapGrid, Film, FlowConditions, Fluid, Vec<f64>) {
+        let grid = GapGrid::new(nc, na, 9.5e-3, 30e-3);
         let c = 10e-6;
-        let film = Film::rigid(&grid, c, &Vec4::from(AXIS));
+        let film = Film::rigid(&grid, c, &Vec4::from(axis));
         let fluid = Fluid::new(FluidParams {
             model: FluidModel::Constant,
             ..FluidParams::default()
@@ -416,7 +570,18 @@ mod tests {
         };
         let rate = vec![0.0; grid.len()];
         let rigid = |theta: f64, y: f64| rigid_film(&grid, theta, y);
-        let refinement = Refinement::new(&grid, &film, rigid, cond, &fluid, &hd, &rate, |_| 323.15);
+        let refinement = Refinement::new(
+            &grid,
+            &film,
+            rigid,
+            cond,
+            &fluid,
+            &hd,
+            &rate,
+            None,
+            None,
+            |_| 323.15,
+        );
         assert_eq!(refinement.summary().patches, 1);
         let mut q = p.clone();
         refinement.apply(&e_dot, &mut q);
@@ -442,5 +607,126 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn a_settled_refined_film_stays_settled_over_a_short_step() {
+        // The leaves' storage takes each leaf's pressure a step ago from the leaf of the
+        // state that holds its centre: a refined film that remembers its own settled
+        // pressure keeps it over a step short enough for the storage to dominate; with the
+        // coarse pressure interpolated instead it is pulled towards that.
+        let e_dot = Vec4::zeros();
+        let (grid, film, cond, fluid, p) = setup_on(36, 24, AXIS, e_dot);
+        let hd = HdParams {
+            model: HdModel::Integrated,
+            levels: 3,
+            threshold: 0.05,
+        };
+        let rate = vec![0.0; grid.len()];
+        let rigid = |theta: f64, y: f64| rigid_film(&grid, theta, y);
+        let refine = |memory: Option<LeafMemory>| {
+            let r = Refinement::new(
+                &grid,
+                &film,
+                rigid,
+                cond,
+                &fluid,
+                &hd,
+                &rate,
+                memory,
+                None,
+                |_| 323.15,
+            );
+            let mut q = p.clone();
+            r.apply(&e_dot, &mut q);
+            assert_eq!(r.summary().unsettled, 0);
+            (q, r.leaves(), r.summary().leaves)
+        };
+        let (settled, leaves, n) = refine(None);
+        assert!(n > 100, "{n} leaves");
+        let p_max = leaves.iter().fold(0.0f64, |m, l| m.max(l.p));
+        let remembered = LeafMemory {
+            dt: 1e-9,
+            p_prev: &settled,
+            leaves: &leaves,
+        };
+        let (_, kept, _) = refine(Some(remembered));
+        for (a, b) in leaves.iter().zip(&kept) {
+            assert_eq!((a.cell, a.rect), (b.cell, b.rect));
+            assert!((a.p - b.p).abs() <= 1e-6 * p_max, "{a:?} {b:?}");
+        }
+        let coarse = LeafMemory {
+            dt: 1e-9,
+            p_prev: &settled,
+            leaves: &[],
+        };
+        let (_, pulled, _) = refine(Some(coarse));
+        let moved = leaves
+            .iter()
+            .zip(&pulled)
+            .fold(0.0f64, |m, (a, b)| m.max((a.p - b.p).abs()));
+        assert!(moved > 1e-2 * p_max, "{moved} of {p_max}");
+    }
+
+    #[test]
+    fn the_refined_box_converges_to_the_standard_grid_refined_everywhere() {
+        // A piston edge 50 nm from the bore, squeezing: the load near it on the standard grid
+        // falls as the whole grid is refined (the coarse cells overestimate what the thin film
+        // carries). Refining the thin film's box alone follows: each level closer to the
+        // finest standard grid's load, three levels within 3 % of it.
+        let axis = [9.95e-6, 0.0, 8e-6, 0.0];
+        let e_dot = Vec4::new(-2e-4, 0.0, 1e-4, 0.0);
+        // The load on |theta| < 30°, y < 3 mm (the box and around it), towards theta = 0.
+        let near_edge = |grid: &GapGrid, p: &[f64]| -> f64 {
+            let mut load = 0.0;
+            for j in (0..grid.n_axial).filter(|&j| grid.y(j) < 3e-3) {
+                for i in 0..grid.n_circ {
+                    let theta = grid.theta(i);
+                    if theta.cos() > 30f64.to_radians().cos() {
+                        load += (p[grid.index(i, j)] - 2e4) * grid.cell_area() * theta.cos();
+                    }
+                }
+            }
+            load
+        };
+        let (fine, _, _, _, p) = setup_on(36 * 8, 30 * 8, axis, e_dot);
+        let reference = near_edge(&fine, &p);
+        let (grid, film, cond, fluid, p) = setup_on(36, 30, axis, e_dot);
+        let rigid = |theta: f64, y: f64| {
+            let s = y / grid.length;
+            10e-6 - (axis[0] + s * (axis[2] - axis[0])) * theta.cos()
+        };
+        let mut error = near_edge(&grid, &p) / reference - 1.0;
+        assert!(error > 0.1, "the coarse grid is {error:+.3} off");
+        for levels in 1..=3 {
+            let hd = HdParams {
+                model: HdModel::Integrated,
+                levels,
+                threshold: 0.05,
+            };
+            let rate = vec![0.0; grid.len()];
+            let r = Refinement::new(
+                &grid,
+                &film,
+                rigid,
+                cond,
+                &fluid,
+                &hd,
+                &rate,
+                None,
+                None,
+                |_| 323.15,
+            );
+            let mut q = p.clone();
+            r.apply(&e_dot, &mut q);
+            assert_eq!(r.summary().unsettled, 0);
+            let refined = near_edge(&grid, &q) / reference - 1.0;
+            assert!(
+                refined.abs() < error.abs(),
+                "{levels} levels: {refined:+.4} after {error:+.4}"
+            );
+            error = refined;
+        }
+        assert!(error.abs() < 0.03, "three levels {error:+.4} off");
     }
 }
