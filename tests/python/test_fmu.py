@@ -403,6 +403,26 @@ def test_a_grid_beyond_the_memory_limit_is_refused_when_set(fmu, capfd):
     assert "memory_limit = 16 MiB" in capfd.readouterr().out
 
 
+def test_hd_integrated_refines_the_balance_through_the_fmu(fmu):
+    """hd_model = integrated: the thin film's boxes refined inside the balance over a
+    revolution at 10 degree steps: boxes and leaves reported, every box settled, the outputs
+    finite, and the piston's motion no longer the standard model's."""
+    step = np.radians(10.0) / OMEGA
+    sig, _ = reference_inputs(1.0)
+    out = ["P_loss", "e_DC_x", "hd_patches", "hd_refined_cells", "hd_support", "hd_unsettled"]
+    run = lambda hd: simulate_fmu(fmu, stop_time=36 * step, output_interval=step, input=sig,
+                                  start_values={"n_circ": 35, "n_axial": 25, "hd_model": hd, "hd_levels": 1},
+                                  output=out)
+    off, on = run(1), run(3)
+    for name in out:
+        assert np.all(np.isfinite(on[name])), name
+    assert np.any(on["hd_patches"] > 0)
+    assert np.all(on["hd_unsettled"] == 0)
+    assert np.all((on["hd_support"] >= 0) & (on["hd_support"] <= 1))
+    assert np.all(on["hd_refined_cells"][on["hd_patches"] > 0] > 0)
+    assert not np.array_equal(off["e_DC_x"], on["e_DC_x"])
+
+
 def test_hd_analysis_reports_patches_through_the_fmu(fmu):
     """hd_model = analysis: the patches of the rigid film's collapse over the suction stroke
     and the share of their load the refined films carry, in [0, 1]; the standard outputs are
