@@ -31,7 +31,10 @@ use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::hd::analysis::{analyse, surface_speed};
-use crate::hd::integrated::{Layout, LeafMemory, LeafPressure, RefinedSummary, Refinement};
+use crate::hd::halfspace::HalfSpace;
+use crate::hd::integrated::{
+    Layout, LeafElasticity, LeafMemory, LeafPressure, RefinedSummary, Refinement,
+};
 use crate::map::{GapMap, MapOutputs};
 use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
 use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, Ports};
@@ -1600,6 +1603,12 @@ impl PistonGapModel {
             (Vec::new(), None)
         };
         let t_film = self.params.fluid.t_film;
+        let m = &self.params.materials;
+        let elastic = self.params.hd.half_space.then(|| LeafElasticity {
+            half_space: HalfSpace::two_bodies(m.e_k, m.nu_k, m.e_b, m.nu_b),
+            relative: self.params.deformation.enabled,
+            p_case: self.params.p_case,
+        });
         // Within an instant the coupling's iterates keep the first one's boxes and leaves.
         let layout = self.hd_layout.take();
         let fluid = &self.fluid;
@@ -1633,6 +1642,7 @@ impl PistonGapModel {
                 &other_rate,
                 memory,
                 layout.as_ref(),
+                elastic,
                 |cells| {
                     temperatures.as_ref().map_or(t_film, |t| {
                         cells.iter().map(|&k| t[k]).sum::<f64>() / cells.len() as f64

@@ -803,6 +803,12 @@ pub struct HdParams {
     /// (the thesis' 0.3).
     #[serde(default = "hd_threshold")]
     pub threshold: f64,
+    /// The integrated model: the refined leaves' surfaces deformed by the half-space under
+    /// the pressure they add to the standard cells' (the whole pressure with rigid standard
+    /// surfaces), pressure and deformation solved together; off: rigid leaves on the
+    /// standard surfaces.
+    #[serde(default)]
+    pub half_space: bool,
 }
 
 fn hd_threshold() -> f64 {
@@ -818,6 +824,7 @@ impl Default for HdParams {
             model: HdModel::Off,
             levels: 3,
             threshold: hd_threshold(),
+            half_space: false,
         }
     }
 }

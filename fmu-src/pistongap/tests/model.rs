@@ -1709,6 +1709,37 @@ fn the_integrated_hd_model_refines_the_balance_where_the_film_thins() {
     assert_eq!(last.unwrap().as_array(), end.as_array());
 }
 
+/// `hd_half_space`: the integrated model's leaves elastic (the whole pressure on the
+/// half-space with rigid standard surfaces): finite outputs, refined boxes, and a motion that
+/// differs from the rigid leaves'.
+#[test]
+fn the_integrated_hd_model_with_elastic_leaves_runs_through_the_displacement_stroke() {
+    use pistongap::params::HdModel;
+    let run = |half_space: bool| {
+        let mut p = Parameters::default();
+        p.numerics.n_circ = 35;
+        p.numerics.n_axial = 25;
+        p.hd.model = HdModel::Integrated;
+        p.hd.levels = 1;
+        p.hd.half_space = half_space;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        let h = 2f64.to_radians() / Inputs::reference_pump(0.0).shaft_speed;
+        let mut refined = 0;
+        for _ in 0..45 {
+            let phi = m.state().phi;
+            m.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+            let o = m.outputs();
+            assert!(o.as_array().iter().all(|v| v.is_finite()));
+            refined += usize::from(o.hd_patches > 0.0);
+        }
+        (refined, *m.outputs())
+    };
+    let ((refined, elastic), (_, rigid)) = (run(true), run(false));
+    assert!(refined > 5, "{refined} steps with boxes");
+    assert_ne!(elastic.e_dc_x, rigid.e_dc_x);
+}
+
 #[test]
 fn the_integrated_hd_model_asks_for_the_cavitation_floor() {
     let mut p = Parameters::default();

@@ -237,6 +237,7 @@ pub fn analyse(
                 beyond: None,
                 storage: None,
                 face_film: None,
+                film_floor: None,
             };
             let required = required_field
                 .iter()

@@ -317,6 +317,29 @@ impl LeafKernel {
         Self { matrix }
     }
 
+    /// The kernel of the leaves' pressure relative to the mean over each leaf's standard cell
+    /// (`owner`, areas `cell_area`, m²): `w = K (p - M p)`, what the half-space adds to
+    /// surfaces that already deform under the cells' mean pressure.
+    pub fn relative_to_cell_means(self, grid: &Composite, owner: &[usize], cell_area: f64) -> Self {
+        let n = grid.len();
+        let mut cells: Vec<usize> = owner.to_vec();
+        cells.sort_unstable();
+        cells.dedup();
+        let index = |k: usize| cells.binary_search(&k).expect("an owner");
+        // Per leaf m and standard cell c: the sum of K[m, l'] over the leaves l' in c.
+        let mut sums = DMatrix::<f64>::zeros(n, cells.len());
+        for (l, &k) in owner.iter().enumerate() {
+            let c = index(k);
+            for m in 0..n {
+                sums[(m, c)] += self.matrix[(m, l)];
+            }
+        }
+        let matrix = DMatrix::from_fn(n, n, |m, l| {
+            self.matrix[(m, l)] - grid.leaves[l].area() / cell_area * sums[(m, index(owner[l]))]
+        });
+        Self { matrix }
+    }
+
     /// The closing of the gap at every leaf under the pressure `load` (Pa) on each leaf.
     pub fn apply(&self, load: &[f64]) -> Vec<f64> {
         (&self.matrix * DVector::from_column_slice(load))
@@ -355,6 +378,9 @@ pub struct CompositeProblem<'a> {
     /// `u rho h L` there (rigid surfaces at offset 0 only); `None`: the mean of the two
     /// leaves' `rho h`.
     pub face_film: Option<&'a [f64]>,
+    /// The elastic film held at least at this, m (collapsed leaves, as the standard grid's
+    /// cells at `h_min`); `None`: a film that closes collapses the solve.
+    pub film_floor: Option<f64>,
 }
 
 impl CompositeProblem<'_> {
@@ -430,10 +456,11 @@ impl CompositeProblem<'_> {
             }
             None => vec![0.0; p.len()],
         };
+        let floor = self.film_floor.unwrap_or(f64::NEG_INFINITY);
         self.h0
             .iter()
             .zip(&w)
-            .map(|(h, w)| h + offset + w)
+            .map(|(h, w)| (h + offset + w).max(floor))
             .collect()
     }
 
@@ -504,9 +531,17 @@ impl CompositeProblem<'_> {
         p_unit: f64,
     ) -> Option<Vec<f64>> {
         let flux = |k: usize, p: &[f64], f: &CellFields| self.balance(k, p, f).0 / scale[k];
-        let coefficient = self
-            .elastic
-            .map(|(kernel, _)| move |m: usize, l: usize| kernel.matrix[(m, l)]);
+        // A leaf held at the floor does not follow the pressure.
+        let floor = self.film_floor.unwrap_or(f64::NEG_INFINITY);
+        let coefficient = self.elastic.map(|(kernel, _)| {
+            move |m: usize, l: usize| {
+                if h[m] > floor {
+                    kernel.matrix[(m, l)]
+                } else {
+                    0.0
+                }
+            }
+        });
         newton_step_by_differences(
             p,
             h,
@@ -618,6 +653,7 @@ mod tests {
                 beyond: None,
                 storage: None,
                 face_film: None,
+                film_floor: None,
             };
             // The uniform grid's rigid film is solved by Gauss–Seidel, the composite's by Newton.
             let (a, b) = (uniform.solve(0.0, &start), composite.solve(0.0, &start));
@@ -661,6 +697,7 @@ mod tests {
             beyond: None,
             storage: None,
             face_film: None,
+            film_floor: None,
         };
         let film = problem.solve(0.0, &vec![1e5; n]);
         (film.load, film.converged)
@@ -692,6 +729,53 @@ mod tests {
             );
             let error = (load / reference - 1.0).abs();
             assert!(error <= within, "{threshold}: {load} against {reference}");
+        }
+    }
+
+    #[test]
+    fn the_kernel_relative_to_the_cell_means_ignores_what_the_cells_carry() {
+        // `K (p - M p)`: a pressure uniform over each standard cell (what the standard
+        // surfaces already carry) closes nothing more; a pressure varying within the cells
+        // does, as the full kernel says for its part off the cells' means.
+        let grid = Composite::refine(4, 3, (1e-4, 1e-4), valley, 0.05, 2);
+        let half_space = HalfSpace::two_bodies(2.1e11, 0.3, 2.1e11, 0.3);
+        let owner: Vec<usize> = grid
+            .leaves
+            .iter()
+            .map(|l| (l.x / 1e-4) as usize + 4 * (l.y / 1e-4) as usize)
+            .collect();
+        let full = LeafKernel::new(&half_space, &grid);
+        let relative =
+            LeafKernel::new(&half_space, &grid).relative_to_cell_means(&grid, &owner, 1e-8);
+        let per_cell: Vec<f64> = owner.iter().map(|&k| 1e7 * (1.0 + k as f64)).collect();
+        let w_full = full.apply(&per_cell);
+        for w in relative.apply(&per_cell) {
+            assert!(w.abs() < 1e-12 * w_full[0], "{w}");
+        }
+        let varying: Vec<f64> = grid
+            .leaves
+            .iter()
+            .map(|l| 1e7 * (l.x / 1e-4).sin())
+            .collect();
+        let mean_of = |k: usize| {
+            let (sum, area) = grid
+                .leaves
+                .iter()
+                .zip(&owner)
+                .zip(&varying)
+                .filter(|((_, o), _)| **o == k)
+                .fold((0.0, 0.0), |(s, a), ((l, _), p)| {
+                    (s + p * l.area(), a + l.area())
+                });
+            sum / area
+        };
+        let off_means: Vec<f64> = varying
+            .iter()
+            .zip(&owner)
+            .map(|(p, &k)| p - mean_of(k))
+            .collect();
+        for (a, b) in relative.apply(&varying).iter().zip(full.apply(&off_means)) {
+            assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-12), "{a} {b}");
         }
     }
 

@@ -44,9 +44,11 @@ use crate::film::assembly::{FlowConditions, open_share};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::hd::analysis::PatchBox;
-use crate::hd::composite::{Composite, CompositeProblem};
+use crate::hd::composite::{Composite, CompositeProblem, LeafKernel};
+use crate::hd::halfspace::HalfSpace;
 use crate::hd::levels::Level;
 use crate::hd::patch::{GROWTH_FILMS, patches};
+use crate::hd::solve::COUPLED_CELLS;
 use crate::hd::solve::{RefinedFilm, cell_state};
 use crate::params::HdParams;
 
@@ -81,6 +83,17 @@ pub struct LeafMemory<'m> {
     pub dt: f64,
     pub p_prev: &'m [f64],
     pub leaves: &'m [LeafPressure],
+}
+
+/// The refined leaves' elastic surfaces: the half-space of both bodies, and whether the
+/// standard surfaces deform (then the half-space carries the leaves' pressure relative to
+/// their cell's mean, which the standard surfaces' deformation already follows; else the
+/// whole pressure above the case's).
+#[derive(Debug, Clone, Copy)]
+pub struct LeafElasticity {
+    pub half_space: HalfSpace,
+    pub relative: bool,
+    pub p_case: f64,
 }
 
 /// The boxes and their leaves of a refinement, without the film on them.
@@ -120,6 +133,9 @@ struct RefinedBox {
     owner: Vec<usize>,
     /// The film at each face's middle, m.
     face_film: Vec<f64>,
+    /// With elastic leaves: their half-space's coefficients and the pressure it is relative
+    /// to, per leaf.
+    kernel: Option<(LeafKernel, Vec<f64>)>,
     /// Per border point: the pressure of a gap end it lies on, or where beyond the face (at
     /// the centre of the standard cell there, m in the ring's coordinates) the standard
     /// pressure is taken, and the film there.
@@ -169,7 +185,7 @@ impl<'a> Refinement<'a> {
     /// steady film); `layout`: boxes and leaves to keep (the coupling's later iterates of an
     /// instant keep its first one's, so that the refined pressure follows the deformation
     /// continuously), else found in `film`; `temperature(cells)`: the oil's temperature over a
-    /// box's cells, K.
+    /// box's cells, K; `elastic`: the leaves' half-space (`None`: rigid leaves).
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         grid: &'a GapGrid,
@@ -181,6 +197,7 @@ impl<'a> Refinement<'a> {
         other_rate: &[f64],
         memory: Option<LeafMemory>,
         layout: Option<&Layout>,
+        elastic: Option<LeafElasticity>,
         temperature: impl Fn(&[usize]) -> f64,
     ) -> Self {
         let h_min = cond.h_min;
@@ -319,6 +336,18 @@ impl<'a> Refinement<'a> {
                         .collect();
                     (p_prev, per_k_dt)
                 });
+                let kernel = elastic
+                    .filter(|_| composite.len() <= COUPLED_CELLS)
+                    .map(|e| {
+                        let kernel = LeafKernel::new(&e.half_space, &composite);
+                        if e.relative {
+                            let kernel =
+                                kernel.relative_to_cell_means(&composite, &owner, grid.cell_area());
+                            (kernel, vec![0.0; composite.len()])
+                        } else {
+                            (kernel, vec![e.p_case; composite.len()])
+                        }
+                    });
                 let cells = box_cells(&place);
                 RefinedBox {
                     place,
@@ -329,6 +358,7 @@ impl<'a> Refinement<'a> {
                     rate,
                     owner,
                     face_film,
+                    kernel,
                     border,
                     storage,
                     cells,
@@ -482,9 +512,11 @@ impl<'a> Refinement<'a> {
                 fluid: self.fluid,
                 temperature: b.temperature,
                 p_cav: self.p_cav,
-                elastic: None,
+                elastic: b.kernel.as_ref().map(|(k, p)| (k, p.as_slice())),
                 beyond: Some(&beyond),
-                face_film: Some(&b.face_film),
+                // The faces' own film is the rigid one; elastic leaves' faces take the mean.
+                face_film: b.kernel.is_none().then_some(b.face_film.as_slice()),
+                film_floor: Some(self.cond.h_min),
                 storage: b
                     .storage
                     .as_ref()
@@ -567,6 +599,7 @@ mod tests {
             model: HdModel::Integrated,
             levels,
             threshold,
+            half_space: false,
         };
         let rate = vec![0.0; grid.len()];
         let rigid = |theta: f64, y: f64| rigid_film(&grid, theta, y);
@@ -578,6 +611,7 @@ mod tests {
             &fluid,
             &hd,
             &rate,
+            None,
             None,
             None,
             |_| 323.15,
@@ -621,6 +655,7 @@ mod tests {
             model: HdModel::Integrated,
             levels: 3,
             threshold: 0.05,
+            half_space: false,
         };
         let rate = vec![0.0; grid.len()];
         let rigid = |theta: f64, y: f64| rigid_film(&grid, theta, y);
@@ -634,6 +669,7 @@ mod tests {
                 &hd,
                 &rate,
                 memory,
+                None,
                 None,
                 |_| 323.15,
             );
@@ -703,6 +739,7 @@ mod tests {
                 model: HdModel::Integrated,
                 levels,
                 threshold: 0.05,
+                half_space: false,
             };
             let rate = vec![0.0; grid.len()];
             let r = Refinement::new(
@@ -713,6 +750,7 @@ mod tests {
                 &fluid,
                 &hd,
                 &rate,
+                None,
                 None,
                 None,
                 |_| 323.15,
