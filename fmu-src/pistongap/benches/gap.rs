@@ -15,7 +15,8 @@
 //! energy, the solids' update, the settled operating point; rigid or with the held tube);
 //! `--shared [--grid NxM]` (nine block-sector instances in one process: memory);
 //! `--chamber [--grid NxM]` (the built-up chamber against the ideal valve plate, and the
-//! circuit's own cost);
+//! circuit's own cost); `--hd [--grid NxM]` (the integrated HD model against the standard one,
+//! rigid surfaces, one to five levels);
 //! `--solves-only [--grid NxM]`, `--revolutions-only`.
 //!
 //! `--docs docs/performance.md` also writes the run's report into that document's section of
@@ -1131,6 +1132,27 @@ fn studies(args: &[String]) -> &'static str {
             ],
         );
         return "contact";
+    }
+    if has("--hd") {
+        use pistongap::params::HdModel;
+        let grid = grid_arg(args).unwrap_or((70, 50));
+        let integrated = |levels: usize| {
+            move |p: &mut Parameters| {
+                p.hd.model = HdModel::Integrated;
+                p.hd.levels = levels;
+            }
+        };
+        compare_revolutions_on(
+            grid,
+            "HD model (rigid surfaces)",
+            &[
+                ("standard", &|_| {}),
+                ("integrated, 1 level", &integrated(1)),
+                ("integrated, 3 levels", &integrated(3)),
+                ("integrated, 5 levels", &integrated(5)),
+            ],
+        );
+        return "hd";
     }
     if has("--grid-cost") {
         let grids = [(35, 25), (70, 50), (140, 100), (280, 200)];

@@ -593,8 +593,20 @@ mod tests {
         (grid, film, cond, fluid, p)
     }
 
-    fn refined(e_dot: Vec4, threshold: f64, levels: usize) -> (Vec<f64>, Vec<f64>, Vec<usize>) {
-        let (grid, film, cond, fluid, p) = setup(e_dot);
+    /// The refinement of `film` with rigid leaves (`levels`, `threshold`, the step's
+    /// `memory`), applied for `e_dot` to the standard pressure `p`, every box settled: the
+    /// pressure with the refined boxes, and the refinement.
+    #[allow(clippy::too_many_arguments)]
+    fn refine_rigid<'a>(
+        grid: &'a GapGrid,
+        film: &Film,
+        rigid: impl Fn(f64, f64) -> f64,
+        (cond, fluid): (FlowConditions, &'a Fluid),
+        (levels, threshold): (usize, f64),
+        memory: Option<LeafMemory>,
+        e_dot: Vec4,
+        p: &[f64],
+    ) -> (Vec<f64>, Refinement<'a>) {
         let hd = HdParams {
             model: HdModel::Integrated,
             levels,
@@ -602,24 +614,39 @@ mod tests {
             half_space: false,
         };
         let rate = vec![0.0; grid.len()];
-        let rigid = |theta: f64, y: f64| rigid_film(&grid, theta, y);
-        let refinement = Refinement::new(
-            &grid,
-            &film,
+        let r = Refinement::new(
+            grid,
+            film,
             rigid,
             cond,
-            &fluid,
+            fluid,
             &hd,
             &rate,
-            None,
+            memory,
             None,
             None,
             |_| 323.15,
         );
+        let mut q = p.to_vec();
+        r.apply(&e_dot, &mut q);
+        assert_eq!(r.summary().unsettled, 0);
+        (q, r)
+    }
+
+    fn refined(e_dot: Vec4, threshold: f64, levels: usize) -> (Vec<f64>, Vec<f64>, Vec<usize>) {
+        let (grid, film, cond, fluid, p) = setup(e_dot);
+        let rigid = |theta: f64, y: f64| rigid_film(&grid, theta, y);
+        let (q, refinement) = refine_rigid(
+            &grid,
+            &film,
+            rigid,
+            (cond, &fluid),
+            (levels, threshold),
+            None,
+            e_dot,
+            &p,
+        );
         assert_eq!(refinement.summary().patches, 1);
-        let mut q = p.clone();
-        refinement.apply(&e_dot, &mut q);
-        assert_eq!(refinement.summary().unsettled, 0);
         let cells = refinement.boxes[0].cells.clone();
         (p, q, cells)
     }
@@ -651,31 +678,18 @@ mod tests {
         // coarse pressure interpolated instead it is pulled towards that.
         let e_dot = Vec4::zeros();
         let (grid, film, cond, fluid, p) = setup_on(36, 24, AXIS, e_dot);
-        let hd = HdParams {
-            model: HdModel::Integrated,
-            levels: 3,
-            threshold: 0.05,
-            half_space: false,
-        };
-        let rate = vec![0.0; grid.len()];
         let rigid = |theta: f64, y: f64| rigid_film(&grid, theta, y);
         let refine = |memory: Option<LeafMemory>| {
-            let r = Refinement::new(
+            let (q, r) = refine_rigid(
                 &grid,
                 &film,
                 rigid,
-                cond,
-                &fluid,
-                &hd,
-                &rate,
+                (cond, &fluid),
+                (3, 0.05),
                 memory,
-                None,
-                None,
-                |_| 323.15,
+                e_dot,
+                &p,
             );
-            let mut q = p.clone();
-            r.apply(&e_dot, &mut q);
-            assert_eq!(r.summary().unsettled, 0);
             (q, r.leaves(), r.summary().leaves)
         };
         let (settled, leaves, n) = refine(None);
@@ -735,29 +749,16 @@ mod tests {
         let mut error = near_edge(&grid, &p) / reference - 1.0;
         assert!(error > 0.1, "the coarse grid is {error:+.3} off");
         for levels in 1..=3 {
-            let hd = HdParams {
-                model: HdModel::Integrated,
-                levels,
-                threshold: 0.05,
-                half_space: false,
-            };
-            let rate = vec![0.0; grid.len()];
-            let r = Refinement::new(
+            let (q, _) = refine_rigid(
                 &grid,
                 &film,
                 rigid,
-                cond,
-                &fluid,
-                &hd,
-                &rate,
+                (cond, &fluid),
+                (levels, 0.05),
                 None,
-                None,
-                None,
-                |_| 323.15,
+                e_dot,
+                &p,
             );
-            let mut q = p.clone();
-            r.apply(&e_dot, &mut q);
-            assert_eq!(r.summary().unsettled, 0);
             let refined = near_edge(&grid, &q) / reference - 1.0;
             assert!(
                 refined.abs() < error.abs(),
