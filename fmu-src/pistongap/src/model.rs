@@ -27,6 +27,7 @@ use crate::film::profile::SurfaceProfile;
 use crate::film::reynolds::{
     CellProperties, FlowConditions, PressureSolver, ReynoldsSolver, Transient,
 };
+use crate::film::thickness::rigid_thickness;
 use crate::film::{Film, PistonAxis};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
@@ -1626,11 +1627,7 @@ impl PistonGapModel {
             .state
             .axis
             .at_ends(inst.extent.zeta_dc, inst.extent.zeta_case);
-        let rigid = move |theta: f64, y: f64| {
-            let s = y / length;
-            let (sin, cos) = theta.sin_cos();
-            c - (e[0] + s * (e[2] - e[0])) * cos - (e[1] + s * (e[3] - e[1])) * sin
-        };
+        let rigid = move |theta: f64, y: f64| rigid_thickness(c, &e, y / length, theta.sin_cos());
         let refinement = integrated.then(|| {
             Refinement::new(
                 &inst.grid,
@@ -1687,27 +1684,21 @@ impl PistonGapModel {
             jacobian,
         )?;
         if let Some(refinement) = &refinement {
-            let law = &self.contact;
-            let h = &film.h.values;
-            let weights = |k: usize| {
-                inst.grid
-                    .reduction_weights(k % inst.grid.n_circ, k / inst.grid.n_circ)
-            };
+            // The accepted velocities' leaves (the last evaluation may have been a trial).
+            let mut accepted = self.state.pressure.clone();
+            refinement.apply(&result.e_dot, &mut accepted);
+            self.state.hd_leaves = refinement.leaves();
+            let (law, grid, h) = (&self.contact, &inst.grid, &film.h.values);
             let e_dot = result.e_dot;
             let sigma = |k: usize| match (law.method, contact_stress) {
                 (CorrectionMethod::Linear, _) => {
-                    let w = weights(k);
-                    let dh_dt = -(0..4).map(|q| e_dot[q] * w[q]).sum::<f64>();
-                    law.stress(h[k] + dt * dh_dt)
+                    let w = grid.reduction_weights(k % grid.n_circ, k / grid.n_circ);
+                    law.end_of_step_stress(h[k], &w, &e_dot, dt)
                 }
                 (_, Some(sigma)) => sigma[k],
                 (_, None) => law.stress(h[k]),
             };
             result.refined = Some(refinement.summary_with_support(&self.state.pressure, sigma));
-            // The accepted velocities' leaves (the last evaluation may have been a trial).
-            let mut accepted = self.state.pressure.clone();
-            refinement.apply(&result.e_dot, &mut accepted);
-            self.state.hd_leaves = refinement.leaves();
         } else if integrated {
             self.state.hd_leaves.clear();
             result.refined = Some(RefinedSummary {

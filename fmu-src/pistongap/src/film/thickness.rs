@@ -72,6 +72,16 @@ impl PistonAxis {
     }
 }
 
+/// The rigid film of a piston with radial clearance `c` and axis eccentricities `e` at the
+/// gap ends (`[ex_dc, ey_dc, ex_case, ey_case]`), at the share `s` of the gap from its DC end
+/// and the angle of `(sin, cos)`, m.
+#[inline]
+pub fn rigid_thickness(c: f64, e: &Vec4, s: f64, (sin, cos): (f64, f64)) -> f64 {
+    let ex = e[0] + s * (e[2] - e[0]);
+    let ey = e[1] + s * (e[3] - e[1]);
+    c - ex * cos - ey * sin
+}
+
 /// Film thickness at cell centres and faces of a grid, m.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Film {
@@ -179,12 +189,7 @@ impl Film {
         Self::from_columns(
             grid,
             |theta| theta.sin_cos(),
-            |&(sin, cos), y| {
-                let s = y / l;
-                let ex = e[0] + s * (e[2] - e[0]);
-                let ey = e[1] + s * (e[3] - e[1]);
-                c - ex * cos - ey * sin
-            },
+            |&trig, y| rigid_thickness(c, e, y / l, trig),
         )
     }
 }

@@ -8,30 +8,31 @@
 //! refined film is in place before the standard one collapses), each in its box of standard
 //! cells with one more around it ([`PatchBox`]). Each box is refined where the film's `U_h` to
 //! a neighbour exceeds `hd_threshold`, up to `hd_levels` levels, the new cells' film sampled
-//! bilinearly from the film of the balance (with the deformation of the coupling's iterate);
-//! cells below `h_min` are collapsed as on the standard grid (`h = h_min`, no squeeze). At
+//! from the film of the balance: the piston axis' rigid film exactly (it is curved, and
+//! thinnest, where the piston nears the bore), the rest (profiles, the deformation of the
+//! coupling's iterate) bilinearly; cells below `h_min` are collapsed as on the standard grid
+//! (`h = h_min`, no squeeze). At
 //! every evaluation of the balance (the axis velocities `e_dot` and the standard grid's
 //! pressure for them) the leaves' pressure is solved on the composite grid
 //! ([`crate::hd::composite`]): the border at the standard pressure (the gap's ends at theirs),
 //! the surfaces sliding as on the standard grid, the squeeze of the axis velocities and the
 //! film's other rates (the translating features of the piston, the elastic deformation's
-//! rate) at each leaf, the oil's properties at each leaf's own pressure (not lagged), the
-//! cavitation floor. Each standard cell of the box then takes the mean of its leaves'
+//! rate) at each leaf, the oil's properties at each leaf's own pressure (not lagged), its
+//! compressibility storage against the leaf's own pressure a step ago ([`LeafPressure`], in
+//! the FMU state), the cavitation floor. Each standard cell of the box then takes the mean of its leaves'
 //! pressure, so that forces, friction, leakage and the deformation of the solids see the
 //! refined pressure.
 //!
 //! Named simplifications, each a switch to keep open: the surfaces' deformation is the
-//! standard grid's (the thesis' ch. 6 refines the pressure calculation only; the half-space of
-//! the analysis is not added inside the balance); the leaves' oil has no compressibility
-//! storage (the standard cells keep theirs: the storage needs each leaf's own pressure a step
-//! ago, and the coarse pressure interpolated onto the leaves instead pulls their peaks down at
-//! every step — on the reference revolution the smallest film fell from -0.27 to -1.4 µm with
-//! it); the standard pressure outside the boxes does not
-//! see the refined one inside (the border is one-way); the friction's Couette part and the
-//! correction stress stay those of the standard cells; a box whose refined film does not
-//! settle keeps the standard pressure (counted, `hd_unsettled`). The refinement is rebuilt
-//! from the film of every balance, which the FMU state holds, so a restored state continues
-//! bit for bit without the hierarchy in it.
+//! standard grid's (the thesis' ch. 6 refines the pressure calculation only; the leaves'
+//! half-space is the experimental switch `hd_half_space`, [`LeafElasticity`]); the leaves'
+//! storage is backward Euler; the oil has one temperature per box; the standard pressure
+//! outside the boxes does not see the refined one inside (the border is one-way); the
+//! friction's Couette part and the correction stress stay those of the standard cells; a box
+//! whose refined film does not settle keeps the standard pressure (counted, `hd_unsettled`).
+//! The boxes and leaves are rebuilt from the film of every instant, which the FMU state
+//! holds, and the leaves' pressures are in the state, so a restored state continues bit for
+//! bit.
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -48,8 +49,7 @@ use crate::hd::composite::{Composite, CompositeProblem, LeafKernel};
 use crate::hd::halfspace::HalfSpace;
 use crate::hd::levels::Level;
 use crate::hd::patch::{GROWTH_FILMS, patches};
-use crate::hd::solve::COUPLED_CELLS;
-use crate::hd::solve::{RefinedFilm, cell_state};
+use crate::hd::solve::{COUPLED_CELLS, RefinedFilm, cell_state};
 use crate::params::HdParams;
 
 /// A leaf of the last balance's refined boxes, as the FMU state keeps it: its standard cell,
@@ -143,7 +143,7 @@ struct RefinedBox {
     /// With the oil's compressibility: per leaf the pressure at the step's start and
     /// `1 / (K dt)`, 1/(Pa s).
     storage: Option<(Vec<f64>, Vec<f64>)>,
-    /// The box's standard cells and their area, m².
+    /// The box's standard cells.
     cells: Vec<usize>,
     /// The oil's temperature in the box, K.
     temperature: f64,
@@ -180,8 +180,8 @@ impl<'a> Refinement<'a> {
     /// The boxes of `film` on `grid` (the patches of film thinner than `GROWTH_FILMS h_min`),
     /// refined by `hd`; `rigid(theta, y)`: the rigid film of the piston's axis (m, at the
     /// angle, rad, and the distance from the DC end, m), which the refined cells sample
-    /// exactly (the rest of `film` bilinearly). `other_rate`: per standard cell the film's rate besides the axis
-    /// motion, m/s; `memory`: the step's start (with the oil's compressibility; `None`: a
+    /// exactly (the rest of `film` bilinearly); `other_rate`: per standard cell the film's
+    /// rate besides the axis motion, m/s; `memory`: the step's start (with the oil's compressibility; `None`: a
     /// steady film); `layout`: boxes and leaves to keep (the coupling's later iterates of an
     /// instant keep its first one's, so that the refined pressure follows the deformation
     /// continuously), else found in `film`; `temperature(cells)`: the oil's temperature over a
@@ -312,9 +312,10 @@ impl<'a> Refinement<'a> {
                         }
                     })
                     .collect();
+                let cells = box_cells(&place);
+                let t_box = temperature(&cells);
                 let storage = memory.map(|m| {
                     let prev = place.ring(grid, m.p_prev);
-                    let t_box = temperature(&box_cells(&place));
                     let p_prev: Vec<f64> = composite
                         .leaves
                         .iter()
@@ -348,11 +349,10 @@ impl<'a> Refinement<'a> {
                             (kernel, vec![e.p_case; composite.len()])
                         }
                     });
-                let cells = box_cells(&place);
                 RefinedBox {
                     place,
                     ring,
-                    temperature: temperature(&cells),
+                    temperature: t_box,
                     composite,
                     weights,
                     rate,
@@ -546,15 +546,13 @@ mod tests {
     use crate::film::assembly::CellProperties;
     use crate::film::floor::PressureSolver;
     use crate::film::reynolds::ReynoldsSolver;
+    use crate::film::thickness::rigid_thickness;
     use crate::params::{FluidModel, FluidParams, HdModel};
 
     const AXIS: [f64; 4] = [9.8e-6, 0.0, 8e-6, 0.0];
 
     fn rigid_film(grid: &GapGrid, theta: f64, y: f64) -> f64 {
-        let s = y / grid.length;
-        let ex = AXIS[0] + s * (AXIS[2] - AXIS[0]);
-        let ey = AXIS[1] + s * (AXIS[3] - AXIS[1]);
-        10e-6 - ex * theta.cos() - ey * theta.sin()
+        rigid_thickness(10e-6, &Vec4::from(AXIS), y / grid.length, theta.sin_cos())
     }
 
     /// A tilted piston close to the bore at its DC end: the thin film there is a patch.
@@ -743,8 +741,7 @@ mod tests {
         let reference = near_edge(&fine, &p);
         let (grid, film, cond, fluid, p) = setup_on(36, 30, axis, e_dot);
         let rigid = |theta: f64, y: f64| {
-            let s = y / grid.length;
-            10e-6 - (axis[0] + s * (axis[2] - axis[0])) * theta.cos()
+            rigid_thickness(10e-6, &Vec4::from(axis), y / grid.length, theta.sin_cos())
         };
         let mut error = near_edge(&grid, &p) / reference - 1.0;
         assert!(error > 0.1, "the coarse grid is {error:+.3} off");

@@ -56,12 +56,19 @@ impl ContactLaw {
     pub fn force(&self, grid: &GapGrid, film: &Film, e_dot: &Vec4, dt: f64) -> (Vec4, usize) {
         let mut cells = 0;
         let f = integrate(grid, |k, w| {
-            let dhdt = -(0..4).map(|q| e_dot[q] * w[q]).sum::<f64>();
-            let sigma = self.stress(film.h.values[k] + dt * dhdt);
+            let sigma = self.end_of_step_stress(film.h.values[k], &w, e_dot, dt);
             cells += usize::from(sigma > 0.0);
             sigma
         });
         (f, cells)
+    }
+
+    /// The correction stress of a cell of film `h` and reduction weights `w` at the end of a
+    /// step `dt` at the axis velocities `e_dot` (the rigid squeeze `dh/dt = -sum e_dot_q w_q`),
+    /// Pa.
+    pub fn end_of_step_stress(&self, h: f64, w: &[f64; 4], e_dot: &Vec4, dt: f64) -> f64 {
+        let dh_dt = -(0..4).map(|q| e_dot[q] * w[q]).sum::<f64>();
+        self.stress(h + dt * dh_dt)
     }
 
     /// The force 4-vector of a given stress field `sigma` (Pa per cell), and its cells in
