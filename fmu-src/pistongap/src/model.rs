@@ -42,6 +42,7 @@ use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, P
 use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
+use crate::numerics::anderson::Anderson;
 use crate::params::in_range;
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
 use crate::params::{
@@ -388,6 +389,9 @@ pub struct State {
     /// pressure is the input's).
     #[serde(default)]
     pub chamber: ChamberState,
+    /// The pressure–deformation loop's secant pairs (its Anderson acceleration), kept from
+    /// one instant to the next (`None` before the first loop).
+    pub coupling_memory: Option<Anderson>,
 }
 
 /// `T_film` must lie within the oil table's temperatures.
@@ -705,6 +709,7 @@ impl PistonGapModel {
             jacobian: None,
             sensor_pressure: [0.0; SENSORS],
             chamber: ChamberState::default(),
+            coupling_memory: None,
             pressure_before: Vec::new(),
             void_before: Vec::new(),
             dt_last: 0.0,
@@ -914,6 +919,11 @@ impl PistonGapModel {
                     field.len()
                 ));
             }
+        }
+        if state.coupling_memory.as_ref().is_some_and(|a| !a.fits(n)) {
+            return bad(format!(
+                "coupling_memory: secant pairs that are not {n} finite values each"
+            ));
         }
         if !(state.standstill_step.is_finite()
             && (0.0..=STANDSTILL_STEP_MAX).contains(&state.standstill_step))
@@ -1328,6 +1338,11 @@ impl PistonGapModel {
         };
         let contact =
             (law.method == CorrectionMethod::Iterative).then_some((&law, sigma_start.as_slice()));
+        let mut acceleration = self
+            .state
+            .coupling_memory
+            .take()
+            .unwrap_or_else(|| Solids::acceleration(settings.relaxation));
         let coupled = solids.couple(
             &settings,
             &inst_now.grid,
@@ -1338,6 +1353,7 @@ impl PistonGapModel {
             &piston_start,
             contact,
             dt_back,
+            &mut acceleration,
             |film, sigma| {
                 let balance =
                     self.balance_on(inputs, inst_now, film, sigma, dt, dt_back, step_start)?;
@@ -1346,6 +1362,7 @@ impl PistonGapModel {
             pressure_of,
         );
         self.deformation = Some(solids);
+        self.state.coupling_memory = Some(acceleration);
         let best = coupled?;
         self.counters.deformation_iterations += best.iterations;
         self.last_coupling = Some((best.converged, best.change));

@@ -1764,3 +1764,64 @@ fn hd_levels_beyond_five_and_bad_thresholds_are_refused_by_name() {
         assert!(e.contains(name), "{e}");
     }
 }
+
+/// The pressure–deformation loop carries its secant pairs from one instant to the next in the
+/// state: a loop that loses them at every step needs more iterations, and a restored state
+/// continues bit for bit.
+#[test]
+fn the_coupling_keeps_its_secant_pairs_in_the_state() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    params.deformation.enabled = true;
+    // Along the displacement stroke, where the piston's edge nears the bore.
+    params.phi0 = 80f64.to_radians();
+    let inputs = |phi: f64| Inputs::reference_pump(phi);
+    // One internal step per communication step.
+    let h = params.numerics.angle_step / inputs(0.0).shaft_speed;
+    let run = |forget: bool, steps: usize| {
+        let mut m = PistonGapModel::new(params).unwrap();
+        m.initialize(&inputs(params.phi0)).unwrap();
+        let mut saved = None;
+        let mut outputs = Vec::new();
+        for k in 0..steps {
+            if forget {
+                let mut s = m.state().clone();
+                s.coupling_memory = None;
+                m.set_state(s).unwrap();
+            }
+            if k == steps / 2 {
+                saved = Some(m.state().clone());
+            }
+            let phi = m.state().phi;
+            m.do_step(h, &inputs(phi)).unwrap();
+            let o = m.outputs();
+            outputs.push((o.f_friction, o.q_leak, m.state().e_dot));
+        }
+        (m.counters, saved.unwrap(), outputs)
+    };
+    let steps = 100;
+    let (kept, saved, outputs) = run(false, steps);
+    let (lost, _, _) = run(true, steps);
+    assert!(kept.steps == steps && lost.steps == steps);
+    assert_eq!(kept.unconverged_deformation, 0);
+    assert!(
+        (kept.deformation_iterations as f64) < 0.9 * lost.deformation_iterations as f64,
+        "{} iterations with the pairs kept, {} without",
+        kept.deformation_iterations,
+        lost.deformation_iterations
+    );
+    assert!(saved.coupling_memory.is_some());
+    let mut again = PistonGapModel::new(params).unwrap();
+    again.set_state(saved).unwrap();
+    for (k, want) in outputs.iter().enumerate().skip(steps / 2) {
+        let phi = again.state().phi;
+        again.do_step(h, &inputs(phi)).unwrap();
+        let o = again.outputs();
+        assert_eq!(
+            (o.f_friction, o.q_leak, again.state().e_dot),
+            *want,
+            "step {k}"
+        );
+    }
+}

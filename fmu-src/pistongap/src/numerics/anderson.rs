@@ -32,6 +32,31 @@ impl Anderson {
         }
     }
 
+    /// Whether every kept vector has `n` finite values (a restored memory fits its loop).
+    pub fn fits(&self, n: usize) -> bool {
+        let fit = |v: &Vec<f64>| v.len() == n && v.iter().all(|x| x.is_finite());
+        self.dx.len() == self.dr.len()
+            && self.dx.iter().chain(&self.dr).all(fit)
+            && self.last.iter().all(|(x, r)| fit(x) && fit(r))
+            && self.beta.is_finite()
+    }
+
+    /// A new map `G` close to the last one (the next instant of a time-stepping loop): the
+    /// next iterate makes no secant pair with the last one, but the kept pairs still shape its
+    /// step (the reuse of past time steps' pairs in IQN-ILS, Degroote et al. 2010); the plain
+    /// step's relaxation becomes `beta`.
+    pub fn new_map(&mut self, beta: f64) {
+        self.last = None;
+        self.beta = beta;
+    }
+
+    /// Forgets every secant pair and sets the relaxation of the plain step to `beta`.
+    pub fn restart(&mut self, beta: f64) {
+        self.new_map(beta);
+        self.dx.clear();
+        self.dr.clear();
+    }
+
     /// The next iterate from the current one `x` and its residual `r = G(x) - x`.
     pub fn next(&mut self, x: &[f64], r: &[f64]) -> Vec<f64> {
         if let Some((x_old, r_old)) = self.last.take() {
@@ -50,12 +75,15 @@ impl Anderson {
         if m == 0 {
             return next;
         }
-        // gamma = argmin |r - dR gamma|, by a truncated SVD (columns can be nearly parallel).
+        // gamma = argmin |r - dR gamma|: the thin QR of the tall dR, then a truncated SVD of
+        // its small triangle (columns can be nearly parallel).
         let n = x.len();
-        let dr = DMatrix::from_fn(n, m, |i, j| self.dr[j][i]);
-        let svd = dr.svd(true, true);
+        let qr = DMatrix::from_fn(n, m, |i, j| self.dr[j][i]).qr();
+        let mut qt_r = DVector::from_column_slice(r);
+        qr.q_tr_mul(&mut qt_r);
+        let svd = qr.r().svd(true, true);
         let tol = 1e-10 * svd.singular_values.max();
-        let Ok(gamma) = svd.solve(&DVector::from_column_slice(r), tol) else {
+        let Ok(gamma) = svd.solve(&qt_r.rows(0, m), tol) else {
             return next;
         };
         for j in 0..m {

@@ -25,7 +25,7 @@ use std::path::Path;
 /// History of the loop's Anderson acceleration, and the iterations after which a loop that has
 /// not converged starts its acceleration afresh with half the relaxation.
 const ANDERSON_DEPTH: usize = 10;
-const RESTART_EVERY: usize = 20;
+const RESTART_EVERY: usize = 10;
 
 /// The elastic bodies around the gap: their influence matrices, applied.
 #[derive(Debug)]
@@ -222,6 +222,11 @@ impl Solids {
         out
     }
 
+    /// The pressure–deformation loop's acceleration before its first instant.
+    pub fn acceleration(relaxation: f64) -> Anderson {
+        Anderson::new(ANDERSON_DEPTH, relaxation)
+    }
+
     /// The pressure–deformation loop of one instant: `balance` on the `rigid` film deformed by
     /// the current deformation, the deformation of the pressure it leaves (`pressure`), the
     /// next deformation by Anderson acceleration (IQN-ILS: the few cells where the film
@@ -229,7 +234,11 @@ impl Solids {
     /// oscillate), until it changes by less than `settings.tol`; every [`RESTART_EVERY`]
     /// iterations without convergence the acceleration starts afresh with half the relaxation
     /// (where a loop stalls, the film's and the contact's active sets switch between iterates
-    /// and the old secant pairs mislead). Returns the best iterate: the last one when the loop
+    /// and the old secant pairs mislead). `acceleration` carries the secant pairs of the last
+    /// instants into this one (IQN-ILS with reuse, Degroote et al. 2010): the loop's response
+    /// changes little from one internal step to the next, so the first iterates step as a
+    /// quasi-Newton method instead of a relaxed one (at the reference point a fifth fewer
+    /// iterations per instant than a loop that starts afresh: docs/performance.md). Returns the best iterate: the last one when the loop
     /// converged.
     ///
     /// With `contact` (the iterative correction) the loop's iterate is the deformation by the
@@ -256,6 +265,7 @@ impl Solids {
         piston_start: &[f64],
         contact: Option<(&ContactLaw, &[f64])>,
         dt_back: Option<f64>,
+        acceleration: &mut Anderson,
         mut balance: impl FnMut(&Film, Option<&[f64]>) -> Result<T, ModelError>,
         pressure: impl Fn(&T) -> &[f64],
     ) -> Result<Coupled<T>, ModelError> {
@@ -273,7 +283,7 @@ impl Solids {
         let mut load = vec![0.0; n];
         let mut new = vec![0.0; n];
         let mut piston_part = piston_start.to_vec();
-        let mut acceleration = Anderson::new(ANDERSON_DEPTH, settings.relaxation);
+        acceleration.new_map(settings.relaxation);
         let mut restarts = 0;
         let mut best: Option<(f64, Coupled<T>)> = None;
         let mut iterations = 0;
@@ -352,7 +362,7 @@ impl Solids {
                 // between iterates; start afresh with half the relaxation.
                 restarts += 1;
                 let beta = settings.relaxation * 0.5f64.powi(restarts);
-                acceleration = Anderson::new(ANDERSON_DEPTH, beta);
+                acceleration.restart(beta);
             }
             x = acceleration.next(&x, &r);
         }
