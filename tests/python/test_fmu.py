@@ -209,10 +209,12 @@ print(json.dumps([[float(x).hex() for x in row] for row in out]))
 """
 
 
-@pytest.mark.parametrize("mass_conserving, heat", [(False, False), (True, False), (False, True)])
-def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path, mass_conserving, heat):
+@pytest.mark.parametrize("mass_conserving, heat, deformed",
+                         [(False, False, False), (True, False, False), (False, True, False), (False, False, True)])
+def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path, mass_conserving, heat, deformed):
     """With mass-conserving cavitation the state holds the void fraction too; with the film's
-    energy on, the temperatures of film and solids and the revolution's collected heat."""
+    energy on, the temperatures of film and solids and the revolution's collected heat; with
+    deformation, the bodies' deformation, its rate and the coupling loop's secant pairs."""
     import json
     import subprocess
     import sys
@@ -224,6 +226,8 @@ def test_serialized_state_continues_bit_for_bit_in_another_process(fmu, tmp_path
     s.instantiate()
     s.setInteger([vr["n_circ"], vr["n_axial"]], [36, 20])
     s.setBoolean([vr["mass_conserving"]], [mass_conserving])
+    if deformed:
+        s.setBoolean([vr["deformation"]], [True])
     if heat:
         # Averaged film energy, Roelands oil, thermal deformation.
         s.setInteger([vr["film_energy"], vr["fluid_model"]], [2, 2])
