@@ -519,7 +519,19 @@ impl HMatrix {
 }
 
 fn dot(a: &[f32], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(&x, y)| f64::from(x) * y).sum()
+    // Eight partial sums: a single running sum waits on each addition.
+    const LANES: usize = 8;
+    let (ca, cb) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f64 = (ca.remainder().iter().zip(cb.remainder()))
+        .map(|(&x, y)| f64::from(x) * y)
+        .sum();
+    let mut s = [0.0; LANES];
+    for (x, y) in ca.zip(cb) {
+        for k in 0..LANES {
+            s[k] += f64::from(x[k]) * y[k];
+        }
+    }
+    s.iter().sum::<f64>() + tail
 }
 
 #[cfg(test)]
