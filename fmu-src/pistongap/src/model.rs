@@ -391,6 +391,7 @@ pub struct State {
     pub chamber: ChamberState,
     /// The pressure–deformation loop's secant pairs (its Anderson acceleration), kept from
     /// one instant to the next (`None` before the first loop).
+    #[serde(default)]
     pub coupling_memory: Option<Anderson>,
 }
 

@@ -238,8 +238,8 @@ impl Solids {
     /// instants into this one (IQN-ILS with reuse, Degroote et al. 2010): the loop's response
     /// changes little from one internal step to the next, so the first iterates step as a
     /// quasi-Newton method instead of a relaxed one (at the reference point a fifth fewer
-    /// iterations per instant than a loop that starts afresh: docs/performance.md). Returns the best iterate: the last one when the loop
-    /// converged.
+    /// iterations per instant than a loop that starts afresh: docs/performance.md). Returns
+    /// the best iterate: the last one when the loop converged.
     ///
     /// With `contact` (the iterative correction) the loop's iterate is the deformation by the
     /// film pressure alone; at every iterate the contact stress `sigma` that keeps the film it
