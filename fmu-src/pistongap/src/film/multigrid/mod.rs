@@ -222,12 +222,11 @@ impl FivePoint {
         {
             return Err("five-point operator: array lengths differ from the grid".into());
         }
-        // Branch-free passes first (this runs at every rebuild); the cell is looked for only
+        // Vectorised passes first (this runs at every rebuild); the cell is looked for only
         // when something is wrong.
-        let valid = |ok: bool, c: &f64| ok & (*c >= 0.0) & (*c < f64::INFINITY);
-        let values_ok = self.east.iter().fold(true, valid)
-            && self.north.iter().fold(true, valid)
-            && self.boundary.iter().fold(true, valid);
+        let values_ok = [&self.east, &self.north, &self.boundary]
+            .iter()
+            .all(|v| finite_non_negative(v));
         let fixed_ok = (0..n)
             .filter(|&k| self.fixed[k])
             .all(|k| self.east[k] == 0.0 && self.east[self.west(k)] == 0.0);
@@ -246,6 +245,24 @@ impl FivePoint {
         }
         Ok(())
     }
+}
+
+/// Whether every value is finite and not negative, in four lanes of a minimum and a sum (a
+/// NaN or an infinity makes the sum non-finite), which vectorise where a test per value does
+/// not.
+fn finite_non_negative(v: &[f64]) -> bool {
+    const LANES: usize = 4;
+    let (mut low, mut sum) = ([f64::INFINITY; LANES], [0.0; LANES]);
+    let chunks = v.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for c in chunks {
+        for k in 0..LANES {
+            low[k] = if c[k] < low[k] { c[k] } else { low[k] };
+            sum[k] += c[k];
+        }
+    }
+    let tail_ok = tail.iter().all(|c| c.is_finite() && *c >= 0.0);
+    tail_ok && low.iter().all(|l| *l >= 0.0) && sum.iter().sum::<f64>().is_finite()
 }
 
 /// Direction of the relaxation lines on one level.

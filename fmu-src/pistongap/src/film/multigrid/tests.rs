@@ -302,3 +302,30 @@ mod projected {
         assert_eq!(wrong, 0);
     }
 }
+
+/// An operator with a coefficient that is not finite, or negative, anywhere in its arrays
+/// (including the few values past the last full lane) is refused, naming the cell; large but
+/// finite coefficients pass.
+#[test]
+fn bad_coefficients_are_refused_by_cell() {
+    let (nx, ny) = (9, 5);
+    let n = nx * ny;
+    for k in [0, 17, n - 1] {
+        for bad in [f64::NAN, f64::INFINITY, -1e-3] {
+            for array in 0..3 {
+                let mut a = operator(nx, ny, 1.0, |_, _| 1.0);
+                match array {
+                    0 => a.east[k] = bad,
+                    1 => a.north[k] = bad,
+                    _ => a.boundary[k] = bad,
+                }
+                let err = Multigrid::new(a).expect_err("a bad coefficient is refused");
+                assert!(err.contains(&format!("cell {k}")), "{err}");
+            }
+        }
+    }
+    // Their sum overflows; each is a valid coefficient.
+    let mut a = operator(nx, ny, 1.0, |_, _| 1.0);
+    a.east.iter_mut().for_each(|c| *c = 1e307);
+    assert!(a.check().is_ok());
+}
