@@ -1812,6 +1812,21 @@ fn the_coupling_keeps_its_secant_pairs_in_the_state() {
         lost.deformation_iterations
     );
     assert!(saved.coupling_memory.is_some());
+    // A damaged memory is refused by name: a pair one value short, or a depth that would let
+    // the history grow without bound.
+    let damaged = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = serde_json::to_value(&saved).unwrap();
+        edit(&mut v["coupling_memory"]);
+        let state: pistongap::model::State = serde_json::from_value(v).unwrap();
+        let err = PistonGapModel::new(params).unwrap().set_state(state);
+        err.unwrap_err().to_string()
+    };
+    let short = damaged(&|m| {
+        m["dr"][0].as_array_mut().unwrap().pop();
+    });
+    let deep = damaged(&|m| m["depth"] = 1_000_000_000u64.into());
+    assert!(short.contains("coupling_memory"), "{short}");
+    assert!(deep.contains("coupling_memory"), "{deep}");
     let mut again = PistonGapModel::new(params).unwrap();
     again.set_state(saved).unwrap();
     for (k, want) in outputs.iter().enumerate().skip(steps / 2) {

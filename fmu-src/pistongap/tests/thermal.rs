@@ -470,6 +470,17 @@ fn a_restored_thermal_state_continues_bit_for_bit() {
                 })
                 .collect()
         };
+        if !expansion && form == Form::Averaged {
+            // A damaged acceleration (its last iterate one value short) is refused, not run
+            // into.
+            let mut v = serde_json::to_value(&saved).unwrap();
+            v["thermal"]["acceleration"]["last"][0]
+                .as_array_mut()
+                .expect("the last iterate after the first update")
+                .pop();
+            let damaged: pistongap::model::State = serde_json::from_value(v).unwrap();
+            assert!(m.set_state(damaged).is_err());
+        }
         let first = run(&mut m);
         m.set_state(saved).unwrap();
         let again = run(&mut m);

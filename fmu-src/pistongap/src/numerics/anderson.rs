@@ -9,6 +9,9 @@
 use nalgebra::{DMatrix, DVector};
 use std::collections::VecDeque;
 
+/// The deepest history a memory may keep.
+pub const MAX_DEPTH: usize = 64;
+
 /// The iteration's memory (serialisable: the thermal coupling keeps it in the FMU state).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Anderson {
@@ -32,10 +35,14 @@ impl Anderson {
         }
     }
 
-    /// Whether every kept vector has `n` finite values (a restored memory fits its loop).
+    /// Whether a restored memory fits its loop: every kept vector `n` finite values, no more
+    /// pairs than its depth, and a depth no larger than [`MAX_DEPTH`] (so that a damaged
+    /// state cannot grow the history without bound).
     pub fn fits(&self, n: usize) -> bool {
         let fit = |v: &Vec<f64>| v.len() == n && v.iter().all(|x| x.is_finite());
-        self.dx.len() == self.dr.len()
+        self.depth <= MAX_DEPTH
+            && self.dx.len() <= self.depth
+            && self.dx.len() == self.dr.len()
             && self.dx.iter().chain(&self.dr).all(fit)
             && self.last.iter().all(|(x, r)| fit(x) && fit(r))
             && self.beta.is_finite()

@@ -244,6 +244,9 @@ impl Thermal {
             && s.film.iter().all(|t| t.is_finite() && *t > 0.0)
             && s.bushing.fits(self.bushing.nodes(), self.bushing.cells())
             && s.piston.fits(self.piston.nodes(), self.piston.cells())
+            && s.acceleration
+                .as_ref()
+                .is_none_or(|a| a.fits(self.bushing.nodes() + self.piston.nodes()))
             && [
                 s.period_time,
                 s.period_angle,
