@@ -666,7 +666,7 @@ fn grid_cost(grids: &[(usize, usize)]) {
             let c = r.counters;
             let rigid = *rigid_wall.get_or_insert(r.wall);
             out!(
-                "| {nc} x {na} | {} | {label} | {:.1} s | {:.1} | {} | {:.2} | {:.1} | {:.2} W | {} of {} |",
+                "| {nc} x {na} | {} | {label} | {:.1} s | {:.1} | {} | {:.2} | {:.1} | {:.2} W | {} of {}{} |",
                 nc * na,
                 r.wall,
                 r.wall / rigid,
@@ -675,9 +675,19 @@ fn grid_cost(grids: &[(usize, usize)]) {
                 c.deformation_iterations as f64 / c.steps.max(1) as f64,
                 r.p,
                 c.unconverged_deformation + c.unconverged_balances,
-                c.steps
+                c.steps,
+                halved(&c)
             );
         }
+    }
+}
+
+/// The internal steps taken again as two halves (their pressure–deformation loop had not
+/// converged), for the count of unconverged instants.
+fn halved(c: &pistongap::model::Counters) -> String {
+    match c.halved_steps {
+        0 => String::new(),
+        n => format!(", {n} steps halved"),
     }
 }
 
@@ -691,7 +701,7 @@ fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Va
         let r = revolution_on((nc, na), *set);
         let c = r.counters;
         out!(
-            "| {nc} x {na} | {label} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {} | {:.1} nm |",
+            "| {nc} x {na} | {label} | {:.1} s | {:.5} l/min | {:.2} W | {:.2} N | {:.3} µm | {:.3} | {:.3} | {:.3} | {:.3} µm | {:.1} | {} of {}{} | {:.1} nm |",
             r.wall,
             r.q * 6e4,
             r.p,
@@ -704,6 +714,7 @@ fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Va
             c.deformation_iterations as f64 / c.steps.max(1) as f64,
             c.unconverged_deformation + c.unconverged_balances,
             c.steps,
+            halved(&c),
             c.worst_deformation_change * 1e9
         );
     }

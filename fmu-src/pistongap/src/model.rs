@@ -497,6 +497,9 @@ pub struct Counters {
     pub dry_cells: usize,
     /// Newton Jacobians built from squeeze responses (the others were reused).
     pub jacobians: usize,
+    /// Internal steps taken again as two halves because their pressure–deformation loop
+    /// did not converge.
+    pub halved_steps: usize,
 }
 
 /// What one communication step did.
@@ -2202,6 +2205,27 @@ impl PistonGapModel {
         self.state.step_next = dt * factor;
     }
 
+    /// Whether an instant whose pressure–deformation loop stopped unconverged is solved
+    /// again (`coupling_halvings` above 0, deformation on).
+    fn retries_coupling(&self) -> bool {
+        self.deformation.is_some() && self.params.deformation.coupling_halvings > 0
+    }
+
+    /// What [`Self::retry_from`] needs to solve an instant again: the state before it, and
+    /// the counter of the worst unconverged change.
+    fn before_retry(&self) -> (State, f64) {
+        (self.state.clone(), self.counters.worst_deformation_change)
+    }
+
+    /// Back to the state before an instant whose loop stopped unconverged, to solve it
+    /// again: the instant is not counted as unconverged (its work stays counted).
+    fn retry_from(&mut self, (state, worst): (State, f64)) {
+        self.counters.unconverged_deformation -= 1;
+        self.counters.worst_deformation_change = worst;
+        self.solver.set_active_set(&state.cavitated);
+        self.state = state;
+    }
+
     fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
         let mut report = StepReport::default();
         let inputs = &self.effective_inputs(inputs);
@@ -2214,7 +2238,22 @@ impl PistonGapModel {
             self.state.standstill_step = 0.0;
             let dt = self.internal_step(inputs.shaft_speed);
             let v_held = Vec4::from(self.state.e_dot);
-            let (b, _) = self.balance_again(inputs, dt)?;
+            let saved = self.retries_coupling().then(|| self.before_retry());
+            let (mut b, _) = self.balance_again(inputs, dt)?;
+            if let (Some((false, _)), Some(saved)) = (self.last_coupling, saved) {
+                // No step to halve: the balance again at the new inputs is solved once more,
+                // its loop without the secant pairs of the last instants.
+                self.retry_from(saved);
+                self.state.coupling_memory = None;
+                (b, _) = self.balance_again(inputs, dt)?;
+            }
+            // Reported as the internal steps are (the outputs stay those of the last step).
+            if !b.converged {
+                report.unconverged.push((self.state.time, b.residual));
+            }
+            if let Some((false, change)) = self.last_coupling {
+                report.unconverged_coupling.push((self.state.time, change));
+            }
             // The velocities jump with the inputs (held over the communication step): the
             // Adams–Bashforth history shifts with them, keeping its trend.
             let jump = Vec4::from(self.state.e_dot) - v_held;
@@ -2225,9 +2264,18 @@ impl PistonGapModel {
         let (mut int_q, mut int_p, mut int_f) = (0.0, 0.0, 0.0);
         let t_end = self.state.time + h;
         let mut n_steps = 0;
+        // A step whose pressure–deformation loop did not converge is taken again as a half
+        // step (up to `coupling_halvings` times), from the state before it.
+        let mut halvings = 0;
+        let mut retry: Option<f64> = None;
         loop {
-            let (dt, last) =
-                self.next_step(self.state.phi, t_end - self.state.time, inputs.shaft_speed);
+            let (dt, last) = match retry.take() {
+                Some(dt) => (dt, false),
+                None => self.next_step(self.state.phi, t_end - self.state.time, inputs.shaft_speed),
+            };
+            let before_step = (self.retries_coupling()
+                && halvings < self.params.deformation.coupling_halvings)
+                .then(|| (self.before_retry(), chamber_flow));
             let extent = self.extent(inputs);
             let adaptive = self.adaptive(inputs.shaft_speed);
             let v_now = Vec4::from(self.state.e_dot);
@@ -2285,6 +2333,15 @@ impl PistonGapModel {
                 .clone_from(&self.state.hd_leaves);
             self.state.dt_last = dt;
             let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
+            if let (Some((false, _)), Some((saved, flow))) = (self.last_coupling, before_step) {
+                self.retry_from(saved);
+                self.counters.halved_steps += 1;
+                chamber_flow = flow;
+                halvings += 1;
+                retry = Some(0.5 * dt);
+                continue;
+            }
+            halvings = 0;
             if adaptive {
                 self.control_step(v_now, history, dt);
             }

@@ -287,6 +287,10 @@ pub struct DeformationParams {
     pub relaxation: f64,
     pub tol: f64,
     pub max_iter: usize,
+    /// How often an internal step whose loop did not converge is taken again as a half step
+    /// (from the state before it; 0: never, the step goes on with the loop's best iterate).
+    #[serde(default = "coupling_halvings")]
+    pub coupling_halvings: usize,
     /// With deformation, the collapsed-cell form (thesis 3.3: below `h_min` the gradient
     /// terms of `h` and the squeeze vanish) fades into the open form linearly over
     /// `collapse_band * h_min` above `h_min` instead of switching at `h_min` (0: the sharp
@@ -335,6 +339,10 @@ pub enum NeighbourPressure {
     Own,
 }
 
+fn coupling_halvings() -> usize {
+    3
+}
+
 fn collapse_band() -> f64 {
     3.0
 }
@@ -366,6 +374,7 @@ impl Default for DeformationParams {
             n_axial_piston: piston_rings(),
             relaxation: 0.2,
             collapse_band: collapse_band(),
+            coupling_halvings: coupling_halvings(),
             influence_tol: influence_tol(),
             tol: 3e-9,
             max_iter: 40,
@@ -1061,6 +1070,12 @@ impl Parameters {
         in_range("beta_max", self.beta_max, 0.0, 30f64.to_radians())?;
         in_range("pressure_tol", self.numerics.pressure_tol, 1e-14, 1e-3)?;
         in_range("collapse_band", self.deformation.collapse_band, 0.0, 100.0)?;
+        in_range(
+            "coupling_halvings",
+            self.deformation.coupling_halvings as f64,
+            0.0,
+            10.0,
+        )?;
         influence_tol_in_range(self.deformation.influence_tol)?;
         in_range(
             "correction_stiffness_scale",

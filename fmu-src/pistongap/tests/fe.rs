@@ -193,6 +193,30 @@ fn superposition(model: pistongap::solids::influence::TubeModel) {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     assert!(err_fft <= 1e-12 * scale, "FFT form differs by {err_fft:e}");
+    // Only the rings the film reads back, with the chamber pressure on the first three rings
+    // and the case pressure on the last three (uniform rings: only their mode 0 is
+    // multiplied).
+    let nc = model.n_circ;
+    let mut banded = p.clone();
+    banded[..3 * nc].iter_mut().for_each(|v| *v = 320e5);
+    let tail = banded.len() - 3 * nc;
+    banded[tail..].iter_mut().for_each(|v| *v = 1e5);
+    let mut want = vec![0.0; p.len()];
+    inf.apply(&banded, 320e5, 1e5, &mut want);
+    let mut part = vec![f64::NAN; p.len()];
+    inf.spectral()
+        .apply_rings(&banded, 320e5, 1e5, &mut part, 2..model.n_axial - 1);
+    for (k, (a, b)) in part.iter().zip(&want).enumerate() {
+        let ring = k / nc;
+        if (2..model.n_axial - 1).contains(&ring) {
+            assert!(
+                (a - b).abs() <= 1e-12 * scale,
+                "ring {ring}: {a:e} against {b:e}"
+            );
+        } else {
+            assert!(a.is_nan(), "ring {ring} was not asked for");
+        }
+    }
     // The loaded cell opens the gap. In the bushing, held all around, it moves most; the
     // piston, held at one end only, also bends as a cantilever, so its free head moves more.
     let col = &inf.ring[5];

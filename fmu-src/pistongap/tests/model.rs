@@ -1812,8 +1812,8 @@ fn the_coupling_keeps_its_secant_pairs_in_the_state() {
         lost.deformation_iterations
     );
     assert!(saved.coupling_memory.is_some());
-    // A damaged memory is refused by name: a pair one value short, or a depth that would let
-    // the history grow without bound.
+    // A damaged memory is refused by name: a pair one value short, a triangle of the wrong
+    // size, or a depth that would let the history grow without bound.
     let damaged = |edit: &dyn Fn(&mut serde_json::Value)| {
         let mut v = serde_json::to_value(&saved).unwrap();
         edit(&mut v["coupling_memory"]);
@@ -1822,11 +1822,15 @@ fn the_coupling_keeps_its_secant_pairs_in_the_state() {
         err.unwrap_err().to_string()
     };
     let short = damaged(&|m| {
-        m["dr"][0].as_array_mut().unwrap().pop();
+        m["q"][0].as_array_mut().unwrap().pop();
+    });
+    let triangle = damaged(&|m| {
+        m["r"].as_array_mut().unwrap().pop();
     });
     let deep = damaged(&|m| m["depth"] = 1_000_000_000u64.into());
-    assert!(short.contains("coupling_memory"), "{short}");
-    assert!(deep.contains("coupling_memory"), "{deep}");
+    for refused in [short, triangle, deep] {
+        assert!(refused.contains("coupling_memory"), "{refused}");
+    }
     let mut again = PistonGapModel::new(params).unwrap();
     again.set_state(saved).unwrap();
     for (k, want) in outputs.iter().enumerate().skip(steps / 2) {
@@ -1839,4 +1843,61 @@ fn the_coupling_keeps_its_secant_pairs_in_the_state() {
             "step {k}"
         );
     }
+}
+
+/// A step whose pressure–deformation loop does not converge is taken again as a half step,
+/// up to `coupling_halvings` times (a loop of three iterations fails nearly everywhere, so
+/// most steps use every halving): the retries are counted, the communication point is
+/// reached exactly, and the leaked volume stays within the steps' accuracy of the run
+/// without halving; with `coupling_halvings = 0` no step is taken again.
+#[test]
+fn a_step_whose_coupling_fails_is_taken_again_in_halves() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    params.deformation.enabled = true;
+    params.deformation.max_iter = 3;
+    params.phi0 = 80f64.to_radians();
+    let inputs = |phi: f64| Inputs::reference_pump(phi);
+    let h = 5.0 * params.numerics.angle_step / inputs(0.0).shaft_speed;
+    let communication_steps = 4;
+    let run = |halvings: usize| {
+        let mut p = params;
+        p.deformation.coupling_halvings = halvings;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&inputs(p.phi0)).unwrap();
+        let mut unconverged = 0.0;
+        // The steady balance of the initialisation is not an internal step.
+        m.counters.unconverged_deformation = 0;
+        for _ in 0..communication_steps {
+            let phi = m.state().phi;
+            m.do_step(h, &inputs(phi)).unwrap();
+            unconverged += m.outputs().unconverged_coupling_steps;
+        }
+        (m.counters, unconverged, m.state().time, m.state().v_leak)
+    };
+    let (plain, plain_unconverged, t_plain, v_plain) = run(0);
+    let (halved, halved_unconverged, t_halved, v_halved) = run(2);
+    assert_eq!(plain.halved_steps, 0);
+    assert!(
+        plain_unconverged >= 10.0,
+        "{plain_unconverged} of 20 steps unconverged"
+    );
+    assert_eq!(halved_unconverged as usize, halved.unconverged_deformation);
+    // Every internal step that stays unconverged was tried twice more first (the balances
+    // again at the communication points' new inputs have no step to halve).
+    let stepped = halved
+        .unconverged_deformation
+        .saturating_sub(communication_steps);
+    assert!(
+        halved.halved_steps >= 2 * stepped && stepped > 0,
+        "{} halvings, {stepped} unconverged steps",
+        halved.halved_steps
+    );
+    let t_end = communication_steps as f64 * h;
+    assert!((t_halved - t_end).abs() <= 1e-12 * t_end && (t_plain - t_end).abs() <= 1e-12 * t_end);
+    assert!(
+        (v_halved - v_plain).abs() <= 0.02 * v_plain.abs(),
+        "leaked {v_halved:e} against {v_plain:e} m³"
+    );
 }

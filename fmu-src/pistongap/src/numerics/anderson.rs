@@ -13,6 +13,12 @@ use std::collections::VecDeque;
 pub const MAX_DEPTH: usize = 64;
 
 /// The iteration's memory (serialisable: the thermal coupling keeps it in the FMU state).
+///
+/// The residual differences `dR` are kept as their thin QR factorisation `dR = Q R`, updated
+/// as pairs come and go (a Gram–Schmidt step, repeated once, for a new column; Givens
+/// rotations when the oldest leaves), rather than factorised anew at every step: the same
+/// least squares at `O(n m)` instead of `O(n m²)` per step, and as accurate (the normal
+/// equations, the other cheap form, lose the small modes beside the stiff ones).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Anderson {
     /// History length.
@@ -21,7 +27,10 @@ pub struct Anderson {
     beta: f64,
     last: Option<(Vec<f64>, Vec<f64>)>,
     dx: VecDeque<Vec<f64>>,
-    dr: VecDeque<Vec<f64>>,
+    /// Orthonormal columns spanning the residual differences, oldest pair first.
+    q: VecDeque<Vec<f64>>,
+    /// The `m × m` upper triangle `R` of `dR = Q R`, column-major.
+    r: Vec<f64>,
 }
 
 impl Anderson {
@@ -31,19 +40,23 @@ impl Anderson {
             beta,
             last: None,
             dx: VecDeque::new(),
-            dr: VecDeque::new(),
+            q: VecDeque::new(),
+            r: Vec::new(),
         }
     }
 
     /// Whether a restored memory fits its loop: every kept vector `n` finite values, no more
-    /// pairs than its depth, and a depth no larger than [`MAX_DEPTH`] (so that a damaged
-    /// state cannot grow the history without bound).
+    /// pairs than its depth, a depth no larger than [`MAX_DEPTH`] (so that a damaged state
+    /// cannot grow the history without bound), and a triangle of the pairs' size.
     pub fn fits(&self, n: usize) -> bool {
         let fit = |v: &Vec<f64>| v.len() == n && v.iter().all(|x| x.is_finite());
+        let m = self.dx.len();
         self.depth <= MAX_DEPTH
-            && self.dx.len() <= self.depth
-            && self.dx.len() == self.dr.len()
-            && self.dx.iter().chain(&self.dr).all(fit)
+            && m <= self.depth
+            && self.q.len() == m
+            && self.r.len() == m * m
+            && self.r.iter().all(|x| x.is_finite())
+            && self.dx.iter().chain(&self.q).all(fit)
             && self.last.iter().all(|(x, r)| fit(x) && fit(r))
             && self.beta.is_finite()
     }
@@ -61,46 +74,119 @@ impl Anderson {
     pub fn restart(&mut self, beta: f64) {
         self.new_map(beta);
         self.dx.clear();
-        self.dr.clear();
+        self.q.clear();
+        self.r.clear();
     }
 
     /// The next iterate from the current one `x` and its residual `r = G(x) - x`.
     pub fn next(&mut self, x: &[f64], r: &[f64]) -> Vec<f64> {
         if let Some((x_old, r_old)) = self.last.take() {
+            if self.dx.len() == self.depth {
+                self.drop_oldest();
+            }
             self.dx
                 .push_back(x.iter().zip(&x_old).map(|(a, b)| a - b).collect());
-            self.dr
-                .push_back(r.iter().zip(&r_old).map(|(a, b)| a - b).collect());
-            if self.dx.len() > self.depth {
-                self.dx.pop_front();
-                self.dr.pop_front();
-            }
+            self.push(r.iter().zip(&r_old).map(|(a, b)| a - b).collect());
         }
         self.last = Some((x.to_vec(), r.to_vec()));
         let mut next: Vec<f64> = x.iter().zip(r).map(|(a, b)| a + self.beta * b).collect();
-        let m = self.dr.len();
+        let m = self.dx.len();
         if m == 0 {
             return next;
         }
-        // gamma = argmin |r - dR gamma|: the thin QR of the tall dR, then a truncated SVD of
-        // its small triangle (columns can be nearly parallel).
-        let n = x.len();
-        let qr = DMatrix::from_fn(n, m, |i, j| self.dr[j][i]).qr();
-        let mut qt_r = DVector::from_column_slice(r);
-        qr.q_tr_mul(&mut qt_r);
-        let svd = qr.r().svd(true, true);
+        // gamma = argmin |r - dR gamma| = R⁺ Qᵀ r, by a truncated SVD of the small triangle
+        // (columns can be nearly parallel).
+        let qt_r = DVector::from_iterator(m, self.q.iter().map(|q| dot(q, r)));
+        let svd = DMatrix::from_column_slice(m, m, &self.r).svd(true, true);
         let tol = 1e-10 * svd.singular_values.max();
-        let Ok(gamma) = svd.solve(&qt_r.rows(0, m), tol) else {
+        let Ok(gamma) = svd.solve(&qt_r, tol) else {
             return next;
         };
+        // next = x + beta r - dX gamma - beta Q (R gamma).
+        let r_gamma = DMatrix::from_column_slice(m, m, &self.r) * &gamma;
         for j in 0..m {
-            let g = gamma[j];
-            for (k, v) in next.iter_mut().enumerate() {
-                *v -= g * (self.dx[j][k] + self.beta * self.dr[j][k]);
+            let (g, rg) = (gamma[j], self.beta * r_gamma[j]);
+            for ((v, dx), q) in next.iter_mut().zip(&self.dx[j]).zip(&self.q[j]) {
+                *v -= g * dx + rg * q;
             }
         }
         next
     }
+
+    /// Appends the residual difference `v` as the newest column of `Q R`.
+    fn push(&mut self, mut v: Vec<f64>) {
+        let m = self.q.len();
+        let mut h = vec![0.0; m + 1];
+        // Classical Gram–Schmidt, twice (one pass leaves errors of the order of the
+        // condition number times round-off; the second makes Q orthonormal to round-off).
+        for _ in 0..2 {
+            for (k, q) in self.q.iter().enumerate() {
+                let c = dot(q, &v);
+                h[k] += c;
+                v.iter_mut().zip(q).for_each(|(a, b)| *a -= c * b);
+            }
+        }
+        let norm = dot(&v, &v).sqrt();
+        h[m] = norm;
+        if norm > 0.0 {
+            v.iter_mut().for_each(|a| *a /= norm);
+        }
+        // R grows by a row of zeros and the column h.
+        let mut grown = vec![0.0; (m + 1) * (m + 1)];
+        for j in 0..m {
+            grown[j * (m + 1)..j * (m + 1) + m].copy_from_slice(&self.r[j * m..(j + 1) * m]);
+        }
+        grown[m * (m + 1)..].copy_from_slice(&h);
+        self.r = grown;
+        self.q.push_back(v);
+    }
+
+    /// Forgets the oldest pair: `R` without its first column is upper Hessenberg, which
+    /// Givens rotations of neighbouring rows (and of the same columns of `Q`) make
+    /// triangular again.
+    fn drop_oldest(&mut self) {
+        let m = self.q.len();
+        self.dx.pop_front();
+        // H = R without its first column, m × (m - 1), column-major.
+        let mut h: Vec<f64> = self.r[m..].to_vec();
+        for k in 0..m - 1 {
+            let (a, b) = (h[k * m + k], h[k * m + k + 1]);
+            let rho = a.hypot(b);
+            if rho == 0.0 {
+                continue;
+            }
+            let (c, s) = (a / rho, b / rho);
+            (h[k * m + k], h[k * m + k + 1]) = (rho, 0.0);
+            for j in k + 1..m - 1 {
+                let (x, y) = (h[j * m + k], h[j * m + k + 1]);
+                h[j * m + k] = c * x + s * y;
+                h[j * m + k + 1] = -s * x + c * y;
+            }
+            let (lo, hi) = self.q.make_contiguous().split_at_mut(k + 1);
+            for (x, y) in lo[k].iter_mut().zip(hi[0].iter_mut()) {
+                (*x, *y) = (c * *x + s * *y, -s * *x + c * *y);
+            }
+        }
+        // The last row of H is now zero: the last column of Q no longer takes part.
+        self.q.pop_back();
+        let mut r = vec![0.0; (m - 1) * (m - 1)];
+        for j in 0..m - 1 {
+            r[j * (m - 1)..(j + 1) * (m - 1)].copy_from_slice(&h[j * m..j * m + m - 1]);
+        }
+        self.r = r;
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut lanes = [0.0; 4];
+    for (a, b) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
+        for l in 0..4 {
+            lanes[l] += a[l] * b[l];
+        }
+    }
+    let n4 = a.len() / 4 * 4;
+    let tail: f64 = a[n4..].iter().zip(&b[n4..]).map(|(a, b)| a * b).sum();
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
 }
 
 #[cfg(test)]
@@ -161,5 +247,86 @@ mod tests {
             plain > 10 * iterations,
             "relaxed: {plain}, Anderson: {iterations}"
         );
+    }
+
+    /// The updated factorisation is the one of the kept pairs: after pairs come and go,
+    /// `Q` stays orthonormal, `Q R` reproduces the residual differences, and the step is the
+    /// least-squares step of a QR factorised from scratch.
+    #[test]
+    fn updated_factorisation_matches_the_kept_pairs() {
+        let n = 37;
+        let g = |x: &[f64]| -> Vec<f64> {
+            (0..n)
+                .map(|k| {
+                    let s = (k as f64 * 0.37).sin();
+                    0.8 * s * x[k] + 0.1 * x[(k + 1) % n] + (k as f64).cos() + 0.05 * x[k] * x[k]
+                })
+                .collect()
+        };
+        let depth = 4;
+        let mut acc = Anderson::new(depth, 0.3);
+        let (mut xs, mut rs) = (Vec::new(), Vec::new());
+        let mut kept: VecDeque<Vec<f64>> = VecDeque::new();
+        let mut x = vec![0.1; n];
+        for step in 0..12 {
+            if step == 7 {
+                // A new map keeps the pairs but makes none with the last iterate.
+                acc.new_map(0.3);
+                xs.clear();
+                rs.clear();
+            }
+            let r: Vec<f64> = g(&x).iter().zip(&x).map(|(a, b)| a - b).collect();
+            xs.push(x.clone());
+            rs.push(r.clone());
+            let next = acc.next(&x, &r);
+            let m = acc.dx.len();
+            assert!(m <= depth);
+            // Q orthonormal.
+            for i in 0..m {
+                for j in 0..m {
+                    let want = if i == j { 1.0 } else { 0.0 };
+                    assert!((dot(&acc.q[i], &acc.q[j]) - want).abs() < 1e-12);
+                }
+            }
+            // Q R = dR, with the residual differences kept here as they come and go.
+            if rs.len() >= 2 {
+                let newest = rs[rs.len() - 1].iter().zip(&rs[rs.len() - 2]);
+                kept.push_back(newest.map(|(a, b)| a - b).collect::<Vec<f64>>());
+                if kept.len() > depth {
+                    kept.pop_front();
+                }
+            }
+            assert_eq!(kept.len(), m);
+            let qr = |j: usize, k: usize| -> f64 {
+                (0..m).map(|i| acc.q[i][k] * acc.r[j * m + i]).sum()
+            };
+            for (j, column) in kept.iter().enumerate() {
+                for (k, want) in column.iter().enumerate() {
+                    assert!((qr(j, k) - want).abs() < 1e-12 * (1.0 + want.abs()));
+                }
+            }
+            for j in 0..m {
+                for i in j + 1..m {
+                    assert_eq!(acc.r[j * m + i], 0.0, "R is upper triangular");
+                }
+            }
+            // The step against a QR from scratch of the same columns.
+            let dr = DMatrix::from_fn(n, m, |k, j| qr(j, k));
+            let qr_full = dr.clone().qr();
+            let mut rhs = DVector::from_column_slice(&r);
+            qr_full.q_tr_mul(&mut rhs);
+            let gamma = qr_full.r().solve_upper_triangular(&rhs.rows(0, m)).unwrap();
+            for k in 0..n {
+                let mut want = x[k] + 0.3 * r[k];
+                for j in 0..m {
+                    want -= gamma[j] * (acc.dx[j][k] + 0.3 * dr[(k, j)]);
+                }
+                assert!(
+                    (next[k] - want).abs() < 1e-9 * (1.0 + want.abs()),
+                    "step {step}, cell {k}"
+                );
+            }
+            x = next;
+        }
     }
 }

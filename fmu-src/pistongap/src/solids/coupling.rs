@@ -428,7 +428,7 @@ pub struct BodyDeformation {
 /// meshed body).
 #[derive(Debug)]
 enum Applied {
-    Spectral(SpectralInfluence),
+    Spectral(Box<SpectralInfluence>),
     Dense(std::sync::Arc<MeshInfluence>),
 }
 
@@ -437,7 +437,7 @@ impl BodyDeformation {
         let inf = model.load_or_build(cache)?;
         Ok(Self {
             cache_note: inf.cache_note.clone(),
-            influence: Applied::Spectral(inf.spectral()),
+            influence: Applied::Spectral(Box::new(inf.spectral())),
             n_circ: model.n_circ,
             n_rings: model.n_axial,
             length: model.length,
@@ -502,10 +502,21 @@ impl BodyDeformation {
                 self.surface_p[s * nc + i] = force / dz_s;
             }
         }
+        // The rings the fluid cells read back.
+        let bracket =
+            |j: usize| linear_bracket((offset + (j as f64 + 0.5) * dz_f) / dz_s - 0.5, ns);
+        let rings = match n_axial {
+            0 => 0..0,
+            _ => bracket(0).0..bracket(n_axial - 1).1 + 1,
+        };
         match &mut self.influence {
-            Applied::Spectral(inf) => {
-                inf.apply(&self.surface_p, p_chamber, p_case, &mut self.surface_u)
-            }
+            Applied::Spectral(inf) => inf.apply_rings(
+                &self.surface_p,
+                p_chamber,
+                p_case,
+                &mut self.surface_u,
+                rings,
+            ),
             Applied::Dense(inf) => inf.apply(
                 &self.surface_p,
                 p_chamber,
@@ -516,8 +527,7 @@ impl BodyDeformation {
         }
         for j in 0..n_axial {
             // Ring coordinate of the fluid cell's centre, between ring centres.
-            let z = (offset + (j as f64 + 0.5) * dz_f) / dz_s - 0.5;
-            let (s0, s1, w) = linear_bracket(z, ns);
+            let (s0, s1, w) = bracket(j);
             for i in 0..nc {
                 out[j * nc + i] +=
                     (1.0 - w) * self.surface_u[s0 * nc + i] + w * self.surface_u[s1 * nc + i];

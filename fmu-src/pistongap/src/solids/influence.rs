@@ -427,20 +427,26 @@ impl Influence {
 /// The influence matrices in Fourier space around the circumference. Rotational symmetry
 /// makes every ring-to-ring block a circular convolution, so one deformation field costs
 /// `n_axial` FFTs forward, `n_axial²·(n_circ/2 + 1)` complex multiply-adds (the spectra of
-/// real fields are Hermitian) and `n_axial` FFTs back instead of `(n_circ·n_axial)²`
-/// multiply-adds.
+/// real fields are Hermitian: only the modes up to `n_circ / 2` are kept) and `n_axial` FFTs
+/// back instead of `(n_circ·n_axial)²` multiply-adds. The spectra are stored mode by mode,
+/// each mode's `n_axial × n_axial` ring-to-ring block with its real and imaginary parts
+/// apart, so that the product runs through contiguous memory in vector lanes.
 pub struct SpectralInfluence {
     n_circ: usize,
     n_axial: usize,
-    /// `spectra[(j * n_axial + jj) * n_circ + m]`: mode `m` of the response on ring `jj` to a
-    /// unit load on cell `(0, j)`.
-    spectra: Vec<Complex64>,
+    /// `re[(m * n_axial + jj) * n_axial + j]` (and `im`): mode `m` of the response on ring
+    /// `jj` to a unit load on cell `(0, j)`, for `m <= n_circ / 2`.
+    re: Vec<f64>,
+    im: Vec<f64>,
     chamber_end: Vec<f64>,
     case_end: Vec<f64>,
     forward: Arc<dyn Fft<f64>>,
     inverse: Arc<dyn Fft<f64>>,
     load_hat: Vec<Complex64>,
     out_hat: Vec<Complex64>,
+    /// One mode of the load on every ring (real and imaginary parts).
+    mode_re: Vec<f64>,
+    mode_im: Vec<f64>,
     scratch: Vec<Complex64>,
 }
 
@@ -458,19 +464,23 @@ impl Influence {
     /// The Fourier-space form for fast application.
     pub fn spectral(&self) -> SpectralInfluence {
         let (nc, na) = (self.n_circ, self.n_axial);
+        let half = nc / 2 + 1;
         let mut planner = FftPlanner::<f64>::new();
         let forward = planner.plan_fft_forward(nc);
         let inverse = planner.plan_fft_inverse(nc);
-        let mut spectra = Vec::with_capacity(na * na * nc);
+        let (mut re, mut im) = (vec![0.0; half * na * na], vec![0.0; half * na * na]);
         let mut scratch = vec![Complex64::default(); forward.get_inplace_scratch_len()];
+        let mut row = vec![Complex64::default(); nc];
         for j in 0..na {
             for jj in 0..na {
-                let mut row: Vec<Complex64> = self.ring[j][jj * nc..(jj + 1) * nc]
-                    .iter()
-                    .map(|&v| Complex64::new(v, 0.0))
-                    .collect();
+                for (r, &v) in row.iter_mut().zip(&self.ring[j][jj * nc..(jj + 1) * nc]) {
+                    *r = Complex64::new(v, 0.0);
+                }
                 forward.process_with_scratch(&mut row, &mut scratch);
-                spectra.extend(row);
+                for (m, s) in row[..half].iter().enumerate() {
+                    re[(m * na + jj) * na + j] = s.re;
+                    im[(m * na + jj) * na + j] = s.im;
+                }
             }
         }
         let scratch_len = forward
@@ -479,57 +489,121 @@ impl Influence {
         SpectralInfluence {
             n_circ: nc,
             n_axial: na,
-            spectra,
+            re,
+            im,
             chamber_end: self.chamber_end.clone(),
             case_end: self.case_end.clone(),
             forward,
             inverse,
             load_hat: vec![Complex64::default(); na * nc],
             out_hat: vec![Complex64::default(); na * nc],
+            mode_re: vec![0.0; na],
+            mode_im: vec![0.0; na],
             scratch: vec![Complex64::default(); scratch_len],
         }
     }
 }
 
+/// `sum_j (a_j + i b_j) (c_j + i d_j)` in four lanes of partial sums (a single running sum
+/// waits on each addition and does not vectorise).
+fn complex_dot(a: &[f64], b: &[f64], c: &[f64], d: &[f64]) -> (f64, f64) {
+    let (mut re, mut im) = ([0.0; 4], [0.0; 4]);
+    let quads = a
+        .chunks_exact(4)
+        .zip(b.chunks_exact(4))
+        .zip(c.chunks_exact(4).zip(d.chunks_exact(4)));
+    for ((a, b), (c, d)) in quads {
+        for l in 0..4 {
+            re[l] += a[l] * c[l] - b[l] * d[l];
+            im[l] += a[l] * d[l] + b[l] * c[l];
+        }
+    }
+    let n4 = a.len() / 4 * 4;
+    let (mut sr, mut si) = (
+        (re[0] + re[1]) + (re[2] + re[3]),
+        (im[0] + im[1]) + (im[2] + im[3]),
+    );
+    for k in n4..a.len() {
+        sr += a[k] * c[k] - b[k] * d[k];
+        si += a[k] * d[k] + b[k] * c[k];
+    }
+    (sr, si)
+}
+
 impl SpectralInfluence {
     /// As [`Influence::apply`].
     pub fn apply(&mut self, p_cells: &[f64], p_chamber: f64, p_case: f64, out: &mut [f64]) {
+        self.apply_rings(p_cells, p_chamber, p_case, out, 0..self.n_axial);
+    }
+
+    /// As [`Influence::apply`], the response only on the surface rings `rings` (the rest of
+    /// `out` is left as it is). A ring loaded uniformly (the chamber or the case pressure
+    /// before and beyond the gap) has only the mode `0`, so the other modes' products skip
+    /// it; the result is the full product's to round-off.
+    pub fn apply_rings(
+        &mut self,
+        p_cells: &[f64],
+        p_chamber: f64,
+        p_case: f64,
+        out: &mut [f64],
+        rings: std::ops::Range<usize>,
+    ) {
         let (nc, na) = (self.n_circ, self.n_axial);
-        for (h, &p) in self.load_hat.iter_mut().zip(p_cells) {
-            *h = Complex64::new(p, 0.0);
+        // The span of rings with a load that varies around the circumference.
+        let (mut lo, mut hi) = (na, 0);
+        for (j, (ring, hat)) in p_cells
+            .chunks_exact(nc)
+            .zip(self.load_hat.chunks_exact_mut(nc))
+            .enumerate()
+        {
+            if ring.iter().all(|&p| p == ring[0]) {
+                hat.iter_mut().for_each(|h| *h = Complex64::default());
+                hat[0] = Complex64::new(ring[0] * nc as f64, 0.0);
+            } else {
+                for (h, &p) in hat.iter_mut().zip(ring) {
+                    *h = Complex64::new(p, 0.0);
+                }
+                self.forward.process_with_scratch(hat, &mut self.scratch);
+                (lo, hi) = (lo.min(j), j + 1);
+            }
         }
-        for ring in self.load_hat.chunks_exact_mut(nc) {
-            self.forward.process_with_scratch(ring, &mut self.scratch);
-        }
-        self.out_hat
-            .iter_mut()
-            .for_each(|v| *v = Complex64::default());
         // Loads and responses are real, so their spectra are Hermitian: the modes above
         // `nc / 2` are the conjugates of those below, and only the lower half is multiplied.
         let half = nc / 2 + 1;
-        for j in 0..na {
-            let load = &self.load_hat[j * nc..j * nc + half];
-            for jj in 0..na {
-                let s = &self.spectra[(j * na + jj) * nc..(j * na + jj) * nc + half];
-                let o = &mut self.out_hat[jj * nc..jj * nc + half];
-                for m in 0..half {
-                    o[m] += s[m] * load[m];
-                }
+        for m in 0..half {
+            let span = if m == 0 { 0..na } else { lo..hi.max(lo) };
+            for (j, (a, b)) in self.mode_re.iter_mut().zip(&mut self.mode_im).enumerate() {
+                (*a, *b) = (self.load_hat[j * nc + m].re, self.load_hat[j * nc + m].im);
+            }
+            for jj in rings.clone() {
+                let row = (m * na + jj) * na;
+                let (re, im) = complex_dot(
+                    &self.re[row + span.start..row + span.end],
+                    &self.im[row + span.start..row + span.end],
+                    &self.mode_re[span.clone()],
+                    &self.mode_im[span.clone()],
+                );
+                self.out_hat[jj * nc + m] = Complex64::new(re, im);
             }
         }
-        for ring in self.out_hat.chunks_exact_mut(nc) {
+        let scale = 1.0 / nc as f64;
+        for jj in rings {
+            let ring = &mut self.out_hat[jj * nc..(jj + 1) * nc];
             for m in half..nc {
                 ring[m] = ring[nc - m].conj();
             }
-        }
-        for ring in self.out_hat.chunks_exact_mut(nc) {
             self.inverse.process_with_scratch(ring, &mut self.scratch);
-        }
-        let scale = 1.0 / nc as f64;
-        for (k, o) in out.iter_mut().enumerate() {
-            *o = self.out_hat[k].re * scale
-                + p_chamber * self.chamber_end[k]
-                + p_case * self.case_end[k];
+            let cells = jj * nc..(jj + 1) * nc;
+            let ends = self.chamber_end[cells.clone()]
+                .iter()
+                .zip(&self.case_end[cells.clone()]);
+            for ((o, u), (c, e)) in out[cells.clone()]
+                .iter_mut()
+                .zip(&self.out_hat[cells])
+                .zip(ends)
+            {
+                *o = u.re * scale + p_chamber * c + p_case * e;
+            }
         }
     }
 }
