@@ -126,6 +126,8 @@ pub struct Operator {
     pub b_squeeze: [Vec<f64>; 4],
     /// The conditions of the last assembly (`None` before the first).
     pub conditions: Option<FlowConditions>,
+    /// Each cell's `rho h³ / (12 mu)` of the last assembly (storage kept between them).
+    cell_conductance: Vec<f64>,
 }
 
 impl Operator {
@@ -147,6 +149,7 @@ impl Operator {
             b0: vec![0.0; n],
             b_squeeze: std::array::from_fn(|_| vec![0.0; n]),
             conditions: None,
+            cell_conductance: Vec::new(),
         }
     }
 
@@ -186,8 +189,14 @@ impl Operator {
         let Topology { nx, ny } = self.topology;
         let (dx, dy) = (grid.dx(), grid.dy());
         let h_min = cond.h_min;
-        let conductance =
-            |k: usize| props.rho[k] * film.h.values[k].max(h_min).powi(3) / (12.0 * props.mu[k]);
+        // Each cell's conductance once, then the faces' harmonic means.
+        let mut cell = std::mem::take(&mut self.cell_conductance);
+        cell.clear();
+        cell.extend(
+            (0..nx * ny)
+                .map(|k| props.rho[k] * film.h.values[k].max(h_min).powi(3) / (12.0 * props.mu[k])),
+        );
+        let conductance = |k: usize| cell[k];
         let harmonic = |a: f64, b: f64| 2.0 * a * b / (a + b);
         for j in 0..ny {
             for i in 0..nx {
@@ -211,6 +220,7 @@ impl Operator {
             self.couette_case[i] =
                 props.rho[k1] * film.h_north[ny * nx + i].max(h_min) * 0.5 * cond.v * dx;
         }
+        self.cell_conductance = cell;
     }
 
     /// Right-hand side per cell: the ends' pressures, minus wedge and squeeze integrated over
@@ -299,29 +309,49 @@ impl Operator {
 
     /// `out = A p` with the full operator (no cell held), row by row.
     pub fn apply(&self, p: &[f64], out: &mut [f64]) {
-        let topo = self.topology;
-        let Topology { nx, ny } = topo;
+        let Topology { nx, ny } = self.topology;
+        // Row by row in contiguous slices (the periodic ends of a row apart), so that the
+        // loops run in vector lanes.
         for j in 0..ny {
-            let k0 = j * nx;
-            for i in 0..nx {
-                let k = k0 + i;
-                let (west, east) = (k0 + topo.west_column(i), k0 + topo.east_column(i));
-                let (ce, cw) = (self.c_east[k], self.c_east[west]);
-                let mut d = self.c_storage[k] + ce + cw;
-                let mut y = -ce * p[east] - cw * p[west];
-                if j + 1 < ny {
-                    d += self.c_north[k];
-                    y -= self.c_north[k] * p[k + nx];
-                } else {
-                    d += self.c_case[i];
+            let row = j * nx..(j + 1) * nx;
+            let (ce, cs, pr) = (
+                &self.c_east[row.clone()],
+                &self.c_storage[row.clone()],
+                &p[row.clone()],
+            );
+            let o = &mut out[row.clone()];
+            let w = nx - 1;
+            // Around the circumference: each cell's east face is `ce[i]`, its west `ce[i - 1]`.
+            o[0] = (cs[0] + ce[0] + ce[w]) * pr[0] - ce[0] * pr[1 % nx] - ce[w] * pr[w];
+            for i in 1..w {
+                o[i] =
+                    (cs[i] + ce[i] + ce[i - 1]) * pr[i] - ce[i] * pr[i + 1] - ce[i - 1] * pr[i - 1];
+            }
+            if w > 0 {
+                o[w] = (cs[w] + ce[w] + ce[w - 1]) * pr[w] - ce[w] * pr[0] - ce[w - 1] * pr[w - 1];
+            }
+            // Along the axis: the north face to the next row (or the case end), the south face
+            // to the row before (or the DC end).
+            if j + 1 < ny {
+                let (cn, up) = (&self.c_north[row.clone()], &p[row.start + nx..row.end + nx]);
+                for (((o, &c), &pk), &pu) in o.iter_mut().zip(cn).zip(pr).zip(up) {
+                    *o += c * (pk - pu);
                 }
-                if j > 0 {
-                    d += self.c_north[k - nx];
-                    y -= self.c_north[k - nx] * p[k - nx];
-                } else {
-                    d += self.c_dc[i];
+            } else {
+                for ((o, &c), &pk) in o.iter_mut().zip(&self.c_case).zip(pr) {
+                    *o += c * pk;
                 }
-                out[k] = d * p[k] + y;
+            }
+            if j > 0 {
+                let below = row.start - nx..row.start;
+                let (cn, down) = (&self.c_north[below.clone()], &p[below]);
+                for (((o, &c), &pk), &pd) in o.iter_mut().zip(cn).zip(pr).zip(down) {
+                    *o += c * (pk - pd);
+                }
+            } else {
+                for ((o, &c), &pk) in o.iter_mut().zip(&self.c_dc).zip(pr) {
+                    *o += c * pk;
+                }
             }
         }
     }

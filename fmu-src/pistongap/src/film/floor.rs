@@ -280,35 +280,31 @@ impl Floor {
         floor: bool,
         out: &mut [f64],
     ) {
+        for ((o, &bk), &active) in out.iter_mut().zip(b).zip(&self.active) {
+            *o = if active { p_cav } else { bk };
+        }
+        if !floor {
+            return;
+        }
+        // Each fixed cell's coupling moved over to its free neighbours (the cavitated cells
+        // are a small share of the grid).
         let topo = self.topology;
         let Topology { nx, ny } = topo;
-        for j in 0..ny {
-            let k0 = j * nx;
-            for i in 0..nx {
-                let k = k0 + i;
-                if self.active[k] {
-                    out[k] = p_cav;
-                    continue;
+        for (k, _) in self.active.iter().enumerate().filter(|(_, a)| **a) {
+            let (i, j) = (k % nx, k / nx);
+            let (k0, east, west) = (j * nx, topo.east_column(i), topo.west_column(i));
+            let mut to = |m: usize, c: f64| {
+                if !self.active[m] {
+                    out[m] += c * p_cav;
                 }
-                out[k] = b[k];
-                if !floor {
-                    continue;
-                }
-                let (west, east) = (k0 + topo.west_column(i), k0 + topo.east_column(i));
-                let mut coupling = 0.0;
-                if self.active[east] {
-                    coupling += op.c_east[k];
-                }
-                if self.active[west] {
-                    coupling += op.c_east[west];
-                }
-                if j + 1 < ny && self.active[k + nx] {
-                    coupling += op.c_north[k];
-                }
-                if j > 0 && self.active[k - nx] {
-                    coupling += op.c_north[k - nx];
-                }
-                out[k] += coupling * p_cav;
+            };
+            to(k0 + east, op.c_east[k]);
+            to(k0 + west, op.c_east[k0 + west]);
+            if j + 1 < ny {
+                to(k + nx, op.c_north[k]);
+            }
+            if j > 0 {
+                to(k - nx, op.c_north[k - nx]);
             }
         }
     }

@@ -384,23 +384,40 @@ fn max_change(a: &[f64], b: &[f64]) -> f64 {
 /// cantilever under the side load by tens of microns, and the block sector leans under the
 /// chamber pressure by ten; both are a tilt and shift of an axis.
 pub fn remove_axis_motion(grid: &GapGrid, u: &mut [f64]) {
+    // The four weights of cell (i, j) are the products of the axial (1 - s_j, s_j) and the
+    // circumferential (cos, sin) of its column, so the normal matrix is the Kronecker
+    // product of their two 2 × 2 Gram matrices, and the fit needs each ring's cosine and
+    // sine sums only.
     let trig = grid.column_trig();
-    let mut normal = nalgebra::Matrix4::<f64>::zeros();
+    let nc = grid.n_circ;
+    let s_of = |j: usize| grid.y(j) / grid.length;
+    let mut axial = nalgebra::Matrix2::<f64>::zeros();
     let mut rhs = Vec4::zeros();
-    for j in 0..grid.n_axial {
-        for (i, &column) in trig.iter().enumerate() {
-            let w = Vec4::from(grid.weights(column, j));
-            normal += w * w.transpose();
-            rhs += w * u[grid.index(i, j)];
+    for (j, ring) in u.chunks_exact(nc).enumerate().take(grid.n_axial) {
+        let s = s_of(j);
+        let a = nalgebra::Vector2::new(1.0 - s, s);
+        axial += a * a.transpose();
+        let (mut c, mut sn) = (0.0, 0.0);
+        for (&v, &(sin, cos)) in ring.iter().zip(&trig) {
+            c += cos * v;
+            sn += sin * v;
         }
+        rhs += Vec4::new(a[0] * c, a[0] * sn, a[1] * c, a[1] * sn);
     }
+    let mut circ = nalgebra::Matrix2::<f64>::zeros();
+    for &(sin, cos) in &trig {
+        let t = nalgebra::Vector2::new(cos, sin);
+        circ += t * t.transpose();
+    }
+    let normal = axial.kronecker(&circ);
     let Some(a) = normal.cholesky().map(|c| c.solve(&rhs)) else {
         return;
     };
-    for j in 0..grid.n_axial {
-        for (i, &column) in trig.iter().enumerate() {
-            let w = Vec4::from(grid.weights(column, j));
-            u[grid.index(i, j)] -= w.dot(&a);
+    for (j, ring) in u.chunks_exact_mut(nc).enumerate().take(grid.n_axial) {
+        let s = s_of(j);
+        let (along_cos, along_sin) = ((1.0 - s) * a[0] + s * a[2], (1.0 - s) * a[1] + s * a[3]);
+        for (v, &(sin, cos)) in ring.iter_mut().zip(&trig) {
+            *v -= along_cos * cos + along_sin * sin;
         }
     }
 }
@@ -489,18 +506,19 @@ impl BodyDeformation {
             let (y0, y1) = (s as f64 * dz_s - offset, (s + 1) as f64 * dz_s - offset);
             let before = (y1.min(0.0) - y0).max(0.0);
             let beyond = (y1 - y0.max(gap_length)).max(0.0);
-            for i in 0..nc {
-                let mut force = before * p_chamber + beyond * p_case;
-                // Fluid cells overlapping the ring.
-                let j0 = ((y0.max(0.0) / dz_f) as usize).min(n_axial);
-                let j1 = ((y1.max(0.0) / dz_f).ceil() as usize).min(n_axial);
-                for j in j0..j1 {
-                    let (a, b) = (j as f64 * dz_f, (j + 1) as f64 * dz_f);
-                    let overlap = (b.min(y1) - a.max(y0)).max(0.0);
-                    force += overlap * p[j * nc + i];
+            let ring = &mut self.surface_p[s * nc..(s + 1) * nc];
+            ring.fill(before * p_chamber + beyond * p_case);
+            // Fluid cells overlapping the ring.
+            let j0 = ((y0.max(0.0) / dz_f) as usize).min(n_axial);
+            let j1 = ((y1.max(0.0) / dz_f).ceil() as usize).min(n_axial);
+            for j in j0..j1 {
+                let (a, b) = (j as f64 * dz_f, (j + 1) as f64 * dz_f);
+                let overlap = (b.min(y1) - a.max(y0)).max(0.0);
+                for (force, &p) in ring.iter_mut().zip(&p[j * nc..(j + 1) * nc]) {
+                    *force += overlap * p;
                 }
-                self.surface_p[s * nc + i] = force / dz_s;
             }
+            ring.iter_mut().for_each(|force| *force /= dz_s);
         }
         // The rings the fluid cells read back.
         let bracket =
@@ -533,5 +551,41 @@ impl BodyDeformation {
                     (1.0 - w) * self.surface_u[s0 * nc + i] + w * self.surface_u[s1 * nc + i];
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What is left after the axis motion is removed has no part along any of the four
+    /// modes (the least-squares fit's normal equations hold), and a field that is a pure axis
+    /// motion is removed entirely.
+    #[test]
+    fn removing_the_axis_motion_leaves_no_part_along_its_modes() {
+        let grid = GapGrid::new(30, 17, 10e-3, 30e-3);
+        let trig = grid.column_trig();
+        let modes = |i: usize, j: usize| Vec4::from(grid.weights(trig[i], j));
+        let mut u: Vec<f64> = (0..grid.len())
+            .map(|k| 1e-6 * ((k * 7919) % 101) as f64 / 101.0)
+            .collect();
+        let scale = u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        remove_axis_motion(&grid, &mut u);
+        let mut along = Vec4::zeros();
+        for j in 0..grid.n_axial {
+            for i in 0..grid.n_circ {
+                along += modes(i, j) * u[grid.index(i, j)];
+            }
+        }
+        assert!(
+            along.amax() < 1e-12 * scale * grid.len() as f64,
+            "{along:?}"
+        );
+        let motion = Vec4::new(2e-6, -1e-6, 0.5e-6, 3e-6);
+        let mut pure: Vec<f64> = (0..grid.len())
+            .map(|k| modes(k % grid.n_circ, k / grid.n_circ).dot(&motion))
+            .collect();
+        remove_axis_motion(&grid, &mut pure);
+        assert!(pure.iter().all(|v| v.abs() < 1e-18), "{:e}", pure[0]);
     }
 }
