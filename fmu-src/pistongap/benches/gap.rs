@@ -687,6 +687,7 @@ fn grid_cost(grids: &[(usize, usize)]) {
 fn halved(c: &pistongap::model::Counters) -> String {
     match c.halved_steps {
         0 => String::new(),
+        1 => ", 1 step halved".to_string(),
         n => format!(", {n} steps halved"),
     }
 }
