@@ -2266,7 +2266,7 @@ impl PistonGapModel {
         let mut n_steps = 0;
         // A step whose pressure–deformation loop did not converge is taken again as a half
         // step (up to `coupling_halvings` times), from the state before it.
-        let mut halvings = 0;
+        let (mut halvings, mut halved) = (0, 0);
         let mut retry: Option<f64> = None;
         loop {
             let (dt, last) = match retry.take() {
@@ -2338,6 +2338,7 @@ impl PistonGapModel {
                 self.counters.halved_steps += 1;
                 chamber_flow = flow;
                 halvings += 1;
+                halved += 1;
                 retry = Some(0.5 * dt);
                 continue;
             }
@@ -2364,7 +2365,9 @@ impl PistonGapModel {
             if last {
                 break;
             }
-            let limit = self.params.numerics.max_internal_steps;
+            // The halves of steps taken again are not the work check's to refuse (at most
+            // `coupling_halvings` per step).
+            let limit = self.params.numerics.max_internal_steps + halved;
             if n_steps >= limit {
                 // At standstill the motion did not settle as the work check assumed.
                 return Err(ParamError::new(

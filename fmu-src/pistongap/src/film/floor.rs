@@ -134,38 +134,60 @@ impl Floor {
     /// the neighbours' diagonal, as the floor value moves to their right-hand side).
     pub fn reduced_operator(&self, op: &Operator) -> FivePoint {
         let topo = self.topology;
-        let mut a = FivePoint::empty(topo.nx, topo.ny, op.aspect);
+        let Topology { nx, ny } = topo;
+        let mut a = FivePoint::empty(nx, ny, op.aspect);
         a.fixed.copy_from_slice(&self.active);
-        let (nx, ny) = (topo.nx, topo.ny);
+        // The faces between free cells and the storage; the ends' conductances on the end
+        // rows.
+        a.boundary.copy_from_slice(&op.c_storage);
+        for (b, c) in a.boundary[..nx].iter_mut().zip(&op.c_dc) {
+            *b += c;
+        }
+        for (b, c) in a.boundary[(ny - 1) * nx..].iter_mut().zip(&op.c_case) {
+            *b += c;
+        }
+        let free = |k: usize| !self.active[k];
         for j in 0..ny {
+            let row = j * nx;
             for i in 0..nx {
-                let k = j * nx + i;
-                a.boundary[k] += op.c_storage[k];
-                if j == 0 {
-                    a.boundary[k] += op.c_dc[i];
-                }
-                if j + 1 == ny {
-                    a.boundary[k] += op.c_case[i];
-                }
-                let face = |other: usize, c: f64, slot: &mut f64, boundary: &mut Vec<f64>| match (
-                    self.active[k],
-                    self.active[other],
-                ) {
-                    (false, false) => *slot = c,
-                    (false, true) => boundary[k] += c,
-                    (true, false) => boundary[other] += c,
-                    (true, true) => {}
+                let k = row + i;
+                let east = row + topo.east_column(i);
+                a.east[k] = if free(k) && free(east) {
+                    op.c_east[k]
+                } else {
+                    0.0
                 };
-                let east = j * nx + topo.east_column(i);
-                face(east, op.c_east[k], &mut a.east[k], &mut a.boundary);
-                if j + 1 < ny {
-                    face(k + nx, op.c_north[k], &mut a.north[k], &mut a.boundary);
-                }
             }
         }
-        for k in 0..topo.len() {
-            if self.active[k] {
-                a.boundary[k] = 0.0;
+        for k in 0..(ny - 1) * nx {
+            a.north[k] = if free(k) && free(k + nx) {
+                op.c_north[k]
+            } else {
+                0.0
+            };
+        }
+        // A face between a free and a fixed cell goes to the free cell's diagonal (the
+        // fixed cells are a small share of the grid).
+        for (k, _) in self.active.iter().enumerate().filter(|(_, a)| **a) {
+            let (i, j) = (k % nx, k / nx);
+            let (east, west) = (j * nx + topo.east_column(i), j * nx + topo.west_column(i));
+            let mut to = |m: usize, c: f64| {
+                if free(m) {
+                    a.boundary[m] += c;
+                }
+            };
+            to(east, op.c_east[k]);
+            to(west, op.c_east[west]);
+            if j + 1 < ny {
+                to(k + nx, op.c_north[k]);
+            }
+            if j > 0 {
+                to(k - nx, op.c_north[k - nx]);
+            }
+        }
+        for (b, &fixed) in a.boundary.iter_mut().zip(&self.active) {
+            if fixed {
+                *b = 0.0;
             }
         }
         a

@@ -121,18 +121,33 @@ impl FivePoint {
 
     /// The diagonal of every row into `out` (row by row: no division per cell).
     fn diagonals_into(&self, out: &mut Vec<f64>) {
+        let (nx, ny) = (self.nx, self.ny);
         out.clear();
-        let (nx, topo) = (self.nx, self.topology());
-        for j in 0..self.ny {
-            let k0 = j * nx;
-            for i in 0..nx {
-                let k = k0 + i;
-                let west = k0 + topo.west_column(i);
-                let mut d = self.boundary[k] + self.east[k] + self.east[west] + self.north[k];
-                if j > 0 {
-                    d += self.north[k - nx];
+        out.extend(
+            self.boundary
+                .iter()
+                .zip(&self.east)
+                .zip(&self.north)
+                .map(|((b, e), n)| b + e + n),
+        );
+        // Each cell's west face (the east face of the cell before it, periodic) and south
+        // face (the north face of the cell below).
+        for j in 0..ny {
+            let row = j * nx..(j + 1) * nx;
+            let (d, east) = (&mut out[row.clone()], &self.east[row.clone()]);
+            d[0] += east[nx - 1];
+            for (d, e) in d[1..].iter_mut().zip(east) {
+                *d += e;
+            }
+            if j > 0 {
+                for (d, n) in d.iter_mut().zip(&self.north[row.start - nx..row.start]) {
+                    *d += n;
                 }
-                out.push(if self.fixed[k] { 1.0 } else { d });
+            }
+        }
+        for (d, &fixed) in out.iter_mut().zip(&self.fixed) {
+            if fixed {
+                *d = 1.0;
             }
         }
     }
