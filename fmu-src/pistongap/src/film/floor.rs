@@ -57,6 +57,9 @@ pub struct Floor {
     active: Vec<bool>,
     factored_active: Option<Vec<bool>>,
     reduced_rhs: Vec<f64>,
+    /// The next factorisation builds the multigrid hierarchy anew (the projected cycles need
+    /// the hierarchy of the operator they solve).
+    fresh_hierarchy: bool,
 }
 
 impl Floor {
@@ -91,6 +94,7 @@ impl Floor {
             active: vec![false; n],
             factored_active: None,
             reduced_rhs: vec![0.0; n],
+            fresh_hierarchy: false,
         })
     }
 
@@ -104,8 +108,10 @@ impl Floor {
             PressureSolver::Direct => self.factorize_direct(op)?,
             PressureSolver::Multigrid { gamma, .. } => {
                 let a = self.reduced_operator(op);
+                let fresh = self.fresh_hierarchy;
                 let mg = match self.mg.as_mut() {
-                    Some(mg) => mg.rebuild(a).map(|()| mg),
+                    Some(mg) if fresh => mg.rebuild(a).map(|()| mg),
+                    Some(mg) => mg.update(a).map(|()| mg),
                     None => Multigrid::new(a).map(|mg| self.mg.insert(mg)),
                 }
                 .map_err(ModelError::LinearSolver)?;
@@ -235,7 +241,10 @@ impl Floor {
         totals: &mut SolverTotals,
     ) -> Result<(), ModelError> {
         self.active.iter_mut().for_each(|a| *a = false);
-        self.factorize(op, totals)?;
+        self.fresh_hierarchy = true;
+        let built = self.factorize(op, totals);
+        self.fresh_hierarchy = false;
+        built?;
         stats.factorizations += 1;
         let mg = self.mg.as_mut().expect("multigrid built by factorize");
         let mut previous = self.active.clone();

@@ -329,3 +329,103 @@ fn bad_coefficients_are_refused_by_cell() {
     a.east.iter_mut().for_each(|c| *c = 1e307);
     assert!(a.check().is_ok());
 }
+
+/// A newer operator with the same fixed cells is solved with the older hierarchy as the
+/// preconditioner, to the same tolerance and in about as many cycles as with its own; one
+/// with other fixed cells, or the ninth in a row, gets a hierarchy of its own.
+#[test]
+fn a_newer_operator_is_preconditioned_by_the_older_hierarchy() {
+    let (nx, ny) = (70, 50);
+    let film = |shift: f64| {
+        move |i: usize, j: usize| {
+            let h = 1.0 + 0.9 * ((i as f64 / nx as f64) * std::f64::consts::TAU + shift).cos();
+            h.powi(3) * (1.0 + 0.1 * (j as f64 / ny as f64))
+        }
+    };
+    // Fixed cells as the floor leaves them: identity rows, their faces moved to the free
+    // neighbours' diagonals.
+    let with_fixed = |mut a: FivePoint, fixed: &[usize]| {
+        for &k in fixed {
+            a.fixed[k] = true;
+        }
+        for &k in fixed {
+            let (west, east) = (a.west(k), a.east_of(k));
+            let mut faces = vec![(east, a.east[k]), (west, a.east[west])];
+            a.east[k] = 0.0;
+            a.east[west] = 0.0;
+            if k + nx < a.len() {
+                faces.push((k + nx, a.north[k]));
+                a.north[k] = 0.0;
+            }
+            if k >= nx {
+                faces.push((k - nx, a.north[k - nx]));
+                a.north[k - nx] = 0.0;
+            }
+            for (m, c) in faces {
+                if !a.fixed[m] {
+                    a.boundary[m] += c;
+                }
+            }
+            a.boundary[k] = 0.0;
+        }
+        a
+    };
+    let solve = |mg: &mut Multigrid, a: &FivePoint| {
+        let n = a.len();
+        let x_true: Vec<f64> = (0..n)
+            .map(|k| ((k % nx) as f64 * 0.37).sin() + 2.0)
+            .collect();
+        let mut b = vec![0.0; n];
+        a.apply(&x_true, &mut b);
+        for (k, &fixed) in a.fixed.iter().enumerate() {
+            if fixed {
+                b[k] = x_true[k];
+            }
+        }
+        let mut x = vec![0.0; n];
+        let stats = mg.solve(&b, &mut x, Stop::Residual(1e-11), 200);
+        let err = x
+            .iter()
+            .zip(&x_true)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        (stats, err)
+    };
+    let fixed = [5, 6, 75, 76, 1000];
+    let old = with_fixed(operator(nx, ny, 1.3, film(0.0)), &fixed);
+    let new = with_fixed(operator(nx, ny, 1.3, film(0.05)), &fixed);
+    let mut own = Multigrid::new(new.clone()).unwrap();
+    let (own_stats, own_err) = solve(&mut own, &new);
+    let mut lagged = Multigrid::new(old).unwrap();
+    lagged.update(new.clone()).unwrap();
+    assert!(lagged.current.is_some(), "the older hierarchy kept");
+    let (lagged_stats, lagged_err) = solve(&mut lagged, &new);
+    assert!(
+        own_err < 1e-8 && lagged_err < 1e-8,
+        "{own_err:e} {lagged_err:e}"
+    );
+    assert!(
+        lagged_stats.iterations <= own_stats.iterations + 3,
+        "{} cycles with the older hierarchy, {} with its own",
+        lagged_stats.iterations,
+        own_stats.iterations
+    );
+    // Other fixed cells: rebuilt.
+    let moved = with_fixed(operator(nx, ny, 1.3, film(0.05)), &[7, 8]);
+    lagged.update(moved.clone()).unwrap();
+    assert!(lagged.current.is_none(), "rebuilt for other fixed cells");
+    assert!(solve(&mut lagged, &moved).1 < 1e-8);
+    // At most STALE_USES newer operators in a row.
+    for step in 1..=STALE_USES + 1 {
+        let next = with_fixed(
+            operator(nx, ny, 1.3, film(0.05 + 0.001 * step as f64)),
+            &[7, 8],
+        );
+        lagged.update(next.clone()).unwrap();
+        assert_eq!(
+            lagged.current.is_none(),
+            step > STALE_USES,
+            "operator {step}"
+        );
+        assert!(solve(&mut lagged, &next).1 < 1e-8, "operator {step}");
+    }
+}
