@@ -369,7 +369,7 @@ impl Instance {
         if !report.unconverged.is_empty() {
             let (t, r) = worst(&report.unconverged, |r| r);
             warn(format!(
-                "force balance not converged in {} of the internal steps (worst residual {r:.3e} at t = {t:.6e} s, tolerance {}); the step continued with the best velocities found",
+                "force balance not converged at {} instants of the step (worst residual {r:.3e} at t = {t:.6e} s, tolerance {}); the step continued with the best velocities found",
                 report.unconverged.len(),
                 self.params.numerics.newton_tol
             ));
@@ -392,7 +392,7 @@ impl Instance {
         if !report.unconverged_coupling.is_empty() {
             let (t, c) = worst(&report.unconverged_coupling, |c| c);
             warn(format!(
-                "the pressure-deformation loop did not converge in {} of the internal steps (last change {:.3e} um at t = {t:.6e} s, tolerance {:.3e} um); the best iterate was used",
+                "the pressure-deformation loop did not converge at {} instants of the step, also when solved again (last change {:.3e} um at t = {t:.6e} s, tolerance {:.3e} um); the best iterate was used",
                 report.unconverged_coupling.len(),
                 c * 1e6,
                 self.params.deformation.tol * 1e6
