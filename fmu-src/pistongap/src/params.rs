@@ -340,7 +340,7 @@ pub enum NeighbourPressure {
 }
 
 fn coupling_halvings() -> usize {
-    3
+    6
 }
 
 fn collapse_band() -> f64 {
