@@ -172,25 +172,8 @@ impl Floor {
                 0.0
             };
         }
-        // A face between a free and a fixed cell goes to the free cell's diagonal (the
-        // fixed cells are a small share of the grid).
-        for (k, _) in self.active.iter().enumerate().filter(|(_, a)| **a) {
-            let (i, j) = (k % nx, k / nx);
-            let (east, west) = (j * nx + topo.east_column(i), j * nx + topo.west_column(i));
-            let mut to = |m: usize, c: f64| {
-                if free(m) {
-                    a.boundary[m] += c;
-                }
-            };
-            to(east, op.c_east[k]);
-            to(west, op.c_east[west]);
-            if j + 1 < ny {
-                to(k + nx, op.c_north[k]);
-            }
-            if j > 0 {
-                to(k - nx, op.c_north[k - nx]);
-            }
-        }
+        // A face between a free and a fixed cell goes to the free cell's diagonal.
+        self.faces_to_fixed(op, |m, c| a.boundary[m] += c);
         for (b, &fixed) in a.boundary.iter_mut().zip(&self.active) {
             if fixed {
                 *b = 0.0;
@@ -317,25 +300,34 @@ impl Floor {
         if !floor {
             return;
         }
-        // Each fixed cell's coupling moved over to its free neighbours (the cavitated cells
-        // are a small share of the grid).
+        // Each fixed cell's coupling moved over to its free neighbours.
+        self.faces_to_fixed(op, |m, c| out[m] += c * p_cav);
+    }
+
+    /// Calls `f(m, c)` for every face between a free cell `m` and a fixed (cavitated) one,
+    /// `c` its conductance: a walk around the fixed cells only, a small share of the grid.
+    fn faces_to_fixed(&self, op: &Operator, mut f: impl FnMut(usize, f64)) {
         let topo = self.topology;
         let Topology { nx, ny } = topo;
         for (k, _) in self.active.iter().enumerate().filter(|(_, a)| **a) {
             let (i, j) = (k % nx, k / nx);
-            let (k0, east, west) = (j * nx, topo.east_column(i), topo.west_column(i));
-            let mut to = |m: usize, c: f64| {
-                if !self.active[m] {
-                    out[m] += c * p_cav;
-                }
-            };
-            to(k0 + east, op.c_east[k]);
-            to(k0 + west, op.c_east[k0 + west]);
+            let (east, west) = (j * nx + topo.east_column(i), j * nx + topo.west_column(i));
+            let mut faces = [
+                (east, op.c_east[k]),
+                (west, op.c_east[west]),
+                (k, 0.0),
+                (k, 0.0),
+            ];
             if j + 1 < ny {
-                to(k + nx, op.c_north[k]);
+                faces[2] = (k + nx, op.c_north[k]);
             }
             if j > 0 {
-                to(k - nx, op.c_north[k - nx]);
+                faces[3] = (k - nx, op.c_north[k - nx]);
+            }
+            for (m, c) in faces {
+                if !self.active[m] {
+                    f(m, c);
+                }
             }
         }
     }

@@ -6,6 +6,7 @@
 //! to the deformation — is found in a few iterations instead of being damped by a small
 //! relaxation factor that slows every other mode.
 
+use crate::numerics::dot;
 use nalgebra::{DMatrix, DVector};
 use std::collections::VecDeque;
 
@@ -175,18 +176,6 @@ impl Anderson {
         }
         self.r = r;
     }
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut lanes = [0.0; 4];
-    for (a, b) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
-        for l in 0..4 {
-            lanes[l] += a[l] * b[l];
-        }
-    }
-    let n4 = a.len() / 4 * 4;
-    let tail: f64 = a[n4..].iter().zip(&b[n4..]).map(|(a, b)| a * b).sum();
-    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
 }
 
 #[cfg(test)]

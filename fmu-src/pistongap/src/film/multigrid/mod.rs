@@ -40,6 +40,7 @@
 //! [`Multigrid::projected_cycles`] (monotone multigrid) find the free boundary first.
 
 use crate::grid::Topology;
+use crate::numerics::dot;
 use nalgebra::DMatrix;
 
 /// How far below the largest correction of a warm start the local relaxation before the
@@ -1227,25 +1228,6 @@ impl Multigrid {
         self.cycle(0, true);
         z.copy_from_slice(&self.levels[0].x);
     }
-}
-
-/// `a · b` with four partial sums (a single running sum waits on each addition; the
-/// conjugate gradients take two of these per cycle).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    let mut acc = [0.0; 4];
-    for (x, y) in ca.zip(cb) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// The conjugate-gradient update `x += alpha d`, `r -= alpha q`, returning the largest
