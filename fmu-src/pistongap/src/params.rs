@@ -425,6 +425,12 @@ pub struct ThermalParams {
     /// Relaxation of the plain step of the revolutions' Anderson acceleration of the wall
     /// temperatures (1: the new field).
     pub relaxation: f64,
+    /// Each update solves the bodies' common warming through the film at once (their means
+    /// on the film's side, [`crate::thermal::Thermal`]); off: the plain revolution map, which
+    /// creeps since the film holds each wall near the other's last temperature. The same
+    /// settled state either way.
+    #[serde(default = "common_mode")]
+    pub common_mode: bool,
     /// Largest change of a temperature in the film's last sweep at convergence, K, and the
     /// most sweeps.
     pub film_tol: f64,
@@ -453,6 +459,7 @@ impl Default for ThermalParams {
             expansion_bushing: 1.2e-5,
             t_assembly: 293.15,
             relaxation: 1.0,
+            common_mode: true,
             film_tol: 1e-3,
             film_max_sweeps: 400,
             settle: false,
@@ -672,6 +679,10 @@ pub struct Numerics {
     pub angle_step_min: f64,
     #[serde(default = "angle_step_max")]
     pub angle_step_max: f64,
+}
+
+fn common_mode() -> bool {
+    true
 }
 
 fn reuse_jacobian() -> bool {

@@ -446,6 +446,44 @@ fn a_settled_revolution_closes_the_energy_balance_of_the_gap() {
 }
 
 #[test]
+fn solving_the_common_warming_at_once_settles_sooner_at_the_same_temperatures() {
+    // Revolutions until the bodies change by less than 0.1 K, with the bodies' common
+    // warming through the film solved in each update and with the plain revolution map.
+    let settle = |common_mode: bool| {
+        let mut p = heated(Form::Averaged);
+        p.thermal.common_mode = common_mode;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        let mut changes = Vec::new();
+        while changes.len() < 2 || m.outputs().thermal_change > 0.1 {
+            assert!(changes.len() < 30, "not settled: {changes:.3?}");
+            revolution(&mut m, 360 * changes.len());
+            changes.push(m.outputs().thermal_change);
+        }
+        let o = *m.outputs();
+        eprintln!(
+            "common_mode {common_mode}: {} revolutions, changes {changes:.3?}; piston {:.3} C, bore {:.3} C, T_leak {:.3} C",
+            changes.len(),
+            o.t_piston_max - 273.15,
+            o.t_bore_max - 273.15,
+            o.t_leak - 273.15
+        );
+        (changes.len(), o)
+    };
+    let (fast, a) = settle(true);
+    let (plain, b) = settle(false);
+    assert!(fast < plain, "{fast} against {plain} revolutions");
+    // The same fixed point: the coupling changes only how the iteration gets there.
+    for (x, y) in [
+        (a.t_piston_max, b.t_piston_max),
+        (a.t_bore_max, b.t_bore_max),
+        (a.t_leak, b.t_leak),
+    ] {
+        assert!((x - y).abs() < 0.3, "{x} against {y} K");
+    }
+}
+
+#[test]
 fn a_restored_thermal_state_continues_bit_for_bit() {
     for (form, expansion) in [
         (Form::Averaged, false),

@@ -9,11 +9,15 @@
 //! case's beyond its case end). Once per revolution each body is solved with the
 //! revolution's means of these loads ([`ThermalBody::update`]), each a coefficient and a
 //! temperature: the oil's convection, and the film's heat as `q = alpha_f (T_f - T_wall)`
-//! with the film's own coefficient `alpha_f = 4 lambda / h` (how the heat into a wall of the
-//! averaged film changes with that wall's temperature) and `T_f` the temperature that gives
-//! the film's flux at the current wall temperature. A given flux instead would pass the heat
-//! that the film conducts from one body to the other explicitly, and that iteration diverges
-//! where the film conducts better than the solids (a thin film).
+//! with the film's conductance between the walls `alpha_f = lambda / h` (how the heat into a
+//! wall changes with that wall's temperature when the film's mean temperature follows both
+//! walls, as it does where conduction across the film wins over the oil it carries on) and
+//! `T_f` the temperature that gives the film's flux at the current wall temperature. A given
+//! flux instead would pass the heat that the film conducts from one body to the other
+//! explicitly, and that iteration diverges where the film conducts better than the solids (a
+//! thin film). How both walls warm together is solved in each update
+//! ([`crate::thermal::Thermal`], `common_mode`): each body's [`Solved::response`] to the
+//! other wall one kelvin warmer.
 //!
 //! The other surfaces of a tube: the chamber end (and a hollow piston's bore) convects to the
 //! chamber oil (`alpha_DC`, `T_DC`), the case end (the piston's ball end) to the case oil
@@ -75,6 +79,10 @@ pub struct BodyHeat {
     /// `int alpha T dt` (J/m²) of the film and of the oil it faced.
     pub alpha: Vec<f64>,
     pub alpha_t: Vec<f64>,
+    /// The film's part of `alpha`, J/(m² K): how long and how closely each cell faced the
+    /// film (empty in a state saved before it was kept: nothing collected).
+    #[serde(default)]
+    pub alpha_film: Vec<f64>,
     /// The gap's opening by the body's thermal expansion at every surface cell, m (empty
     /// without thermal deformation).
     #[serde(default)]
@@ -91,8 +99,10 @@ impl BodyHeat {
                 .all(|v| v.len() == cells);
         sized
             && (self.expansion.is_empty() || self.expansion.len() == cells)
+            && (self.alpha_film.is_empty() || self.alpha_film.len() == cells)
             && [
                 &self.expansion,
+                &self.alpha_film,
                 &self.nodes,
                 &self.surface,
                 &self.alpha,
@@ -151,6 +161,18 @@ enum Reading {
     /// The displacement averaged over each cell's gap nodes, along the cell centre's radial
     /// direction.
     Mesh { samples: Vec<Vec<(usize, f64)>> },
+}
+
+/// A body solved with a revolution's loads ([`ThermalBody::solve`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solved {
+    /// The steady temperature of every node, K.
+    pub nodes: Vec<f64>,
+    /// How much warmer every node is with the other wall all one kelvin warmer, K/K.
+    pub response: Vec<f64>,
+    /// The film's part of the coefficient collected at every surface cell over the
+    /// revolution, J/(m² K).
+    pub exposure: Vec<f64>,
 }
 
 /// A body's conduction problem and its surface grid along the gap.
@@ -297,7 +319,7 @@ impl ThermalBody {
     }
 
     /// The temperature at each surface cell of nodal temperatures `nodes`, K.
-    fn surface_of(&self, nodes: &[f64]) -> Vec<f64> {
+    pub fn surface_of(&self, nodes: &[f64]) -> Vec<f64> {
         match &self.surface {
             Surface::Tube { centre, .. } => centre.iter().map(|&n| nodes[n]).collect(),
             Surface::Mesh { samples, .. } => samples
@@ -326,6 +348,7 @@ impl ThermalBody {
             surface: vec![t; cells],
             alpha: vec![0.0; cells],
             alpha_t: vec![0.0; cells],
+            alpha_film: vec![0.0; cells],
             expansion: Vec::new(),
         };
         self.expand(&mut heat)?;
@@ -420,12 +443,16 @@ impl ThermalBody {
         oils: &Oils,
     ) {
         let share = grid.cell_area() * dt / self.cell_area;
+        if heat.alpha_film.len() != self.cells() {
+            heat.alpha_film = vec![0.0; self.cells()];
+        }
         for j in 0..grid.n_axial {
             for i in 0..grid.n_circ {
                 let k = grid.index(i, j);
                 for (c, w) in self.around(grid, at, i, j) {
                     heat.alpha[c] += w * share * alpha_f[k];
                     heat.alpha_t[c] += w * share * alpha_f[k] * t_f[k];
+                    heat.alpha_film[c] += w * share * alpha_f[k];
                 }
             }
         }
@@ -443,18 +470,23 @@ impl ThermalBody {
         }
     }
 
-    /// The body's steady temperature (K per node) with the means of what was collected over
-    /// `period` (s) and the oils' mean temperatures; clears what was collected. Which field
-    /// the body takes next is the coupling's business ([`Self::set`]).
+    /// The body's steady temperature with the means of what was collected over `period` (s)
+    /// and the oils' mean temperatures, and its response to the other wall all one kelvin
+    /// warmer; clears what was collected. Which field the body takes next is the
+    /// coupling's business ([`Self::set`]).
     pub fn solve(
         &mut self,
         heat: &mut BodyHeat,
         period: f64,
         oils: &Oils,
-    ) -> Result<Vec<f64>, String> {
+    ) -> Result<Solved, String> {
         let cells = self.cells();
+        if heat.alpha_film.len() != cells {
+            heat.alpha_film = vec![0.0; cells];
+        }
         // The mean coefficient and temperature of each cell over the period.
         let cell_load = |c: usize| (heat.alpha[c] / period, heat.alpha_t[c] / period);
+        let film_of = |c: usize| heat.alpha_film[c] / period;
         let oil = |alpha: f64, t_oil: f64| {
             Some(FaceLoad {
                 alpha,
@@ -503,11 +535,45 @@ impl ThermalBody {
                 }
             }
         };
-        let fresh = self.conduction.solve(load)?;
+        // The other wall one kelvin warmer: the film's heat grows by its coefficient.
+        let warmer = |tag: u32| -> f64 {
+            match &self.surface {
+                Surface::Tube { .. } => {
+                    if (FIRST_CELL_TAG..FIRST_CELL_TAG + cells as u32).contains(&tag) {
+                        film_of((tag - FIRST_CELL_TAG) as usize)
+                    } else {
+                        0.0
+                    }
+                }
+                Surface::Mesh {
+                    triangles, groups, ..
+                } => {
+                    let first = mesh_influence::FIRST_CELL_TAG;
+                    if (first..first + triangles.len() as u32).contains(&tag) {
+                        return triangles[(tag - first) as usize]
+                            .iter()
+                            .map(|&(c, w)| w * film_of(c))
+                            .sum();
+                    }
+                    match groups.get(&tag) {
+                        Some(Facing::NeighbourGap) => {
+                            (0..cells).map(film_of).sum::<f64>() / cells as f64
+                        }
+                        _ => 0.0,
+                    }
+                }
+            }
+        };
+        let (nodes, response) = self.conduction.solve_with(load, warmer)?;
+        let exposure = std::mem::replace(&mut heat.alpha_film, vec![0.0; cells]);
         for v in [&mut heat.alpha, &mut heat.alpha_t] {
             v.iter_mut().for_each(|x| *x = 0.0);
         }
-        Ok(fresh)
+        Ok(Solved {
+            nodes,
+            response,
+            exposure,
+        })
     }
 
     /// Gives the body the nodal temperatures `nodes` (K): its surface temperatures and its

@@ -63,16 +63,29 @@ impl Conduction {
     /// The nodal temperatures (K) for the boundary loads `load(tag)` of each face's tag.
     /// Fails if no face convects (the temperature would be undetermined).
     pub fn solve(&mut self, load: impl Fn(u32) -> Option<FaceLoad>) -> Result<Vec<f64>, String> {
+        Ok(self.solve_with(load, |_| 0.0)?.0)
+    }
+
+    /// As [`Self::solve`], and with the same factorisation the response (K per node) to the
+    /// heat fluxes `extra(tag)` (W/m²) alone: `(temperatures, response)`.
+    pub fn solve_with(
+        &mut self,
+        load: impl Fn(u32) -> Option<FaceLoad>,
+        extra: impl Fn(u32) -> f64,
+    ) -> Result<(Vec<f64>, Vec<f64>), String> {
         let mut values = self.k_cd.clone();
         let mut rhs = vec![0.0; self.mesh.nodes.len()];
+        let mut response = vec![0.0; self.mesh.nodes.len()];
         let mut convects = false;
         for (face, tag) in &self.mesh.faces {
             let Some(l) = load(*tag) else { continue };
             convects |= l.alpha > 0.0;
             let x: [[f64; 3]; 6] = std::array::from_fn(|i| self.mesh.nodes[face[i]]);
             let (mass, weights) = face_integrals(&x);
+            let q_extra = extra(*tag);
             for a in 0..6 {
                 rhs[face[a]] += weights[a] * (l.q_in + l.alpha * l.t_oil);
+                response[face[a]] += weights[a] * q_extra;
                 if l.alpha > 0.0 {
                     for b in 0..=a {
                         values[self.matrix.position(face[a], face[b])] += l.alpha * mass[a][b];
@@ -85,7 +98,8 @@ impl Conduction {
         }
         self.matrix.factorize(&values)?;
         self.matrix.solve_in_place(&mut rhs);
-        Ok(rhs)
+        self.matrix.solve_in_place(&mut response);
+        Ok((rhs, response))
     }
 
     /// Heat that leaves the body by convection through the faces of the loads, W, and that

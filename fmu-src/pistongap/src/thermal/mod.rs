@@ -8,7 +8,9 @@
 //! walls, and its heat flux into each body is collected; the film's viscosity of the next
 //! step is taken at its mean temperature per cell (it lags by one internal step: a named
 //! simplification of the thesis' relaxed iteration within the step). Once per revolution
-//! (or per second at standstill) both bodies are solved with the revolution's mean loads.
+//! (or per second at standstill) both bodies are solved with the revolution's mean loads,
+//! and how both walls warm together through the film is solved with them
+//! (`ThermalParams::common_mode`); Anderson acceleration over the revolutions does the rest.
 //! A system simulation settles by itself; [`crate::params::ThermalParams::settle`] asks the
 //! initialisation to run revolutions at the start inputs until the solids settle.
 
@@ -332,11 +334,14 @@ impl Thermal {
             t_case: at.t_case,
         };
         if dt > 0.0 {
-            // Each wall takes the film's heat as a coefficient and a temperature (bodies.rs).
-            let alpha_f: Vec<f64> = h
-                .iter()
-                .map(|h| 4.0 * self.film.oil.conductivity / h)
-                .collect();
+            // Each wall takes the film's heat as a coefficient and a temperature (bodies.rs):
+            // the film's conductance between the walls, `lambda / h`. Where conduction across
+            // the film wins over the oil it carries on, its mean temperature follows both
+            // walls, and a wall warmer by one kelvin takes `lambda / h` less heat; the other
+            // wall's warming is the coupling's (`Thermal::common_mode`). (Held at its mean
+            // temperature, the averaged film's parabola would give `4 lambda / h`: safe, but
+            // each revolution then moves the walls only by a fraction of what they lack.)
+            let alpha_f: Vec<f64> = h.iter().map(|h| self.film.oil.conductivity / h).collect();
             let film_side = |wall: &[f64], q: &[f64]| -> Vec<f64> {
                 wall.iter()
                     .zip(q)
@@ -415,6 +420,11 @@ impl Thermal {
             .piston
             .solve(&mut s.piston, period, &means)
             .map_err(fail)?;
+        let (bushing, piston) = if self.settings.common_mode {
+            self.common_mode(s, bushing, piston)
+        } else {
+            (bushing.nodes, piston.nodes)
+        };
         // The bodies' temperatures are the coupling's unknowns: the revolution maps them to
         // new steady fields, and Anderson acceleration finds the fixed point (the film
         // conducts far better than the solids, so the plain iteration creeps).
@@ -450,5 +460,61 @@ impl Thermal {
         self.work.updates += 1;
         self.work.update_seconds += clock.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// The bodies' new fields with their common warming through the film solved at once: the
+    /// revolution's film saw the walls of the revolution before, and since the film conducts
+    /// far better than the solids, each body's wall is held near the other's last
+    /// temperature. How much each body's wall warms where it faced the film, `d_p` and `d_b`
+    /// (means over the cells weighted by the film's coefficient), moves the other body by its
+    /// response to the other wall all one kelvin warmer ([`bodies::Solved::response`]): `d_p
+    /// = a_p + c_p d_b`, `d_b = a_b + c_b d_p`, solved together. At a fixed point both are
+    /// zero, so the fixed points are the plain revolution's: only the iteration is faster.
+    fn common_mode(
+        &self,
+        s: &ThermalState,
+        bushing: bodies::Solved,
+        piston: bodies::Solved,
+    ) -> (Vec<f64>, Vec<f64>) {
+        // The exposure-weighted mean of a surface field less `less`.
+        let mean = |body: &ThermalBody, nodes: &[f64], exposure: &[f64], less: Option<&[f64]>| {
+            let w: f64 = exposure.iter().sum();
+            if w <= 0.0 {
+                return 0.0;
+            }
+            let surface = body.surface_of(nodes);
+            (0..surface.len())
+                .map(|c| (surface[c] - less.map_or(0.0, |l| l[c])) * exposure[c])
+                .sum::<f64>()
+                / w
+        };
+        let (p, b) = (&self.piston, &self.bushing);
+        let a_p = mean(p, &piston.nodes, &piston.exposure, Some(&s.piston.surface));
+        let c_p = mean(p, &piston.response, &piston.exposure, None);
+        let a_b = mean(
+            b,
+            &bushing.nodes,
+            &bushing.exposure,
+            Some(&s.bushing.surface),
+        );
+        let c_b = mean(b, &bushing.response, &bushing.exposure, None);
+        // Nearly singular where neither body gives its heat to the oils: left to the
+        // acceleration.
+        let det = 1.0 - c_p * c_b;
+        let (d_p, d_b) = if det > 1e-3 {
+            let d_p = (a_p + c_p * a_b) / det;
+            (d_p, a_b + c_b * d_p)
+        } else {
+            (0.0, 0.0)
+        };
+        let moved = |solved: bodies::Solved, x: f64| -> Vec<f64> {
+            solved
+                .nodes
+                .iter()
+                .zip(&solved.response)
+                .map(|(t, r)| t + x * r)
+                .collect()
+        };
+        (moved(bushing, d_p), moved(piston, d_b))
     }
 }
