@@ -363,9 +363,10 @@ impl OilTable {
 /// Roelands (thesis 5.3): `log10(1000 mu) = G0 (1 + p/p0)^Z (1 + T/135)^(-S0) - 1.2`, with
 /// `p` gauge in Pa and `T` in °C; returns `mu` in Pa·s.
 pub fn roelands_viscosity(g0: f64, s0: f64, z: f64, p_gauge: f64, t_celsius: f64) -> f64 {
-    let exponent =
-        g0 * (1.0 + p_gauge / ROELANDS_P0).powf(z) * (1.0 + t_celsius / 135.0).powf(-s0) - 1.2;
-    1e-3 * 10f64.powf(exponent)
+    // The powers as exponentials of logarithms: the same to round-off, at half the cost of
+    // three `powf` (the viscosity of every cell at every balance).
+    let factor = (z * (p_gauge / ROELANDS_P0).ln_1p() - s0 * (t_celsius / 135.0).ln_1p()).exp();
+    1e-3 * ((g0 * factor - 1.2) * std::f64::consts::LN_10).exp()
 }
 
 /// Roelands' `G0` that gives viscosity `mu0` (Pa·s) at ambient pressure and `T` (°C).
