@@ -31,6 +31,9 @@ use crate::hd::solve::{
     newton_step_by_differences,
 };
 
+/// Most Newton solves of one compliance continuation ([`CompositeProblem::continuation`]).
+const CONTINUATION_SOLVES: usize = 10;
+
 /// A leaf of the composite grid: its level, centre and size, m (from the box's corner).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Leaf {
@@ -448,13 +451,19 @@ impl CompositeProblem<'_> {
         )
     }
 
-    fn film_of(&self, p: &[f64], offset: f64) -> Vec<f64> {
+    /// The film at `offset` with the half-space's compliance times `compliance` (1: the
+    /// bodies').
+    fn film_of(&self, p: &[f64], offset: f64, compliance: f64) -> Vec<f64> {
         let w = match self.elastic {
-            Some((kernel, p_std)) => {
-                let load: Vec<f64> = p.iter().zip(p_std).map(|(a, b)| a - b).collect();
+            Some((kernel, p_std)) if compliance > 0.0 => {
+                let load: Vec<f64> = p
+                    .iter()
+                    .zip(p_std)
+                    .map(|(a, b)| compliance * (a - b))
+                    .collect();
                 kernel.apply(&load)
             }
-            None => vec![0.0; p.len()],
+            _ => vec![0.0; p.len()],
         };
         let floor = self.film_floor.unwrap_or(f64::NEG_INFINITY);
         self.h0
@@ -493,12 +502,55 @@ impl CompositeProblem<'_> {
     /// where the film is full and `p = p_cav` where it cavitates (a semi-smooth `min` row),
     /// the local derivatives by differences, the half-space's coefficients the exact `dh/dp`.
     fn newton(&self, offset: f64, start: &[f64]) -> PatchFilm {
+        let full = self.newton_at(offset, start, 1.0);
+        if full.converged || full.collapsed || self.elastic.is_none() {
+            return full;
+        }
+        self.continuation(offset, start, full)
+    }
+
+    /// The elastic film that Newton's method did not settle from `start`, approached from the
+    /// rigid leaves: the compliance raised step by step from 0, each solve started from the
+    /// last settled one, a step that does not settle halved (at most
+    /// [`CONTINUATION_SOLVES`] solves). Newton stalls where leaves meet the film's floor (a
+    /// leaf held there does not follow the pressure, so the step's direction can miss every
+    /// descent); from a nearby settled film it does not. Returns `failed` if the path does
+    /// not reach the full compliance.
+    fn continuation(&self, offset: f64, start: &[f64], failed: PatchFilm) -> PatchFilm {
+        let mut settled = self.newton_at(offset, start, 0.0);
+        if !settled.converged {
+            return failed;
+        }
+        let (mut at, mut step) = (0.0f64, 0.25);
+        let mut solves = 1;
+        let mut iterations = failed.sweeps + settled.sweeps;
+        while solves < CONTINUATION_SOLVES {
+            let next = (at + step).min(1.0);
+            let film = self.newton_at(offset, &settled.p, next);
+            solves += 1;
+            iterations += film.sweeps;
+            if film.converged {
+                (at, settled) = (next, film);
+                if at >= 1.0 {
+                    settled.sweeps = iterations;
+                    return settled;
+                }
+                step *= 1.5;
+            } else {
+                step *= 0.5;
+            }
+        }
+        failed
+    }
+
+    /// Newton's method at the half-space's compliance times `compliance`.
+    fn newton_at(&self, offset: f64, start: &[f64], compliance: f64) -> PatchFilm {
         let n = self.grid.len();
         let p_unit = start
             .iter()
             .fold(1e5f64, |m, &p| m.max((p - self.p_cav).abs()));
         let p: Vec<f64> = start.iter().map(|&p| p.max(self.p_cav)).collect();
-        let h = self.film_of(&p, offset);
+        let h = self.film_of(&p, offset, compliance);
         if h.iter().any(|&h| h.is_nan() || h <= 0.0) {
             return self.result(p, h, offset, 0, (false, true));
         }
@@ -514,8 +566,9 @@ impl CompositeProblem<'_> {
                 .map(|k| ((p[k] - self.p_cav) / p_unit).min(self.balance(k, p, &f).0 / scale[k]))
                 .collect()
         };
-        let step = |p: &[f64], h: &[f64], r: &[f64]| self.newton_step(p, h, r, &scale, p_unit);
-        let film_of = |p: &[f64]| self.film_of(p, offset);
+        let step =
+            |p: &[f64], h: &[f64], r: &[f64]| self.newton_step(p, h, r, &scale, p_unit, compliance);
+        let film_of = |p: &[f64]| self.film_of(p, offset, compliance);
         let (p, h, iterations, status) =
             newton_on_the_floor(p, h, self.p_cav, film_of, residual, step);
         self.result(p, h, offset, iterations, status)
@@ -529,19 +582,23 @@ impl CompositeProblem<'_> {
         r: &[f64],
         scale: &[f64],
         p_unit: f64,
+        compliance: f64,
     ) -> Option<Vec<f64>> {
         let flux = |k: usize, p: &[f64], f: &CellFields| self.balance(k, p, f).0 / scale[k];
         // A leaf held at the floor does not follow the pressure.
         let floor = self.film_floor.unwrap_or(f64::NEG_INFINITY);
-        let coefficient = self.elastic.map(|(kernel, _)| {
-            move |m: usize, l: usize| {
-                if h[m] > floor {
-                    kernel.matrix[(m, l)]
-                } else {
-                    0.0
+        let coefficient = self
+            .elastic
+            .filter(|_| compliance > 0.0)
+            .map(|(kernel, _)| {
+                move |m: usize, l: usize| {
+                    if h[m] > floor {
+                        compliance * kernel.matrix[(m, l)]
+                    } else {
+                        0.0
+                    }
                 }
-            }
-        });
+            });
         newton_step_by_differences(
             p,
             h,
@@ -675,6 +732,83 @@ mod tests {
 
     /// A pad whose film closes to 0.1 µm in a valley across the box: the steep part is
     /// refined, the rest stays coarse.
+    #[test]
+    fn the_compliance_continuation_settles_the_soft_films_newton_stalls_on() {
+        // The test film's pressures on pads of decreasing stiffness. Where Newton's method
+        // settles from the start (10 GPa), the continuation from the rigid leaves ends at the
+        // same film; on a softer pad (2 GPa) Newton stalls at its first step and the
+        // continuation settles it (the elastic films carry more than the rigid one, the
+        // softer more).
+        let grid = Composite::uniform(4, 3, (1e-4, 1e-4), film, 2);
+        let n = grid.len();
+        let fluid = oil();
+        let (dh_dt, p_std) = (vec![0.0; n], vec![1e5; n]);
+        let border: Vec<f64> = grid.border.iter().map(|&q| border_pressure(q)).collect();
+        let start = vec![1e5; n];
+        let solve = |e: f64| {
+            let kernel = LeafKernel::new(&HalfSpace::two_bodies(e, 0.3, e, 0.3), &grid);
+            let problem = CompositeProblem {
+                grid: &grid,
+                h0: &grid.film,
+                dh_dt: &dh_dt,
+                u: (2.0, -1.0),
+                border: &border,
+                fluid: &fluid,
+                temperature: 323.15,
+                p_cav: 1e5,
+                elastic: Some((&kernel, p_std.as_slice())),
+                beyond: None,
+                storage: None,
+                face_film: None,
+                film_floor: Some(0.1e-6),
+            };
+            let direct = problem.newton_at(0.0, &start, 1.0);
+            let rigid = problem.newton_at(0.0, &start, 0.0);
+            let stalled = PatchFilm {
+                converged: false,
+                ..rigid.clone()
+            };
+            let path = problem.continuation(0.0, &start, stalled);
+            (direct, rigid, path, problem.solve(0.0, &start))
+        };
+        let (direct, rigid, path, solved) = solve(1e10);
+        assert!(direct.converged && rigid.converged && path.converged);
+        assert!(
+            direct.load > 1.1 * rigid.load,
+            "elastic {} rigid {} N",
+            direct.load,
+            rigid.load
+        );
+        assert!(
+            path.sweeps > direct.sweeps,
+            "{} {}",
+            path.sweeps,
+            direct.sweeps
+        );
+        let p_max = direct.p.iter().fold(0.0f64, |m, &p| m.max(p));
+        let dp = direct
+            .p
+            .iter()
+            .zip(&path.p)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(dp <= 1e-6 * p_max, "{dp} of {p_max}");
+        assert_eq!(solved, direct);
+
+        let (soft_direct, _, soft_path, soft_solved) = solve(2e9);
+        assert!(!soft_direct.converged && !soft_direct.collapsed);
+        assert!(soft_path.converged && soft_solved.converged);
+        assert_eq!(
+            (&soft_solved.p, soft_solved.load),
+            (&soft_path.p, soft_path.load)
+        );
+        assert!(
+            soft_path.load > direct.load,
+            "{} {}",
+            soft_path.load,
+            direct.load
+        );
+    }
+
     fn valley(x: f64, _y: f64) -> f64 {
         0.1e-6 + 1.5e-6 * (1.0 - (-((x - 2.2e-4) / 8e-5).powi(2)).exp()) + 2.0e-3 * x
     }
