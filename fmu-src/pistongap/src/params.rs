@@ -426,9 +426,9 @@ pub struct ThermalParams {
     /// temperatures (1: the new field).
     pub relaxation: f64,
     /// Each update solves the bodies' common warming through the film at once (their means
-    /// on the film's side, [`crate::thermal::Thermal`]); off: the plain revolution map, which
-    /// creeps since the film holds each wall near the other's last temperature. The same
-    /// settled state either way.
+    /// on the film's side, [`crate::thermal::Thermal`]); off: the plain revolution map, in
+    /// which each body sees the other's last temperature (slower, and the block sector's walls
+    /// swing; for comparison). The same settled state either way.
     #[serde(default = "common_mode")]
     pub common_mode: bool,
     /// Largest change of a temperature in the film's last sweep at convergence, K, and the
