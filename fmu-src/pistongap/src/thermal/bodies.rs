@@ -151,6 +151,30 @@ enum Surface {
     },
 }
 
+impl Surface {
+    /// What the faces of `tag` take of a field `cell` of the `cells` surface cells if they lie
+    /// on the gap: a tube's cell its own value, a meshed block's gap triangle the hat-weighted
+    /// sum of its cells', a neighbouring bore's gap the mean over the cells; `None` elsewhere.
+    fn on_gap(&self, cells: usize, tag: u32, cell: impl Fn(usize) -> f64) -> Option<f64> {
+        match self {
+            Self::Tube { .. } => (FIRST_CELL_TAG..FIRST_CELL_TAG + cells as u32)
+                .contains(&tag)
+                .then(|| cell((tag - FIRST_CELL_TAG) as usize)),
+            Self::Mesh {
+                triangles, groups, ..
+            } => {
+                let first = mesh_influence::FIRST_CELL_TAG;
+                if (first..first + triangles.len() as u32).contains(&tag) {
+                    let hats = &triangles[(tag - first) as usize];
+                    return Some(hats.iter().map(|&(c, w)| w * cell(c)).sum());
+                }
+                (groups.get(&tag) == Some(&Facing::NeighbourGap))
+                    .then(|| (0..cells).map(&cell).sum::<f64>() / cells as f64)
+            }
+        }
+    }
+}
+
 /// How a body's thermal displacement becomes the gap's opening at the surface cells.
 #[derive(Debug)]
 enum Reading {
@@ -484,9 +508,6 @@ impl ThermalBody {
         if heat.alpha_film.len() != cells {
             heat.alpha_film = vec![0.0; cells];
         }
-        // The mean coefficient and temperature of each cell over the period.
-        let cell_load = |c: usize| (heat.alpha[c] / period, heat.alpha_t[c] / period);
-        let film_of = |c: usize| heat.alpha_film[c] / period;
         let oil = |alpha: f64, t_oil: f64| {
             Some(FaceLoad {
                 alpha,
@@ -498,71 +519,29 @@ impl ThermalBody {
         let load_of =
             |alpha: f64, alpha_t: f64| oil(alpha, if alpha > 0.0 { alpha_t / alpha } else { 0.0 });
         let load = |tag: u32| -> Option<FaceLoad> {
+            let gap = |field: &[f64]| self.surface.on_gap(cells, tag, |c| field[c] / period);
+            if let (Some(a), Some(at)) = (gap(&heat.alpha), gap(&heat.alpha_t)) {
+                return load_of(a, at);
+            }
             match &self.surface {
                 Surface::Tube { bushing, .. } => match tag {
                     TAG_CHAMBER_END => oil(oils.alpha_dc, oils.t_dc),
                     TAG_CASE_END => oil(oils.alpha_case, oils.t_case),
                     TAG_OUTER if *bushing => oil(oils.alpha_case, oils.t_case),
-                    t if (FIRST_CELL_TAG..FIRST_CELL_TAG + cells as u32).contains(&t) => {
-                        let (a, at) = cell_load((t - FIRST_CELL_TAG) as usize);
-                        load_of(a, at)
-                    }
                     _ => None,
                 },
-                Surface::Mesh {
-                    triangles, groups, ..
-                } => {
-                    let first = mesh_influence::FIRST_CELL_TAG;
-                    if (first..first + triangles.len() as u32).contains(&tag) {
-                        let (mut a, mut at) = (0.0, 0.0);
-                        for &(c, w) in &triangles[(tag - first) as usize] {
-                            let (ac, atc) = cell_load(c);
-                            a += w * ac;
-                            at += w * atc;
-                        }
-                        return load_of(a, at);
-                    }
-                    match groups.get(&tag)? {
-                        Facing::Chamber => oil(oils.alpha_dc, oils.t_dc),
-                        Facing::Case => oil(oils.alpha_case, oils.t_case),
-                        Facing::NeighbourGap => {
-                            let (a, at) = (0..cells).map(cell_load).fold((0.0, 0.0), |s, l| {
-                                (s.0 + l.0 / cells as f64, s.1 + l.1 / cells as f64)
-                            });
-                            load_of(a, at)
-                        }
-                    }
-                }
+                Surface::Mesh { groups, .. } => match groups.get(&tag)? {
+                    Facing::Chamber => oil(oils.alpha_dc, oils.t_dc),
+                    Facing::Case => oil(oils.alpha_case, oils.t_case),
+                    // Its gap load is taken above.
+                    Facing::NeighbourGap => None,
+                },
             }
         };
         // The other wall one kelvin warmer: the film's heat grows by its coefficient.
-        let warmer = |tag: u32| -> f64 {
-            match &self.surface {
-                Surface::Tube { .. } => {
-                    if (FIRST_CELL_TAG..FIRST_CELL_TAG + cells as u32).contains(&tag) {
-                        film_of((tag - FIRST_CELL_TAG) as usize)
-                    } else {
-                        0.0
-                    }
-                }
-                Surface::Mesh {
-                    triangles, groups, ..
-                } => {
-                    let first = mesh_influence::FIRST_CELL_TAG;
-                    if (first..first + triangles.len() as u32).contains(&tag) {
-                        return triangles[(tag - first) as usize]
-                            .iter()
-                            .map(|&(c, w)| w * film_of(c))
-                            .sum();
-                    }
-                    match groups.get(&tag) {
-                        Some(Facing::NeighbourGap) => {
-                            (0..cells).map(film_of).sum::<f64>() / cells as f64
-                        }
-                        _ => 0.0,
-                    }
-                }
-            }
+        let warmer = |tag: u32| {
+            let film = |c: usize| heat.alpha_film[c] / period;
+            self.surface.on_gap(cells, tag, film).unwrap_or(0.0)
         };
         let (nodes, response) = self.conduction.solve_with(load, warmer)?;
         let exposure = std::mem::replace(&mut heat.alpha_film, vec![0.0; cells]);
