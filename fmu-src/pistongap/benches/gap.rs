@@ -16,7 +16,8 @@
 //! `--shared [--grid NxM]` (nine block-sector instances in one process: memory);
 //! `--chamber [--grid NxM]` (the built-up chamber against the ideal valve plate, and the
 //! circuit's own cost); `--hd [--grid NxM]` (the integrated HD model against the standard one,
-//! rigid surfaces, one to five levels);
+//! rigid surfaces, one to five levels); `--isa [--grid NxM]` (the hot loops for the baseline
+//! and for AVX2, alternately in one process);
 //! `--solves-only [--grid NxM]`, `--revolutions-only`.
 //!
 //! `--docs docs/performance.md` also writes the run's report into that document's section of
@@ -682,6 +683,46 @@ fn grid_cost(grids: &[(usize, usize)]) {
     }
 }
 
+/// The hot loops compiled for the baseline (SSE2) and for AVX2 (chosen at run time), the same
+/// revolution alternately in this process, `reps` times each: the fastest of each and whether
+/// their results agree to the last bit.
+fn instruction_sets(grid: (usize, usize), reps: usize) {
+    use pistongap::numerics::isa;
+    out!(
+        "| grid | model | baseline (SSE2) | AVX2 | AVX2 / baseline | same results to the last bit |"
+    );
+    out!("|---|---|---|---|---|---|");
+    let variants: [Variant; 2] = [
+        ("rigid", &|_| {}),
+        ("held tube and piston", &|p| p.deformation.enabled = true),
+    ];
+    for (label, set) in variants {
+        let (mut fastest, mut same) = ([f64::INFINITY; 2], true);
+        let mut results: [Option<[u64; 3]>; 2] = [None, None];
+        for _ in 0..reps {
+            for (k, baseline) in [true, false].into_iter().enumerate() {
+                isa::baseline_only(baseline);
+                let r = revolution_on(grid, set);
+                fastest[k] = fastest[k].min(r.wall);
+                let bits = [r.q, r.p, r.peak_friction].map(f64::to_bits);
+                same &= *results[k].get_or_insert(bits) == bits;
+                results[k] = Some(bits);
+            }
+        }
+        isa::baseline_only(false);
+        same &= results[0] == results[1];
+        out!(
+            "| {} x {} | {label} | {:.2} s | {:.2} s | {:.3} | {} |",
+            grid.0,
+            grid.1,
+            fastest[0],
+            fastest[1],
+            fastest[1] / fastest[0],
+            if same { "yes" } else { "**no**" }
+        );
+    }
+}
+
 /// The internal steps taken again as two halves (their pressure–deformation loop had not
 /// converged), for the count of unconverged instants.
 fn halved(c: &pistongap::model::Counters) -> String {
@@ -1104,6 +1145,11 @@ fn studies(args: &[String]) -> &'static str {
     if has("--compressed") {
         compressed(&grid_arg(args).map_or(vec![(70, 50), (140, 100)], |g| vec![g]));
         return "compressed";
+    }
+    if has("--isa") {
+        let reps = if quick { 1 } else { 3 };
+        instruction_sets(grid_arg(args).unwrap_or((70, 50)), reps);
+        return "isa";
     }
     if has("--steps") {
         for grid in grid_arg(args).map_or(vec![(35, 25), (70, 50)], |g| vec![g]) {

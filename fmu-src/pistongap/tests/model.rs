@@ -1901,3 +1901,37 @@ fn a_step_whose_coupling_fails_is_taken_again_in_halves() {
         "leaked {v_halved:e} against {v_plain:e} m³"
     );
 }
+
+/// The hot loops compiled for AVX2 compute what the baseline build computes, to the last bit:
+/// a run does not depend on the processor, and a state saved on one host continues the same
+/// on another.
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn the_avx2_loops_compute_what_the_baseline_computes_to_the_last_bit() {
+    use pistongap::numerics::isa;
+    if !isa::has_avx2() {
+        eprintln!("this processor has no AVX2: nothing to compare");
+        return;
+    }
+    let run = |baseline: bool| {
+        isa::baseline_only(baseline);
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 35;
+        params.numerics.n_axial = 25;
+        params.deformation.enabled = true;
+        let mut model = PistonGapModel::new(params).unwrap();
+        model.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        let h = 1f64.to_radians() / Inputs::reference_pump(0.0).shaft_speed;
+        // Through the dead centre, where the chamber pressure switches.
+        for _ in 0..12 {
+            let phi = model.state().phi;
+            model.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+        }
+        isa::baseline_only(false);
+        let o = model.outputs();
+        let mut bits: Vec<u64> = model.state().pressure.iter().map(|p| p.to_bits()).collect();
+        bits.extend([o.q_leak, o.p_loss, o.f_friction, o.h_min_film].map(f64::to_bits));
+        bits
+    };
+    assert!(run(true) == run(false), "the two builds differ");
+}

@@ -26,6 +26,7 @@ use crate::Vec4;
 use crate::film::Film;
 use crate::grid::{GapGrid, Topology};
 use crate::numerics::interp::sample_cubic;
+use crate::numerics::isa::with_best;
 pub use crate::params::ReynoldsTerms;
 
 /// Fluid properties per cell, held constant during one pressure solve.
@@ -170,6 +171,19 @@ impl Operator {
         terms: &ReynoldsTerms,
         transient: Option<Transient>,
     ) {
+        with_best!(self.assemble_body(grid, film, props, cond, terms, transient))
+    }
+
+    #[inline(always)]
+    fn assemble_body(
+        &mut self,
+        grid: &GapGrid,
+        film: &Film,
+        props: &CellProperties,
+        cond: &FlowConditions,
+        terms: &ReynoldsTerms,
+        transient: Option<Transient>,
+    ) {
         assert_eq!(grid.topology(), self.topology, "grid size changed");
         self.poiseuille(grid, film, props, cond);
         self.right_hand_side(grid, film, props, cond, terms, transient);
@@ -179,6 +193,7 @@ impl Operator {
 
     /// The Poiseuille conductances of the faces and the ends, and the Couette flows through
     /// the ends.
+    #[inline(always)]
     fn poiseuille(
         &mut self,
         grid: &GapGrid,
@@ -225,6 +240,7 @@ impl Operator {
 
     /// Right-hand side per cell: the ends' pressures, minus wedge and squeeze integrated over
     /// the cell, and the storage of the compressibility term.
+    #[inline(always)]
     fn right_hand_side(
         &mut self,
         grid: &GapGrid,
@@ -309,6 +325,11 @@ impl Operator {
 
     /// `out = A p` with the full operator (no cell held), row by row.
     pub fn apply(&self, p: &[f64], out: &mut [f64]) {
+        with_best!(self.apply_body(p, out))
+    }
+
+    #[inline(always)]
+    fn apply_body(&self, p: &[f64], out: &mut [f64]) {
         let Topology { nx, ny } = self.topology;
         // Row by row in contiguous slices (the periodic ends of a row apart), so that the
         // loops run in vector lanes.

@@ -13,6 +13,7 @@ use crate::film::assembly::{CellProperties, Operator, Transient};
 use crate::film::cavitation::{Cavitation, SolveStats, SolverTotals};
 use crate::film::multigrid::{FivePoint, Multigrid, Stop};
 use crate::grid::{GapGrid, Topology};
+use crate::numerics::isa::with_best;
 use crate::numerics::linsolve::SparseSpd;
 
 /// How the linear systems of a pressure solve are solved.
@@ -139,6 +140,11 @@ impl Floor {
     /// The operator with the active cells taken out (identity rows; their couplings move to
     /// the neighbours' diagonal, as the floor value moves to their right-hand side).
     pub fn reduced_operator(&self, op: &Operator) -> FivePoint {
+        with_best!(self.reduced_operator_body(op))
+    }
+
+    #[inline(always)]
+    fn reduced_operator_body(&self, op: &Operator) -> FivePoint {
         let topo = self.topology;
         let Topology { nx, ny } = topo;
         let mut a = FivePoint::empty(nx, ny, op.aspect);
@@ -287,6 +293,18 @@ impl Floor {
 
     /// The right-hand side of the system with the active cells held at `p_cav`.
     pub fn reduced_rhs_into(
+        &self,
+        op: &Operator,
+        b: &[f64],
+        p_cav: f64,
+        floor: bool,
+        out: &mut [f64],
+    ) {
+        with_best!(self.reduced_rhs_into_body(op, b, p_cav, floor, out))
+    }
+
+    #[inline(always)]
+    fn reduced_rhs_into_body(
         &self,
         op: &Operator,
         b: &[f64],

@@ -9,6 +9,7 @@ use crate::Vec4;
 use crate::film::Film;
 use crate::film::reynolds::{CellProperties, FlowConditions, ReynoldsSolver};
 use crate::grid::GapGrid;
+use crate::numerics::isa::with_best;
 
 /// Integrals of one pressure solution.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -45,6 +46,7 @@ impl GapResult {
 
 /// Reduces a surface pressure (or stress) field acting on the piston to the 4-vector:
 /// `F_k = -sum p w_k dA` (the load pushes the piston away from where it acts).
+#[inline(always)]
 pub fn reduce_pressure(grid: &GapGrid, p: &[f64]) -> Vec4 {
     let area = grid.cell_area();
     let mut f = Vec4::zeros();
@@ -66,6 +68,19 @@ pub fn reduce_pressure(grid: &GapGrid, p: &[f64]) -> Vec4 {
 
 /// Friction, leakage and losses of the pressure field `p` (solved by `solver` for this film).
 pub fn evaluate(
+    grid: &GapGrid,
+    film: &Film,
+    props: &CellProperties,
+    cond: &FlowConditions,
+    omega_k: f64,
+    solver: &ReynoldsSolver,
+    p: &[f64],
+) -> GapResult {
+    with_best!(evaluate_body(grid, film, props, cond, omega_k, solver, p))
+}
+
+#[inline(always)]
+fn evaluate_body(
     grid: &GapGrid,
     film: &Film,
     props: &CellProperties,

@@ -7,6 +7,7 @@
 //! relaxation factor that slows every other mode.
 
 use crate::numerics::dot;
+use crate::numerics::isa::with_best;
 use nalgebra::{DMatrix, DVector};
 use std::collections::VecDeque;
 
@@ -81,6 +82,11 @@ impl Anderson {
 
     /// The next iterate from the current one `x` and its residual `r = G(x) - x`.
     pub fn next(&mut self, x: &[f64], r: &[f64]) -> Vec<f64> {
+        with_best!(self.next_body(x, r))
+    }
+
+    #[inline(always)]
+    fn next_body(&mut self, x: &[f64], r: &[f64]) -> Vec<f64> {
         if let Some((x_old, r_old)) = self.last.take() {
             if self.dx.len() == self.depth {
                 self.drop_oldest();

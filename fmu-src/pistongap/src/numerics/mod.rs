@@ -6,11 +6,13 @@
 pub mod anderson;
 pub mod hmatrix;
 pub mod interp;
+pub mod isa;
 pub mod linsolve;
 
 /// `a · b` with four partial sums (a single running sum waits on each addition and does not
 /// vectorise): the conjugate gradients take two per cycle, the Anderson acceleration's
 /// Gram–Schmidt steps a few per iterate.
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
     let tail: f64 = ca

@@ -24,6 +24,7 @@
 //! Matrices are cached on disk, keyed by a hash of geometry, mesh, material and grid
 //! ([`Influence::load_or_build`]).
 
+use crate::numerics::isa::with_best;
 use crate::solids::cache::{self, Fnv};
 use crate::solids::fe::{Body, Material, Mesh, structured};
 use rustfft::num_complex::Complex64;
@@ -541,6 +542,18 @@ impl SpectralInfluence {
     /// before and beyond the gap) has only the mode `0`, so the other modes' products skip
     /// it; the result is the full product's to round-off.
     pub fn apply_rings(
+        &mut self,
+        p_cells: &[f64],
+        p_chamber: f64,
+        p_case: f64,
+        out: &mut [f64],
+        rings: std::ops::Range<usize>,
+    ) {
+        with_best!(self.apply_rings_body(p_cells, p_chamber, p_case, out, rings))
+    }
+
+    #[inline(always)]
+    fn apply_rings_body(
         &mut self,
         p_cells: &[f64],
         p_chamber: f64,

@@ -41,6 +41,7 @@
 
 use crate::grid::Topology;
 use crate::numerics::dot;
+use crate::numerics::isa::with_best;
 use nalgebra::DMatrix;
 
 /// How far below the largest correction of a warm start the local relaxation before the
@@ -99,12 +100,12 @@ impl FivePoint {
         Topology::new(self.nx, self.ny)
     }
 
-    #[inline]
+    #[inline(always)]
     fn west(&self, k: usize) -> usize {
         self.topology().west(k)
     }
 
-    #[inline]
+    #[inline(always)]
     fn east_of(&self, k: usize) -> usize {
         self.topology().east(k)
     }
@@ -122,6 +123,11 @@ impl FivePoint {
 
     /// The diagonal of every row into `out` (row by row: no division per cell).
     fn diagonals_into(&self, out: &mut Vec<f64>) {
+        with_best!(self.diagonals_into_body(out))
+    }
+
+    #[inline(always)]
+    fn diagonals_into_body(&self, out: &mut Vec<f64>) {
         let (nx, ny) = (self.nx, self.ny);
         out.clear();
         out.extend(
@@ -161,6 +167,7 @@ impl FivePoint {
     }
 
     /// `y = A x` with the diagonal given (row by row, gathering the neighbours).
+    #[inline(always)]
     fn apply_with(&self, diag: &[f64], x: &[f64], y: &mut [f64]) {
         let (nx, ny) = (self.nx, self.ny);
         for j in 0..ny {
@@ -199,6 +206,7 @@ impl FivePoint {
         }
     }
 
+    #[inline(always)]
     fn residual_with(&self, diag: &[f64], x: &[f64], b: &[f64], r: &mut [f64]) {
         self.apply_with(diag, x, r);
         for (rk, bk) in r.iter_mut().zip(b) {
@@ -226,6 +234,11 @@ impl FivePoint {
 
     /// Checks the invariants (fixed cells have no faces; all coefficients finite, >= 0).
     fn check(&self) -> Result<(), String> {
+        with_best!(self.check_body())
+    }
+
+    #[inline(always)]
+    fn check_body(&self) -> Result<(), String> {
         let n = self.len();
         if [
             self.east.len(),
@@ -355,6 +368,7 @@ impl Level {
     }
 
     /// Number of lines and their length.
+    #[inline(always)]
     fn shape(&self) -> (usize, usize) {
         match self.lines {
             Lines::Axial => (self.a.nx, self.a.ny),
@@ -363,6 +377,7 @@ impl Level {
     }
 
     /// Cell index of position `s` on line `l`.
+    #[inline(always)]
     fn cell(&self, l: usize, s: usize) -> usize {
         match self.lines {
             Lines::Axial => s * self.a.nx + l,
@@ -383,6 +398,11 @@ impl Level {
     /// corner coupling `c` (last ↔ first) is split off as `T = T' + u vᵀ` with
     /// `u = (gamma, 0, …, 0, -c)`, `v = (1, 0, …, 0, -c / gamma)`, `gamma = -diag_first`.
     fn factor_lines(&mut self) {
+        with_best!(self.factor_lines_body())
+    }
+
+    #[inline(always)]
+    fn factor_lines_body(&mut self) {
         let (n_lines, len) = self.shape();
         let periodic = self.lines == Lines::Circumferential && len > 2;
         if periodic {
@@ -427,6 +447,7 @@ impl Level {
     }
 
     /// Solves `T' y = rhs` for line `l` in place with the stored factorisation.
+    #[inline(always)]
     fn solve_line(&self, l: usize, y: &mut [f64]) {
         let len = y.len();
         let mut prev = 0.0;
@@ -442,6 +463,7 @@ impl Level {
     }
 
     /// One line Gauss–Seidel sweep: the lines in increasing or decreasing order.
+    #[inline(always)]
     fn smooth(&mut self, forward: bool) {
         match self.lines {
             Lines::Axial => {
@@ -458,6 +480,7 @@ impl Level {
     /// even columns, then odd ones, so that a column's neighbours are of the other colour;
     /// with an odd count the first and last column are both even and see each other's old
     /// values).
+    #[inline(always)]
     fn smooth_axial(&mut self, colour: usize) {
         let (nx, ny) = (self.a.nx, self.a.ny);
         let topo = self.a.topology();
@@ -501,6 +524,7 @@ impl Level {
         }
     }
 
+    #[inline(always)]
     fn smooth_circumferential(&mut self, forward: bool) {
         let (n_lines, len) = self.shape();
         let mut y = std::mem::take(&mut self.line);
@@ -681,6 +705,11 @@ fn coarsen(a: &FivePoint, nxc: usize, nyc: usize, parent: &[usize]) -> FivePoint
 
 /// [`coarsen`] into an operator of the coarse size, reusing its storage.
 fn coarsen_into(a: &FivePoint, parent: &[usize], c: &mut FivePoint) {
+    with_best!(coarsen_into_body(a, parent, c))
+}
+
+#[inline(always)]
+fn coarsen_into_body(a: &FivePoint, parent: &[usize], c: &mut FivePoint) {
     let n = c.nx * c.ny;
     c.aspect = a.aspect * (a.nx as f64 / c.nx as f64) / (a.ny as f64 / c.ny as f64);
     for v in [&mut c.east, &mut c.north, &mut c.boundary] {
@@ -897,6 +926,11 @@ impl Multigrid {
     /// One cycle on level `l` for the right-hand side in `levels[l].b`, from `x = 0` or from
     /// the current `x`; the coarser levels are visited `gamma` times (1: V-cycle, 2: W-cycle).
     fn cycle(&mut self, l: usize, zero_start: bool) {
+        with_best!(self.cycle_body(l, zero_start))
+    }
+
+    #[inline(always)]
+    fn cycle_body(&mut self, l: usize, zero_start: bool) {
         let n_fine = self.levels[0].len() as f64;
         if l + 1 == self.levels.len() {
             let lv = &mut self.levels[l];
@@ -954,6 +988,11 @@ impl Multigrid {
     /// the error estimate from the contraction of the corrections) read the same running
     /// quantities, and are easiest to check against each other in one place.
     pub fn solve(&mut self, b: &[f64], x: &mut [f64], stop: Stop, max_iter: usize) -> MgStats {
+        with_best!(self.solve_body(b, x, stop, max_iter))
+    }
+
+    #[inline(always)]
+    fn solve_body(&mut self, b: &[f64], x: &mut [f64], stop: Stop, max_iter: usize) -> MgStats {
         let (tol, error_based) = match stop {
             Stop::Residual(tol) => (tol, false),
             Stop::Error(tol) => (tol, true),
@@ -1061,6 +1100,7 @@ impl Multigrid {
     }
 
     /// The operator being solved and its diagonal.
+    #[inline(always)]
     fn operator(&self) -> (&FivePoint, &[f64]) {
         match &self.current {
             Some((a, diag)) => (a, diag),
@@ -1068,11 +1108,13 @@ impl Multigrid {
         }
     }
 
+    #[inline(always)]
     fn fine_apply(&self, x: &[f64], y: &mut [f64]) {
         let (a, diag) = self.operator();
         a.apply_with(diag, x, y);
     }
 
+    #[inline(always)]
     fn fine_residual(&self, x: &[f64], b: &[f64], r: &mut [f64]) {
         let (a, diag) = self.operator();
         a.residual_with(diag, x, b, r);
@@ -1083,6 +1125,7 @@ impl Multigrid {
     /// update queuing the neighbours whose correction grows past it, until none is left or
     /// `budget` updates are done. `r` is kept equal to `b - A x`. Returns the updates made
     /// (each a fraction `1/n` of a work unit).
+    #[inline(always)]
     fn local_relax(
         &self,
         x: &mut [f64],
@@ -1223,6 +1266,7 @@ impl Multigrid {
     }
 
     /// Applies the cycle as preconditioner: `z ≈ A⁻¹ r`.
+    #[inline(always)]
     fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
         self.levels[0].b.copy_from_slice(r);
         self.cycle(0, true);
@@ -1233,6 +1277,7 @@ impl Multigrid {
 /// The conjugate-gradient update `x += alpha d`, `r -= alpha q`, returning the largest
 /// scaled residual `|r_k / a_kk|`, the largest `|x_k|` and the largest step `|alpha d_k|`.
 /// The maxima run in four lanes: a single running maximum waits on each comparison.
+#[inline(always)]
 fn cg_update(
     alpha: f64,
     x: &mut [f64],
@@ -1261,6 +1306,7 @@ fn cg_update(
 
 /// The larger of two non-negative numbers. Like `f64::max` it passes over a NaN in `b` (the
 /// model checks the pressure for NaN after each solve), but without its NaN handling.
+#[inline(always)]
 fn larger(a: f64, b: f64) -> f64 {
     if b > a { b } else { a }
 }
@@ -1275,6 +1321,7 @@ pub fn scaled_residual(diag: &[f64], b: &[f64], r: &[f64], x: &[f64]) -> f64 {
     scaled_residual_inv(&inv, b, r, x)
 }
 
+#[inline(always)]
 fn scaled_residual_inv(inv_diag: &[f64], b: &[f64], r: &[f64], x: &[f64]) -> f64 {
     // Four lanes over exact chunks, as in `cg_update`; the tail in the first lane.
     let lane = |worst: &mut f64, scale: &mut f64, k: usize| {
@@ -1295,6 +1342,7 @@ fn scaled_residual_inv(inv_diag: &[f64], b: &[f64], r: &[f64], x: &[f64]) -> f64
     lanes_max(worst) / lanes_max(scale)
 }
 
+#[inline(always)]
 fn lanes_max(a: [f64; 4]) -> f64 {
     larger(larger(a[0], a[1]), larger(a[2], a[3]))
 }
