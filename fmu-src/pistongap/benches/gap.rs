@@ -688,10 +688,56 @@ fn grid_cost(grids: &[(usize, usize)]) {
 /// their results agree to the last bit.
 fn instruction_sets(grid: (usize, usize), reps: usize) {
     use pistongap::numerics::isa;
+    // One multigrid set-up and solve (to 1e-10, from zero) at the reference state, in short
+    // alternating rounds: the kernels' own ratio, its median over the rounds.
+    let (g, film, props, cond) = reference_state(grid.0, grid.1, 0.0);
+    let mut direct = ReynoldsSolver::new(&g, PressureSolver::Direct).unwrap();
+    let mut p = vec![1e5; g.len()];
+    direct.prepare(&g, &film, &props, &cond);
+    direct.solve(&Vec4::zeros(), &mut p).unwrap();
+    let (a, b) = direct.reduced_system(&Vec4::zeros());
+    let mut mg = Multigrid::new(a.clone()).unwrap();
+    let mut x = vec![0.0; g.len()];
+    let mut solve = || {
+        mg.rebuild(a.clone()).unwrap();
+        x.iter_mut().for_each(|v| *v = 0.0);
+        mg.solve(
+            &b,
+            &mut x,
+            pistongap::film::multigrid::Stop::Residual(1e-10),
+            100,
+        );
+        x.iter().fold(0u64, |h, v| h.rotate_left(5) ^ v.to_bits())
+    };
+    let (mut ratios, mut times, mut same) = (Vec::new(), [0.0f64; 2], true);
+    let mut hashes = [0u64; 2];
+    let rounds = 20;
+    for _ in 0..rounds {
+        let mut t = [0.0; 2];
+        for (k, baseline) in [true, false].into_iter().enumerate() {
+            isa::baseline_only(baseline);
+            t[k] = time_per_call(0.1, || hashes[k] = solve());
+            times[k] += t[k] / rounds as f64;
+        }
+        same &= hashes[0] == hashes[1];
+        ratios.push(t[1] / t[0]);
+    }
+    isa::baseline_only(false);
+    ratios.sort_by(f64::total_cmp);
+    let yes = |same: bool| if same { "yes" } else { "**no**" };
     out!(
-        "| grid | model | baseline (SSE2) | AVX2 | AVX2 / baseline | same results to the last bit |"
+        "| grid | what | baseline (SSE2) | AVX2 | AVX2 / baseline | same results to the last bit |"
     );
     out!("|---|---|---|---|---|---|");
+    out!(
+        "| {} x {} | one multigrid set-up and solve to 1e-10 ({rounds} alternating rounds, median ratio) | {:.0} µs | {:.0} µs | {:.3} | {} |",
+        grid.0,
+        grid.1,
+        times[0] * 1e6,
+        times[1] * 1e6,
+        ratios[rounds / 2],
+        yes(same)
+    );
     let variants: [Variant; 2] = [
         ("rigid", &|_| {}),
         ("held tube and piston", &|p| p.deformation.enabled = true),
@@ -712,13 +758,13 @@ fn instruction_sets(grid: (usize, usize), reps: usize) {
         isa::baseline_only(false);
         same &= results[0] == results[1];
         out!(
-            "| {} x {} | {label} | {:.2} s | {:.2} s | {:.3} | {} |",
+            "| {} x {} | {label} revolution (fastest of {reps}) | {:.2} s | {:.2} s | {:.3} | {} |",
             grid.0,
             grid.1,
             fastest[0],
             fastest[1],
             fastest[1] / fastest[0],
-            if same { "yes" } else { "**no**" }
+            yes(same)
         );
     }
 }

@@ -486,6 +486,7 @@ pub fn open_share(h: f64, h_min: f64, collapse_band: f64) -> f64 {
 
 /// The Couette mass flows of cell `(i, j)`'s wedge term through its east, west, north and
 /// south faces, for its open share `open` (collapsed: every face at the cell's own film).
+#[inline(always)]
 fn wedge_faces(
     grid: &GapGrid,
     film: &Film,

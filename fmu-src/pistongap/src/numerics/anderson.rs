@@ -121,6 +121,7 @@ impl Anderson {
     }
 
     /// Appends the residual difference `v` as the newest column of `Q R`.
+    #[inline(always)]
     fn push(&mut self, mut v: Vec<f64>) {
         let m = self.q.len();
         let mut h = vec![0.0; m + 1];

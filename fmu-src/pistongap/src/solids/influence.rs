@@ -507,6 +507,7 @@ impl Influence {
 
 /// `sum_j (a_j + i b_j) (c_j + i d_j)` in four lanes of partial sums (a single running sum
 /// waits on each addition and does not vectorise).
+#[inline(always)]
 fn complex_dot(a: &[f64], b: &[f64], c: &[f64], d: &[f64]) -> (f64, f64) {
     let (mut re, mut im) = ([0.0; 4], [0.0; 4]);
     let quads = a
