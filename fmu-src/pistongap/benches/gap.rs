@@ -420,14 +420,14 @@ fn revolution_with(
     );
 }
 
-/// The reference revolution with each time-stepping setting, against fixed 0.1° steps
-/// everywhere (explicit Euler, a fresh Jacobian for every Newton step): internal steps,
-/// solves and the outputs' deviation; and the held tube's deformed revolution with the
-/// fixed and the adaptive default.
+/// The reference revolution with each time-stepping setting, against the limit of ever finer
+/// steps (0.025° everywhere, second order: within 0.04 % of 0.0125° and of explicit Euler at
+/// 0.025°): internal steps, solves and the outputs' deviation; and the held tube's deformed
+/// revolution with the fixed and the adaptive default.
 fn time_steps((n_circ, n_axial): (usize, usize)) {
     use pistongap::params::{CorrectionMethod, TimeStepping};
     out!(
-        "\n#### {n_circ} × {n_axial}\n\n| model | time stepping | `reuse_jacobian` | wall time | internal steps | balances | solves/balance | Jacobians built/balance | coupling it./step | mean leakage | mean power loss | peak friction | leakage, loss, peak friction against 0.1° |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "\n#### {n_circ} × {n_axial}\n\n| model | time stepping | `reuse_jacobian` | wall time | internal steps | balances | solves/balance | Jacobians built/balance | coupling it./step | mean leakage | mean power loss | peak friction | leakage, loss, peak friction against the limit |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let fixed = |angle: f64, dead_centre: f64, reuse: bool| {
         move |p: &mut Parameters| {
@@ -447,8 +447,22 @@ fn time_steps((n_circ, n_axial): (usize, usize)) {
         p.deformation.enabled = true;
         p.contact.method = CorrectionMethod::Linear;
     };
+    // Adams–Bashforth at a fixed step: the adaptive steps held at one length.
+    let second_order = |angle: f64| {
+        move |p: &mut Parameters| {
+            let a = angle.to_radians();
+            p.numerics.time_stepping = TimeStepping::Adaptive;
+            (p.numerics.angle_step, p.numerics.angle_step_dead_centre) = (a, a);
+            (p.numerics.angle_step_min, p.numerics.angle_step_max) = (a, a);
+        }
+    };
     type Setting<'a> = (&'a str, &'a str, &'a dyn Fn(&mut Parameters));
-    let runs: [Setting; 9] = [
+    let runs: [Setting; 10] = [
+        (
+            "rigid",
+            "0.025° everywhere, second order (the limit)",
+            &second_order(0.025),
+        ),
         ("rigid", "fixed 0.1°", &fixed(0.1, 0.1, false)),
         ("rigid", "fixed 0.25° / 0.1°", &fixed(0.25, 0.1, false)),
         (
