@@ -5,6 +5,10 @@
 //! The two builds compute the same numbers to the last bit: the loops' arithmetic is written
 //! out in a fixed order (sums in explicit lanes), the compiler does not reassociate floating
 //! point, and AVX2 (without FMA) only widens the vectors of element-wise operations.
+//!
+//! A dispatched function `f` keeps its signature and its documentation and runs
+//! `with_best!(f_body(..))`; the loop itself is `f_body`, `#[inline(always)]`, and so are the
+//! helpers it reaches (a helper that is not inlined runs compiled for the baseline).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
