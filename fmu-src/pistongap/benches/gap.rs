@@ -758,19 +758,18 @@ fn instruction_sets(grid: (usize, usize), reps: usize) {
     ];
     for (label, set) in variants {
         let (mut fastest, mut same) = ([f64::INFINITY; 2], true);
-        let mut results: [Option<[u64; 3]>; 2] = [None, None];
+        // Every run's results against the first one's, on both paths.
+        let mut first: Option<[u64; 3]> = None;
         for _ in 0..reps {
             for (k, baseline) in [true, false].into_iter().enumerate() {
                 isa::baseline_only(baseline);
                 let r = revolution_on(grid, set);
                 fastest[k] = fastest[k].min(r.wall);
                 let bits = [r.q, r.p, r.peak_friction].map(f64::to_bits);
-                same &= *results[k].get_or_insert(bits) == bits;
-                results[k] = Some(bits);
+                same &= *first.get_or_insert(bits) == bits;
             }
         }
         isa::baseline_only(false);
-        same &= results[0] == results[1];
         out!(
             "| {} x {} | {label} revolution (fastest of {reps}) | {:.2} s | {:.2} s | {:.3} | {} |",
             grid.0,

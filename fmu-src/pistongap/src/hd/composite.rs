@@ -515,15 +515,16 @@ impl CompositeProblem<'_> {
     /// [`CONTINUATION_SOLVES`] solves). Newton stalls where leaves meet the film's floor (a
     /// leaf held there does not follow the pressure, so the step's direction can miss every
     /// descent); from a nearby settled film it does not. Returns `failed` if the path does
-    /// not reach the full compliance.
-    fn continuation(&self, offset: f64, start: &[f64], failed: PatchFilm) -> PatchFilm {
+    /// not reach the full compliance, its sweeps counting the path's too.
+    fn continuation(&self, offset: f64, start: &[f64], mut failed: PatchFilm) -> PatchFilm {
         let mut settled = self.newton_at(offset, start, 0.0);
+        let mut iterations = failed.sweeps + settled.sweeps;
         if !settled.converged {
+            failed.sweeps = iterations;
             return failed;
         }
         let (mut at, mut step) = (0.0f64, 0.25);
         let mut solves = 1;
-        let mut iterations = failed.sweeps + settled.sweeps;
         while solves < CONTINUATION_SOLVES {
             let next = (at + step).min(1.0);
             let film = self.newton_at(offset, &settled.p, next);
@@ -540,6 +541,7 @@ impl CompositeProblem<'_> {
                 step *= 0.5;
             }
         }
+        failed.sweeps = iterations;
         failed
     }
 

@@ -1,6 +1,7 @@
 //! The instruction set of the hot loops, chosen when they run: the library is built for the
 //! baseline x86-64 (SSE2), so that it loads on any 64-bit x86 host, and the pressure solver's
-//! loops run compiled for AVX2 where the processor has it ([`with_best!`]).
+//! loops (and the deformation's spectral product and Anderson step) run compiled for AVX2
+//! where the processor has it ([`with_best!`]).
 //!
 //! The two builds compute the same numbers to the last bit: the loops' arithmetic is written
 //! out in a fixed order (sums in explicit lanes), the compiler does not reassociate floating

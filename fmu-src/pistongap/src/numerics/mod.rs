@@ -1,7 +1,8 @@
 //! Numerics used by several parts of the model, each in one place: the direct sparse solver
 //! ([`linsolve`]), interpolation ([`interp`]), Anderson acceleration ([`anderson`]) and the
-//! hierarchical low-rank form of dense influence matrices ([`hmatrix`]), and the dot product
-//! of the iterative methods ([`dot`]).
+//! hierarchical low-rank form of dense influence matrices ([`hmatrix`]), the dot product of
+//! the iterative methods ([`dot`]), and the run-time choice of the hot loops' instruction set
+//! ([`isa`]).
 
 pub mod anderson;
 pub mod hmatrix;
