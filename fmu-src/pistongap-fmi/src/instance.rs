@@ -10,7 +10,7 @@ use pistongap::film::profile::SurfaceProfile;
 use pistongap::fluid::OilTable;
 use pistongap::map::GapMap;
 use pistongap::model::{State, StepReport, p_dc_min, swash_angle_max};
-use pistongap::params::{BushingSupport, FluidModel, ModelMode};
+use pistongap::params::{BushingSupport, ChamberModel, FluidModel, ModelMode, SettleChamber};
 use pistongap::{Inputs, ModelError, Number, Parameters, PistonGapModel};
 use serde::{Deserialize, Serialize};
 
@@ -182,8 +182,19 @@ impl Instance {
         if let Some((revolutions, change)) = report.settled {
             let t = &self.params.thermal;
             settled = change < t.settle_tol;
+            let chamber = if self.params.chamber.model == ChamberModel::BuildUp {
+                String::new()
+            } else if t.settle_chamber == SettleChamber::Ports {
+                format!(
+                    " (the chamber built up through the ports at p_HP = {:.2} bar, p_LP = {:.2} bar)",
+                    self.inputs.p_hp / 1e5,
+                    self.inputs.p_lp / 1e5
+                )
+            } else {
+                format!(" (p_DC held at {:.2} bar)", self.inputs.p_dc / 1e5)
+            };
             let msg = format!(
-                "thermal_settle: {revolutions} revolutions at the start inputs, last change of a solid temperature {change:.3e} K (tolerance {} K)",
+                "thermal_settle: {revolutions} revolutions at the start inputs{chamber}, last change of a solid temperature {change:.3e} K (tolerance {} K)",
                 t.settle_tol
             );
             if settled {
@@ -403,6 +414,15 @@ impl Instance {
             warn(format!(
                 "the film's temperature leaves the oil table's temperatures in {} of the internal steps ({temp:.2} K at t = {t:.6e} s): its properties are held at the table's edge there; extend the table",
                 report.outside_table.len()
+            ));
+        }
+        if !report.beyond_fluid_range.is_empty() {
+            let (t, p) = worst(&report.beyond_fluid_range, |p| p);
+            warn(format!(
+                "the film pressure exceeds the fluid model's range of {:.0} MPa in {} of the internal steps (largest {:.0} MPa at t = {t:.6e} s): the oil's properties are held at their values there, and the piezoviscous oil's shear at such pressures overstates friction and loss (a rigid film pressed into the bore; switch deformation on)",
+                pistongap::fluid::P_MAX_CORRELATION / 1e6,
+                report.beyond_fluid_range.len(),
+                p / 1e6
             ));
         }
         if !report.unconverged_heat.is_empty() {

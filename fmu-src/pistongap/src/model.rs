@@ -47,7 +47,7 @@ use crate::params::in_range;
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
 use crate::params::{
     BushingSupport, CorrectionMethod, HdModel, ModelMode, NeighbourPressure, Parameters,
-    TimeStepping,
+    SettleChamber, TimeStepping,
 };
 use crate::sensors::{self, AtHole, FilmAtHoles, SENSORS};
 use crate::solids::block_mesh::BORES;
@@ -523,6 +523,9 @@ pub struct StepReport {
     /// Instants whose film temperature leaves the oil table's temperatures (where the
     /// properties are held at the table's edge): (time, the temperature furthest out, K).
     pub outside_table: Vec<(f64, f64)>,
+    /// Instants whose film pressure exceeds the pressure-dependent fluid model's range
+    /// (`P_MAX_CORRELATION`, where its properties are held): (time, the largest pressure, Pa).
+    pub beyond_fluid_range: Vec<(f64, f64)>,
 }
 
 impl StepReport {
@@ -550,6 +553,7 @@ impl StepReport {
             && self.unconverged_coupling.is_empty()
             && self.unconverged_heat.is_empty()
             && self.outside_table.is_empty()
+            && self.beyond_fluid_range.is_empty()
     }
 
     fn count_into(&self, o: &mut Outputs) {
@@ -1923,6 +1927,16 @@ impl PistonGapModel {
         Ok(())
     }
 
+    /// Records a balance whose film pressure leaves the range of a pressure-dependent fluid
+    /// model (its properties are held at their values at the range's end there).
+    fn check_fluid_range(&self, b: &Balance, report: &mut StepReport) {
+        if !self.fluid.is_constant() && b.gap.p_max > crate::fluid::P_MAX_CORRELATION {
+            report
+                .beyond_fluid_range
+                .push((self.state.time, b.gap.p_max));
+        }
+    }
+
     /// Where the gap of extent `ext` and `length` lies on the bodies as heat sees them (the
     /// piston turned by its spin).
     fn placing_of(&self, ext: &GapExtent, length: f64) -> Placing {
@@ -1941,12 +1955,20 @@ impl PistonGapModel {
         }
     }
 
-    /// Runs revolutions at `inputs` until the bodies' temperatures change by less than
-    /// `settle_tol` per revolution (at most `settle_revolutions`), then returns to the state
-    /// of the start with the settled temperatures: the revolutions run and the last change.
+    /// Runs revolutions at the start `inputs` until the bodies' temperatures change by less
+    /// than `settle_tol` per revolution (at most `settle_revolutions`), then returns to the
+    /// state of the start with the settled temperatures: the revolutions run and the last
+    /// change. Where the chamber pressure is an input, `settle_chamber = ports` builds it up
+    /// through the valve plate's ports for these revolutions (the chamber model of
+    /// `chamber = build_up`, from `p_HP` and `p_LP`), as the operating point would.
     fn settle(&mut self, inputs: &Inputs) -> Result<(usize, f64), ModelError> {
         let start = self.state.clone();
-        let t = self.params.thermal;
+        let params = self.params;
+        let t = params.thermal;
+        if !self.builds_up() && t.settle_chamber == SettleChamber::Ports {
+            self.params.chamber.model = ChamberModel::BuildUp;
+            self.start_chamber(inputs);
+        }
         let period = if inputs.shaft_speed > 0.0 {
             std::f64::consts::TAU / inputs.shaft_speed
         } else {
@@ -1966,6 +1988,7 @@ impl PistonGapModel {
             }
         };
         let mut thermal = std::mem::take(&mut self.state.thermal);
+        self.params = params;
         self.state = start;
         self.solver.set_active_set(&self.state.cavitated);
         if result.is_ok() {
@@ -1983,6 +2006,7 @@ impl PistonGapModel {
     /// Solves the balance at the start (outputs valid right after initialisation).
     pub fn initialize(&mut self, inputs: &Inputs) -> Result<StepReport, ModelError> {
         inputs.validate(&self.params)?;
+        let start_inputs = inputs;
         if self.params.model_mode == ModelMode::Map {
             let at = self.map_outputs(inputs, self.state.phi)?;
             self.state.inputs = *inputs;
@@ -2000,7 +2024,7 @@ impl PistonGapModel {
             // The film's temperature of the start, and the balance again with its viscosity.
             self.heat(inputs, &inst, 0.0, &mut report)?;
             if self.params.thermal.settle {
-                report.settled = Some(self.settle(inputs)?);
+                report.settled = Some(self.settle(start_inputs)?);
             }
             (b, inst) = self.balance(inputs, dt, None)?;
             self.heat(inputs, &inst, 0.0, &mut report)?;
@@ -2008,6 +2032,7 @@ impl PistonGapModel {
         // The sensors start settled at the film's pressure.
         self.set_outputs(&b, &inst, f64::INFINITY);
         report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
+        self.check_fluid_range(&b, &mut report);
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
         report.count_into(o);
@@ -2359,6 +2384,7 @@ impl PistonGapModel {
             self.state.e_loss += e;
             self.set_outputs(&b, &inst, dt);
             report.check(self.state.time, &b, &self.state.outputs, self.last_coupling);
+            self.check_fluid_range(&b, &mut report);
             self.write_fields_if_due()?;
             self.counters.steps += 1;
             n_steps += 1;

@@ -395,6 +395,19 @@ pub enum FilmEnergy {
     Resolved,
 }
 
+/// Where the chamber pressure of `thermal_settle`'s revolutions comes from, where the chamber
+/// pressure is an input (`chamber = input`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum SettleChamber {
+    /// Built up by the piston's displacement through the valve plate's ports at the start's
+    /// `p_HP` and `p_LP` (the chamber model of `chamber = build_up`): the operating point's
+    /// periodic pressure.
+    #[default]
+    Ports,
+    /// `p_DC` held at its start value (a steady chamber pressure).
+    Held,
+}
+
 /// Heat in the film and the solids (physics.md §6): the energy equation of the film, steady
 /// conduction in the piston and the bushing, quasi-steady coupling once per revolution.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -440,6 +453,9 @@ pub struct ThermalParams {
     pub settle: bool,
     pub settle_tol: f64,
     pub settle_revolutions: usize,
+    /// Where the settling revolutions' chamber pressure comes from with `chamber = input`.
+    #[serde(default)]
+    pub settle_chamber: SettleChamber,
 }
 
 impl Default for ThermalParams {
@@ -465,6 +481,7 @@ impl Default for ThermalParams {
             settle: false,
             settle_tol: 0.5,
             settle_revolutions: 40,
+            settle_chamber: SettleChamber::Ports,
         }
     }
 }

@@ -58,6 +58,42 @@ fn piezoviscous_concentric_leakage_matches_the_pressure_integral() {
 }
 
 #[test]
+fn film_pressures_beyond_the_fluid_models_range_are_reported() {
+    // The rigid film with Roelands oil at the reference point: the piston's edge carries its
+    // side load on film pressures above 1 GPa in the high-pressure stroke, beyond the
+    // correlations' range, and every such internal step is reported; with the
+    // constant-property oil (no pressure dependence to leave) none is.
+    let beyond = |model: FluidModel| {
+        let mut p = Parameters::default();
+        (p.numerics.n_circ, p.numerics.n_axial) = (35, 25);
+        p.fluid.model = model;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        let omega = Inputs::reference_pump(0.0).shaft_speed;
+        let mut beyond = Vec::new();
+        for k in 1..=120 {
+            let phi = (k as f64).to_radians();
+            let report = m
+                .do_step(1f64.to_radians() / omega, &Inputs::reference_pump(phi))
+                .unwrap();
+            beyond.extend(report.beyond_fluid_range);
+            assert!(m.outputs().p_max_film.is_finite());
+        }
+        (beyond, m.outputs().p_max_film)
+    };
+    let (roelands, p_max) = beyond(FluidModel::RoelandsDowsonHigginson);
+    eprintln!(
+        "{} internal steps above 1 GPa, largest {:.2e} Pa; at 120°: {p_max:.2e} Pa",
+        roelands.len(),
+        roelands.iter().map(|r| r.1).fold(0.0, f64::max)
+    );
+    assert!(!roelands.is_empty());
+    assert!(roelands.iter().all(|&(t, p)| t > 0.0 && p > 1e9));
+    let (constant, _) = beyond(FluidModel::Constant);
+    assert!(constant.is_empty());
+}
+
+#[test]
 fn communication_steps_of_any_size_land_on_the_communication_point() {
     let mut params = Parameters::default();
     params.numerics.n_circ = 24;

@@ -374,7 +374,7 @@ fn tube_with_heat_into_its_bore_follows_the_logarithmic_law() {
 
 // ------------------------------------------------------------------ the model with heat
 
-use pistongap::params::{FilmEnergy as Form, FluidModel};
+use pistongap::params::{FilmEnergy as Form, FluidModel, SettleChamber};
 use pistongap::{Inputs, Parameters, PistonGapModel};
 
 /// The reference cycle at 24 × 12 cells with Roelands oil and the film's energy `form`.
@@ -588,6 +588,37 @@ fn thermal_settle_starts_from_warmed_solids_at_time_zero() {
         "{:?}",
         m.outputs()
     );
+}
+
+#[test]
+fn settling_through_the_ports_starts_the_run_near_its_settled_solids() {
+    // The held tube and the piston deforming, settled at the start inputs of the reference
+    // cycle, then the cycle itself (the ideal valve plate between the ports' 1 and 320 bar).
+    // Settled with the chamber built up through the ports, the solids start near the cycle's
+    // settled state; with p_DC held at its start value (160.5 bar at 0°) they start cooler and
+    // the first updates change them more. From either the run settles: after the held
+    // settling the acceleration's pairs mislead until the change has grown twice, and are
+    // then dropped.
+    let run = |chamber: SettleChamber| {
+        let mut p = heated(Form::Averaged);
+        p.deformation.enabled = true;
+        p.thermal.settle = true;
+        p.thermal.settle_chamber = chamber;
+        let mut m = PistonGapModel::new(p).unwrap();
+        m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+        (0..4)
+            .map(|k| {
+                revolution(&mut m, 360 * k);
+                m.outputs().thermal_change
+            })
+            .collect::<Vec<_>>()
+    };
+    let ports = run(SettleChamber::Ports);
+    let held = run(SettleChamber::Held);
+    eprintln!("change per revolution: ports {ports:.3?}, held {held:.3?} K");
+    assert!(ports[0] < 0.75 * held[0], "ports {ports:?}, held {held:?}");
+    assert!(ports[2] < 0.5 && ports[3] < 0.5, "ports {ports:?}");
+    assert!(held[3] < 0.5 * held[1], "held {held:?}");
 }
 
 #[test]

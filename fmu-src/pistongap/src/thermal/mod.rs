@@ -33,6 +33,11 @@ use std::f64::consts::TAU;
 /// History of the revolutions' Anderson acceleration.
 const ANDERSON_DEPTH: usize = 5;
 
+/// Updates in a row with a growing change after which the acceleration starts afresh: one
+/// rise follows any change of the inputs (the pairs of a nearby map still help the next
+/// update), a second says they mislead.
+const RESTART_RISES: usize = 2;
+
 /// The longest thermal period, s: at standstill (or very slow turning) the bodies are updated
 /// after this long.
 pub const PERIOD_MAX: f64 = 1.0;
@@ -76,6 +81,9 @@ pub struct ThermalState {
     /// last, K.
     pub updates: usize,
     pub last_change: f64,
+    /// Updates in a row whose change exceeded the one before.
+    #[serde(default)]
+    pub rises: usize,
     pub outputs: HeatOutputs,
     /// The coupling's acceleration over the revolutions (`None` before the first update).
     pub acceleration: Option<Anderson>,
@@ -441,11 +449,24 @@ impl Thermal {
             .zip(&x)
             .map(|(new, old)| new - old)
             .collect();
-        s.last_change = r.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
-        let next = s
+        let change = r.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        let acceleration = s
             .acceleration
-            .get_or_insert_with(|| Anderson::new(ANDERSON_DEPTH, self.settings.relaxation))
-            .next(&x, &r);
+            .get_or_insert_with(|| Anderson::new(ANDERSON_DEPTH, self.settings.relaxation));
+        s.rises = if s.updates > 0 && change > s.last_change {
+            s.rises + 1
+        } else {
+            0
+        };
+        if s.rises >= RESTART_RISES {
+            // The change grew update after update: the pairs no longer describe the
+            // revolution's map (the operating point moved, or settling ran at other inputs),
+            // so they are dropped and this update steps plainly.
+            acceleration.restart(self.settings.relaxation);
+            s.rises = 0;
+        }
+        s.last_change = change;
+        let next = acceleration.next(&x, &r);
         let nb = s.bushing.nodes.len();
         self.bushing
             .set(&mut s.bushing, &next[..nb])
