@@ -500,6 +500,9 @@ pub struct Counters {
     /// Internal steps taken again as two halves because their pressure–deformation loop
     /// did not converge.
     pub halved_steps: usize,
+    /// Adaptive internal steps taken again shorter because their error estimate exceeded
+    /// `step_reject` times `step_tol`.
+    pub rejected_steps: usize,
 }
 
 /// What one communication step did.
@@ -2209,7 +2212,7 @@ impl PistonGapModel {
     /// `dt/2 |v_new - v_now|` (second order). The step changes by at most a factor 2 and at
     /// least 0.2 per step; every step is kept (the error of a step that exceeded the
     /// tolerance shortens the next one).
-    fn control_step(&mut self, v_now: Vec4, history: Option<(Vec4, f64)>, dt: f64) {
+    fn control_step(&mut self, v_now: Vec4, history: Option<(Vec4, f64)>, dt: f64) -> f64 {
         let v_new = Vec4::from(self.state.e_dot);
         let largest = |v: Vec4| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let (error, order) = match history {
@@ -2228,6 +2231,7 @@ impl PistonGapModel {
         self.state.e_dot_prev = v_now.into();
         self.state.dt_prev = dt;
         self.state.step_next = dt * factor;
+        error / tol
     }
 
     /// Whether an instant whose pressure–deformation loop stopped unconverged is solved
@@ -2298,11 +2302,12 @@ impl PistonGapModel {
                 Some(dt) => (dt, false),
                 None => self.next_step(self.state.phi, t_end - self.state.time, inputs.shaft_speed),
             };
-            let before_step = (self.retries_coupling()
-                && halvings < self.params.deformation.coupling_halvings)
-                .then(|| (self.before_retry(), chamber_flow));
-            let extent = self.extent(inputs);
             let adaptive = self.adaptive(inputs.shaft_speed);
+            let retries =
+                self.retries_coupling() && halvings < self.params.deformation.coupling_halvings;
+            let rejects = adaptive && self.params.numerics.step_reject > 0.0;
+            let before_step = (retries || rejects).then(|| (self.before_retry(), chamber_flow));
+            let extent = self.extent(inputs);
             let v_now = Vec4::from(self.state.e_dot);
             let history = (adaptive && self.state.dt_prev > 0.0)
                 .then(|| (Vec4::from(self.state.e_dot_prev), dt / self.state.dt_prev));
@@ -2358,10 +2363,11 @@ impl PistonGapModel {
                 .clone_from(&self.state.hd_leaves);
             self.state.dt_last = dt;
             let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
-            if let (Some((false, _)), Some((saved, flow))) = (self.last_coupling, before_step) {
-                self.retry_from(saved);
+            let unconverged = matches!(self.last_coupling, Some((false, _)));
+            if let (true, Some((saved, flow))) = (unconverged && retries, &before_step) {
+                self.retry_from(saved.clone());
                 self.counters.halved_steps += 1;
-                chamber_flow = flow;
+                chamber_flow = *flow;
                 halvings += 1;
                 halved += 1;
                 retry = Some(0.5 * dt);
@@ -2369,7 +2375,23 @@ impl PistonGapModel {
             }
             halvings = 0;
             if adaptive {
-                self.control_step(v_now, history, dt);
+                let error = self.control_step(v_now, history, dt);
+                let shortest = self.params.numerics.angle_step_min / inputs.shaft_speed;
+                let reject = self.params.numerics.step_reject;
+                let rejected = reject > 0.0 && error > reject && dt > shortest * (1.0 + 1e-9);
+                if let (true, Some(((saved, worst), flow))) = (rejected, before_step)
+                {
+                    // Taken again from the state before it, at the length its estimate asks.
+                    let next = self.state.step_next;
+                    self.solver.set_active_set(&saved.cavitated);
+                    self.state = saved;
+                    self.counters.worst_deformation_change = worst;
+                    self.state.step_next = next;
+                    chamber_flow = flow;
+                    self.counters.rejected_steps += 1;
+                    halved += 1;
+                    continue;
+                }
             }
             self.heat(inputs, &inst, dt, &mut report)?;
             // Trapezoidal integrals over the internal step.

@@ -691,6 +691,11 @@ pub struct Numerics {
     /// Adaptive steps: the local error of the axis position per internal step they hold, m.
     #[serde(default = "step_tol")]
     pub step_tol: f64,
+    /// Adaptive steps: a step whose error estimate exceeds this multiple of `step_tol` is
+    /// taken again, from the state before it, at the length the estimate asks for (0: every
+    /// step is kept, its error shortening the next one).
+    #[serde(default = "step_reject")]
+    pub step_reject: f64,
     /// Adaptive steps: the shortest and the longest shaft-angle step, rad.
     #[serde(default = "angle_step_min")]
     pub angle_step_min: f64,
@@ -704,6 +709,10 @@ fn common_mode() -> bool {
 
 fn reuse_jacobian() -> bool {
     true
+}
+
+fn step_reject() -> f64 {
+    2.0
 }
 
 fn step_tol() -> f64 {
@@ -739,6 +748,7 @@ impl Default for Numerics {
             reuse_jacobian: reuse_jacobian(),
             time_stepping: TimeStepping::Fixed,
             step_tol: step_tol(),
+            step_reject: step_reject(),
             angle_step_min: angle_step_min(),
             angle_step_max: angle_step_max(),
         }
@@ -1163,6 +1173,9 @@ impl Parameters {
             self.numerics.angle_step,
         )?;
         in_range("step_tol", self.numerics.step_tol, 1e-15, 1e-6)?;
+        if self.numerics.step_reject != 0.0 {
+            in_range("step_reject", self.numerics.step_reject, 1.0, 100.0)?;
+        }
         in_range(
             "angle_step_min",
             self.numerics.angle_step_min,

@@ -192,9 +192,9 @@ fn reference_revolution(params: Parameters) -> [f64; 5] {
 /// Adaptive steps against fixed 0.1° steps everywhere and the limit of fixed
 /// steps (Richardson, from 0.1° and 0.05°): the first revolution's mean leakage, mean loss and
 /// peak friction lie as near the limit as those of the fixed default (0.25°, 0.1° near the
-/// dead centres), with fewer internal steps and pressure solves.
+/// dead centres) and nearer the 0.1° steps, in fewer internal steps.
 #[test]
-fn adaptive_steps_stay_near_the_limit_of_fixed_steps_at_less_cost() {
+fn adaptive_steps_stay_near_fine_fixed_steps_in_fewer_steps() {
     let mut fixed = Parameters::default();
     fixed.numerics.time_stepping = TimeStepping::Fixed;
     let fixed_default = reference_revolution(fixed);
@@ -226,15 +226,20 @@ fn adaptive_steps_stay_near_the_limit_of_fixed_steps_at_less_cost() {
         fine[4],
         deviation(&adaptive, &fine[..3]),
     );
-    // Both step settings sit within 0.3 % of the limit (measured: 0.22 and 0.29 % at the
-    // largest), the adaptive one at less cost. The 0.1 % is not met by either: the
-    // revolution passes grazing contacts whose timing moves the means by some 0.1 % with any
-    // numerical change, so the bound against the 0.1° steps is only a guard (0.31 % measured).
+    // Both step settings sit within 0.3 % of the limit (measured: 0.26 and 0.29 % at the
+    // largest, the loss; the revolution passes grazing contacts whose timing moves the means
+    // by some 0.1 % with any numerical change). Against the 0.1° steps the adaptive ones are
+    // within 0.11 % (measured 0.07 / 0.10 / 0.10 %; the fixed default 0.04 / 0.11 / 0.20 %):
+    // the steps whose error estimate exceeds twice the tolerance are taken again
+    // (`step_reject`; keeping every step left the peak friction 0.17 % off). They take 26 %
+    // fewer steps than the fixed default, but about as many pressure solves (4208 against
+    // 3907: the steps taken again, and more Newton iterations than along the kept Jacobian).
     let largest = |d: [f64; 3]| d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let a = largest(deviation(&adaptive, &fine[..3]));
-    assert!(a < 5e-3, "adaptive {a:e} from 0.1° steps");
+    assert!(a < 1.1e-3, "adaptive {a:e} from 0.1° steps");
     assert!(largest(da) < 3e-3 && largest(df) < 3e-3, "{da:?} {df:?}");
-    assert!(adaptive[3] < fixed_default[3] && adaptive[4] < fixed_default[4]);
+    assert!(adaptive[3] < 0.8 * fixed_default[3]);
+    assert!(adaptive[4] < 1.2 * fixed_default[4]);
 }
 
 /// The adaptive step follows its tolerance: a tighter `step_tol` takes more steps, and every
