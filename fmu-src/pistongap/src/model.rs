@@ -2379,8 +2379,7 @@ impl PistonGapModel {
                 let shortest = self.params.numerics.angle_step_min / inputs.shaft_speed;
                 let reject = self.params.numerics.step_reject;
                 let rejected = reject > 0.0 && error > reject && dt > shortest * (1.0 + 1e-9);
-                if let (true, Some(((saved, worst), flow))) = (rejected, before_step)
-                {
+                if let (true, Some(((saved, worst), flow))) = (rejected, before_step) {
                     // Taken again from the state before it, at the length its estimate asks.
                     let next = self.state.step_next;
                     self.solver.set_active_set(&saved.cavitated);
