@@ -2210,8 +2210,8 @@ impl PistonGapModel {
     /// Adams–Bashforth error is 5/6 of that difference (Milne's device; third order in
     /// `dt`). Without one (the first step) the step was Euler, whose error is
     /// `dt/2 |v_new - v_now|` (second order). The step changes by at most a factor 2 and at
-    /// least 0.2 per step; every step is kept (the error of a step that exceeded the
-    /// tolerance shortens the next one).
+    /// least 0.2 per step. Returns the error over `step_tol`: [`Self::advance`] takes the
+    /// step again where it exceeds `step_reject` (else the error shortens the next step).
     fn control_step(&mut self, v_now: Vec4, history: Option<(Vec4, f64)>, dt: f64) -> f64 {
         let v_new = Vec4::from(self.state.e_dot);
         let largest = |v: Vec4| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
@@ -2380,7 +2380,11 @@ impl PistonGapModel {
                 let reject = self.params.numerics.step_reject;
                 let rejected = reject > 0.0 && error > reject && dt > shortest * (1.0 + 1e-9);
                 if let (true, Some(((saved, worst), flow))) = (rejected, before_step) {
-                    // Taken again from the state before it, at the length its estimate asks.
+                    // Taken again from the state before it, at the length its estimate asks
+                    // (an unconverged loop of the step is not counted: the step is not kept).
+                    if unconverged {
+                        self.counters.unconverged_deformation -= 1;
+                    }
                     let next = self.state.step_next;
                     self.solver.set_active_set(&saved.cavitated);
                     self.state = saved;
