@@ -331,6 +331,18 @@ impl Instance {
                 per(c.jacobians),
                 c.unconverged_balances
             );
+            if c.rejected_steps > 0 {
+                msg.push_str(&format!(
+                    "; {} adaptive steps taken again (their error above step_reject times step_tol)",
+                    c.rejected_steps
+                ));
+            }
+            if c.halved_steps > 0 {
+                msg.push_str(&format!(
+                    "; {} steps taken again in halves (their pressure-deformation loop unconverged)",
+                    c.halved_steps
+                ));
+            }
             if c.deformation_iterations > 0 {
                 msg.push_str(&format!(
                     "; {:.2} pressure-deformation iterations per step, {} unconverged",
