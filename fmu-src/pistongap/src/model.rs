@@ -2294,7 +2294,9 @@ impl PistonGapModel {
         let t_end = self.state.time + h;
         let mut n_steps = 0;
         // A step whose pressure–deformation loop did not converge is taken again as a half
-        // step (up to `coupling_halvings` times), from the state before it.
+        // step (up to `coupling_halvings` times), and an adaptive step whose error estimate
+        // exceeds `step_reject` times `step_tol` at the length the estimate asks for, both
+        // from the state before it.
         let (mut halvings, mut halved) = (0, 0);
         let mut retry: Option<f64> = None;
         loop {
@@ -2416,8 +2418,9 @@ impl PistonGapModel {
             if last {
                 break;
             }
-            // The halves of steps taken again are not the work check's to refuse (at most
-            // `coupling_halvings` per step).
+            // The steps that replace steps taken again are not the work check's to refuse
+            // (halves: at most `coupling_halvings` per step; shorter adaptive steps: down to
+            // `angle_step_min`).
             let limit = self.params.numerics.max_internal_steps + halved;
             if n_steps >= limit {
                 // At standstill the motion did not settle as the work check assumed.
