@@ -160,6 +160,81 @@ def test_two_instances_in_one_process_give_identical_results(fmu, tmp_path):
         s.freeInstance()
 
 
+def _half_revolution(fmu, tmp_path, step_deg, ramped):
+    """Half a revolution on the valve plate, the chamber pressure with its derivative
+    (`ramped`) or held over each communication step: mean leakage and loss."""
+    md = read_model_description(fmu)
+    unzipdir = extract(fmu, str(tmp_path / f"unzip-{step_deg}-{ramped}"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="PistonGap", instanceName="ramp")
+    s.instantiate()
+    s.setInteger([vr["n_circ"], vr["n_axial"]], [24, 12])
+    s.setInteger([vr["time_stepping"]], [1])
+    s.setReal([vr["angle_step_dead_centre"]], [np.radians(0.25)])
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.setReal([vr["p_DC"]], [float(valve_plate_pressure(0.0))])
+    s.exitInitializationMode()
+    h = np.radians(step_deg) / OMEGA
+    n = int(round(180 / step_deg))
+    q = e = 0.0
+    for k in range(n):
+        p0, p1 = (float(valve_plate_pressure(OMEGA * j * h)) for j in (k, k + 1))
+        s.setReal([vr["p_DC"]], [p0])
+        if ramped:
+            s.setRealInputDerivatives([vr["p_DC"]], [1], [(p1 - p0) / h])
+        s.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        q_mean, p_mean = s.getReal([vr["Q_leak_mean"], vr["P_loss_mean"]])
+        q, e = q + q_mean / n, e + p_mean / n
+    s.terminate()
+    s.freeInstance()
+    return np.array([q, e])
+
+
+def test_input_derivatives_follow_the_valve_plate_whatever_the_communication_step(fmu, tmp_path):
+    """With its derivative the chamber pressure does not jump at the communication points:
+    1° and 2° steps follow the valve plate's ramps alike (its corners lie on both), and on the
+    same internal steps (0.25°) give the same means; held over each step, they do not."""
+    assert read_model_description(fmu).coSimulation.canInterpolateInputs
+    ramped = np.abs(_half_revolution(fmu, tmp_path, 2.0, True) / _half_revolution(fmu, tmp_path, 1.0, True) - 1)
+    held = np.abs(_half_revolution(fmu, tmp_path, 2.0, False) / _half_revolution(fmu, tmp_path, 1.0, False) - 1)
+    assert ramped.max() < 1e-6, ramped
+    assert held.max() > 100 * max(ramped.max(), 1e-7), held
+
+
+def test_input_derivatives_are_checked(fmu, tmp_path, capfd):
+    md = read_model_description(fmu)
+    unzipdir = extract(fmu, str(tmp_path / "unzip"))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="PistonGap", instanceName="checked")
+    s.instantiate(loggingOn=True)
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    for bad, message in [
+        (([vr["Q_leak"]], [1], [1.0]), "Q_leak is not an input"),
+        (([vr["p_DC"]], [0], [1.0]), "order = 0 for p_DC"),
+        (([vr["p_DC"]], [1], [float("nan")]), "p_DC = NaN is not finite"),
+    ]:
+        with pytest.raises(Exception, match="fmi2SetRealInputDerivatives failed"):
+            s.setRealInputDerivatives(*bad)
+        assert message in capfd.readouterr().out, message
+    # Higher orders: a Warning, and the inputs move along their first derivatives only.
+    s.setRealInputDerivatives([vr["p_DC"]], [2], [1e9])
+    assert "the derivative of order 2 of p_DC is ignored" in capfd.readouterr().out
+    # A derivative that carries the input beyond its range by the step's end: the step is
+    # refused, naming it; the instance stays usable.
+    h = np.radians(1.0) / OMEGA
+    s.setRealInputDerivatives([vr["shaft_speed"]], [1], [-1e9])
+    with pytest.raises(Exception, match="fmi2DoStep failed"):
+        s.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+    assert "shaft_speed" in capfd.readouterr().out
+    s.setRealInputDerivatives([vr["shaft_speed"]], [1], [0.0])
+    s.doStep(currentCommunicationPoint=0.0, communicationStepSize=h)
+    s.terminate()
+    s.freeInstance()
+
+
 @pytest.mark.parametrize("mass_conserving", [False, True])
 def test_standstill_without_swash_angle_is_the_concentric_annulus(fmu, mass_conserving):
     """No speed, no swash angle: no side load, the piston stays centred, and the FMU must give

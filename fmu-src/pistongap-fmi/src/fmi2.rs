@@ -407,14 +407,21 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: fmi2Component,
-    _vr: *const fmi2ValueReference,
-    _nvr: usize,
-    _order: *const fmi2Integer,
-    _value: *const fmi2Real,
+    vr: *const fmi2ValueReference,
+    nvr: usize,
+    order: *const fmi2Integer,
+    value: *const fmi2Real,
 ) -> fmi2Status {
     unsafe {
-        call(c, "fmi2SetRealInputDerivatives", ANY, |_| {
-            unsupported("fmi2SetRealInputDerivatives (canInterpolateInputs=false)")
+        call(c, "fmi2SetRealInputDerivatives", WRITABLE, |inst| {
+            let vrs = slice(vr, nvr)?;
+            let orders = slice(order, nvr)?;
+            let values = slice(value, nvr)?;
+            let mut status = Status::Ok;
+            for ((&r, &o), &v) in vrs.iter().zip(orders).zip(values) {
+                status = status.max(inst.set_input_derivative(r, o, v)?);
+            }
+            Ok(status)
         })
     }
 }

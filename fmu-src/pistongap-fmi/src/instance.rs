@@ -26,6 +26,8 @@ pub struct Snapshot {
     params: Parameters,
     files: Files,
     inputs: Inputs,
+    /// The inputs' derivatives set for the next communication step.
+    rates: Inputs,
     model: Option<State>,
     model_stale: bool,
     start_time: f64,
@@ -148,6 +150,9 @@ pub struct Instance {
     params: Parameters,
     files: Files,
     inputs: Inputs,
+    /// The inputs' first time derivatives for the next communication step (the importer's
+    /// interpolation, `fmi2SetRealInputDerivatives`); that step clears them.
+    rates: Inputs,
     model: Option<PistonGapModel>,
     /// Parameters or inputs changed since the model was built in initialisation mode.
     model_stale: bool,
@@ -160,6 +165,7 @@ impl Instance {
             params: Parameters::default(),
             files: Files::default(),
             inputs: Inputs::default(),
+            rates: Inputs::HELD,
             model: None,
             model_stale: true,
         }
@@ -368,6 +374,7 @@ impl Instance {
     pub fn reset(&mut self) -> CallResult {
         self.core.reset();
         (self.params, self.files, self.inputs) = Default::default();
+        self.rates = Inputs::HELD;
         (self.model, self.model_stale) = (None, true);
         Ok(Status::Ok)
     }
@@ -460,7 +467,7 @@ impl Instance {
             .as_mut()
             .expect("model exists after initialisation");
         let before = model.counters;
-        let report = match model.do_step(h, &self.inputs) {
+        let report = match model.do_step_ramped(h, &self.inputs, &self.rates) {
             Ok(r) => r,
             Err(ModelError::Param(e)) => return refuse(e.to_string()),
             Err(e) => {
@@ -471,6 +478,7 @@ impl Instance {
         };
         let c = model.counters;
         self.core.time = current + h;
+        self.rates = Inputs::HELD;
         self.log(
             Category::Solver,
             Status::Ok,
@@ -492,6 +500,7 @@ impl Instance {
             params: self.params,
             files: self.files.clone(),
             inputs: self.inputs,
+            rates: self.rates,
             model: self.model.as_ref().map(|m| m.state().clone()),
             model_stale: self.model_stale,
             start_time: self.core.start_time,
@@ -524,6 +533,7 @@ impl Instance {
         self.core.phase = s.phase;
         self.params = s.params;
         self.inputs = s.inputs;
+        self.rates = s.rates;
         self.model_stale = s.model_stale;
         self.core.start_time = s.start_time;
         self.core.stop_time = s.stop_time;
@@ -647,6 +657,51 @@ impl Instance {
         Ok(Status::Ok)
     }
 
+    /// An input's time derivative of `order` over the next communication step, from its
+    /// start: first derivatives move the input linearly through the step (each internal step
+    /// sees it at its own end); higher ones are ignored with a Warning. The step clears them.
+    pub fn set_input_derivative(&mut self, vr: u32, order: i32, value: f64) -> CallResult {
+        let info = Self::info(vr, &[Kind::Real])?;
+        if info.causality != Causality::Input {
+            return refuse(format!(
+                "{} is not an input: only inputs take derivatives",
+                info.name
+            ));
+        }
+        self.core.check_settable(info)?;
+        if !value.is_finite() {
+            return refuse(format!(
+                "the derivative of order {order} of {} = {value} is not finite",
+                info.name
+            ));
+        }
+        match order {
+            1 => {}
+            o if o > 1 => {
+                self.log(
+                    Category::Warning,
+                    Status::Warning,
+                    &format!(
+                        "the derivative of order {o} of {} is ignored: the inputs move linearly over a communication step (first derivatives)",
+                        info.name
+                    ),
+                );
+                return Ok(Status::Warning);
+            }
+            o => {
+                return refuse(format!(
+                    "order = {o} for {}: input derivatives have order 1 or higher",
+                    info.name
+                ));
+            }
+        }
+        let mut params = self.params;
+        vars::slot(info.var, &mut params, &mut self.rates)
+            .ok_or_else(|| CallError::Refused(format!("{} is not an input", info.name)))?
+            .assign(value);
+        Ok(Status::Ok)
+    }
+
     /// The storage of a parameter or input (generated from `variables.toml`).
     fn slot(&mut self, var: Var) -> Result<Slot<'_>, String> {
         vars::slot(var, &mut self.params, &mut self.inputs)
@@ -678,6 +733,9 @@ impl Fmu for Instance {
     }
     fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult {
         Instance::set(self, vr, kinds, value)
+    }
+    fn set_input_derivative(&mut self, vr: u32, order: i32, value: f64) -> CallResult {
+        Instance::set_input_derivative(self, vr, order, value)
     }
     fn get_strings(&mut self, vrs: &[u32]) -> CallResult<Vec<*const std::ffi::c_char>> {
         Instance::get_strings(self, vrs)

@@ -27,6 +27,12 @@ pub trait Fmu: Send {
     fn get(&mut self, vr: u32, kinds: &[Kind]) -> CallResult<f64>;
     /// Writes a variable after checking phase, causality, finiteness and range.
     fn set(&mut self, vr: u32, kinds: &[Kind], value: f64) -> CallResult;
+    /// Sets the `order`-th time derivative of a Real input for the next communication step
+    /// (`fmi2SetRealInputDerivatives`; with `canInterpolateInputs` only).
+    fn set_input_derivative(&mut self, vr: u32, order: i32, value: f64) -> CallResult {
+        let _ = (vr, order, value);
+        crate::ffi::unsupported("fmi2SetRealInputDerivatives (canInterpolateInputs=false)")
+    }
     /// Reads String variables; the texts stay valid until the next String getter.
     fn get_strings(&mut self, vrs: &[u32]) -> CallResult<Vec<*const c_char>>;
     fn set_string(&mut self, vr: u32, text: &str) -> CallResult;

@@ -30,6 +30,10 @@ pub struct Model {
     pub inputs_type: String,
     #[serde(default = "gap_outputs")]
     pub outputs_type: String,
+    /// FMI 2.0's `canInterpolateInputs`: the FMU takes first input derivatives
+    /// (`fmi2SetRealInputDerivatives`) and moves its inputs along them over a step.
+    #[serde(default)]
+    pub can_interpolate_inputs: bool,
 }
 
 fn gap_params() -> String {
@@ -357,7 +361,14 @@ impl ModelVariables {
                 ("modelIdentifier", &m.model_identifier),
                 ("needsExecutionTool", "false"),
                 ("canHandleVariableCommunicationStepSize", "true"),
-                ("canInterpolateInputs", "false"),
+                (
+                    "canInterpolateInputs",
+                    if m.can_interpolate_inputs {
+                        "true"
+                    } else {
+                        "false"
+                    },
+                ),
                 ("maxOutputDerivativeOrder", "0"),
                 ("canRunAsynchronuously", "false"),
                 ("canBeInstantiatedOnlyOncePerProcess", "false"),

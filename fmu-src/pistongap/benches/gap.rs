@@ -17,7 +17,9 @@
 //! `--chamber [--grid NxM]` (the built-up chamber against the ideal valve plate, and the
 //! circuit's own cost); `--hd [--grid NxM]` (the integrated HD model against the standard one,
 //! rigid surfaces, one to five levels); `--isa [--grid NxM]` (the hot loops for the baseline
-//! and for AVX2, alternately in one process);
+//! and for AVX2, alternately in one process); `--steps [--grid NxM] [--ramped]` (fixed and
+//! adaptive internal steps against the limit of fine steps, the chamber pressure held over
+//! each communication step or along its derivative);
 //! `--solves-only [--grid NxM]`, `--revolutions-only`.
 //!
 //! `--docs docs/performance.md` also writes the run's report into that document's section of
@@ -330,6 +332,13 @@ struct Revolution {
 
 /// One revolution in 1° communication steps at the reference point.
 fn run_revolution(params: Parameters) -> Revolution {
+    run_revolution_with(params, false)
+}
+
+/// [`run_revolution`], the chamber pressure held over each communication step or (`ramped`)
+/// moved along its derivative over it (the valve plate's slope from the step's start to its
+/// end, as an importer's input derivatives give it).
+fn run_revolution_with(params: Parameters, ramped: bool) -> Revolution {
     let mut model = if params.deformation.enabled
         && params.deformation.bushing_support == pistongap::params::BushingSupport::Mesh
     {
@@ -361,7 +370,11 @@ fn run_revolution(params: Parameters) -> Revolution {
     };
     for _ in 0..360 {
         let phi = model.state().phi;
-        model.do_step(h, &inputs(phi)).unwrap();
+        let mut rates = Inputs::HELD;
+        if ramped {
+            rates.p_dc = (inputs(phi + omega * h).p_dc - inputs(phi).p_dc) / h;
+        }
+        model.do_step_ramped(h, &inputs(phi), &rates).unwrap();
         let o = model.outputs();
         r.q += o.q_leak_mean / 360.0;
         r.p += o.p_loss_mean / 360.0;
@@ -424,10 +437,15 @@ fn revolution_with(
 /// steps (0.025° everywhere, second order: within 0.04 % of 0.0125° and of explicit Euler at
 /// 0.025°): internal steps, solves and the outputs' deviation; and the held tube's deformed
 /// revolution with the fixed and the adaptive default.
-fn time_steps((n_circ, n_axial): (usize, usize)) {
+fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
     use pistongap::params::{CorrectionMethod, TimeStepping};
+    let inputs = if ramped {
+        ", the chamber pressure along its derivative"
+    } else {
+        ""
+    };
     out!(
-        "\n#### {n_circ} × {n_axial}\n\n| model | time stepping | `reuse_jacobian` | wall time | internal steps | balances | solves/balance | Jacobians built/balance | coupling it./step | mean leakage | mean power loss | peak friction | leakage, loss, peak friction against the limit |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+        "\n#### {n_circ} × {n_axial}{inputs}\n\n| model | time stepping | `reuse_jacobian` | wall time | internal steps | balances | solves/balance | Jacobians built/balance | coupling it./step | mean leakage | mean power loss | peak friction | leakage, loss, peak friction against the limit |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let fixed = |angle: f64, dead_centre: f64, reuse: bool| {
         move |p: &mut Parameters| {
@@ -492,7 +510,7 @@ fn time_steps((n_circ, n_axial): (usize, usize)) {
         params.numerics.n_circ = n_circ;
         params.numerics.n_axial = n_axial;
         set(&mut params);
-        let r = run_revolution(params);
+        let r = run_revolution_with(params, ramped);
         let c = r.counters;
         let values = [r.q, r.p, r.peak_friction];
         let against = match (model, reference) {
@@ -1211,10 +1229,11 @@ fn studies(args: &[String]) -> &'static str {
         return "isa";
     }
     if has("--steps") {
+        let ramped = has("--ramped");
         for grid in grid_arg(args).map_or(vec![(35, 25), (70, 50)], |g| vec![g]) {
-            time_steps(grid);
+            time_steps(grid, ramped);
         }
-        return "steps";
+        return if ramped { "steps-ramped" } else { "steps" };
     }
     if has("--contact") {
         use pistongap::params::{BalanceSolver, BushingSupport, CorrectionMethod};

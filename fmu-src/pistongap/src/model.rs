@@ -122,6 +122,67 @@ impl Default for Inputs {
 }
 
 impl Inputs {
+    /// All inputs zero: as rates ([`PistonGapModel::do_step_ramped`]), inputs held.
+    pub const HELD: Inputs = Inputs {
+        shaft_speed: 0.0,
+        p_dc: 0.0,
+        swash_angle: 0.0,
+        p_dc_lead: 0.0,
+        p_dc_trail: 0.0,
+        t_dc: 0.0,
+        t_case: 0.0,
+        p_hp: 0.0,
+        p_lp: 0.0,
+    };
+
+    /// These inputs `t` seconds on along `rates` (each input's time derivative, in its unit
+    /// per second).
+    pub fn ramped(&self, rates: &Inputs, t: f64) -> Inputs {
+        let at = |x: f64, r: f64| if r == 0.0 { x } else { x + r * t };
+        Inputs {
+            shaft_speed: at(self.shaft_speed, rates.shaft_speed),
+            p_dc: at(self.p_dc, rates.p_dc),
+            swash_angle: at(self.swash_angle, rates.swash_angle),
+            p_dc_lead: at(self.p_dc_lead, rates.p_dc_lead),
+            p_dc_trail: at(self.p_dc_trail, rates.p_dc_trail),
+            t_dc: at(self.t_dc, rates.t_dc),
+            t_case: at(self.t_case, rates.t_case),
+            p_hp: at(self.p_hp, rates.p_hp),
+            p_lp: at(self.p_lp, rates.p_lp),
+        }
+    }
+
+    /// Whether `other` differs from these inputs by more than round-off (a relative
+    /// [`INPUT_SLACK`]): an importer's interpolation lands a ramp's end within some ulps of
+    /// the next step's value, which is then no new input to solve the balance again for.
+    fn differs(&self, other: &Inputs) -> bool {
+        let a = [
+            self.shaft_speed,
+            self.p_dc,
+            self.swash_angle,
+            self.p_dc_lead,
+            self.p_dc_trail,
+            self.t_dc,
+            self.t_case,
+            self.p_hp,
+            self.p_lp,
+        ];
+        let b = [
+            other.shaft_speed,
+            other.p_dc,
+            other.swash_angle,
+            other.p_dc_lead,
+            other.p_dc_trail,
+            other.t_dc,
+            other.t_case,
+            other.p_hp,
+            other.p_lp,
+        ];
+        a.iter().zip(b).any(|(&x, y)| {
+            (x - y).abs() > INPUT_SLACK * x.abs().max(y.abs()) || x.is_nan() || y.is_nan()
+        })
+    }
+
     /// The reference operating point of reference-pump.md at shaft angle `phi` (rad): 2500 rpm,
     /// 14°, the ideal valve plate between 1 and 320 bar with 20° transitions.
     pub fn reference_pump(phi: f64) -> Self {
@@ -779,25 +840,37 @@ impl PistonGapModel {
 
     /// The map mode's step: the outputs at its end, its means by the trapezoidal rule over
     /// sub-steps of at most half the map's angle step. On error the state is unchanged.
-    fn advance_map(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
+    /// Along `rates` the sub-steps see the inputs at their ends, and the shaft angle moves
+    /// by the mean speed.
+    fn advance_map(
+        &mut self,
+        h: f64,
+        inputs: &Inputs,
+        rates: &Inputs,
+    ) -> Result<StepReport, ModelError> {
         let map_step = TAU / self.map()?.angles.len() as f64;
-        let n = ((inputs.shaft_speed * h / (0.5 * map_step)).ceil() as usize).clamp(1, 1 << 20);
+        let fastest = inputs.shaft_speed.max(inputs.ramped(rates, h).shaft_speed);
+        let n = ((fastest * h / (0.5 * map_step)).ceil() as usize).clamp(1, 1 << 20);
         let dt = h / n as f64;
         let phi0 = self.state.phi;
+        let (omega, accel) = (inputs.shaft_speed, rates.shaft_speed);
+        let angle = |k: f64| phi0 + omega * dt * k + 0.5 * accel * (dt * k).powi(2);
         let mut before = self.map_outputs(inputs, phi0)?;
         let (mut q, mut e, mut f) = (0.0, 0.0, 0.0);
+        let mut at = *inputs;
         for k in 1..=n {
-            let now = self.map_outputs(inputs, phi0 + inputs.shaft_speed * dt * k as f64)?;
+            at = inputs.ramped(rates, dt * k as f64);
+            let now = self.map_outputs(&at, angle(k as f64))?;
             q += 0.5 * (before.q_leak + now.q_leak) * dt;
             e += 0.5 * (before.p_loss + now.p_loss) * dt;
             f += 0.5 * (before.f_friction + now.f_friction) * dt;
             before = now;
         }
-        self.state.phi = phi0 + inputs.shaft_speed * h;
+        self.state.phi = phi0 + omega * h + 0.5 * accel * h * h;
         self.state.time += h;
         self.state.v_leak += q;
         self.state.e_loss += e;
-        self.state.inputs = *inputs;
+        self.state.inputs = at;
         self.set_map_outputs(&before);
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (q / h, e / h, f / h);
@@ -845,22 +918,31 @@ impl PistonGapModel {
 
     /// The chamber moved on over the internal step `dt` from the current shaft angle (its
     /// start), with the gap's inflow of the last balance; what passed its ports added to
-    /// `flow`. The inputs of the step's end, with its chamber pressure.
-    fn advance_chamber(&mut self, inputs: &Inputs, dt: f64, flow: &mut ChamberFlow) -> Inputs {
-        let (phi, omega, beta) = (self.state.phi, inputs.shaft_speed, inputs.swash_angle);
-        let chamber = chamber_of(&self.params, &self.fluid, inputs.t_dc);
+    /// `flow`. `start` and `end` are the inputs at the step's ends (the built-up chamber
+    /// moves at the start's speed and swash angle, the held one is at the end's). The inputs
+    /// of the step's end, with its chamber pressure.
+    fn advance_chamber(
+        &mut self,
+        start: &Inputs,
+        end: &Inputs,
+        dt: f64,
+        flow: &mut ChamberFlow,
+    ) -> Inputs {
+        let (phi, omega, beta) = (self.state.phi, start.shaft_speed, start.swash_angle);
+        let chamber = chamber_of(&self.params, &self.fluid, start.t_dc);
+        let mut at = self.effective_inputs(end);
         let state = &mut self.state.chamber;
         if self.params.chamber.model == ChamberModel::BuildUp {
             let q_gap = self.state.outputs.q_leak_dc;
-            let step = chamber.advance(state, phi, omega, beta, dt, q_gap, ports_of(inputs));
+            let step = chamber.advance(state, phi, omega, beta, dt, q_gap, ports_of(end));
             flow.v_hp += step.v_hp;
             flow.v_lp += step.v_lp;
             flow.work += step.work;
         } else {
-            *state = chamber.held(inputs.p_dc, phi + omega * dt, omega, beta);
+            let phi_end = phi + 0.5 * (omega + end.shaft_speed) * dt;
+            *state = chamber.held(end.p_dc, phi_end, end.shaft_speed, end.swash_angle);
             flow.work += state.p_displacement * dt;
         }
-        let mut at = *inputs;
         at.p_dc = state.p;
         at
     }
@@ -1980,7 +2062,7 @@ impl PistonGapModel {
         let mut revolutions = 0;
         let result = loop {
             let updates = self.state.thermal.updates;
-            if let Err(e) = self.advance(period, inputs) {
+            if let Err(e) = self.advance(period, inputs, &Inputs::HELD) {
                 break Err(e);
             }
             revolutions += 1;
@@ -2044,14 +2126,38 @@ impl PistonGapModel {
 
     /// Advances by `h` seconds with `inputs` held constant. On error the state is unchanged.
     pub fn do_step(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
+        self.do_step_ramped(h, inputs, &Inputs::HELD)
+    }
+
+    /// Advances by `h` seconds with the inputs `inputs` at the start moving on at `rates`
+    /// (each input's time derivative, in its unit per second: an importer's first input
+    /// derivatives), so that every internal step sees them at its own end. On error the state
+    /// is unchanged.
+    pub fn do_step_ramped(
+        &mut self,
+        h: f64,
+        inputs: &Inputs,
+        rates: &Inputs,
+    ) -> Result<StepReport, ModelError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(
                 ParamError::new("communicationStepSize", h, "must be finite and > 0").into(),
             );
         }
         inputs.validate(&self.params)?;
+        let end = inputs.ramped(rates, h);
+        end.validate(&self.params).map_err(|e| {
+            ParamError::new(
+                e.name,
+                e.value,
+                format!(
+                    "{} (the value its input derivative reaches at the end of the communication step)",
+                    e.reason
+                ),
+            )
+        })?;
         if self.params.model_mode == ModelMode::Map {
-            return self.advance_map(h, inputs);
+            return self.advance_map(h, inputs, rates);
         }
         if h < ROUND_OFF_STEP * self.internal_step(inputs.shaft_speed) {
             // A remainder of the importer's time arithmetic: the film cannot change measurably
@@ -2067,9 +2173,9 @@ impl PistonGapModel {
             (o.v_leak, o.e_loss) = (self.state.v_leak, self.state.e_loss);
             return Ok(StepReport::default());
         }
-        self.check_work(h, inputs.shaft_speed)?;
+        self.check_work(h, inputs.shaft_speed.max(end.shaft_speed))?;
         let saved = self.state.clone();
-        let result = self.advance(h, inputs);
+        let result = self.advance(h, inputs, rates);
         if result.is_err() {
             self.solver.set_active_set(&saved.cavitated);
             self.state = saved;
@@ -2255,15 +2361,21 @@ impl PistonGapModel {
         self.state = state;
     }
 
-    fn advance(&mut self, h: f64, inputs: &Inputs) -> Result<StepReport, ModelError> {
+    fn advance(
+        &mut self,
+        h: f64,
+        inputs: &Inputs,
+        rates: &Inputs,
+    ) -> Result<StepReport, ModelError> {
         let mut report = StepReport::default();
+        let (raw, t0) = (*inputs, self.state.time);
         let inputs = &self.effective_inputs(inputs);
         let mut chamber_flow = ChamberFlow::default();
         // The values at the start of the step, for the trapezoidal integrals: with new inputs
         // (or a changed tunable parameter) the balance there is solved again.
         let o = self.state.outputs;
         let mut before = (o.q_leak, o.p_loss, o.f_friction);
-        if self.state.inputs != *inputs || self.state.needs_balance {
+        if self.state.inputs.differs(inputs) || self.state.needs_balance {
             self.state.standstill_step = 0.0;
             let dt = self.internal_step(inputs.shaft_speed);
             let v_held = Vec4::from(self.state.e_dot);
@@ -2300,16 +2412,18 @@ impl PistonGapModel {
         let (mut halvings, mut halved) = (0, 0);
         let mut retry: Option<f64> = None;
         loop {
+            // The inputs at the step's start (along their rates).
+            let start = self.effective_inputs(&raw.ramped(rates, self.state.time - t0));
             let (dt, last) = match retry.take() {
                 Some(dt) => (dt, false),
-                None => self.next_step(self.state.phi, t_end - self.state.time, inputs.shaft_speed),
+                None => self.next_step(self.state.phi, t_end - self.state.time, start.shaft_speed),
             };
-            let adaptive = self.adaptive(inputs.shaft_speed);
+            let adaptive = self.adaptive(start.shaft_speed);
             let retries =
                 self.retries_coupling() && halvings < self.params.deformation.coupling_halvings;
             let rejects = adaptive && self.params.numerics.step_reject > 0.0;
             let before_step = (retries || rejects).then(|| (self.before_retry(), chamber_flow));
-            let extent = self.extent(inputs);
+            let extent = self.extent(&start);
             let v_now = Vec4::from(self.state.e_dot);
             let history = (adaptive && self.state.dt_prev > 0.0)
                 .then(|| (Vec4::from(self.state.e_dot_prev), dt / self.state.dt_prev));
@@ -2329,10 +2443,12 @@ impl PistonGapModel {
             self.state
                 .axis
                 .advance(extent.zeta_dc, extent.zeta_case, &e_dot, dt);
-            let step_inputs = self.advance_chamber(inputs, dt, &mut chamber_flow);
+            let t_next = if last { t_end } else { self.state.time + dt };
+            let end = raw.ramped(rates, t_next - t0);
+            let step_inputs = self.advance_chamber(&start, &end, dt, &mut chamber_flow);
             let inputs = &step_inputs;
-            self.state.phi += inputs.shaft_speed * dt;
-            self.state.time = if last { t_end } else { self.state.time + dt };
+            self.state.phi += 0.5 * (start.shaft_speed + inputs.shaft_speed) * dt;
+            self.state.time = t_next;
             // At standstill the step grows once the axis has settled.
             let standstill = inputs.shaft_speed <= 0.0;
             let motion = e_dot.iter().fold(0.0f64, |m, v| m.max(v.abs())) * dt;

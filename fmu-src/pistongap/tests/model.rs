@@ -443,6 +443,90 @@ fn communication_steps_from_a_tenth_of_a_degree_to_ninety_converge() {
     assert!(errors[3].0 < 0.002 && errors[3].1 < 0.002, "{errors:?}");
 }
 
+/// Half a revolution from ODC on the reference cycle in communication steps of `step_deg`,
+/// the chamber pressure held over each step (`ramped` false) or moved along its derivative
+/// (the valve plate's slope over the step): mean leakage, mean loss and the last peak-to-
+/// peak friction.
+fn half_revolution_with_inputs(step_deg: f64, ramped: bool) -> [f64; 3] {
+    let mut params = Parameters::default();
+    params.numerics.time_stepping = TimeStepping::Fixed;
+    params.numerics.angle_step_dead_centre = params.numerics.angle_step;
+    params.numerics.n_circ = 24;
+    params.numerics.n_axial = 12;
+    let omega = 2500.0 * PI / 30.0;
+    let valve_plate = |phi: f64| ideal_valve_plate(phi, 1e5, 320e5, 20f64.to_radians());
+    let inputs = |phi: f64| Inputs {
+        shaft_speed: omega,
+        p_dc: valve_plate(phi),
+        swash_angle: 14f64.to_radians(),
+        ..Inputs::default()
+    };
+    let mut m = PistonGapModel::new(params).unwrap();
+    m.initialize(&inputs(0.0)).unwrap();
+    let step = step_deg.to_radians();
+    let h = step / omega;
+    let n = (180.0 / step_deg).round() as usize;
+    let (mut q, mut p, mut f) = (0.0, 0.0, 0.0f64);
+    for k in 0..n {
+        let phi = k as f64 * step;
+        let mut rates = Inputs::HELD;
+        if ramped {
+            rates.p_dc = (valve_plate(phi + step) - valve_plate(phi)) / h;
+        }
+        m.do_step_ramped(h, &inputs(phi), &rates).unwrap();
+        let o = m.outputs();
+        q += o.q_leak_mean / n as f64;
+        p += o.p_loss_mean / n as f64;
+        f = f.max(o.f_friction.abs());
+    }
+    [q, p, f]
+}
+
+/// With the chamber pressure's derivative the inputs no longer jump at the communication
+/// points: the valve plate's ramps (corners at -10, 10, 170 and 190°) are followed exactly
+/// by 1° and by 2° communication steps alike, and on the same internal steps (0.25°) the two
+/// give the same half revolution. Held over each step, the two inputs differ, and so do
+/// their results.
+#[test]
+fn input_derivatives_make_the_results_independent_of_the_communication_step() {
+    let deviation = |a: [f64; 3], b: [f64; 3]| {
+        [0, 1, 2]
+            .map(|k| (a[k] / b[k] - 1.0).abs())
+            .into_iter()
+            .fold(0.0f64, f64::max)
+    };
+    let ramped = deviation(
+        half_revolution_with_inputs(2.0, true),
+        half_revolution_with_inputs(1.0, true),
+    );
+    let held = deviation(
+        half_revolution_with_inputs(2.0, false),
+        half_revolution_with_inputs(1.0, false),
+    );
+    eprintln!("2° against 1° communication steps: ramped {ramped:.3e}, held {held:.3e}");
+    assert!(ramped < 1e-6, "ramped inputs: {ramped:e}");
+    assert!(held > 100.0 * ramped.max(1e-7), "held inputs: {held:e}");
+}
+
+/// An input derivative that would carry an input out of its range by the end of the step is
+/// refused before the step, naming the input; the state is unchanged.
+#[test]
+fn an_input_derivative_leaving_the_range_is_refused() {
+    let (mut m, h) = reference_model();
+    let before = m.state().clone();
+    let mut rates = Inputs::HELD;
+    rates.shaft_speed = -1e9;
+    let e = m
+        .do_step_ramped(h, &Inputs::reference_pump(0.0), &rates)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("shaft_speed") && e.contains("input derivative"),
+        "{e}"
+    );
+    assert_eq!(m.state(), &before);
+}
+
 /// The multigrid pressure solver (to its default tolerance) and the direct one give the same
 /// revolution of the reference pump: the solver is numerics, not physics.
 #[test]
