@@ -475,7 +475,7 @@ fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
         }
     };
     type Setting<'a> = (&'a str, &'a str, &'a dyn Fn(&mut Parameters));
-    let runs: [Setting; 10] = [
+    let runs: [Setting; 12] = [
         (
             "rigid",
             "0.025° everywhere, second order (the limit)",
@@ -490,6 +490,7 @@ fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
         ),
         ("rigid", "adaptive, 3 nm", &adaptive(3e-9)),
         ("rigid", "adaptive, 1 nm", &adaptive(1e-9)),
+        ("rigid", "adaptive, 0.5 nm", &adaptive(0.5e-9)),
         ("rigid", "adaptive, 0.3 nm", &adaptive(3e-10)),
         ("held tube, linear", "fixed 0.25° / 0.1°", &|p| {
             fixed(0.25, 0.1, false)(p);
@@ -501,6 +502,10 @@ fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
         }),
         ("held tube, linear", "adaptive, 1 nm", &|p| {
             adaptive(1e-9)(p);
+            held_tube(p);
+        }),
+        ("held tube, linear", "adaptive, 0.5 nm", &|p| {
+            adaptive(0.5e-9)(p);
             held_tube(p);
         }),
     ];

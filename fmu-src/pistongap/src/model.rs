@@ -14,7 +14,8 @@
 //! The last step of a communication step is shortened to land on the communication point
 //! (adaptive: two equal steps where one and a bit would remain); at standstill the step is
 //! `time_step_max` and grows once the axis settles. Inputs are held constant over a
-//! communication step; when they change, the balance at the end of the last internal step is
+//! communication step, or move along the importer's derivatives (each internal step at the
+//! inputs of its end); when they change, the balance at the end of the last internal step is
 //! solved again with the new inputs (as if they had held over that step, so the film keeps
 //! the memory its compressibility gives it) before the first internal step.
 
@@ -222,11 +223,15 @@ impl Inputs {
 /// advances without a solve.
 pub const ROUND_OFF_STEP: f64 = 1e-9;
 
-/// The last fixed internal step of a communication step is stretched by up to this fraction
+/// The last internal step of a communication step is stretched by up to this fraction
 /// to land on the communication point rather than leave a sliver: an importer's clock (whole
 /// nanoseconds, say) makes steps a hair longer than a multiple of the internal step, and a
 /// sliver of a nanosecond would weigh the film's storage and squeeze terms by its inverse.
 const STRETCH_LAST: f64 = 0.01;
+
+/// The most times in a row an adaptive step is taken again (each time shorter by at least
+/// the estimate's factor, so that it reaches `angle_step_min` within a few).
+const MAX_REJECTIONS: usize = 8;
 
 /// Relative slack of the input limits that depend on parameters: an importer that
 /// interpolates a constant signal as `(1 - w) a + w a` may land an ulp beyond `a`.
@@ -2227,7 +2232,7 @@ impl PistonGapModel {
     fn next_step_from(&self, phi: f64, remaining: f64, omega: f64, grown: f64) -> (f64, bool) {
         if self.adaptive(omega) {
             let dt = self.adaptive_step(omega);
-            return if remaining <= dt * (1.0 + 1e-9) {
+            return if remaining <= dt * (1.0 + STRETCH_LAST) {
                 (remaining, true)
             } else if remaining < 2.0 * dt {
                 // Two equal steps rather than a long one and a short one.
@@ -2411,6 +2416,7 @@ impl PistonGapModel {
         // from the state before it.
         let (mut halvings, mut halved) = (0, 0);
         let mut retry: Option<f64> = None;
+        let mut rejections = 0;
         loop {
             // The inputs at the step's start (along their rates).
             let start = self.effective_inputs(&raw.ramped(rates, self.state.time - t0));
@@ -2496,7 +2502,13 @@ impl PistonGapModel {
                 let error = self.control_step(v_now, history, dt);
                 let shortest = self.params.numerics.angle_step_min / inputs.shaft_speed;
                 let reject = self.params.numerics.step_reject;
-                let rejected = reject > 0.0 && error > reject && dt > shortest * (1.0 + 1e-9);
+                // Not a step at the shortest length (or the last step of a communication
+                // step stretched from it), which taken again would be the same step; and at most
+                // `MAX_REJECTIONS` times in a row, whatever the estimate says.
+                let rejected = reject > 0.0
+                    && error > reject
+                    && dt > shortest * (1.0 + STRETCH_LAST)
+                    && rejections < MAX_REJECTIONS;
                 if let (true, Some(((saved, worst), flow))) = (rejected, before_step) {
                     // Taken again from the state before it, at the length its estimate asks
                     // (an unconverged loop of the step is not counted: the step is not kept).
@@ -2511,9 +2523,11 @@ impl PistonGapModel {
                     chamber_flow = flow;
                     self.counters.rejected_steps += 1;
                     halved += 1;
+                    rejections += 1;
                     continue;
                 }
             }
+            rejections = 0;
             self.heat(inputs, &inst, dt, &mut report)?;
             // Trapezoidal integrals over the internal step.
             let now = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);

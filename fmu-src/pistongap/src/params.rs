@@ -716,7 +716,7 @@ fn step_reject() -> f64 {
 }
 
 fn step_tol() -> f64 {
-    1e-9
+    0.5e-9
 }
 
 fn angle_step_min() -> f64 {

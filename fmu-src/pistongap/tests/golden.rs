@@ -48,20 +48,30 @@ fn reference_revolution_matches_the_golden_file() {
     for (k, (gv, n)) in golden.iter().zip(&now).enumerate() {
         let nv = serde_json::to_value(n).unwrap();
         for (name, a) in gv.as_object().unwrap() {
-            let (a, b) = (a.as_f64().unwrap(), nv[name].as_f64().unwrap());
-            // Relative to the value, with a floor for quantities that pass through zero.
-            let scale = a.abs().max(b.abs()).max(1e-9 * (1.0 + a.abs()));
             let floor = match name.as_str() {
                 "balance_residual" => continue, // within the Newton tolerance, not a result
                 "e_dc_x" | "e_dc_y" | "e_case_x" | "e_case_y" | "h_min_film" => 1e-9,
                 _ => 0.0,
             };
-            let err = ((a - b).abs() - floor).max(0.0) / scale;
-            if err > worst.0 {
-                worst = (
-                    err,
-                    format!("{name} at sample {k}: golden {a:e}, now {b:e}"),
-                );
+            // A number, or an array of them (the sensors).
+            let numbers = |v: &serde_json::Value| -> Vec<f64> {
+                match v.as_array() {
+                    Some(items) => items.iter().map(|x| x.as_f64().unwrap()).collect(),
+                    None => vec![v.as_f64().unwrap()],
+                }
+            };
+            let (a, b) = (numbers(a), numbers(&nv[name]));
+            assert_eq!(a.len(), b.len(), "{name}");
+            for (&a, &b) in a.iter().zip(&b) {
+                // Relative to the value, with a floor for quantities that pass through zero.
+                let scale = a.abs().max(b.abs()).max(1e-9 * (1.0 + a.abs()));
+                let err = ((a - b).abs() - floor).max(0.0) / scale;
+                if err > worst.0 {
+                    worst = (
+                        err,
+                        format!("{name} at sample {k}: golden {a:e}, now {b:e}"),
+                    );
+                }
             }
         }
     }

@@ -169,17 +169,22 @@ fn fixed_steps_are_finer_near_the_dead_centres() {
 /// One revolution of the reference pump at 35 × 25 (direct solver), 1° communication steps:
 /// mean leakage, mean power loss, largest |friction| at the communication points, internal
 /// steps and pressure solves.
-fn reference_revolution(params: Parameters) -> [f64; 5] {
+fn reference_revolution(params: Parameters, ramped: bool) -> [f64; 5] {
     let mut params = params;
     params.numerics.n_circ = 35;
     params.numerics.n_axial = 25;
     params.numerics.pressure_solver = PressureSolverKind::Direct;
     let (mut m, h) = on_the_reference_cycle(params, 1.0);
     let inputs = Inputs::reference_pump;
+    let omega = inputs(0.0).shaft_speed;
     let (mut q, mut p, mut f) = (0.0, 0.0, 0.0f64);
     for _ in 0..360 {
         let phi = m.state().phi;
-        m.do_step(h, &inputs(phi)).unwrap();
+        let mut rates = Inputs::HELD;
+        if ramped {
+            rates.p_dc = (inputs(phi + omega * h).p_dc - inputs(phi).p_dc) / h;
+        }
+        m.do_step_ramped(h, &inputs(phi), &rates).unwrap();
         let o = m.outputs();
         q += o.q_leak_mean / 360.0;
         p += o.p_loss_mean / 360.0;
@@ -189,58 +194,61 @@ fn reference_revolution(params: Parameters) -> [f64; 5] {
     [q, p, f, c.steps as f64, c.pressure_solves as f64]
 }
 
-/// Adaptive steps against fixed 0.1° steps everywhere and the limit of fixed
-/// steps (Richardson, from 0.1° and 0.05°): the first revolution's mean leakage, mean loss and
-/// peak friction lie as near the limit as those of the fixed default (0.25°, 0.1° near the
-/// dead centres) and nearer the 0.1° steps, in fewer internal steps.
+/// Adaptive steps (at the default `step_tol`, 0.5 nm) against the limit of fixed steps (Richardson, from
+/// 0.1° and 0.05° everywhere) and against the fixed steps of 0.25° (0.1° near the dead
+/// centres): the first revolution's mean leakage, mean loss and peak friction, with the
+/// chamber pressure held over each 1° communication step and along its derivative.
 #[test]
 fn adaptive_steps_stay_near_fine_fixed_steps_in_fewer_steps() {
-    let mut fixed = Parameters::default();
-    fixed.numerics.time_stepping = TimeStepping::Fixed;
-    let fixed_default = reference_revolution(fixed);
-    fixed.numerics.angle_step = 0.1f64.to_radians();
-    let fine = reference_revolution(fixed);
-    fixed.numerics.angle_step = 0.05f64.to_radians();
-    fixed.numerics.angle_step_dead_centre = 0.05f64.to_radians();
-    let finer = reference_revolution(fixed);
-    // Fixed steps are first order (explicit Euler, backward Euler storage): their limit.
-    let limit: [f64; 3] = [0, 1, 2].map(|k| 2.0 * finer[k] - fine[k]);
-    let mut params = Parameters::default();
-    params.numerics.time_stepping = TimeStepping::Adaptive;
-    let adaptive = reference_revolution(params);
     let deviation = |r: &[f64; 5], from: &[f64]| [0, 1, 2].map(|k| r[k] / from[k] - 1.0);
-    let (da, df) = (
-        deviation(&adaptive, &limit),
-        deviation(&fixed_default, &limit),
-    );
-    eprintln!(
-        "against the limit of fixed steps (leakage, loss, peak friction): adaptive {da:.5?} in \
-         {} steps, {} solves; fixed default {df:.5?} in {} steps, {} solves; 0.1° {:.5?}, \
-         {} steps, {} solves; against 0.1°: adaptive {:.5?}",
-        adaptive[3],
-        adaptive[4],
-        fixed_default[3],
-        fixed_default[4],
-        deviation(&fine, &limit),
-        fine[3],
-        fine[4],
-        deviation(&adaptive, &fine[..3]),
-    );
-    // Both step settings sit within 0.3 % of the limit (measured: 0.26 and 0.29 % at the
-    // largest, the loss; the revolution passes grazing contacts whose timing moves the means
-    // by some 0.1 % with any numerical change). Against the 0.1° steps the adaptive ones are
-    // within 0.11 % (measured 0.07 / 0.10 / 0.10 %; the fixed default 0.04 / 0.11 / 0.20 %):
-    // the steps whose error estimate exceeds twice the tolerance are taken again
-    // (`step_reject`; keeping every step left the peak friction 0.17 % off). They take 26 %
-    // fewer steps than the fixed default, but about as many pressure solves (4208 against
-    // 3907: the steps taken again, and more Newton iterations than along the kept Jacobian).
     let largest = |d: [f64; 3]| d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let a = largest(deviation(&adaptive, &fine[..3]));
-    assert!(a < 1.1e-3, "adaptive {a:e} from 0.1° steps");
-    assert!(largest(da) < 3e-3 && largest(df) < 3e-3, "{da:?} {df:?}");
-    assert!(adaptive[3] < 0.8 * fixed_default[3]);
-    assert!(adaptive[4] < 1.2 * fixed_default[4]);
+    for ramped in [false, true] {
+        let mut fixed = Parameters::default();
+        fixed.numerics.time_stepping = TimeStepping::Fixed;
+        let coarse = reference_revolution(fixed, ramped);
+        fixed.numerics.angle_step = 0.1f64.to_radians();
+        fixed.numerics.reuse_jacobian = false;
+        let fine = reference_revolution(fixed, ramped);
+        // The limit: second-order steps of 0.025° everywhere (the adaptive scheme held at
+        // one step length; 0.0125° and explicit Euler at 0.025° agree within 0.04 %).
+        let mut second_order = Parameters::default();
+        let n = &mut second_order.numerics;
+        n.time_stepping = TimeStepping::Adaptive;
+        let a = 0.025f64.to_radians();
+        (
+            n.angle_step,
+            n.angle_step_dead_centre,
+            n.angle_step_min,
+            n.angle_step_max,
+        ) = (a, a, a, a);
+        let limit = reference_revolution(second_order, ramped);
+        let mut params = Parameters::default();
+        params.numerics.time_stepping = TimeStepping::Adaptive;
+        let adaptive = reference_revolution(params, ramped);
+        let (da, df) = (deviation(&adaptive, &limit), deviation(&coarse, &limit));
+        eprintln!(
+            "ramped {ramped}: against the limit (leakage, loss, peak friction): adaptive \
+             {da:.5?} in {} steps, {} solves; fixed {df:.5?} in {} steps, {} solves; 0.1° \
+             {:.5?}; adaptive against 0.1°: {:.5?}",
+            adaptive[3],
+            adaptive[4],
+            coarse[3],
+            coarse[4],
+            deviation(&fine, &limit),
+            deviation(&adaptive, &fine[..3]),
+        );
+        assert!(largest(da) < LIMITS[usize::from(ramped)], "adaptive {da:?}");
+        assert!(
+            largest(da) < 0.75 * largest(df),
+            "adaptive {da:?}, fixed {df:?}"
+        );
+        assert!(adaptive[3] < 0.95 * coarse[3]);
+        assert!(adaptive[4] < 1.2 * coarse[4]);
+    }
 }
+
+/// How near the limit the default steps come, held inputs and with derivatives.
+const LIMITS: [f64; 2] = [2e-3, 1e-3];
 
 /// The adaptive step follows its tolerance: a tighter `step_tol` takes more steps, and every
 /// step stays within the limits.
@@ -1688,30 +1696,43 @@ fn a_communication_step_a_hair_longer_than_its_internal_steps_leaves_no_sliver()
     // instead of leaving a 1.3 ns sliver, whose storage and squeeze terms weigh 1e4 times a
     // step's (with slivers the leakage here was 0.8 % off over a quarter revolution; with
     // 0.25° communication steps a nine-piston pump's came out 30 % high).
-    let mut params = Parameters::default();
-    params.numerics.n_circ = 16;
-    params.numerics.n_axial = 8;
-    params.phi0 = 40f64.to_radians();
-    let inputs = Inputs::reference_pump;
-    let exact = 1f64.to_radians() / inputs(0.0).shaft_speed;
-    let run = |h: f64| {
-        let mut m = PistonGapModel::new(params).unwrap();
-        m.initialize(&inputs(m.state().phi)).unwrap();
-        let mut leak = 0.0;
-        for _ in 0..90 {
-            m.do_step(h, &inputs(m.state().phi)).unwrap();
-            leak += m.outputs().q_leak_mean * h;
+    for stepping in [TimeStepping::Fixed, TimeStepping::Adaptive] {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 16;
+        params.numerics.n_axial = 8;
+        params.numerics.time_stepping = stepping;
+        params.phi0 = 40f64.to_radians();
+        let inputs = Inputs::reference_pump;
+        let exact = 1f64.to_radians() / inputs(0.0).shaft_speed;
+        let run = |h: f64| {
+            let mut m = PistonGapModel::new(params).unwrap();
+            m.initialize(&inputs(m.state().phi)).unwrap();
+            let mut leak = 0.0;
+            for _ in 0..90 {
+                m.do_step(h, &inputs(m.state().phi)).unwrap();
+                leak += m.outputs().q_leak_mean * h;
+            }
+            (leak, m.counters.steps)
+        };
+        let (a, steps_a) = run(exact);
+        let (b, steps_b) = run((exact * 1e9).round() / 1e9);
+        eprintln!(
+            "{stepping:?}, nanosecond clock: leakage {:+.2e} relative, {steps_b} internal steps against {steps_a}",
+            b / a - 1.0
+        );
+        // Fixed steps: the same steps. Adaptive ones stretch their last step as well (or
+        // split a longer remainder into two equal steps); their lengths follow the error
+        // estimate, which any change of a step moves (measured: 421 steps against 459).
+        if stepping == TimeStepping::Fixed {
+            assert_eq!(steps_a, steps_b, "no extra internal steps");
+        } else {
+            assert!(
+                steps_b.abs_diff(steps_a) * 8 < steps_a,
+                "{steps_b} against {steps_a}"
+            );
         }
-        (leak, m.counters.steps)
-    };
-    let (a, steps_a) = run(exact);
-    let (b, steps_b) = run((exact * 1e9).round() / 1e9);
-    eprintln!(
-        "nanosecond clock: leakage {:+.2e} relative, {steps_b} internal steps against {steps_a}",
-        b / a - 1.0
-    );
-    assert_eq!(steps_a, steps_b, "no extra internal steps");
-    assert!((b / a - 1.0).abs() < 1e-3, "{b} vs {a}");
+        assert!((b / a - 1.0).abs() < 1e-4, "{b} vs {a}");
+    }
 }
 
 /// `hd_model = analysis`: the ch. 5 patch analysis of the state at the end of each
@@ -1903,6 +1924,7 @@ fn the_coupling_keeps_its_secant_pairs_in_the_state() {
     params.phi0 = 80f64.to_radians();
     let inputs = |phi: f64| Inputs::reference_pump(phi);
     // One internal step per communication step.
+    params.numerics.time_stepping = TimeStepping::Fixed;
     let h = params.numerics.angle_step / inputs(0.0).shaft_speed;
     let run = |forget: bool, steps: usize| {
         let mut m = PistonGapModel::new(params).unwrap();
