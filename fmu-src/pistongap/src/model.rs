@@ -139,25 +139,23 @@ impl Inputs {
     /// These inputs `t` seconds on along `rates` (each input's time derivative, in its unit
     /// per second).
     pub fn ramped(&self, rates: &Inputs, t: f64) -> Inputs {
-        let at = |x: f64, r: f64| if r == 0.0 { x } else { x + r * t };
-        Inputs {
-            shaft_speed: at(self.shaft_speed, rates.shaft_speed),
-            p_dc: at(self.p_dc, rates.p_dc),
-            swash_angle: at(self.swash_angle, rates.swash_angle),
-            p_dc_lead: at(self.p_dc_lead, rates.p_dc_lead),
-            p_dc_trail: at(self.p_dc_trail, rates.p_dc_trail),
-            t_dc: at(self.t_dc, rates.t_dc),
-            t_case: at(self.t_case, rates.t_case),
-            p_hp: at(self.p_hp, rates.p_hp),
-            p_lp: at(self.p_lp, rates.p_lp),
-        }
+        let (x, r) = (self.to_array(), rates.to_array());
+        Inputs::from_array(std::array::from_fn(|k| {
+            if r[k] == 0.0 { x[k] } else { x[k] + r[k] * t }
+        }))
     }
 
     /// Whether `other` differs from these inputs by more than round-off (a relative
     /// [`INPUT_SLACK`]): an importer's interpolation lands a ramp's end within some ulps of
     /// the next step's value, which is then no new input to solve the balance again for.
     fn differs(&self, other: &Inputs) -> bool {
-        let a = [
+        let near = |x: f64, y: f64| (x - y).abs() <= INPUT_SLACK * x.abs().max(y.abs());
+        (self.to_array().iter().zip(other.to_array())).any(|(&x, y)| !near(x, y))
+    }
+
+    /// The inputs in their declaration order.
+    fn to_array(self) -> [f64; 9] {
+        [
             self.shaft_speed,
             self.p_dc,
             self.swash_angle,
@@ -167,21 +165,33 @@ impl Inputs {
             self.t_case,
             self.p_hp,
             self.p_lp,
-        ];
-        let b = [
-            other.shaft_speed,
-            other.p_dc,
-            other.swash_angle,
-            other.p_dc_lead,
-            other.p_dc_trail,
-            other.t_dc,
-            other.t_case,
-            other.p_hp,
-            other.p_lp,
-        ];
-        a.iter().zip(b).any(|(&x, y)| {
-            (x - y).abs() > INPUT_SLACK * x.abs().max(y.abs()) || x.is_nan() || y.is_nan()
-        })
+        ]
+    }
+
+    fn from_array(
+        [
+            shaft_speed,
+            p_dc,
+            swash_angle,
+            p_dc_lead,
+            p_dc_trail,
+            t_dc,
+            t_case,
+            p_hp,
+            p_lp,
+        ]: [f64; 9],
+    ) -> Self {
+        Self {
+            shaft_speed,
+            p_dc,
+            swash_angle,
+            p_dc_lead,
+            p_dc_trail,
+            t_dc,
+            t_case,
+            p_hp,
+            p_lp,
+        }
     }
 
     /// The reference operating point of reference-pump.md at shaft angle `phi` (rad): 2500 rpm,
