@@ -124,17 +124,7 @@ impl Default for Inputs {
 
 impl Inputs {
     /// All inputs zero: as rates ([`PistonGapModel::do_step_ramped`]), inputs held.
-    pub const HELD: Inputs = Inputs {
-        shaft_speed: 0.0,
-        p_dc: 0.0,
-        swash_angle: 0.0,
-        p_dc_lead: 0.0,
-        p_dc_trail: 0.0,
-        t_dc: 0.0,
-        t_case: 0.0,
-        p_hp: 0.0,
-        p_lp: 0.0,
-    };
+    pub const HELD: Inputs = Inputs::from_array([0.0; 9]);
 
     /// These inputs `t` seconds on along `rates` (each input's time derivative, in its unit
     /// per second).
@@ -168,7 +158,7 @@ impl Inputs {
         ]
     }
 
-    fn from_array(
+    const fn from_array(
         [
             shaft_speed,
             p_dc,
@@ -2367,10 +2357,12 @@ impl PistonGapModel {
         (self.state.clone(), self.counters.worst_deformation_change)
     }
 
-    /// Back to the state before an instant whose loop stopped unconverged, to solve it
-    /// again: the instant is not counted as unconverged (its work stays counted).
-    fn retry_from(&mut self, (state, worst): (State, f64)) {
-        self.counters.unconverged_deformation -= 1;
+    /// Back to the state before an instant, to solve it again: an instant whose loop stopped
+    /// `unconverged` is not counted as such (its work stays counted).
+    fn retry_from(&mut self, (state, worst): (State, f64), unconverged: bool) {
+        if unconverged {
+            self.counters.unconverged_deformation -= 1;
+        }
         self.counters.worst_deformation_change = worst;
         self.solver.set_active_set(&state.cavitated);
         self.state = state;
@@ -2399,7 +2391,7 @@ impl PistonGapModel {
             if let (Some((false, _)), Some(saved)) = (self.last_coupling, saved) {
                 // No step to halve: the balance again at the new inputs is solved once more,
                 // its loop without the secant pairs of the last instants.
-                self.retry_from(saved);
+                self.retry_from(saved, true);
                 self.state.coupling_memory = None;
                 (b, _) = self.balance_again(inputs, dt)?;
             }
@@ -2438,7 +2430,7 @@ impl PistonGapModel {
             let retries =
                 self.retries_coupling() && halvings < self.params.deformation.coupling_halvings;
             let rejects = adaptive && self.params.numerics.step_reject > 0.0;
-            let before_step = (retries || rejects).then(|| (self.before_retry(), chamber_flow));
+            let mut before_step = (retries || rejects).then(|| (self.before_retry(), chamber_flow));
             let extent = self.extent(&start);
             let v_now = Vec4::from(self.state.e_dot);
             let history = (adaptive && self.state.dt_prev > 0.0)
@@ -2498,10 +2490,11 @@ impl PistonGapModel {
             self.state.dt_last = dt;
             let (b, inst) = self.balance(inputs, dt_next, Some(dt))?;
             let unconverged = matches!(self.last_coupling, Some((false, _)));
-            if let (true, Some((saved, flow))) = (unconverged && retries, &before_step) {
-                self.retry_from(saved.clone());
+            let halve = unconverged && retries;
+            if let Some((saved, flow)) = before_step.take_if(|_| halve) {
+                self.retry_from(saved, true);
                 self.counters.halved_steps += 1;
-                chamber_flow = *flow;
+                chamber_flow = flow;
                 halvings += 1;
                 halved += 1;
                 retry = Some(0.5 * dt);
@@ -2519,16 +2512,11 @@ impl PistonGapModel {
                     && error > reject
                     && dt > shortest * (1.0 + STRETCH_LAST)
                     && rejections < MAX_REJECTIONS;
-                if let (true, Some(((saved, worst), flow))) = (rejected, before_step) {
+                if let Some((saved, flow)) = before_step.take_if(|_| rejected) {
                     // Taken again from the state before it, at the length its estimate asks
                     // (an unconverged loop of the step is not counted: the step is not kept).
-                    if unconverged {
-                        self.counters.unconverged_deformation -= 1;
-                    }
                     let next = self.state.step_next;
-                    self.solver.set_active_set(&saved.cavitated);
-                    self.state = saved;
-                    self.counters.worst_deformation_change = worst;
+                    self.retry_from(saved, unconverged);
                     self.state.step_next = next;
                     chamber_flow = flow;
                     self.counters.rejected_steps += 1;

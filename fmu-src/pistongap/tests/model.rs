@@ -199,7 +199,7 @@ fn reference_revolution(params: Parameters, ramped: bool) -> [f64; 5] {
 /// centres): the first revolution's mean leakage, mean loss and peak friction, with the
 /// chamber pressure held over each 1° communication step and along its derivative.
 #[test]
-fn adaptive_steps_stay_near_fine_fixed_steps_in_fewer_steps() {
+fn adaptive_steps_stay_nearer_the_limit_than_fixed_steps_in_fewer_steps() {
     let deviation = |r: &[f64; 5], from: &[f64]| [0, 1, 2].map(|k| r[k] / from[k] - 1.0);
     let largest = |d: [f64; 3]| d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     for ramped in [false, true] {
