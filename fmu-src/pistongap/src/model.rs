@@ -38,7 +38,9 @@ use crate::hd::integrated::{
     Layout, LeafElasticity, LeafMemory, LeafPressure, RefinedSummary, Refinement,
 };
 use crate::map::{GapMap, MapOutputs};
-use crate::motion::balance::{self, Balance, BalanceContact, BalanceProblem, NewtonSettings};
+use crate::motion::balance::{
+    self, Balance, BalanceContact, BalanceProblem, NewtonSettings, PressureResponse,
+};
 use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, Ports};
 use crate::motion::contact::ContactLaw;
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
@@ -448,6 +450,15 @@ pub struct State {
     /// The Newton Jacobian the last balance left (`reuse_jacobian`), column-major, N s/m.
     #[serde(default)]
     pub jacobian: Option<[f64; 16]>,
+    /// The film pressure's response to the axis velocities, where the balance's trial solves
+    /// start.
+    #[serde(default)]
+    pub pressure_response: PressureResponse,
+    /// What the pressure solver carries from one communication step into the next besides
+    /// the cavitated cells (multigrid's contraction per cycle); every communication step
+    /// starts its solver afresh from it.
+    #[serde(default)]
+    pub solver_memory: Option<f64>,
     /// The pressures in the sensors' volumes, Pa.
     #[serde(default)]
     pub sensor_pressure: [f64; SENSORS],
@@ -784,6 +795,8 @@ impl PistonGapModel {
             dt_prev: 0.0,
             step_next: 0.0,
             jacobian: None,
+            pressure_response: PressureResponse::default(),
+            solver_memory: None,
             sensor_pressure: [0.0; SENSORS],
             chamber: ChamberState::default(),
             coupling_memory: None,
@@ -1017,6 +1030,20 @@ impl PistonGapModel {
                     field.len()
                 ));
             }
+        }
+        if state
+            .solver_memory
+            .is_some_and(|q| !(q.is_finite() && (0.0..1.0).contains(&q)))
+        {
+            return bad(format!(
+                "solver_memory = {:?}: a contraction per cycle in [0, 1)",
+                state.solver_memory
+            ));
+        }
+        if !state.pressure_response.fits(n) {
+            return bad(format!(
+                "pressure_response: columns that are not four of {n} finite values"
+            ));
         }
         if state.coupling_memory.as_ref().is_some_and(|a| !a.fits(n)) {
             return bad(format!(
@@ -1797,6 +1824,7 @@ impl PistonGapModel {
             guess,
             &mut self.state.pressure,
             jacobian,
+            &mut self.state.pressure_response,
         )?;
         if let Some(refinement) = &refinement {
             // The accepted velocities' leaves (the last evaluation may have been a trial).
@@ -2126,6 +2154,7 @@ impl PistonGapModel {
         let o = &mut self.state.outputs;
         (o.q_leak_mean, o.p_loss_mean, o.f_friction_mean) = (o.q_leak, o.p_loss, o.f_friction);
         report.count_into(o);
+        self.state.solver_memory = self.solver.memory();
         Ok(report)
     }
 
@@ -2180,7 +2209,9 @@ impl PistonGapModel {
         }
         self.check_work(h, inputs.shaft_speed.max(end.shaft_speed))?;
         let saved = self.state.clone();
+        self.solver.start_from(self.state.solver_memory);
         let result = self.advance(h, inputs, rates);
+        self.state.solver_memory = self.solver.memory();
         if result.is_err() {
             self.solver.set_active_set(&saved.cavitated);
             self.state = saved;

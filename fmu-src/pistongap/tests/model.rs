@@ -2082,3 +2082,78 @@ fn the_avx2_loops_compute_what_the_baseline_computes_to_the_last_bit() {
     };
     assert!(run(true) == run(false), "the two builds differ");
 }
+
+/// The pressure's response to the axis velocities, kept in the state, starts the balance's
+/// trial solves near their solutions: multigrid needs fewer work units over the first quarter
+/// of the reference revolution than when it is forgotten before every step (16 % fewer), for
+/// the same leaked volume and lost energy; a damaged response is refused by name, and a
+/// restored state continues bit for bit (at 70 × 50, multigrid: the solver starts every
+/// communication step afresh from the state).
+#[test]
+fn the_pressure_response_starts_the_trial_solves_near_their_solutions() {
+    let mut params = Parameters::default();
+    (params.numerics.n_circ, params.numerics.n_axial) = (70, 50);
+    params.numerics.pressure_solver = PressureSolverKind::Multigrid;
+    let inputs = |phi: f64| Inputs::reference_pump(phi);
+    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
+    let steps = 90;
+    let run = |forget: bool| {
+        let mut m = PistonGapModel::new(params).unwrap();
+        m.initialize(&inputs(params.phi0)).unwrap();
+        let mut saved = None;
+        let mut outputs = Vec::new();
+        for k in 0..steps {
+            if forget {
+                let mut s = m.state().clone();
+                s.pressure_response = Default::default();
+                m.set_state(s).unwrap();
+            }
+            if k == steps / 2 {
+                saved = Some(m.state().clone());
+            }
+            let phi = m.state().phi;
+            m.do_step(h, &inputs(phi)).unwrap();
+            outputs.push(m.outputs().clone());
+        }
+        let s = m.state();
+        (
+            m.counters.clone(),
+            [s.v_leak, s.e_loss],
+            saved.unwrap(),
+            outputs,
+        )
+    };
+    let (kept, kept_totals, saved, outputs) = run(false);
+    let (lost, lost_totals, _, _) = run(true);
+    assert!(
+        kept.work_units < 0.9 * lost.work_units,
+        "{:.0} work units with the response kept, {:.0} without",
+        kept.work_units,
+        lost.work_units
+    );
+    for (a, b) in kept_totals.iter().zip(&lost_totals) {
+        assert!((a / b - 1.0).abs() < 1e-3, "{a:e} against {b:e}");
+    }
+    // A column one value short is refused, naming the field.
+    let mut v = serde_json::to_value(&saved).unwrap();
+    v["pressure_response"]["columns"]
+        .as_array_mut()
+        .unwrap()
+        .pop();
+    let damaged: pistongap::model::State = serde_json::from_value(v).unwrap();
+    let refused = PistonGapModel::new(params).unwrap().set_state(damaged);
+    assert!(
+        refused
+            .unwrap_err()
+            .to_string()
+            .contains("pressure_response"),
+        "refused by name"
+    );
+    let mut again = PistonGapModel::new(params).unwrap();
+    again.set_state(saved).unwrap();
+    for want in outputs.iter().skip(steps / 2) {
+        let phi = again.state().phi;
+        again.do_step(h, &inputs(phi)).unwrap();
+        assert_eq!(again.outputs(), want);
+    }
+}

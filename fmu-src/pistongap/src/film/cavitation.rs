@@ -84,6 +84,16 @@ pub trait Cavitation: std::fmt::Debug {
     /// Forgets the cavitated cells: the next solve finds the free boundary anew.
     fn forget_active_set(&mut self);
 
+    /// What the solver learned from earlier solves and carries into the next ones beyond
+    /// the cavitated cells, as a number (`None`: nothing).
+    fn memory(&self) -> Option<f64> {
+        None
+    }
+
+    /// Starts afresh from `memory` (what [`Self::memory`] gave): the next solves depend
+    /// only on it, the cavitated cells and their own input, not on the solves before.
+    fn start_from(&mut self, _memory: Option<f64>) {}
+
     /// The film fraction `1 - r` of cell `k` (1 where the film is full).
     fn film_fraction(&self, _k: usize) -> f64 {
         1.0

@@ -61,6 +61,9 @@ pub struct Floor {
     /// The next factorisation builds the multigrid hierarchy anew (the projected cycles need
     /// the hierarchy of the operator they solve).
     fresh_hierarchy: bool,
+    /// The contraction per cycle the next hierarchy's error estimate starts from (see
+    /// [`Cavitation::start_from`]).
+    contraction: Option<f64>,
 }
 
 impl Floor {
@@ -96,6 +99,7 @@ impl Floor {
             factored_active: None,
             reduced_rhs: vec![0.0; n],
             fresh_hierarchy: false,
+            contraction: None,
         })
     }
 
@@ -109,7 +113,7 @@ impl Floor {
             PressureSolver::Direct => self.factorize_direct(op)?,
             PressureSolver::Multigrid { gamma, .. } => {
                 let a = self.reduced_operator(op);
-                let fresh = self.fresh_hierarchy;
+                let fresh = std::mem::replace(&mut self.fresh_hierarchy, false);
                 let mg = match self.mg.as_mut() {
                     Some(mg) if fresh => mg.rebuild(a).map(|()| mg),
                     Some(mg) => mg.update(a).map(|()| mg),
@@ -117,6 +121,9 @@ impl Floor {
                 }
                 .map_err(ModelError::LinearSolver)?;
                 mg.gamma = gamma;
+                if let Some(q) = self.contraction.take() {
+                    mg.set_contraction(q);
+                }
             }
         }
         self.factored_active = Some(self.active.clone());
@@ -510,5 +517,19 @@ impl Cavitation for Floor {
     fn forget_active_set(&mut self) {
         self.active.iter_mut().for_each(|a| *a = false);
         self.cold = true;
+    }
+
+    /// Multigrid's measured contraction per cycle (its error estimate's start).
+    fn memory(&self) -> Option<f64> {
+        self.mg.as_ref().map(Multigrid::contraction)
+    }
+
+    /// The next factorisation builds the hierarchy anew (an older one kept as the
+    /// preconditioner would make the next solves depend on the operators before), and the
+    /// error estimate starts from `memory`.
+    fn start_from(&mut self, memory: Option<f64>) {
+        self.factored_active = None;
+        self.fresh_hierarchy = true;
+        self.contraction = memory;
     }
 }

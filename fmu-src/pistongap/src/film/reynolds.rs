@@ -245,6 +245,18 @@ impl ReynoldsSolver {
         self.strategy.get_mut().set_active_set(active);
     }
 
+    /// What the solver carries from earlier solves into the next ones beyond the cavitated
+    /// cells (see [`Cavitation::memory`]): part of the model's state.
+    pub fn memory(&self) -> Option<f64> {
+        self.strategy.get().memory()
+    }
+
+    /// Starts afresh from `memory`: the next solves depend only on it, the cavitated cells
+    /// and their own input (so that a restored state continues bit for bit).
+    pub fn start_from(&mut self, memory: Option<f64>) {
+        self.strategy.get_mut().start_from(memory);
+    }
+
     /// Forgets the cavitated cells: the next solve finds the free boundary anew (with
     /// multigrid, by projected cycles first).
     pub fn forget_active_set(&mut self) {

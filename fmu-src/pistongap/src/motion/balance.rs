@@ -34,7 +34,10 @@
 //! otherwise than the standard grid's squeeze response says).
 //!
 //! Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms). Every evaluation is one
-//! pressure solve with the operator of the current film.
+//! pressure solve with the operator of the current film. A trial point's solve starts from
+//! the current pressure moved along the film's response to the axis velocities
+//! ([`PressureResponse`]: the Jacobian's squeeze responses where one was built, Broyden-updated
+//! by every trial since), so that it begins close to its solution.
 
 use crate::Vec4;
 use crate::error::ModelError;
@@ -89,6 +92,71 @@ pub struct NewtonSettings {
 
 /// The Jacobian `d(dF)/d(e_dot)` a balance leaves for the next one, N s/m.
 pub type Jacobian = nalgebra::Matrix4<f64>;
+
+/// How the film pressure responds to the axis velocities, `dp/de_dot` (Pa s/m, a column of
+/// cells per velocity), kept from one balance to the next: the squeeze responses of the last
+/// Jacobian built, updated after every trial solve by Broyden's rank-one formula (the least
+/// change that maps the trial's velocity step onto the pressure change it caused, a new
+/// cavitation boundary included). It only starts the iterative pressure solves (a step
+/// along it is where a trial's solve begins): the solutions do not depend on it, beyond the
+/// solver's tolerance. Part of the FMU state, so that a restored state continues bit for
+/// bit. Empty before the first Jacobian.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PressureResponse {
+    /// The four columns one after the other.
+    columns: Vec<f64>,
+}
+
+impl PressureResponse {
+    /// Whether it fits a grid of `n` cells: empty, or four finite columns of `n`.
+    pub fn fits(&self, n: usize) -> bool {
+        (self.columns.is_empty() || self.columns.len() == 4 * n)
+            && self.columns.iter().all(|v| v.is_finite())
+    }
+
+    /// Sets column `q` to the exact response `r` (starting the columns where there were none).
+    fn set_column(&mut self, q: usize, r: &[f64]) {
+        let n = r.len();
+        if self.columns.len() != 4 * n {
+            self.columns.clear();
+            self.columns.resize(4 * n, 0.0);
+        }
+        self.columns[q * n..(q + 1) * n].copy_from_slice(r);
+    }
+
+    /// `p += R s`, where there are columns for `p`'s cells.
+    fn predict(&self, s: &Vec4, p: &mut [f64]) {
+        let n = p.len();
+        if self.columns.len() != 4 * n {
+            return;
+        }
+        for (q, column) in self.columns.chunks_exact(n).enumerate() {
+            for (pk, rk) in p.iter_mut().zip(column) {
+                *pk += s[q] * rk;
+            }
+        }
+    }
+
+    /// Broyden's update after the velocity step `s` moved the pressure from `from` to `to`.
+    fn learn(&mut self, s: &Vec4, from: &[f64], to: &[f64]) {
+        let (n, s2) = (from.len(), s.norm_squared());
+        if self.columns.len() != 4 * n || s2 <= 0.0 {
+            return;
+        }
+        let w = s / s2;
+        let (c0, rest) = self.columns.split_at_mut(n);
+        let (c1, rest) = rest.split_at_mut(n);
+        let (c2, c3) = rest.split_at_mut(n);
+        for k in 0..n {
+            let predicted = c0[k] * s[0] + c1[k] * s[1] + c2[k] * s[2] + c3[k] * s[3];
+            let miss = to[k] - from[k] - predicted;
+            c0[k] += miss * w[0];
+            c1[k] += miss * w[1];
+            c2[k] += miss * w[2];
+            c3[k] += miss * w[3];
+        }
+    }
+}
 
 /// The balanced state of one instant.
 #[derive(Debug, Clone, PartialEq)]
@@ -173,7 +241,8 @@ fn evaluate_at(
 }
 
 /// Solves the balance from the guess `e_dot`; `p` holds the pressure of the result.
-/// `jacobian` is the last balance's (used with `settings.reuse_jacobian`).
+/// `jacobian` is the last balance's (used with `settings.reuse_jacobian`); `response` starts
+/// the trial solves and learns from them.
 pub fn solve(
     problem: &BalanceProblem,
     solver: &mut ReynoldsSolver,
@@ -181,6 +250,7 @@ pub fn solve(
     e_dot: Vec4,
     p: &mut [f64],
     jacobian: Option<Jacobian>,
+    response: &mut PressureResponse,
 ) -> Result<Balance, ModelError> {
     let cur = evaluate(problem, solver, &e_dot, p)?;
     let mut it = Iteration {
@@ -189,6 +259,7 @@ pub fn solve(
         settings,
         work: p.to_vec(),
         response: vec![0.0; p.len()],
+        model: response,
         solves: 1,
         x: e_dot,
         cur,
@@ -253,6 +324,8 @@ struct Iteration<'p, 'a, 's> {
     /// Scratch pressure of a trial point, and a squeeze response.
     work: Vec<f64>,
     response: Vec<f64>,
+    /// The pressure's response to the velocities: where a trial's solve starts.
+    model: &'p mut PressureResponse,
     solves: usize,
     /// The Newton Jacobian kept (reused across balances, Broyden-updated), and how many were
     /// built in this balance.
@@ -270,11 +343,16 @@ impl Iteration<'_, '_, '_> {
         self.cur.residual.norm() <= self.settings.tol * self.scale()
     }
 
-    /// The residual at `x` (a pressure solve from the current pressure, into `work`).
+    /// The residual at `x` (a pressure solve from the current pressure moved along the
+    /// response, into `work`; the response then learns from it).
     fn trial(&mut self, x: &Vec4) -> Result<Evaluation, ModelError> {
+        let step = x - self.x;
         self.work.copy_from_slice(self.p);
+        self.model.predict(&step, &mut self.work);
         self.solves += 1;
-        evaluate(self.problem, self.solver, x, &mut self.work)
+        let ev = evaluate(self.problem, self.solver, x, &mut self.work)?;
+        self.model.learn(&step, self.p, &self.work);
+        Ok(ev)
     }
 
     /// Makes the trial point in `work` the iterate.
@@ -350,6 +428,7 @@ impl Iteration<'_, '_, '_> {
                 continue;
             }
             self.solver.squeeze_response(q, &mut self.response)?;
+            self.model.set_column(q, &self.response);
             for ((w, pk), rk) in self.work.iter_mut().zip(self.p.iter()).zip(&self.response) {
                 *w = pk + delta_v * rk;
             }
@@ -419,5 +498,50 @@ impl Iteration<'_, '_, '_> {
             return Ok(true);
         }
         Ok(false)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Broyden's update: after learning that a step moved the pressure by `dp`, the response
+    /// predicts exactly that change for that step, and predicts as before for a step at right
+    /// angles to it.
+    #[test]
+    fn the_pressure_response_learns_the_secant_of_a_trial() {
+        let n = 5;
+        let mut response = PressureResponse::default();
+        let columns: Vec<Vec<f64>> = (0..4)
+            .map(|q| (0..n).map(|k| (q * n + k) as f64 - 7.0).collect())
+            .collect();
+        for (q, c) in columns.iter().enumerate() {
+            response.set_column(q, c);
+        }
+        assert!(response.fits(n) && !response.fits(n + 1));
+        let predicted = |r: &PressureResponse, s: &Vec4| {
+            let mut p = vec![0.0; n];
+            r.predict(s, &mut p);
+            p
+        };
+        let (s, across) = (
+            Vec4::new(1.0, -2.0, 0.5, 0.0),
+            Vec4::new(2.0, 1.0, 0.0, 3.0),
+        );
+        assert_eq!(s.dot(&across), 0.0);
+        let before_across = predicted(&response, &across);
+        let from = vec![1e5; n];
+        let to: Vec<f64> = (0..n).map(|k| 1e5 + 3.0 * k as f64 - 4.0).collect();
+        response.learn(&s, &from, &to);
+        for (k, p) in predicted(&response, &s).iter().enumerate() {
+            assert!((p - (to[k] - from[k])).abs() < 1e-12, "cell {k}: {p}");
+        }
+        for (a, b) in predicted(&response, &across).iter().zip(&before_across) {
+            assert!((a - b).abs() < 1e-12, "{a} {b}");
+        }
+        // Without columns (before the first Jacobian) it predicts nothing and learns nothing.
+        let mut empty = PressureResponse::default();
+        empty.learn(&s, &from, &to);
+        assert_eq!(predicted(&empty, &s), vec![0.0; n]);
     }
 }

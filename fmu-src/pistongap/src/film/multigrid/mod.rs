@@ -797,10 +797,11 @@ pub struct MgStats {
     pub converged: bool,
 }
 
-/// Newer operators (same grid, same fixed cells) a hierarchy preconditions before it is
-/// rebuilt ([`Multigrid::update`]): at 8 the reference revolution's multigrid cycles stay
-/// within 1 % of a rebuild for every operator, and a quarter to two fifths of the set-up
-/// time is saved (most rebuilds follow a change of the cavitated cells).
+/// Newer operators (same grid) a hierarchy serves before it is rebuilt
+/// ([`Multigrid::update`]): at 8 the reference revolution's multigrid cycles stay within 1 %
+/// of a rebuild for every operator, and a quarter to two fifths of the set-up time is saved.
+/// (Counting the new cavitated sets among them, 4 to 32 make no difference to the
+/// revolution's time.)
 pub const STALE_USES: usize = 8;
 
 /// The hierarchy of one operator: build it with [`Multigrid::new`], solve as often as
@@ -831,6 +832,18 @@ pub struct Multigrid {
 }
 
 impl Multigrid {
+    /// The contraction per cycle that the next solve's error estimate starts from (what
+    /// the earlier solves measured).
+    pub fn contraction(&self) -> f64 {
+        self.contraction
+    }
+
+    /// Sets the contraction the next solve's error estimate starts from (within the bounds
+    /// the solves keep it in).
+    pub fn set_contraction(&mut self, q: f64) {
+        self.contraction = q.clamp(0.1, 0.5);
+    }
+
     /// Builds the hierarchy of `a`.
     pub fn new(a: FivePoint) -> Result<Self, String> {
         a.check()?;
@@ -863,23 +876,37 @@ impl Multigrid {
         })
     }
 
-    /// A new operator on the same grid: with the same fixed cells, and fewer than
-    /// [`STALE_USES`] operators since the hierarchy was built, the conjugate gradients solve
-    /// it with the hierarchy of the older one as their preconditioner (a lagged
-    /// preconditioner: still symmetric positive definite, so the iteration stays conjugate
-    /// gradients, and close to the new operator where the film has changed by a step's
-    /// motion or a deformation iterate); otherwise the hierarchy is rebuilt. The set-up it
-    /// saves is most of a rebuild (the coarse levels and every level's line factors).
+    /// A new operator on the same grid, fewer than [`STALE_USES`] operators since the
+    /// hierarchy was built: with the same fixed cells, the conjugate gradients solve it with
+    /// the hierarchy of the older one as their preconditioner (a lagged preconditioner: still
+    /// symmetric positive definite, so the iteration stays conjugate gradients, and close to
+    /// the new operator where the film has changed by a step's motion or a deformation
+    /// iterate); with other fixed cells (a new cavitation boundary, which most set-ups
+    /// follow) the finest level takes the new operator and its line factors, and the coarser
+    /// levels stay (their correction of the smooth error hardly sees a few cells more or
+    /// less on the floor; the smoother has to, or the cycles slow down by a tenth). Otherwise
+    /// the hierarchy is rebuilt. The set-up saved is the coarse levels' (and, with the same
+    /// fixed cells, every level's line factors).
     pub fn update(&mut self, a: FivePoint) -> Result<(), String> {
         let fine = &self.levels[0].a;
         let reuse = self.stale_uses < STALE_USES
             && (fine.nx, fine.ny) == (a.nx, a.ny)
-            && (fine.aspect >= 1.0) == (a.aspect >= 1.0)
-            && fine.fixed == a.fixed;
+            && (fine.aspect >= 1.0) == (a.aspect >= 1.0);
         if !reuse {
             return self.rebuild(a);
         }
         a.check()?;
+        if fine.fixed != a.fixed {
+            // New fixed cells: the finest level takes the operator, the coarser ones stay.
+            self.current = None;
+            self.stale_uses += 1;
+            self.levels[0].a = a;
+            self.levels[0].refresh();
+            self.inv_diag.clear();
+            let fine = &self.levels[0];
+            self.inv_diag.extend(fine.diag.iter().map(|d| 1.0 / d));
+            return Ok(());
+        }
         let mut diag = Vec::with_capacity(a.len());
         a.diagonals_into(&mut diag);
         self.inv_diag.clear();

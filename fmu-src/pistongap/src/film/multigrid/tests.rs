@@ -332,7 +332,8 @@ fn bad_coefficients_are_refused_by_cell() {
 
 /// A newer operator with the same fixed cells is solved with the older hierarchy as the
 /// preconditioner, to the same tolerance and in about as many cycles as with its own; one
-/// with other fixed cells, or the ninth in a row, gets a hierarchy of its own.
+/// with other fixed cells gets a finest level of its own under the older coarse levels, and
+/// the ninth in a row a hierarchy of its own.
 #[test]
 fn a_newer_operator_is_preconditioned_by_the_older_hierarchy() {
     let (nx, ny) = (70, 50);
@@ -409,12 +410,22 @@ fn a_newer_operator_is_preconditioned_by_the_older_hierarchy() {
         lagged_stats.iterations,
         own_stats.iterations
     );
-    // Other fixed cells: rebuilt.
+    // Other fixed cells: the finest level takes the operator, the coarser ones stay.
     let moved = with_fixed(operator(nx, ny, 1.3, film(0.05)), &[7, 8]);
     lagged.update(moved.clone()).unwrap();
-    assert!(lagged.current.is_none(), "rebuilt for other fixed cells");
-    assert!(solve(&mut lagged, &moved).1 < 1e-8);
+    assert!(lagged.current.is_none(), "the finest level refreshed");
+    assert_eq!(lagged.stale_uses, 2, "the coarse levels kept");
+    let (moved_stats, moved_err) = solve(&mut lagged, &moved);
+    let (moved_own, _) = solve(&mut Multigrid::new(moved.clone()).unwrap(), &moved);
+    assert!(moved_err < 1e-8, "{moved_err:e}");
+    assert!(
+        moved_stats.iterations <= moved_own.iterations + 3,
+        "{} cycles with the older coarse levels, {} with its own",
+        moved_stats.iterations,
+        moved_own.iterations
+    );
     // At most STALE_USES newer operators in a row.
+    let mut lagged = Multigrid::new(moved).unwrap();
     for step in 1..=STALE_USES + 1 {
         let next = with_fixed(
             operator(nx, ny, 1.3, film(0.05 + 0.001 * step as f64)),
