@@ -2113,15 +2113,10 @@ fn the_pressure_response_starts_the_trial_solves_near_their_solutions() {
             }
             let phi = m.state().phi;
             m.do_step(h, &inputs(phi)).unwrap();
-            outputs.push(m.outputs().clone());
+            outputs.push(*m.outputs());
         }
         let s = m.state();
-        (
-            m.counters.clone(),
-            [s.v_leak, s.e_loss],
-            saved.unwrap(),
-            outputs,
-        )
+        (m.counters, [s.v_leak, s.e_loss], saved.unwrap(), outputs)
     };
     let (kept, kept_totals, saved, outputs) = run(false);
     let (lost, lost_totals, _, _) = run(true);
