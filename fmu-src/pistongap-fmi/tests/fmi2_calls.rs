@@ -517,9 +517,10 @@ fn serialized_state_size_at_the_reference_grid() {
     }
     eprintln!("serialized state at 70 x 50 cells: {size} bytes");
     // 3500 pressures of 8 bytes, the pressures at the last step's start (the balance solved
-    // again at an input change), 3500 flags, and about two kilobytes more (the parameters,
-    // the outputs, the motion).
-    assert!(size > 3500 * 17 && size < 3500 * 17 + 2500, "{size}");
+    // again at an input change), the pressure's response to the four axis velocities (four
+    // columns of 3500: where the balance's trial solves start), 3500 flags, and about two
+    // kilobytes more (the parameters, the outputs, the motion).
+    assert!(size > 3500 * 49 && size < 3500 * 49 + 2500, "{size}");
 }
 
 #[test]
