@@ -26,7 +26,10 @@ def test_fmi3_gives_the_fmi2_results_bit_for_bit(fmu, fmu3):
         assert np.array_equal(r2[name], r3[name]), name
 
 
-def test_fmi3_state_is_restored(fmu3, tmp_path):
+# 24 x 12 is solved by the direct solver, 70 x 50 (the default) by multigrid, whose solver
+# starts every communication step afresh from the state.
+@pytest.mark.parametrize("grid", [(24, 12), (70, 50)])
+def test_fmi3_state_is_restored(fmu3, tmp_path, grid):
     from fmpy.fmi3 import FMU3Slave
 
     md = read_model_description(fmu3)
@@ -34,7 +37,7 @@ def test_fmi3_state_is_restored(fmu3, tmp_path):
     vr = {v.name: v.valueReference for v in md.modelVariables}
     s = FMU3Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="PistonGap", instanceName="fmi3")
     s.instantiate()
-    s.setInt32([vr["n_circ"], vr["n_axial"]], [24, 12])
+    s.setInt32([vr["n_circ"], vr["n_axial"]], list(grid))
     s.enterInitializationMode()
     s.exitInitializationMode()
     h = np.radians(3.0) / OMEGA

@@ -519,9 +519,11 @@ impl Cavitation for Floor {
         self.cold = true;
     }
 
-    /// Multigrid's measured contraction per cycle (its error estimate's start).
+    /// Multigrid's measured contraction per cycle (its error estimate's start), or the one
+    /// given to start from if no hierarchy has taken it yet.
     fn memory(&self) -> Option<f64> {
-        self.mg.as_ref().map(Multigrid::contraction)
+        self.contraction
+            .or_else(|| self.mg.as_ref().map(Multigrid::contraction))
     }
 
     /// The next factorisation builds the hierarchy anew (an older one kept as the
