@@ -84,6 +84,12 @@ pub trait Cavitation: std::fmt::Debug {
     /// Forgets the cavitated cells: the next solve finds the free boundary anew.
     fn forget_active_set(&mut self);
 
+    /// Whether a solve starts from the pressure it is given (an iterative solver), rather
+    /// than giving the same solution from any start.
+    fn starts_from_the_pressure(&self) -> bool {
+        false
+    }
+
     /// What the solver learned from earlier solves and carries into the next ones beyond
     /// the cavitated cells, as a number (`None`: nothing).
     fn memory(&self) -> Option<f64> {

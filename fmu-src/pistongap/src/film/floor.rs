@@ -519,6 +519,12 @@ impl Cavitation for Floor {
         self.cold = true;
     }
 
+    /// Multigrid does; the direct solver's active-set iteration starts from the cavitated
+    /// cells alone.
+    fn starts_from_the_pressure(&self) -> bool {
+        matches!(self.method, PressureSolver::Multigrid { .. })
+    }
+
     /// Multigrid's measured contraction per cycle (its error estimate's start), or the one
     /// given to start from if no hierarchy has taken it yet.
     fn memory(&self) -> Option<f64> {

@@ -245,6 +245,12 @@ impl ReynoldsSolver {
         self.strategy.get_mut().set_active_set(active);
     }
 
+    /// Whether its solves start from the pressure they are given (multigrid), rather than
+    /// giving the same solution from any start (see [`Cavitation::starts_from_the_pressure`]).
+    pub fn starts_from_the_pressure(&self) -> bool {
+        self.strategy.get().starts_from_the_pressure()
+    }
+
     /// What the solver carries from earlier solves into the next ones beyond the cavitated
     /// cells (see [`Cavitation::memory`]): part of the model's state.
     pub fn memory(&self) -> Option<f64> {

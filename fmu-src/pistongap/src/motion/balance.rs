@@ -100,7 +100,8 @@ pub type Jacobian = nalgebra::Matrix4<f64>;
 /// cavitation boundary included). It only starts the iterative pressure solves (a step
 /// along it is where a trial's solve begins): the solutions do not depend on it, beyond the
 /// solver's tolerance. Part of the FMU state, so that a restored state continues bit for
-/// bit. Empty before the first Jacobian.
+/// bit. Empty before the first Jacobian, and with a direct pressure solver (whose solution
+/// does not depend on its start).
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PressureResponse {
     /// The four columns one after the other.
@@ -253,13 +254,15 @@ pub fn solve(
     response: &mut PressureResponse,
 ) -> Result<Balance, ModelError> {
     let cur = evaluate(problem, solver, &e_dot, p)?;
+    // A direct solve does not depend on where it starts.
+    let model = solver.starts_from_the_pressure().then_some(response);
     let mut it = Iteration {
         problem,
         solver,
         settings,
         work: p.to_vec(),
         response: vec![0.0; p.len()],
-        model: response,
+        model,
         solves: 1,
         x: e_dot,
         cur,
@@ -324,8 +327,9 @@ struct Iteration<'p, 'a, 's> {
     /// Scratch pressure of a trial point, and a squeeze response.
     work: Vec<f64>,
     response: Vec<f64>,
-    /// The pressure's response to the velocities: where a trial's solve starts.
-    model: &'p mut PressureResponse,
+    /// The pressure's response to the velocities: where a trial's solve starts (with an
+    /// iterative pressure solver).
+    model: Option<&'p mut PressureResponse>,
     solves: usize,
     /// The Newton Jacobian kept (reused across balances, Broyden-updated), and how many were
     /// built in this balance.
@@ -348,10 +352,14 @@ impl Iteration<'_, '_, '_> {
     fn trial(&mut self, x: &Vec4) -> Result<Evaluation, ModelError> {
         let step = x - self.x;
         self.work.copy_from_slice(self.p);
-        self.model.predict(&step, &mut self.work);
+        if let Some(model) = &self.model {
+            model.predict(&step, &mut self.work);
+        }
         self.solves += 1;
         let ev = evaluate(self.problem, self.solver, x, &mut self.work)?;
-        self.model.learn(&step, self.p, &self.work);
+        if let Some(model) = self.model.as_deref_mut() {
+            model.learn(&step, self.p, &self.work);
+        }
         Ok(ev)
     }
 
@@ -428,7 +436,9 @@ impl Iteration<'_, '_, '_> {
                 continue;
             }
             self.solver.squeeze_response(q, &mut self.response)?;
-            self.model.set_column(q, &self.response);
+            if let Some(model) = self.model.as_deref_mut() {
+                model.set_column(q, &self.response);
+            }
             for ((w, pk), rk) in self.work.iter_mut().zip(self.p.iter()).zip(&self.response) {
                 *w = pk + delta_v * rk;
             }
