@@ -58,6 +58,8 @@ pub struct Floor {
     active: Vec<bool>,
     factored_active: Option<Vec<bool>>,
     reduced_rhs: Vec<f64>,
+    /// Scratch of the solves: the multiplier `A p` of the active-set updates.
+    multiplier: Vec<f64>,
     /// The next factorisation builds the multigrid hierarchy anew (the projected cycles need
     /// the hierarchy of the operator they solve).
     fresh_hierarchy: bool,
@@ -98,6 +100,7 @@ impl Floor {
             active: vec![false; n],
             factored_active: None,
             reduced_rhs: vec![0.0; n],
+            multiplier: vec![0.0; n],
             fresh_hierarchy: false,
             contraction: None,
         })
@@ -112,7 +115,8 @@ impl Floor {
         match self.method {
             PressureSolver::Direct => self.factorize_direct(op)?,
             PressureSolver::Multigrid { gamma, .. } => {
-                let a = self.reduced_operator(op);
+                let spare = self.mg.as_mut().and_then(Multigrid::take_spare);
+                let a = self.reduced_operator_into(op, spare);
                 let fresh = std::mem::replace(&mut self.fresh_hierarchy, false);
                 let mg = match self.mg.as_mut() {
                     Some(mg) if fresh => mg.rebuild(a).map(|()| mg),
@@ -147,14 +151,26 @@ impl Floor {
     /// The operator with the active cells taken out (identity rows; their couplings move to
     /// the neighbours' diagonal, as the floor value moves to their right-hand side).
     pub fn reduced_operator(&self, op: &Operator) -> FivePoint {
-        with_best!(self.reduced_operator_body(op))
+        self.reduced_operator_into(op, None)
+    }
+
+    /// [`Self::reduced_operator`] written into the storage of `spare` (an operator of the
+    /// same grid no longer needed), if given.
+    fn reduced_operator_into(&self, op: &Operator, spare: Option<FivePoint>) -> FivePoint {
+        let Topology { nx, ny } = self.topology;
+        let mut a = match spare {
+            Some(a) if (a.nx, a.ny) == (nx, ny) => a,
+            _ => FivePoint::empty(nx, ny, op.aspect),
+        };
+        a.aspect = op.aspect;
+        with_best!(self.reduced_operator_body(op, &mut a));
+        a
     }
 
     #[inline(always)]
-    fn reduced_operator_body(&self, op: &Operator) -> FivePoint {
+    fn reduced_operator_body(&self, op: &Operator, a: &mut FivePoint) {
         let topo = self.topology;
         let Topology { nx, ny } = topo;
-        let mut a = FivePoint::empty(nx, ny, op.aspect);
         a.fixed.copy_from_slice(&self.active);
         // The faces between free cells and the storage; the ends' conductances on the end
         // rows.
@@ -185,6 +201,7 @@ impl Floor {
                 0.0
             };
         }
+        a.north[(ny - 1) * nx..].fill(0.0);
         // A face between a free and a fixed cell goes to the free cell's diagonal.
         self.faces_to_fixed(op, |m, c| a.boundary[m] += c);
         for (b, &fixed) in a.boundary.iter_mut().zip(&self.active) {
@@ -192,7 +209,6 @@ impl Floor {
                 *b = 0.0;
             }
         }
-        a
     }
 
     fn factorize_direct(&mut self, op: &Operator) -> Result<(), ModelError> {
@@ -420,7 +436,9 @@ impl Cavitation for Floor {
     ) -> Result<SolveStats, ModelError> {
         let cond = op.conditions();
         let mut stats = SolveStats::default();
-        let mut lambda = vec![0.0; self.topology.len()];
+        // Taken for the solve (an error on the way leaves a new one to the next).
+        let mut lambda = std::mem::take(&mut self.multiplier);
+        lambda.resize(self.topology.len(), 0.0);
         if cond.p_cav.is_none() {
             self.active.iter_mut().for_each(|a| *a = false);
         }
@@ -474,6 +492,7 @@ impl Cavitation for Floor {
             }
         }
         stats.cavitated = self.active.iter().filter(|a| **a).count();
+        self.multiplier = lambda;
         Ok(stats)
     }
 

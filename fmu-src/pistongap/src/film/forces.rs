@@ -45,23 +45,25 @@ impl GapResult {
 }
 
 /// Reduces a surface pressure (or stress) field acting on the piston to the 4-vector:
-/// `F_k = -sum p w_k dA` (the load pushes the piston away from where it acts).
+/// `F_k = -sum p w_k dA` (the load pushes the piston away from where it acts). The weights
+/// of a cell are its column's `(cos, sin)` times its row's `(1 - s, s)`, so each row is
+/// summed against the columns' cosines and sines once.
 #[inline(always)]
 pub fn reduce_pressure(grid: &GapGrid, p: &[f64]) -> Vec4 {
     let area = grid.cell_area();
-    let mut f = Vec4::zeros();
     let trig = grid.column_trig();
-
-    for j in 0..grid.n_axial {
-        for i in 0..grid.n_circ {
-            let pk = p[grid.index(i, j)];
-            if pk != 0.0 {
-                let w = grid.weights(trig[i], j);
-                for q in 0..4 {
-                    f[q] -= pk * w[q] * area;
-                }
-            }
+    let mut f = Vec4::zeros();
+    for (j, row) in p.chunks_exact(grid.n_circ).enumerate() {
+        let (mut along_cos, mut along_sin) = (0.0, 0.0);
+        for (pk, (sin, cos)) in row.iter().zip(&trig) {
+            along_cos += pk * cos;
+            along_sin += pk * sin;
         }
+        let s = grid.y(j) / grid.length;
+        f[0] -= (1.0 - s) * along_cos * area;
+        f[1] -= (1.0 - s) * along_sin * area;
+        f[2] -= s * along_cos * area;
+        f[3] -= s * along_sin * area;
     }
     f
 }
@@ -92,37 +94,36 @@ fn evaluate_body(
     let (nx, ny) = (grid.n_circ, grid.n_axial);
     let (dx, dy) = (grid.dx(), grid.dy());
     let area = dx * dy;
-    // Face pressures: averages inside, the imposed values at the ends.
-    let p_south = |i: usize, j: usize| {
-        if j == 0 {
-            cond.p_dc
-        } else {
-            0.5 * (p[grid.index(i, j)] + p[grid.index(i, j - 1)])
-        }
-    };
-    let p_north = |i: usize, j: usize| {
-        if j + 1 == ny {
-            cond.p_case
-        } else {
-            0.5 * (p[grid.index(i, j)] + p[grid.index(i, j + 1)])
-        }
-    };
-    let (mut f_y, mut f_x) = (0.0, 0.0);
+    let h = &film.h.values;
+    // Shear of the oil where the film is partial (mass-conserving cavitation): the Couette
+    // part acts on the film fraction only.
+    let void = solver.void_fraction();
+    // Per cell: `h dp/dy` and `h dp/dx` (the Poiseuille shear, halved below) and the Couette
+    // conductance `fraction mu / h`, summed row by row.
+    let (mut h_dpdy, mut h_dpdx, mut couette) = (0.0, 0.0, 0.0);
     for j in 0..ny {
+        let row = j * nx..(j + 1) * nx;
+        let (pr, hr, mur) = (&p[row.clone()], &h[row.clone()], &props.mu[row.clone()]);
+        // Face pressures: averages inside, the imposed values at the ends.
+        let face = |i: usize, neighbour: Option<&[f64]>, end: f64| match neighbour {
+            Some(q) => 0.5 * (pr[i] + q[i]),
+            None => end,
+        };
+        let south = (j > 0).then(|| &p[row.start - nx..row.start]);
+        let north = (j + 1 < ny).then(|| &p[row.end..row.end + nx]);
         for i in 0..nx {
-            let k = grid.index(i, j);
-            let h = film.h.values[k].max(cond.h_min);
-            let mu = props.mu[k];
-            let dpdy = (p_north(i, j) - p_south(i, j)) / dy;
+            let hk = hr[i].max(cond.h_min);
+            let dpdy = (face(i, north, cond.p_case) - face(i, south, cond.p_dc)) / dy;
             let (iw, ie) = (grid.west(i), grid.east(i));
-            let dpdx = (p[grid.index(ie, j)] - p[grid.index(iw, j)]) / (2.0 * dx);
-            // Shear of the oil where the film is partial (mass-conserving cavitation): the
-            // Couette part acts on the film fraction only.
-            let fraction = solver.film_fraction(k);
-            f_y += (-0.5 * h * dpdy - fraction * mu * cond.v / h) * area;
-            f_x += (-0.5 * h * dpdx - fraction * mu * cond.u / h) * area;
+            let dpdx = (pr[ie] - pr[iw]) / (2.0 * dx);
+            let fraction = void.map_or(1.0, |v| 1.0 - v[row.start + i]);
+            h_dpdy += hk * dpdy;
+            h_dpdx += hk * dpdx;
+            couette += fraction * mur[i] / hk;
         }
     }
+    let f_y = (-0.5 * h_dpdy - couette * cond.v) * area;
+    let f_x = (-0.5 * h_dpdx - couette * cond.u) * area;
     let friction_torque = grid.radius * f_x;
     let (q_dc, q_case) = solver.end_volume_flows(p);
     GapResult {

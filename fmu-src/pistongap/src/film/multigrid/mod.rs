@@ -829,6 +829,9 @@ pub struct Multigrid {
     current: Option<(FivePoint, Vec<f64>)>,
     /// Newer operators solved with the hierarchy since it was built.
     stale_uses: usize,
+    /// The last operator a newer one replaced, its storage for the next
+    /// ([`Multigrid::take_spare`]).
+    spare: Option<FivePoint>,
 }
 
 impl Multigrid {
@@ -872,6 +875,7 @@ impl Multigrid {
             contraction: 0.5,
             current: None,
             stale_uses: 0,
+            spare: None,
             levels,
         })
     }
@@ -898,22 +902,41 @@ impl Multigrid {
         a.check()?;
         if fine.fixed != a.fixed {
             // New fixed cells: the finest level takes the operator, the coarser ones stay.
-            self.current = None;
+            self.retire_current();
             self.stale_uses += 1;
-            self.levels[0].a = a;
+            self.spare = Some(std::mem::replace(&mut self.levels[0].a, a));
             self.levels[0].refresh();
             self.inv_diag.clear();
             let fine = &self.levels[0];
             self.inv_diag.extend(fine.diag.iter().map(|d| 1.0 / d));
             return Ok(());
         }
-        let mut diag = Vec::with_capacity(a.len());
+        let mut diag = match self.current.take() {
+            Some((old, diag)) => {
+                self.spare = Some(old);
+                diag
+            }
+            None => Vec::with_capacity(a.len()),
+        };
         a.diagonals_into(&mut diag);
         self.inv_diag.clear();
         self.inv_diag.extend(diag.iter().map(|d| 1.0 / d));
         self.current = Some((a, diag));
         self.stale_uses += 1;
         Ok(())
+    }
+
+    /// Storage of an operator on this grid that the hierarchy no longer needs (the last one a
+    /// newer operator replaced), for the next operator to be written into.
+    pub fn take_spare(&mut self) -> Option<FivePoint> {
+        self.spare.take()
+    }
+
+    /// Drops the newer operator being solved; its storage becomes the spare.
+    fn retire_current(&mut self) {
+        if let Some((old, _)) = self.current.take() {
+            self.spare = Some(old);
+        }
     }
 
     /// Rebuilds the hierarchy for new operator values on the same grid (a new film or a new
@@ -928,9 +951,9 @@ impl Multigrid {
             return Ok(());
         }
         a.check()?;
-        self.current = None;
+        self.retire_current();
         self.stale_uses = 0;
-        self.levels[0].a = a;
+        self.spare = Some(std::mem::replace(&mut self.levels[0].a, a));
         self.levels[0].refresh();
         for l in 1..self.levels.len() {
             let (fine, coarse) = self.levels.split_at_mut(l);
@@ -1061,7 +1084,7 @@ impl Multigrid {
             rel = rel_of(&r, x);
         }
         if rel > residual_tol {
-            self.precondition(&r, &mut z);
+            self.precondition(&mut r, &mut z);
             d.copy_from_slice(&z);
             let mut rz = dot(&r, &z);
             let mut last_step = f64::NAN;
@@ -1097,7 +1120,7 @@ impl Multigrid {
                         break;
                     }
                 }
-                self.precondition(&r, &mut z);
+                self.precondition(&mut r, &mut z);
                 let rz_new = dot(&r, &z);
                 let beta = rz_new / rz;
                 rz = rz_new;
@@ -1292,12 +1315,18 @@ impl Multigrid {
         self.work_units += sweeps as f64 * lv.len() as f64 / n_fine;
     }
 
-    /// Applies the cycle as preconditioner: `z ≈ A⁻¹ r`.
+    /// Applies the cycle as preconditioner: `z ≈ A⁻¹ r`. The finest level reads `r` and
+    /// writes `z` in place: both are swapped in for its own vectors (a cycle from zero reads
+    /// nothing of `x`, and on the finest level never writes `b`).
     #[inline(always)]
-    fn precondition(&mut self, r: &[f64], z: &mut [f64]) {
-        self.levels[0].b.copy_from_slice(r);
+    fn precondition(&mut self, r: &mut Vec<f64>, z: &mut Vec<f64>) {
+        let fine = &mut self.levels[0];
+        std::mem::swap(&mut fine.b, r);
+        std::mem::swap(&mut fine.x, z);
         self.cycle(0, true);
-        z.copy_from_slice(&self.levels[0].x);
+        let fine = &mut self.levels[0];
+        std::mem::swap(&mut fine.b, r);
+        std::mem::swap(&mut fine.x, z);
     }
 }
 
