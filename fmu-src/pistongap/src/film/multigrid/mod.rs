@@ -804,6 +804,10 @@ pub struct MgStats {
 /// revolution's time.)
 pub const STALE_USES: usize = 8;
 
+/// Replaced operators whose storage a hierarchy keeps for the next ones: a set-up replaces
+/// at most two (the finest level's and the newer one solved with it).
+const SPARES: usize = 2;
+
 /// The hierarchy of one operator: build it with [`Multigrid::new`], solve as often as
 /// needed with [`Multigrid::solve`].
 #[derive(Debug)]
@@ -829,9 +833,9 @@ pub struct Multigrid {
     current: Option<(FivePoint, Vec<f64>)>,
     /// Newer operators solved with the hierarchy since it was built.
     stale_uses: usize,
-    /// The last operator a newer one replaced, its storage for the next
+    /// Operators newer ones replaced (at most [`SPARES`]), their storage for the next
     /// ([`Multigrid::take_spare`]).
-    spare: Option<FivePoint>,
+    spares: Vec<FivePoint>,
 }
 
 impl Multigrid {
@@ -875,7 +879,7 @@ impl Multigrid {
             contraction: 0.5,
             current: None,
             stale_uses: 0,
-            spare: None,
+            spares: Vec::new(),
             levels,
         })
     }
@@ -904,7 +908,8 @@ impl Multigrid {
             // New fixed cells: the finest level takes the operator, the coarser ones stay.
             self.retire_current();
             self.stale_uses += 1;
-            self.spare = Some(std::mem::replace(&mut self.levels[0].a, a));
+            let old = std::mem::replace(&mut self.levels[0].a, a);
+            self.retire(old);
             self.levels[0].refresh();
             self.inv_diag.clear();
             let fine = &self.levels[0];
@@ -913,7 +918,7 @@ impl Multigrid {
         }
         let mut diag = match self.current.take() {
             Some((old, diag)) => {
-                self.spare = Some(old);
+                self.retire(old);
                 diag
             }
             None => Vec::with_capacity(a.len()),
@@ -929,13 +934,20 @@ impl Multigrid {
     /// Storage of an operator on this grid that the hierarchy no longer needs (the last one a
     /// newer operator replaced), for the next operator to be written into.
     pub fn take_spare(&mut self) -> Option<FivePoint> {
-        self.spare.take()
+        self.spares.pop()
     }
 
-    /// Drops the newer operator being solved; its storage becomes the spare.
+    /// Keeps the storage of an operator no longer needed, up to [`SPARES`] of them.
+    fn retire(&mut self, old: FivePoint) {
+        if self.spares.len() < SPARES {
+            self.spares.push(old);
+        }
+    }
+
+    /// Drops the newer operator being solved; its storage becomes a spare.
     fn retire_current(&mut self) {
         if let Some((old, _)) = self.current.take() {
-            self.spare = Some(old);
+            self.retire(old);
         }
     }
 
@@ -953,7 +965,8 @@ impl Multigrid {
         a.check()?;
         self.retire_current();
         self.stale_uses = 0;
-        self.spare = Some(std::mem::replace(&mut self.levels[0].a, a));
+        let old = std::mem::replace(&mut self.levels[0].a, a);
+        self.retire(old);
         self.levels[0].refresh();
         for l in 1..self.levels.len() {
             let (fine, coarse) = self.levels.split_at_mut(l);
