@@ -2015,7 +2015,11 @@ impl PistonGapModel {
         };
         let fluid = &self.fluid;
         let pressure = &self.state.pressure;
-        let viscosity = |k: usize, t: f64| fluid.state(pressure[k], t).mu;
+        let of = |k: usize, t: f64| fluid.state(pressure[k], t).mu;
+        let viscosity = crate::thermal::film::Viscosity {
+            of: &of,
+            smooth: self.params.fluid.model != crate::params::FluidModel::Tabulated,
+        };
         let at = crate::thermal::Instant {
             grid: &inst.grid,
             film: &inst.film,
@@ -2027,7 +2031,7 @@ impl PistonGapModel {
             placing,
             t_dc: inputs.t_dc,
             t_case: inputs.t_case,
-            viscosity: &viscosity,
+            viscosity,
         };
         let heat = thermal.step(&mut self.state.thermal, &at, dt, inputs.shaft_speed)?;
         if !heat.converged {

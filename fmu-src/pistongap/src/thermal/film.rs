@@ -67,8 +67,63 @@ pub enum Wall<'a> {
     Adiabatic,
 }
 
-/// The viscosity of cell `k` at temperature `T` (K), Pa·s, at the cell's pressure.
-pub type Viscosity<'a> = &'a dyn Fn(usize, f64) -> f64;
+/// How the viscosity follows the temperature.
+#[derive(Clone, Copy)]
+pub struct Viscosity<'a> {
+    /// The viscosity of cell `k` at temperature `T` (K), Pa·s, at the cell's pressure.
+    pub of: &'a dyn Fn(usize, f64) -> f64,
+    /// Whether `ln mu` is smooth in the temperature (the correlations; a table's interpolation
+    /// has kinks at its temperatures): then a solve evaluates each cell's viscosity once per
+    /// [`SMOOTH_OVER`] of its temperature and takes `ln mu` as linear in between, else at every
+    /// temperature it meets.
+    pub smooth: bool,
+}
+
+impl std::fmt::Debug for Viscosity<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Viscosity")
+            .field("smooth", &self.smooth)
+            .finish_non_exhaustive()
+    }
+}
+
+/// Temperature change of a cell within one solve after which a smooth viscosity is evaluated
+/// again, K.
+pub const SMOOTH_OVER: f64 = 0.25;
+
+/// A cell's viscosity about the temperature `t` it was last evaluated at: `mu` there and the
+/// slope of `ln mu`, 1/K.
+#[derive(Debug, Clone, Copy)]
+struct Linearized {
+    t: f64,
+    mu: f64,
+    log_slope: f64,
+}
+
+impl Linearized {
+    /// Not yet evaluated.
+    const NONE: Self = Self {
+        t: f64::NAN,
+        mu: f64::NAN,
+        log_slope: f64::NAN,
+    };
+
+    /// The viscosity at `temp` and its derivative, from `mu` evaluated anew if `temp` lies
+    /// farther than `over` from where it last was.
+    fn at(&mut self, temp: f64, over: f64, mu: impl Fn(f64) -> f64) -> (f64, f64) {
+        const DT: f64 = 0.01;
+        if !((temp - self.t).abs() <= over) {
+            let (a, b) = (mu(temp), mu(temp + DT));
+            *self = Self {
+                t: temp,
+                mu: a,
+                log_slope: (b / a).ln() / DT,
+            };
+        }
+        let m = self.mu * (self.log_slope * (temp - self.t)).exp();
+        (m, m * self.log_slope)
+    }
+}
 
 /// A solved film, as the energy equation needs it.
 #[derive(Clone, Copy)]
@@ -260,6 +315,7 @@ impl FilmEnergySolver {
         };
         let mut sweeps = 0;
         let mut change = f64::INFINITY;
+        let mut lin = vec![Linearized::NONE; n];
         let (mut diag, mut rhs) = (vec![0.0; nl], vec![0.0; nl]);
         let (mut sub, mut sup) = (vec![0.0; nl], vec![0.0; nl]);
         let mut rank_u = vec![0.0; nl];
@@ -296,7 +352,7 @@ impl FilmEnergySolver {
                     // The dissipation falls as the oil heats: linearised about the last
                     // iterate (a sink on the diagonal), so that the sweeps stay stable where it
                     // is large.
-                    let (scale, slope) = self.response(f, k, t[k]);
+                    let (scale, slope) = self.response(f, k, t[k], &mut lin[k]);
                     let d = lagged[k].scaled(scale);
                     let falls = if scale > 0.0 {
                         (-slope / scale).max(0.0)
@@ -322,7 +378,7 @@ impl FilmEnergySolver {
                     // iterate, couples every layer to the mean: a rank-one term `u w^T`
                     // (`w = 1 / nl`), solved by Sherman–Morrison with two tridiagonal solves.
                     let mean = t[k * nl..(k + 1) * nl].iter().sum::<f64>() / nl as f64;
-                    let (scale, slope) = self.response(f, k, mean);
+                    let (scale, slope) = self.response(f, k, mean, &mut lin[k]);
                     let d = lagged[k].scaled(scale);
                     let falls = if scale > 0.0 {
                         (-slope / scale).max(0.0)
@@ -376,7 +432,7 @@ impl FilmEnergySolver {
         let diss: Vec<Dissipation> = (0..n)
             .map(|k| {
                 let mean = t[k * nl..(k + 1) * nl].iter().sum::<f64>() / nl as f64;
-                lagged[k].scaled(self.response(f, k, mean).0)
+                lagged[k].scaled(self.response(f, k, mean, &mut lin[k]).0)
             })
             .collect();
         let mut heat = self.heat(f, s, t, &diss, sweeps, change);
@@ -394,13 +450,19 @@ impl FilmEnergySolver {
     /// the solved film: the shear flow is the surfaces' motion, and the pressure flow that
     /// carries the load follows from continuity (wedge and squeeze), so both dissipate in
     /// proportion to the viscosity.
-    fn response(&self, f: &FilmFlow, k: usize, temp: f64) -> (f64, f64) {
+    ///
+    /// A smooth viscosity is evaluated (with a difference of 0.01 K for its slope) at most
+    /// once per [`SMOOTH_OVER`] of temperature change of the cell within a solve, and taken as
+    /// exponential in the temperature in between (`ln mu` linear: the curvature of the
+    /// correlations' `ln mu` leaves less than 1e-4 of `mu` over that interval, which stands
+    /// for less than a thousandth of a kelvin in the film's temperature: test).
+    fn response(&self, f: &FilmFlow, k: usize, temp: f64, lin: &mut Linearized) -> (f64, f64) {
         let Some(mu) = f.viscosity else {
             return (1.0, 0.0);
         };
-        const DT: f64 = 0.01;
-        let (a, b) = (mu(k, temp), mu(k, temp + DT));
-        (a / f.mu[k], (b - a) / DT / f.mu[k])
+        let over = if mu.smooth { SMOOTH_OVER } else { 0.0 };
+        let (m, dm) = lin.at(temp, over, |t| (mu.of)(k, t));
+        (m / f.mu[k], dm / f.mu[k])
     }
 
     /// The heat of a solved temperature field.
@@ -548,6 +610,46 @@ fn thomas(sub: &[f64], diag: &mut [f64], sup: &[f64], rhs: &mut [f64], x: &mut [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_linearized_viscosity_follows_the_correlations_within_its_interval() {
+        use crate::fluid::Fluid;
+        use crate::params::{FluidModel, Parameters};
+        for model in [FluidModel::RoelandsDowsonHigginson] {
+            let mut params = Parameters::default().fluid;
+            params.model = model;
+            let fluid = Fluid::new(params);
+            // The largest relative error of the viscosity, and of the temperature it stands
+            // for (K: the error over the slope of `ln mu`).
+            let (mut worst, mut worst_t): (f64, f64) = (0.0, 0.0);
+            for p in [1e5, 50e5, 320e5, 1e8, 5e8, 1e9] {
+                for t_c in [30.0, 45.0, 60.0, 90.0, 120.0] {
+                    let t0 = 273.15 + t_c;
+                    let mu = |t: f64| fluid.state(p, t).mu;
+                    let mut lin = Linearized::NONE;
+                    lin.at(t0, SMOOTH_OVER, mu);
+                    for d in [-0.25, -0.1, 0.05, 0.2, 0.25] {
+                        let (m, _) = lin.at(t0 + d, SMOOTH_OVER, mu);
+                        assert_eq!(lin.t, t0, "evaluated again within the interval");
+                        let err = (m / mu(t0 + d)).ln().abs();
+                        worst = worst.max(err);
+                        worst_t = worst_t.max(err / lin.log_slope.abs());
+                    }
+                    // Beyond the interval it is evaluated anew.
+                    let (m, _) = lin.at(t0 + 0.3, SMOOTH_OVER, mu);
+                    assert_eq!(lin.t, t0 + 0.3);
+                    assert_eq!(m, mu(t0 + 0.3));
+                }
+            }
+            assert!(
+                worst < 1e-4 && worst_t < 1e-3,
+                "{model:?}: {worst:e}, {worst_t:e} K"
+            );
+            eprintln!(
+                "{model:?}: largest relative error {worst:.1e}, as a temperature {worst_t:.1e} K"
+            );
+        }
+    }
 
     #[test]
     fn layer_shares_sum_to_one() {
