@@ -2387,9 +2387,14 @@ impl PistonGapModel {
     }
 
     /// What [`Self::retry_from`] needs to solve an instant again: the state before it, and
-    /// the counter of the worst unconverged change.
-    fn before_retry(&self) -> (State, f64) {
-        (self.state.clone(), self.counters.worst_deformation_change)
+    /// the counter of the worst unconverged change. Without the thermal state, the largest
+    /// part with heat on (film and bodies' temperatures, the revolutions' acceleration): it
+    /// changes only in [`Self::heat`], after a step's retries are decided.
+    fn before_retry(&mut self) -> (State, f64) {
+        let thermal = std::mem::take(&mut self.state.thermal);
+        let saved = self.state.clone();
+        self.state.thermal = thermal;
+        (saved, self.counters.worst_deformation_change)
     }
 
     /// Back to the state before an instant, to solve it again: an instant whose loop stopped
@@ -2400,7 +2405,9 @@ impl PistonGapModel {
         }
         self.counters.worst_deformation_change = worst;
         self.solver.set_active_set(&state.cavitated);
+        let thermal = std::mem::take(&mut self.state.thermal);
         self.state = state;
+        self.state.thermal = thermal;
     }
 
     fn advance(
