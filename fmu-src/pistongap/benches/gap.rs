@@ -19,8 +19,9 @@
 //! rigid surfaces, one to five levels); `--isa [--grid NxM]` (the hot loops for the baseline
 //! and for AVX2, alternately in one process); `--steps [--grid NxM] [--ramped]` (fixed and
 //! adaptive internal steps against the limit of fine steps, the chamber pressure held over
-//! each communication step or along its derivative);
-//! `--solves-only [--grid NxM]`, `--revolutions-only`.
+//! each communication step or along its derivative); `--grid-cost [--grid NxM] [--ramped]`
+//! (the rigid and the deformed revolution on each grid, the chamber pressure held and also
+//! ramped); `--solves-only [--grid NxM]`, `--revolutions-only`.
 //!
 //! `--docs docs/performance.md` also writes the run's report into that document's section of
 //! the study (`<!-- bench:NAME -->` … `<!-- /bench:NAME -->`), so the tables there are what
@@ -679,36 +680,53 @@ fn compare_revolutions(option: &str, variants: &[Variant]) {
 
 /// One reference revolution on an `nc × na` grid with the parameters `set` changes.
 fn revolution_on((nc, na): (usize, usize), set: &dyn Fn(&mut Parameters)) -> Revolution {
+    revolution_on_with((nc, na), set, false)
+}
+
+/// [`revolution_on`] with the chamber pressure held over each communication step or ramped.
+fn revolution_on_with(
+    (nc, na): (usize, usize),
+    set: &dyn Fn(&mut Parameters),
+    ramped: bool,
+) -> Revolution {
     let mut params = Parameters::default();
     params.numerics.n_circ = nc;
     params.numerics.n_axial = na;
     set(&mut params);
-    run_revolution(params)
+    run_revolution_with(params, ramped)
 }
 
 /// The cost of one reference revolution against the grid, rigid and deformed (the held tube
-/// and the piston, linear correction), side by side on each grid.
-fn grid_cost(grids: &[(usize, usize)]) {
+/// and the piston, linear correction), side by side on each grid; with `ramped`, each also
+/// with the chamber pressure ramped over the communication steps (as an importer's input
+/// derivatives give it), against the rigid revolution of the same inputs.
+fn grid_cost(grids: &[(usize, usize)], ramped: bool) {
     out!(
-        "| grid | cells | model | wall time | against rigid | balances | pressure solves per balance | loop iterations per instant | mean power loss | unconverged instants |"
+        "| grid | cells | model | chamber pressure | wall time | against rigid | balances | multigrid work units | pressure solves per balance | loop iterations per instant | mean power loss | unconverged instants |"
     );
-    out!("|---|---|---|---|---|---|---|---|---|---|");
-    for &(nc, na) in grids {
+    out!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let inputs: &[bool] = if ramped { &[false, true] } else { &[false] };
+    for (&(nc, na), &ramp) in grids
+        .iter()
+        .flat_map(|g| inputs.iter().map(move |r| (g, r)))
+    {
         let mut rigid_wall = None;
         let variants: [Variant; 2] = [
             ("rigid", &|_| {}),
             ("held tube and piston", &|p| p.deformation.enabled = true),
         ];
         for (label, set) in variants {
-            let r = revolution_on((nc, na), set);
+            let r = revolution_on_with((nc, na), set, ramp);
             let c = r.counters;
             let rigid = *rigid_wall.get_or_insert(r.wall);
             out!(
-                "| {nc} x {na} | {} | {label} | {:.1} s | {:.1} | {} | {:.2} | {:.1} | {:.2} W | {} of {}{} |",
+                "| {nc} x {na} | {} | {label} | {} | {:.1} s | {:.1} | {} | {:.0} | {:.2} | {:.1} | {:.2} W | {} of {}{} |",
                 nc * na,
+                if ramp { "ramped" } else { "held" },
                 r.wall,
                 r.wall / rigid,
                 c.balances,
+                c.work_units,
                 c.pressure_solves as f64 / c.balances.max(1) as f64,
                 c.deformation_iterations as f64 / c.steps.max(1) as f64,
                 r.p,
@@ -1297,8 +1315,13 @@ fn studies(args: &[String]) -> &'static str {
     }
     if has("--grid-cost") {
         let grids = [(35, 25), (70, 50), (140, 100), (280, 200)];
-        grid_cost(&grid_arg(args).map_or(grids.to_vec(), |g| vec![g]));
-        return "grid-cost";
+        let ramped = has("--ramped");
+        grid_cost(&grid_arg(args).map_or(grids.to_vec(), |g| vec![g]), ramped);
+        return if ramped {
+            "grid-cost-ramped"
+        } else {
+            "grid-cost"
+        };
     }
     if has("--map") {
         map_mode(grid_arg(args).unwrap_or((35, 25)));

@@ -320,6 +320,7 @@ impl FilmEnergySolver {
         let (mut sub, mut sup) = (vec![0.0; nl], vec![0.0; nl]);
         let mut rank_u = vec![0.0; nl];
         let mut column = vec![0.0; nl];
+        let (mut diag_copy, mut z) = (vec![0.0; nl], vec![0.0; nl]);
         while sweeps < self.max_sweeps && change > self.tol {
             change = 0.0;
             let forward = sweeps % 2 == 0;
@@ -408,11 +409,10 @@ impl FilmEnergySolver {
                             rhs[l] += 2.0 * g * tb;
                         }
                     }
-                    let diag_copy = diag.clone();
+                    diag_copy.copy_from_slice(&diag);
                     thomas(&sub, &mut diag, &sup, &mut rhs, &mut column);
                     if rank_u.iter().any(|&u| u > 0.0) {
                         diag.copy_from_slice(&diag_copy);
-                        let mut z = vec![0.0; nl];
                         thomas(&sub, &mut diag, &sup, &mut rank_u, &mut z);
                         let wx = column.iter().sum::<f64>() / nl as f64;
                         let wz = z.iter().sum::<f64>() / nl as f64;
