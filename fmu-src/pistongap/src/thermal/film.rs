@@ -112,7 +112,9 @@ impl Linearized {
     /// farther than `over` from where it last was.
     fn at(&mut self, temp: f64, over: f64, mu: impl Fn(f64) -> f64) -> (f64, f64) {
         const DT: f64 = 0.01;
-        if !((temp - self.t).abs() <= over) {
+        // Also where `t` is NaN (not yet evaluated).
+        let near = (temp - self.t).abs() <= over;
+        if !near {
             let (a, b) = (mu(temp), mu(temp + DT));
             *self = Self {
                 t: temp,
