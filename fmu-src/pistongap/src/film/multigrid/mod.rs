@@ -911,9 +911,7 @@ impl Multigrid {
             let old = std::mem::replace(&mut self.levels[0].a, a);
             self.retire(old);
             self.levels[0].refresh();
-            self.inv_diag.clear();
-            let fine = &self.levels[0];
-            self.inv_diag.extend(fine.diag.iter().map(|d| 1.0 / d));
+            set_inverse(&mut self.inv_diag, &self.levels[0].diag);
             return Ok(());
         }
         let mut diag = match self.current.take() {
@@ -924,14 +922,13 @@ impl Multigrid {
             None => Vec::with_capacity(a.len()),
         };
         a.diagonals_into(&mut diag);
-        self.inv_diag.clear();
-        self.inv_diag.extend(diag.iter().map(|d| 1.0 / d));
+        set_inverse(&mut self.inv_diag, &diag);
         self.current = Some((a, diag));
         self.stale_uses += 1;
         Ok(())
     }
 
-    /// Storage of an operator on this grid that the hierarchy no longer needs (the last one a
+    /// Storage of an operator on this grid that the hierarchy no longer needs (one that a
     /// newer operator replaced), for the next operator to be written into.
     pub fn take_spare(&mut self) -> Option<FivePoint> {
         self.spares.pop()
@@ -975,9 +972,7 @@ impl Multigrid {
             coarse[0].refresh();
         }
         self.coarse = coarsest_factor(self.levels.last().expect("one level"))?;
-        self.inv_diag.clear();
-        let fine = &self.levels[0];
-        self.inv_diag.extend(fine.diag.iter().map(|d| 1.0 / d));
+        set_inverse(&mut self.inv_diag, &self.levels[0].diag);
         Ok(())
     }
 
@@ -1341,6 +1336,12 @@ impl Multigrid {
         std::mem::swap(&mut fine.b, r);
         std::mem::swap(&mut fine.x, z);
     }
+}
+
+/// `inv = 1 / diag` elementwise, reusing `inv`'s storage.
+fn set_inverse(inv: &mut Vec<f64>, diag: &[f64]) {
+    inv.clear();
+    inv.extend(diag.iter().map(|d| 1.0 / d));
 }
 
 /// The conjugate-gradient update `x += alpha d`, `r -= alpha q`, returning the largest
