@@ -11,6 +11,12 @@
 //!   two balances, the storage term takes the second-order backward difference (BDF2), and
 //!   each step is chosen from the last one's error estimate ([`PistonGapModel::control_step`]).
 //!
+//! `axis_scheme` sets the axis' scheme apart from the steps: Adams–Bashforth with fixed steps
+//! is nearer the limit of fine steps than Euler in a rigid revolution (uniform 0.5° steps
+//! as near as Euler's 0.25° / 0.1°), but with half Euler's region of stability it makes the
+//! revolutions of a thin film less repeatable, which the heat model's settling needs
+//! (docs/decisions.md).
+//!
 //! The last step of a communication step is shortened to land on the communication point
 //! (adaptive: two equal steps where one and a bit would remain); at standstill the step is
 //! `time_step_max` and grows once the axis settles. Inputs are held constant over a
@@ -42,15 +48,15 @@ use crate::motion::balance::{
     self, Balance, BalanceContact, BalanceProblem, NewtonSettings, PressureResponse,
 };
 use crate::motion::chamber::{Chamber, ChamberFlow, ChamberModel, ChamberState, Ports};
-use crate::motion::contact::ContactLaw;
+use crate::motion::contact::{AxisStep, ContactLaw};
 use crate::motion::kinematics::{GapExtent, gap_length_range, piston_motion};
 use crate::motion::loads::{LoadCase, external_loads};
 use crate::numerics::anderson::Anderson;
 use crate::params::in_range;
 use crate::params::{AUTO_MULTIGRID_CELLS, AUTO_MULTIGRID_SIDE, PressureSolverKind, PressureStop};
 use crate::params::{
-    BushingSupport, CorrectionMethod, HdModel, ModelMode, NeighbourPressure, Parameters,
-    SettleChamber, TimeStepping,
+    AxisScheme, BushingSupport, CorrectionMethod, HdModel, ModelMode, NeighbourPressure,
+    Parameters, SettleChamber, TimeStepping,
 };
 use crate::sensors::{self, AtHole, FilmAtHoles, SENSORS};
 use crate::solids::block_mesh::BORES;
@@ -544,6 +550,9 @@ struct StepStart {
     older_ratio: Option<f64>,
     /// The integrated HD model's leaves then.
     leaves: Vec<LeafPressure>,
+    /// How the step after the balance will move the axis (the linear correction's
+    /// end-of-step film).
+    axis_step: AxisStep,
 }
 
 /// Work counters, for benchmarks and the log.
@@ -1326,6 +1335,16 @@ impl PistonGapModel {
         if start.older_ratio.is_some() {
             start.older.clone_from(&self.state.pressure_older);
         }
+        // The step after this balance continues the line from the velocities that the step
+        // before it started from (`advance` keeps them as its history).
+        let v_before = Vec4::from(self.state.e_dot);
+        start.axis_step = match dt_back.and_then(|db| self.adams_bashforth_ratio(inputs, dt, db)) {
+            Some(r) => AxisStep {
+                scale: 1.0 + 0.5 * r,
+                offset: v_before * (-0.5 * r),
+            },
+            None => AxisStep::default(),
+        };
         let result = self.balance_from(inputs, dt, dt_back, &start, false);
         self.start = start;
         result
@@ -1351,9 +1370,32 @@ impl PistonGapModel {
         start.void.clone_from(&self.state.void_before);
         start.leaves.clone_from(&self.state.hd_leaves_before);
         start.older_ratio = None;
+        // The next step's history shifts with the velocities' jump (see `advance`): it keeps
+        // the trend of the velocities held until now.
+        let s = &self.state;
+        start.axis_step = match self.adams_bashforth_ratio(inputs, dt, s.dt_prev) {
+            Some(r) => AxisStep {
+                scale: 1.0,
+                offset: (Vec4::from(s.e_dot) - Vec4::from(s.e_dot_prev)) * (0.5 * r),
+            },
+            None => AxisStep::default(),
+        };
         let result = self.balance_from(inputs, dt, Some(self.state.dt_last), &start, true);
         self.start = start;
         result
+    }
+
+    /// The ratio `r` of a step `dt` to the step `dt_before` before it where the axis moves by
+    /// Adams–Bashforth over both (`axis_scheme`, at a shaft speed above zero, the step
+    /// before known); `None`: Euler.
+    fn adams_bashforth_ratio(&self, inputs: &Inputs, dt: f64, dt_before: f64) -> Option<f64> {
+        let omega = inputs.shaft_speed;
+        let second_order = match self.params.numerics.axis_scheme {
+            AxisScheme::Auto => self.adaptive(omega),
+            AxisScheme::AdamsBashforth => true,
+            AxisScheme::Euler => false,
+        };
+        (second_order && omega > 0.0 && dt_before > 0.0).then(|| dt / dt_before)
     }
 
     /// The ratio of the step `dt_back` to the one before, where the storage term takes the
@@ -1732,6 +1774,7 @@ impl PistonGapModel {
             (CorrectionMethod::Linear, _) => BalanceContact::Implicit {
                 law: &self.contact,
                 dt,
+                step: start.axis_step,
             },
             (_, Some(sigma)) => {
                 let (f, cells) = ContactLaw::force_of_stress(&inst.grid, sigma);
@@ -1836,7 +1879,7 @@ impl PistonGapModel {
             let sigma = |k: usize| match (law.method, contact_stress) {
                 (CorrectionMethod::Linear, _) => {
                     let w = grid.reduction_weights(k % grid.n_circ, k / grid.n_circ);
-                    law.end_of_step_stress(h[k], &w, &e_dot, dt)
+                    law.end_of_step_stress(h[k], &w, &start.axis_step.velocity(&e_dot), dt)
                 }
                 (_, Some(sigma)) => sigma[k],
                 (_, None) => law.stress(h[k]),
@@ -2475,10 +2518,11 @@ impl PistonGapModel {
             let mut before_step = (retries || rejects).then(|| (self.before_retry(), chamber_flow));
             let extent = self.extent(&start);
             let v_now = Vec4::from(self.state.e_dot);
-            let history = (adaptive && self.state.dt_prev > 0.0)
-                .then(|| (Vec4::from(self.state.e_dot_prev), dt / self.state.dt_prev));
-            // Explicit Euler, or with adaptive steps Adams–Bashforth over the last two
-            // balances (variable step: `v + r/2 (v - v_prev)`, `r` the ratio of the steps).
+            let history = self
+                .adams_bashforth_ratio(&start, dt, self.state.dt_prev)
+                .map(|r| (Vec4::from(self.state.e_dot_prev), r));
+            // Adams–Bashforth over the last two balances (variable step: `v + r/2 (v -
+            // v_prev)`, `r` the ratio of the steps), or explicit Euler.
             let v_step = match history {
                 Some((v_prev, r)) => v_now + (v_now - v_prev) * (0.5 * r),
                 None => v_now,
@@ -2568,6 +2612,11 @@ impl PistonGapModel {
                 }
             }
             rejections = 0;
+            if !adaptive && !standstill {
+                // The history of the next step (adaptive steps keep it in `control_step`).
+                self.state.e_dot_prev = v_now.into();
+                self.state.dt_prev = dt;
+            }
             self.heat(inputs, &inst, dt, &mut report)?;
             // Trapezoidal integrals over the internal step.
             let now = (b.gap.q_case, b.gap.p_loss(), b.gap.friction_force);

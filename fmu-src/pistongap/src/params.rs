@@ -599,18 +599,31 @@ pub enum BalanceSolver {
 /// How the internal time steps are chosen (physics.md §10).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum TimeStepping {
-    /// Fixed shaft-angle steps (`angle_step`, `angle_step_dead_centre` near the dead centres);
-    /// the axis moves by explicit Euler with the velocities of the last balance (thesis
-    /// §2.1.4).
+    /// Fixed shaft-angle steps (`angle_step`, `angle_step_dead_centre` within
+    /// `dead_centre_zone` of the dead centres).
     #[default]
     Fixed,
-    /// Steps that follow an estimate of the local error of the axis motion: the axis moves by
-    /// the second-order Adams–Bashforth formula over the last two balances' velocities; the
-    /// next balance tells how far the velocity left the straight line of the last two (the
-    /// difference of the Adams–Bashforth and the trapezoidal step, Milne's device), and the
-    /// next step is the one that holds that error at `step_tol`, between `angle_step_min` and
+    /// Steps that follow an estimate of the local error of the axis motion: the next balance
+    /// tells how far the velocity left the straight line of the last two (the difference of
+    /// the Adams–Bashforth and the trapezoidal step, Milne's device), and the next step is the
+    /// one that holds that error at `step_tol`, between `angle_step_min` and
     /// `angle_step_max`.
     Adaptive,
+}
+
+/// How an internal step moves the piston's axis from the balances' velocities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum AxisScheme {
+    /// Euler with fixed steps, Adams–Bashforth with adaptive ones.
+    #[default]
+    Auto,
+    /// Second-order Adams–Bashforth over the last two balances' velocities (variable step:
+    /// `v + r/2 (v - v_prev)`, `r` the ratio of the step to the one before); the first step
+    /// after a start or a standstill is Euler's. Its region of stability is half Euler's:
+    /// with fixed steps it suits rigid runs, not the heat model's settling (docs/decisions.md).
+    AdamsBashforth,
+    /// Explicit Euler with the last balance's velocities (thesis §2.1.4): first order.
+    Euler,
 }
 
 /// Grid size from which `PressureSolverKind::Auto` uses multigrid: one revolution of the
@@ -688,6 +701,8 @@ pub struct Numerics {
     pub reuse_jacobian: bool,
     #[serde(default)]
     pub time_stepping: TimeStepping,
+    #[serde(default)]
+    pub axis_scheme: AxisScheme,
     /// Adaptive steps: the local error of the axis position per internal step they hold, m.
     #[serde(default = "step_tol")]
     pub step_tol: f64,
@@ -747,6 +762,7 @@ impl Default for Numerics {
             pressure_stop: PressureStop::Error,
             reuse_jacobian: reuse_jacobian(),
             time_stepping: TimeStepping::Fixed,
+            axis_scheme: AxisScheme::Auto,
             step_tol: step_tol(),
             step_reject: step_reject(),
             angle_step_min: angle_step_min(),

@@ -2152,3 +2152,43 @@ fn the_pressure_response_starts_the_trial_solves_near_their_solutions() {
         assert_eq!(again.outputs(), want);
     }
 }
+
+/// The axis schemes' order with fixed steps: 30° from the start at held inputs (200 bar, no
+/// contact), the axis' end position against steps twenty times finer. Adams–Bashforth's error
+/// falls about fourfold when the step halves, Euler's about twofold.
+#[test]
+fn adams_bashforth_moves_the_axis_to_second_order() {
+    use pistongap::params::AxisScheme;
+    let omega = 2500.0 * PI / 30.0;
+    let inputs = Inputs {
+        shaft_speed: omega,
+        p_dc: 200e5,
+        swash_angle: 0.2,
+        ..Inputs::default()
+    };
+    let end = |scheme: AxisScheme, step_deg: f64| {
+        let mut params = Parameters::default();
+        params.numerics.n_circ = 24;
+        params.numerics.n_axial = 12;
+        params.numerics.axis_scheme = scheme;
+        params.numerics.angle_step = step_deg.to_radians();
+        params.numerics.angle_step_dead_centre = step_deg.to_radians();
+        // The balances' scatter well below the steps' error.
+        params.numerics.newton_tol = 1e-6;
+        let mut m = PistonGapModel::new(params).unwrap();
+        m.initialize(&inputs).unwrap();
+        m.do_step(30f64.to_radians() / omega, &inputs).unwrap();
+        m.state().axis.e
+    };
+    let error = |a: [f64; 4], b: [f64; 4]| (0..4).fold(0.0f64, |m, q| m.max((a[q] - b[q]).abs()));
+    let limit = end(AxisScheme::AdamsBashforth, 0.025);
+    let ratio = |scheme| {
+        let [coarse, fine] = [1.0, 0.5].map(|step| error(end(scheme, step), limit));
+        eprintln!("{scheme:?}: error {coarse:.3e} m at 1°, {fine:.3e} m at 0.5°");
+        coarse / fine
+    };
+    let (ab, euler) = (ratio(AxisScheme::AdamsBashforth), ratio(AxisScheme::Euler));
+    eprintln!("error ratio per halving: Adams-Bashforth {ab:.2}, Euler {euler:.2}");
+    assert!(ab > 3.0, "Adams-Bashforth {ab}");
+    assert!((1.6..2.5).contains(&euler), "Euler {euler}");
+}

@@ -46,16 +46,20 @@ use crate::film::forces::{self, GapResult};
 use crate::film::reynolds::{CellProperties, FlowConditions, ReynoldsSolver, SolveStats};
 use crate::grid::GapGrid;
 use crate::hd::integrated::{RefinedSummary, Refinement};
-use crate::motion::contact::ContactLaw;
+use crate::motion::contact::{AxisStep, ContactLaw};
 use crate::motion::loads::ExternalLoads;
 use crate::params::BalanceSolver;
 
 /// The correction force in the balance.
 #[derive(Debug, Clone, Copy)]
 pub enum BalanceContact<'a> {
-    /// The linear method's stress of the end-of-step film, over the step `dt` (s): it depends
-    /// on the axis velocities.
-    Implicit { law: &'a ContactLaw, dt: f64 },
+    /// The linear method's stress of the end-of-step film, over the step `dt` (s) that moves
+    /// the axis as `step` says: it depends on the axis velocities.
+    Implicit {
+        law: &'a ContactLaw,
+        dt: f64,
+        step: AxisStep,
+    },
     /// A force fixed during the balance (iterative method: the force of its stress field;
     /// velocity method: none), with its cells in contact.
     Given(Vec4, usize),
@@ -228,7 +232,9 @@ fn evaluate_at(
     );
     let loads = (problem.loads)(gap.friction_force);
     let (contact, contact_cells) = match problem.contact {
-        BalanceContact::Implicit { law, dt } => law.force(problem.grid, problem.film, e_dot, dt),
+        BalanceContact::Implicit { law, dt, step } => {
+            law.force(problem.grid, problem.film, &step.velocity(e_dot), dt)
+        }
         BalanceContact::Given(f, cells) => (f, cells),
     };
     Ok(Evaluation {

@@ -18,6 +18,33 @@ use crate::film::Film;
 use crate::grid::GapGrid;
 use crate::params::{ContactParams, CorrectionMethod};
 
+/// The axis velocities of the next internal step as a function of a balance's velocities
+/// `e_dot`: `scale e_dot + offset` (Euler's step: `e_dot`; Adams–Bashforth's:
+/// `(1 + r/2) e_dot - r/2 v_prev`). The linear correction's end-of-step film is the film that
+/// step reaches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AxisStep {
+    pub scale: f64,
+    pub offset: Vec4,
+}
+
+impl Default for AxisStep {
+    /// Euler's step: the balance's velocities themselves.
+    fn default() -> Self {
+        Self {
+            scale: 1.0,
+            offset: Vec4::zeros(),
+        }
+    }
+}
+
+impl AxisStep {
+    /// The step's velocities for the balance's `e_dot`.
+    pub fn velocity(&self, e_dot: &Vec4) -> Vec4 {
+        e_dot * self.scale + self.offset
+    }
+}
+
 /// The correction-stress law of one piston–bore pair.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactLaw {
@@ -51,8 +78,8 @@ impl ContactLaw {
     }
 
     /// Correction force 4-vector for the film `h + dt dh/dt`, with `dh/dt` the rigid squeeze
-    /// of axis velocities `e_dot` (`dt = 0`: the film as it is). Also returns the number of
-    /// cells in contact.
+    /// of axis velocities `e_dot` (the step's, [`AxisStep::velocity`]; `dt = 0`: the film as
+    /// it is). Also returns the number of cells in contact.
     pub fn force(&self, grid: &GapGrid, film: &Film, e_dot: &Vec4, dt: f64) -> (Vec4, usize) {
         let mut cells = 0;
         let f = integrate(grid, |k, w| {
