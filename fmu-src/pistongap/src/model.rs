@@ -1425,8 +1425,7 @@ impl PistonGapModel {
         self.hd_layout = None;
         let mut inst = self.instant(inputs);
         let result = if self.deformation.is_none() {
-            let film = inst.film.clone();
-            self.balance_on(inputs, &inst, &film, None, dt, dt_back, start)
+            self.balance_on(inputs, &inst, &inst.film, None, dt, dt_back, start)
         } else {
             self.pressure_deformation_loop(inputs, &mut inst, dt, dt_back, start, again)
         };

@@ -299,12 +299,11 @@ impl Floor {
         let mut changed = false;
         for k in 0..self.topology.len() {
             let now = if self.active[k] {
-                let tol_k = if final_tol > 0.0 {
-                    tol_l.max(accuracy * p_scale * op.diagonal(k))
-                } else {
-                    tol_l
-                };
-                lambda[k] - b[k] > -tol_k
+                // The cell's own tolerance (its diagonal) only where the common one does not
+                // already keep it: it is never the smaller.
+                let excess = lambda[k] - b[k];
+                excess > -tol_l
+                    || (final_tol > 0.0 && excess > -(accuracy * p_scale * op.diagonal(k)))
             } else {
                 p[k] < p_cav - tol_p
             };

@@ -81,12 +81,21 @@ impl ContactLaw {
     /// of axis velocities `e_dot` (the step's, [`AxisStep::velocity`]; `dt = 0`: the film as
     /// it is). Also returns the number of cells in contact.
     pub fn force(&self, grid: &GapGrid, film: &Film, e_dot: &Vec4, dt: f64) -> (Vec4, usize) {
+        // A step closes no film by more than `dt sum |e_dot_q|` (every weight is at most 1):
+        // thicker cells carry no stress (with a margin for round-off).
+        let reach = dt.abs() * e_dot.iter().map(|v| v.abs()).sum::<f64>();
+        let open = self.h_min + 1.001 * reach;
+        let h = &film.h.values;
         let mut cells = 0;
-        let f = integrate(grid, |k, w| {
-            let sigma = self.end_of_step_stress(film.h.values[k], &w, e_dot, dt);
-            cells += usize::from(sigma > 0.0);
-            sigma
-        });
+        let f = integrate_where(
+            grid,
+            |k| h[k] < open,
+            |k, w| {
+                let sigma = self.end_of_step_stress(h[k], &w, e_dot, dt);
+                cells += usize::from(sigma > 0.0);
+                sigma
+            },
+        );
         (f, cells)
     }
 
@@ -115,14 +124,27 @@ impl ContactLaw {
 
 /// `F_q = -sum_k sigma_k w_q(k) A` over the cells (2.5): the stress pushes the piston away from
 /// the wall, against the eccentricity that closes the film.
-fn integrate(grid: &GapGrid, mut sigma: impl FnMut(usize, [f64; 4]) -> f64) -> Vec4 {
+fn integrate(grid: &GapGrid, sigma: impl FnMut(usize, [f64; 4]) -> f64) -> Vec4 {
+    integrate_where(grid, |_| true, sigma)
+}
+
+/// [`integrate`] over the cells where `candidate` holds (the others carry no stress).
+fn integrate_where(
+    grid: &GapGrid,
+    candidate: impl Fn(usize) -> bool,
+    mut sigma: impl FnMut(usize, [f64; 4]) -> f64,
+) -> Vec4 {
     let area = grid.cell_area();
     let trig = grid.column_trig();
     let mut f = Vec4::zeros();
     for j in 0..grid.n_axial {
         for (i, &column) in trig.iter().enumerate() {
+            let k = grid.index(i, j);
+            if !candidate(k) {
+                continue;
+            }
             let w = grid.weights(column, j);
-            let s = sigma(grid.index(i, j), w);
+            let s = sigma(k, w);
             if s > 0.0 {
                 for q in 0..4 {
                     f[q] -= s * w[q] * area;

@@ -403,6 +403,9 @@ impl Level {
 
     #[inline(always)]
     fn factor_lines_body(&mut self) {
+        if self.lines == Lines::Axial {
+            return self.factor_axial_lines();
+        }
         let (n_lines, len) = self.shape();
         let periodic = self.lines == Lines::Circumferential && len > 2;
         if periodic {
@@ -446,6 +449,35 @@ impl Level {
         }
     }
 
+    /// [`Self::factor_lines`] for the axial lines (not periodic): all columns at once, row by
+    /// row, with the arithmetic of each cell as for a single line.
+    #[inline(always)]
+    fn factor_axial_lines(&mut self) {
+        let (nx, ny) = (self.a.nx, self.a.ny);
+        for j in 0..ny {
+            let row = j * nx..(j + 1) * nx;
+            let (d, up) = (&self.diag[row.clone()], &self.a.north[row.clone()]);
+            let (done, rest) = self.upper.split_at_mut(j * nx);
+            let (upper, inv_pivot) = (&mut rest[..nx], &mut self.inv_pivot[row]);
+            let top = j + 1 == ny;
+            if j == 0 {
+                for i in 0..nx {
+                    let pivot = d[i];
+                    inv_pivot[i] = 1.0 / pivot;
+                    upper[i] = if top { 0.0 } else { -up[i] } / pivot;
+                }
+            } else {
+                let (below, prev_upper) =
+                    (&self.a.north[(j - 1) * nx..j * nx], &done[(j - 1) * nx..]);
+                for i in 0..nx {
+                    let pivot = d[i] - -below[i] * prev_upper[i];
+                    inv_pivot[i] = 1.0 / pivot;
+                    upper[i] = if top { 0.0 } else { -up[i] } / pivot;
+                }
+            }
+        }
+    }
+
     /// Solves `T' y = rhs` for line `l` in place with the stored factorisation.
     #[inline(always)]
     fn solve_line(&self, l: usize, y: &mut [f64]) {
@@ -476,12 +508,34 @@ impl Level {
         }
     }
 
+    /// A forward sweep from `x = 0` ([`Self::smooth`] after zeroing `x`): the first colour of
+    /// the axial lines reads no neighbour (all zero), so `x` need not be zeroed first.
+    #[inline(always)]
+    fn smooth_from_zero(&mut self) {
+        match self.lines {
+            Lines::Axial => {
+                self.smooth_axial_lines::<true>(0);
+                self.smooth_axial(1);
+            }
+            Lines::Circumferential => {
+                self.x.iter_mut().for_each(|v| *v = 0.0);
+                self.smooth_circumferential(true);
+            }
+        }
+    }
+
     /// Relaxes all axial lines (columns) of one colour at once, row by row (zebra order:
     /// even columns, then odd ones, so that a column's neighbours are of the other colour;
     /// with an odd count the first and last column are both even and see each other's old
     /// values).
     #[inline(always)]
     fn smooth_axial(&mut self, colour: usize) {
+        self.smooth_axial_lines::<false>(colour)
+    }
+
+    /// [`Self::smooth_axial`]; `FROM_ZERO`: as if `x` were zero (its old values are not read).
+    #[inline(always)]
+    fn smooth_axial_lines<const FROM_ZERO: bool>(&mut self, colour: usize) {
         let (nx, ny) = (self.a.nx, self.a.ny);
         let topo = self.a.topology();
         let a = &self.a;
@@ -494,6 +548,9 @@ impl Level {
             let (done, rest) = y.split_at_mut(j * nx);
             let yr = &mut rest[..nx];
             let coupling = |i: usize| {
+                if FROM_ZERO {
+                    return br[i];
+                }
                 let (w, e) = (topo.west_column(i), topo.east_column(i));
                 br[i] + er[i] * xr[e] + er[w] * xr[w]
             };
@@ -693,6 +750,65 @@ fn aggregate(nx: usize, ny: usize) -> Option<(usize, usize, Vec<usize>)> {
         })
         .collect();
     Some((nxc, nyc, parent))
+}
+
+/// Whether `coarse` halves `fine` around the circumference and along the axis ([`aggregate`]).
+#[inline(always)]
+fn halved(fine: &Level, coarse: &Level) -> (bool, bool) {
+    (coarse.a.nx != fine.a.nx, coarse.a.ny != fine.a.ny)
+}
+
+/// The coarse right-hand side `Pᵀ r` of the fine residual: each aggregate sums its free cells'
+/// residuals, row by row (in each aggregate in the order of the cells' indices, as a loop over
+/// the cells through [`Level::parent`] would add them).
+#[inline(always)]
+fn restrict(fine: &Level, coarse: &mut Level) {
+    let ((cx, cy), nx, nxc) = (halved(fine, coarse), fine.a.nx, coarse.a.nx);
+    for j in 0..fine.a.ny {
+        let jc = if cy { j / 2 } else { j };
+        // The first fine row of an aggregate row starts its sums.
+        let first = !cy || j % 2 == 0;
+        let cb = &mut coarse.b[jc * nxc..(jc + 1) * nxc];
+        let (r, fixed) = (
+            &fine.res[j * nx..(j + 1) * nx],
+            &fine.a.fixed[j * nx..(j + 1) * nx],
+        );
+        let free = |i: usize| if fixed[i] { 0.0 } else { r[i] };
+        let add = |c: &mut f64, v: f64| *c = if first { v } else { *c + v };
+        if cx {
+            for (ic, c) in cb.iter_mut().enumerate().take(nx / 2) {
+                add(c, free(2 * ic));
+                *c += free(2 * ic + 1);
+            }
+            if nx % 2 == 1 {
+                add(&mut cb[nx / 2], free(nx - 1));
+            }
+        } else {
+            for (i, c) in cb.iter_mut().enumerate() {
+                add(c, free(i));
+            }
+        }
+    }
+}
+
+/// The over-corrected coarse correction `x += OVER_CORRECTION P x_c` on the free cells, row by
+/// row.
+#[inline(always)]
+fn prolong(coarse: &Level, fine: &mut Level) {
+    let ((cx, cy), nx, nxc) = (halved(fine, coarse), fine.a.nx, coarse.a.nx);
+    for j in 0..fine.a.ny {
+        let jc = if cy { j / 2 } else { j };
+        let xc = &coarse.x[jc * nxc..(jc + 1) * nxc];
+        let (x, fixed) = (
+            &mut fine.x[j * nx..(j + 1) * nx],
+            &fine.a.fixed[j * nx..(j + 1) * nx],
+        );
+        let parent_of = |i: usize| if cx { i / 2 } else { i };
+        for (i, (xi, &f)) in x.iter_mut().zip(fixed).enumerate() {
+            let c = OVER_CORRECTION * xc[parent_of(i)];
+            *xi += if f { 0.0 } else { c };
+        }
+    }
 }
 
 /// The Galerkin operator `Pᵀ A P` of the piecewise-constant prolongation: faces inside an
@@ -1001,23 +1117,23 @@ impl Multigrid {
         let sweeps = self.sweeps;
         {
             let lv = &mut self.levels[l];
+            let mut done = 0;
             if zero_start {
-                lv.x.iter_mut().for_each(|v| *v = 0.0);
+                if sweeps > 0 {
+                    lv.smooth_from_zero();
+                    done = 1;
+                } else {
+                    lv.x.iter_mut().for_each(|v| *v = 0.0);
+                }
             }
-            for _ in 0..sweeps {
+            for _ in done..sweeps {
                 lv.smooth(true);
             }
             self.work_units += sweeps as f64 * lv.len() as f64 / n_fine;
             lv.a.residual_with(&lv.diag, &lv.x, &lv.b, &mut lv.res);
         }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
-        let (lv, cv) = (&mut fine[l], &mut coarse[0]);
-        cv.b.iter_mut().for_each(|v| *v = 0.0);
-        for k in 0..lv.len() {
-            if !lv.a.fixed[k] {
-                cv.b[lv.parent[k]] += lv.res[k];
-            }
-        }
+        restrict(&fine[l], &mut coarse[0]);
         let gamma = if l + 2 == self.levels.len() {
             1
         } else {
@@ -1027,12 +1143,8 @@ impl Multigrid {
             self.cycle(l + 1, c == 0);
         }
         let (fine, coarse) = self.levels.split_at_mut(l + 1);
-        let (lv, cv) = (&mut fine[l], &coarse[0]);
-        for k in 0..lv.len() {
-            if !lv.a.fixed[k] {
-                lv.x[k] += OVER_CORRECTION * cv.x[lv.parent[k]];
-            }
-        }
+        let lv = &mut fine[l];
+        prolong(&coarse[0], lv);
         for _ in 0..sweeps {
             lv.smooth(false);
         }
