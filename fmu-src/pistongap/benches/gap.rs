@@ -439,7 +439,7 @@ fn revolution_with(
 /// 0.025°): internal steps, solves and the outputs' deviation; and the held tube's deformed
 /// revolution with the fixed and the adaptive default.
 fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
-    use pistongap::params::{CorrectionMethod, TimeStepping};
+    use pistongap::params::{AxisScheme, CorrectionMethod, TimeStepping};
     let inputs = if ramped {
         ", the chamber pressure along its derivative"
     } else {
@@ -454,6 +454,14 @@ fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
             p.numerics.angle_step = angle.to_radians();
             p.numerics.angle_step_dead_centre = dead_centre.to_radians();
             p.numerics.reuse_jacobian = reuse;
+        }
+    };
+    // Uniform fixed steps, the axis by Adams–Bashforth.
+    let fixed_second_order = |angle: f64| {
+        move |p: &mut Parameters| {
+            fixed(angle, angle, true)(p);
+            p.numerics.dead_centre_zone = 0.0;
+            p.numerics.axis_scheme = AxisScheme::AdamsBashforth;
         }
     };
     let adaptive = |tol: f64| {
@@ -476,7 +484,7 @@ fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
         }
     };
     type Setting<'a> = (&'a str, &'a str, &'a dyn Fn(&mut Parameters));
-    let runs: [Setting; 12] = [
+    let runs: [Setting; 15] = [
         (
             "rigid",
             "0.025° everywhere, second order (the limit)",
@@ -489,6 +497,16 @@ fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
             "fixed 0.25° / 0.1° (default)",
             &fixed(0.25, 0.1, true),
         ),
+        (
+            "rigid",
+            "fixed 0.25°, Adams–Bashforth",
+            &fixed_second_order(0.25),
+        ),
+        (
+            "rigid",
+            "fixed 0.5°, Adams–Bashforth",
+            &fixed_second_order(0.5),
+        ),
         ("rigid", "adaptive, 3 nm", &adaptive(3e-9)),
         ("rigid", "adaptive, 1 nm", &adaptive(1e-9)),
         ("rigid", "adaptive, 0.5 nm", &adaptive(0.5e-9)),
@@ -499,6 +517,10 @@ fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
         }),
         ("held tube, linear", "fixed 0.25° / 0.1°", &|p| {
             fixed(0.25, 0.1, true)(p);
+            held_tube(p);
+        }),
+        ("held tube, linear", "fixed 0.5°, Adams–Bashforth", &|p| {
+            fixed_second_order(0.5)(p);
             held_tube(p);
         }),
         ("held tube, linear", "adaptive, 1 nm", &|p| {
