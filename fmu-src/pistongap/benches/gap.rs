@@ -519,10 +519,14 @@ fn time_steps((n_circ, n_axial): (usize, usize), ramped: bool) {
             fixed(0.25, 0.1, true)(p);
             held_tube(p);
         }),
-        ("held tube, linear", "fixed 0.5°, Adams–Bashforth", &|p| {
-            fixed_second_order(0.5)(p);
-            held_tube(p);
-        }),
+        (
+            "held tube, linear",
+            "fixed 0.5°, Adams–Bashforth",
+            &|p| {
+                fixed_second_order(0.5)(p);
+                held_tube(p);
+            },
+        ),
         ("held tube, linear", "adaptive, 1 nm", &|p| {
             adaptive(1e-9)(p);
             held_tube(p);

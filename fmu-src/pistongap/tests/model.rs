@@ -93,6 +93,19 @@ fn film_pressures_beyond_the_fluid_models_range_are_reported() {
     assert!(constant.is_empty());
 }
 
+/// Held inputs of the tests that count internal steps: 2500 rpm, 200 bar in the chamber, a
+/// 0.2 rad swash plate; and the shaft speed, rad/s.
+fn held_at_200_bar() -> (Inputs, f64) {
+    let omega = 2500.0 * PI / 30.0;
+    let inputs = Inputs {
+        shaft_speed: omega,
+        p_dc: 200e5,
+        swash_angle: 0.2,
+        ..Inputs::default()
+    };
+    (inputs, omega)
+}
+
 #[test]
 fn communication_steps_of_any_size_land_on_the_communication_point() {
     let mut params = Parameters::default();
@@ -101,13 +114,7 @@ fn communication_steps_of_any_size_land_on_the_communication_point() {
     // Fixed uniform 0.25° steps here (no refinement at the dead centres), to count them.
     params.numerics.time_stepping = TimeStepping::Fixed;
     params.numerics.dead_centre_zone = 0.0;
-    let omega = 2500.0 * PI / 30.0;
-    let inputs = Inputs {
-        shaft_speed: omega,
-        p_dc: 200e5,
-        swash_angle: 0.2,
-        ..Inputs::default()
-    };
+    let (inputs, omega) = held_at_200_bar();
     let mut a = PistonGapModel::new(params).unwrap();
     a.initialize(&inputs).unwrap();
     // 10° in one step of 40 internal steps (0.25°), or in steps that do not divide it.
@@ -2159,13 +2166,7 @@ fn the_pressure_response_starts_the_trial_solves_near_their_solutions() {
 #[test]
 fn adams_bashforth_moves_the_axis_to_second_order() {
     use pistongap::params::AxisScheme;
-    let omega = 2500.0 * PI / 30.0;
-    let inputs = Inputs {
-        shaft_speed: omega,
-        p_dc: 200e5,
-        swash_angle: 0.2,
-        ..Inputs::default()
-    };
+    let (inputs, omega) = held_at_200_bar();
     let end = |scheme: AxisScheme, step_deg: f64| {
         let mut params = Parameters::default();
         params.numerics.n_circ = 24;
