@@ -181,25 +181,23 @@ impl Floor {
         for (b, c) in a.boundary[(ny - 1) * nx..].iter_mut().zip(&op.c_case) {
             *b += c;
         }
-        let free = |k: usize| !self.active[k];
+        let open = |fixed_a: bool, fixed_b: bool, c: f64| if fixed_a || fixed_b { 0.0 } else { c };
         for j in 0..ny {
-            let row = j * nx;
-            for i in 0..nx {
-                let k = row + i;
-                let east = row + topo.east_column(i);
-                a.east[k] = if free(k) && free(east) {
-                    op.c_east[k]
-                } else {
-                    0.0
-                };
+            let row = j * nx..(j + 1) * nx;
+            let (fixed, c, east) = (
+                &self.active[row.clone()],
+                &op.c_east[row.clone()],
+                &mut a.east[row],
+            );
+            // The faces inside the row, then the periodic one from its last cell to its first.
+            for i in 0..nx - 1 {
+                east[i] = open(fixed[i], fixed[i + 1], c[i]);
             }
+            east[nx - 1] = open(fixed[nx - 1], fixed[topo.east_column(nx - 1)], c[nx - 1]);
         }
-        for k in 0..(ny - 1) * nx {
-            a.north[k] = if free(k) && free(k + nx) {
-                op.c_north[k]
-            } else {
-                0.0
-            };
+        let (below, above) = (&self.active[..(ny - 1) * nx], &self.active[nx..]);
+        for (k, n) in a.north[..(ny - 1) * nx].iter_mut().enumerate() {
+            *n = open(below[k], above[k], op.c_north[k]);
         }
         a.north[(ny - 1) * nx..].fill(0.0);
         // A face between a free and a fixed cell goes to the free cell's diagonal.
@@ -384,10 +382,9 @@ impl Floor {
         stop: Stop,
     ) -> Result<(), ModelError> {
         if let (PressureSolver::Multigrid { .. }, Some(mg)) = (self.method, self.mg.as_mut()) {
-            for (k, pk) in p.iter_mut().enumerate() {
-                if self.active[k] || !pk.is_finite() {
-                    *pk = rb[k];
-                }
+            for ((pk, &active), &fixed) in p.iter_mut().zip(&self.active).zip(rb) {
+                let keep = !active && pk.is_finite();
+                *pk = if keep { *pk } else { fixed };
             }
             let mg_stats = mg.solve(rb, p, stop, MAX_CYCLES);
             if stats.iterations <= 1 && stats.cycles == 0 {
