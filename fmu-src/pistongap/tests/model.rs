@@ -93,8 +93,8 @@ fn film_pressures_beyond_the_fluid_models_range_are_reported() {
     assert!(constant.is_empty());
 }
 
-/// Held inputs of the tests that count internal steps: 2500 rpm, 200 bar in the chamber, a
-/// 0.2 rad swash plate; and the shaft speed, rad/s.
+/// Held inputs of the internal steps' tests: 2500 rpm, 200 bar in the chamber, a 0.2 rad swash
+/// plate; and the shaft speed, rad/s.
 fn held_at_200_bar() -> (Inputs, f64) {
     let omega = 2500.0 * PI / 30.0;
     let inputs = Inputs {

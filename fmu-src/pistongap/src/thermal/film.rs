@@ -617,40 +617,33 @@ mod tests {
     fn the_linearized_viscosity_follows_the_correlations_within_its_interval() {
         use crate::fluid::Fluid;
         use crate::params::{FluidModel, Parameters};
-        for model in [FluidModel::RoelandsDowsonHigginson] {
-            let mut params = Parameters::default().fluid;
-            params.model = model;
-            let fluid = Fluid::new(params);
-            // The largest relative error of the viscosity, and of the temperature it stands
-            // for (K: the error over the slope of `ln mu`).
-            let (mut worst, mut worst_t): (f64, f64) = (0.0, 0.0);
-            for p in [1e5, 50e5, 320e5, 1e8, 5e8, 1e9] {
-                for t_c in [30.0, 45.0, 60.0, 90.0, 120.0] {
-                    let t0 = 273.15 + t_c;
-                    let mu = |t: f64| fluid.state(p, t).mu;
-                    let mut lin = Linearized::NONE;
-                    lin.at(t0, SMOOTH_OVER, mu);
-                    for d in [-0.25, -0.1, 0.05, 0.2, 0.25] {
-                        let (m, _) = lin.at(t0 + d, SMOOTH_OVER, mu);
-                        assert_eq!(lin.t, t0, "evaluated again within the interval");
-                        let err = (m / mu(t0 + d)).ln().abs();
-                        worst = worst.max(err);
-                        worst_t = worst_t.max(err / lin.log_slope.abs());
-                    }
-                    // Beyond the interval it is evaluated anew.
-                    let (m, _) = lin.at(t0 + 0.3, SMOOTH_OVER, mu);
-                    assert_eq!(lin.t, t0 + 0.3);
-                    assert_eq!(m, mu(t0 + 0.3));
+        let mut params = Parameters::default().fluid;
+        params.model = FluidModel::RoelandsDowsonHigginson;
+        let fluid = Fluid::new(params);
+        // The largest relative error of the viscosity, and of the temperature it stands for
+        // (K: the error over the slope of `ln mu`).
+        let (mut worst, mut worst_t): (f64, f64) = (0.0, 0.0);
+        for p in [1e5, 50e5, 320e5, 1e8, 5e8, 1e9] {
+            for t_c in [30.0, 45.0, 60.0, 90.0, 120.0] {
+                let t0 = 273.15 + t_c;
+                let mu = |t: f64| fluid.state(p, t).mu;
+                let mut lin = Linearized::NONE;
+                lin.at(t0, SMOOTH_OVER, mu);
+                for d in [-0.25, -0.1, 0.05, 0.2, 0.25] {
+                    let (m, _) = lin.at(t0 + d, SMOOTH_OVER, mu);
+                    assert_eq!(lin.t, t0, "evaluated again within the interval");
+                    let err = (m / mu(t0 + d)).ln().abs();
+                    worst = worst.max(err);
+                    worst_t = worst_t.max(err / lin.log_slope.abs());
                 }
+                // Beyond the interval it is evaluated anew.
+                let (m, _) = lin.at(t0 + 0.3, SMOOTH_OVER, mu);
+                assert_eq!(lin.t, t0 + 0.3);
+                assert_eq!(m, mu(t0 + 0.3));
             }
-            assert!(
-                worst < 1e-4 && worst_t < 1e-3,
-                "{model:?}: {worst:e}, {worst_t:e} K"
-            );
-            eprintln!(
-                "{model:?}: largest relative error {worst:.1e}, as a temperature {worst_t:.1e} K"
-            );
         }
+        assert!(worst < 1e-4 && worst_t < 1e-3, "{worst:e}, {worst_t:e} K");
+        eprintln!("largest relative error {worst:.1e}, as a temperature {worst_t:.1e} K");
     }
 
     #[test]

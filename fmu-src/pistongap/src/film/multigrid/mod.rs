@@ -469,8 +469,9 @@ impl Level {
             } else {
                 let (below, prev_upper) =
                     (&self.a.north[(j - 1) * nx..j * nx], &done[(j - 1) * nx..]);
+                // The lower coupling is `-below`: the pivot `d - (-below) upper_prev`.
                 for i in 0..nx {
-                    let pivot = d[i] - -below[i] * prev_upper[i];
+                    let pivot = d[i] + below[i] * prev_upper[i];
                     inv_pivot[i] = 1.0 / pivot;
                     upper[i] = if top { 0.0 } else { -up[i] } / pivot;
                 }
@@ -1117,17 +1118,15 @@ impl Multigrid {
         let sweeps = self.sweeps;
         {
             let lv = &mut self.levels[l];
-            let mut done = 0;
-            if zero_start {
-                if sweeps > 0 {
-                    lv.smooth_from_zero();
-                    done = 1;
-                } else {
-                    lv.x.iter_mut().for_each(|v| *v = 0.0);
-                }
+            if zero_start && sweeps == 0 {
+                lv.x.iter_mut().for_each(|v| *v = 0.0);
             }
-            for _ in done..sweeps {
-                lv.smooth(true);
+            for sweep in 0..sweeps {
+                if zero_start && sweep == 0 {
+                    lv.smooth_from_zero();
+                } else {
+                    lv.smooth(true);
+                }
             }
             self.work_units += sweeps as f64 * lv.len() as f64 / n_fine;
             lv.a.residual_with(&lv.diag, &lv.x, &lv.b, &mut lv.res);
