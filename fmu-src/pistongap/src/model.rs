@@ -395,6 +395,10 @@ pub struct State {
     /// first step): the next loop's first guess extrapolates with it.
     #[serde(default)]
     pub deformation_rate: Vec<f64>,
+    /// The last loop's estimate of its fixed point ([`Coupled::estimate`]), m (empty without
+    /// deformation): where the next loop's first guess starts.
+    #[serde(default)]
+    pub deformation_estimate: Vec<f64>,
     /// The piston's part of `deformation` (only kept for the variant that counts it in `h_K`).
     #[serde(default)]
     pub piston_deformation: Vec<f64>,
@@ -793,6 +797,7 @@ impl PistonGapModel {
             void_fraction: Vec::new(),
             piston_deformation: Vec::new(),
             deformation_rate: Vec::new(),
+            deformation_estimate: Vec::new(),
             contact_stress: Vec::new(),
             hd_leaves: Vec::new(),
             hd_leaves_before: Vec::new(),
@@ -1027,6 +1032,7 @@ impl PistonGapModel {
             ("deformation", &state.deformation),
             ("piston_deformation", &state.piston_deformation),
             ("deformation_rate", &state.deformation_rate),
+            ("deformation_estimate", &state.deformation_estimate),
             ("void_fraction", &state.void_fraction),
             ("contact_stress", &state.contact_stress),
             ("pressure_before", &state.pressure_before),
@@ -1076,6 +1082,7 @@ impl PistonGapModel {
             && state.deformation.iter().all(finite)
             && state.piston_deformation.iter().all(finite)
             && state.deformation_rate.iter().all(finite)
+            && state.deformation_estimate.iter().all(finite)
             && state.correction_force.iter().all(finite)
             && state.e_dot_prev.iter().all(finite)
             && state.pressure_before.iter().all(finite)
@@ -1467,19 +1474,27 @@ impl PistonGapModel {
             vec![0.0; n]
         };
         let rate = (self.state.deformation_rate.len() == n).then_some(&self.state.deformation_rate);
+        let estimate = match &self.state.deformation_estimate {
+            e if e.len() == n => e,
+            _ => &now,
+        };
         let (start, guess): (Vec<f64>, Vec<f64>) = match (dt_back, rate) {
             // Solved again: the step started from the deformation a step ago, and the last
-            // solution is the guess.
+            // solution's estimate is the guess.
             (Some(dtb), Some(rate)) if again => (
                 now.iter().zip(rate).map(|(d, r)| d - r * dtb).collect(),
-                now,
+                estimate.clone(),
             ),
-            // The first guess: the last deformation carried on at its last rate over this step.
+            // The first guess: the last estimate carried on at the last rate over this step.
             (Some(dtb), Some(rate)) => {
-                let guess = now.iter().zip(rate).map(|(d, r)| d + r * dtb).collect();
+                let guess = estimate
+                    .iter()
+                    .zip(rate)
+                    .map(|(d, r)| d + r * dtb)
+                    .collect();
                 (now, guess)
             }
-            _ => (now.clone(), now),
+            _ => (now.clone(), estimate.clone()),
         };
         let piston_start = if d.piston_in_h_k && self.state.piston_deformation.len() == n {
             self.state.piston_deformation.clone()
@@ -1548,6 +1563,7 @@ impl PistonGapModel {
                 .collect();
         }
         self.state.deformation = best.deformation;
+        self.state.deformation_estimate = best.estimate;
         self.state.contact_stress = best.contact_stress;
         if d.piston_in_h_k {
             self.state.piston_deformation = best.piston_part;

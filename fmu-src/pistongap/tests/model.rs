@@ -1999,6 +1999,50 @@ fn the_coupling_keeps_its_secant_pairs_in_the_state() {
     }
 }
 
+/// The pressure–deformation loop ends with its estimate of the fixed point (the step its
+/// acceleration would take next), and the next instant's first guess starts from it: closer
+/// than the last iterate, which the loop knows only to within its tolerance, so over a
+/// quarter of a revolution the loops need fewer iterations than with the guess from the last
+/// iterate (an eighth fewer here).
+#[test]
+fn the_next_coupling_starts_from_the_last_ones_estimate() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    params.deformation.enabled = true;
+    // The suction stroke, where a loop needs few iterations and the first one counts.
+    params.phi0 = 180f64.to_radians();
+    let inputs = |phi: f64| Inputs::reference_pump(phi);
+    // One internal step per communication step.
+    params.numerics.time_stepping = TimeStepping::Fixed;
+    let h = params.numerics.angle_step / inputs(0.0).shaft_speed;
+    let run = |forget: bool| {
+        let mut m = PistonGapModel::new(params).unwrap();
+        m.initialize(&inputs(params.phi0)).unwrap();
+        for _ in 0..360 {
+            let phi = m.state().phi;
+            m.do_step(h, &inputs(phi)).unwrap();
+            assert_eq!(m.state().deformation_estimate.len(), 35 * 25);
+            if forget {
+                let mut s = m.state().clone();
+                s.deformation_estimate.clear();
+                m.set_state(s).unwrap();
+            }
+        }
+        m.counters
+    };
+    let (estimated, last) = (run(false), run(true));
+    assert_eq!(estimated.unconverged_deformation, 0);
+    let per_step =
+        |c: &pistongap::model::Counters| c.deformation_iterations as f64 / c.steps as f64;
+    assert!(
+        per_step(&estimated) < 0.95 * per_step(&last),
+        "{:.2} iterations per step from the estimate, {:.2} from the last iterate",
+        per_step(&estimated),
+        per_step(&last)
+    );
+}
+
 /// A step whose pressure–deformation loop does not converge is taken again as a half step,
 /// up to `coupling_halvings` times (a loop of three iterations fails nearly everywhere, so
 /// most steps use every halving): the retries are counted, the communication point is

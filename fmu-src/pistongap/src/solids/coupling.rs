@@ -83,6 +83,11 @@ pub struct Coupled<T> {
     pub converged: bool,
     /// Largest change of the deformation in the iteration of this iterate, m.
     pub change: f64,
+    /// The loop's estimate of its fixed point, m: where the acceleration would go from the
+    /// converged iterate (closer to the fixed point than `deformation`, which the loop only
+    /// knows to within its tolerance), the contact's opening added; `deformation` where the
+    /// loop stopped unconverged. The next instant's first guess starts from it.
+    pub estimate: Vec<f64>,
 }
 
 /// The bushing as the tube out to `d_outer` and the hollow piston, with the surface grids
@@ -338,6 +343,7 @@ impl Solids {
             if let Some(s) = &solution {
                 warm.clone_from(&s.sigma);
             }
+            let opening = solution.as_ref().map(|s| s.opening.clone());
             if converged || best.as_ref().is_none_or(|(b, _)| ratio < *b) {
                 let coupled = Coupled {
                     value,
@@ -348,15 +354,27 @@ impl Solids {
                     iterations,
                     converged,
                     change,
+                    estimate: Vec::new(),
                 };
                 best = Some((ratio, coupled));
             }
+            let r: Vec<f64> = new.iter().zip(&x).map(|(a, b)| a - b).collect();
             if converged || iterations >= settings.max_iter {
                 let (_, mut best) = best.expect("one iterate at least");
                 best.iterations = iterations;
+                best.estimate = if converged {
+                    // The step the loop would take next (its secant pair kept for the next
+                    // instant, too).
+                    let mut ahead = acceleration.next(&x, &r);
+                    if let Some(opening) = &opening {
+                        ahead.iter_mut().zip(opening).for_each(|(a, o)| *a += o);
+                    }
+                    ahead
+                } else {
+                    best.deformation.clone()
+                };
                 return Ok(best);
             }
-            let r: Vec<f64> = new.iter().zip(&x).map(|(a, b)| a - b).collect();
             if iterations.is_multiple_of(RESTART_EVERY) {
                 // Stalled: the secant pairs of a stalled loop are of active sets that switch
                 // between iterates; start afresh with half the relaxation.
