@@ -72,6 +72,32 @@ impl Fluid {
             FluidModel::Tabulated => self.table.state(f, p, t),
         }
     }
+
+    /// The viscosity at absolute pressure `p` (Pa) and temperature `t` (K), Pa·s, and the
+    /// slope of its logarithm in the temperature, 1/K: in closed form for the correlations,
+    /// zero for the constant oil, a difference over 0.01 K for a table (whose interpolation
+    /// has kinks at its temperatures).
+    pub fn viscosity_and_log_slope(&self, p: f64, t: f64) -> (f64, f64) {
+        const DT: f64 = 0.01;
+        let f = &self.params;
+        match f.model {
+            FluidModel::Constant => (f.mu_const, 0.0),
+            FluidModel::RoelandsDowsonHigginson => {
+                let pg = (p - P_ATM).clamp(0.0, P_MAX_CORRELATION);
+                let t_c = t - 273.15;
+                let (g0, s0, z) = (f.roelands_g0, f.roelands_s0, f.roelands_z);
+                let factor = roelands_factor(s0, z, pg, t_c);
+                let mu = 1e-3 * ((g0 * factor - 1.2) * std::f64::consts::LN_10).exp();
+                // d ln mu / dT = ln 10 G0 d(factor)/dT, d ln(factor)/dT = -S0 / (135 + T).
+                let slope = -std::f64::consts::LN_10 * g0 * factor * s0 / (135.0 + t_c);
+                (mu, slope)
+            }
+            FluidModel::Tabulated => {
+                let (a, b) = (self.state(p, t).mu, self.state(p, t + DT).mu);
+                (a, (b / a).ln() / DT)
+            }
+        }
+    }
 }
 
 /// Roelands and Dowson–Higginson at absolute `p` (Pa), `t` (K).
@@ -363,10 +389,15 @@ impl OilTable {
 /// Roelands (thesis 5.3): `log10(1000 mu) = G0 (1 + p/p0)^Z (1 + T/135)^(-S0) - 1.2`, with
 /// `p` gauge in Pa and `T` in °C; returns `mu` in Pa·s.
 pub fn roelands_viscosity(g0: f64, s0: f64, z: f64, p_gauge: f64, t_celsius: f64) -> f64 {
-    // The powers as exponentials of logarithms: the same to round-off, at half the cost of
-    // three `powf` (the viscosity of every cell at every balance).
-    let factor = (z * (p_gauge / ROELANDS_P0).ln_1p() - s0 * (t_celsius / 135.0).ln_1p()).exp();
+    let factor = roelands_factor(s0, z, p_gauge, t_celsius);
     1e-3 * ((g0 * factor - 1.2) * std::f64::consts::LN_10).exp()
+}
+
+/// Roelands' `(1 + p/p0)^Z (1 + T/135)^(-S0)`: the powers as exponentials of logarithms, the
+/// same to round-off at half the cost of three `powf` (the viscosity of every cell at every
+/// balance).
+fn roelands_factor(s0: f64, z: f64, p_gauge: f64, t_celsius: f64) -> f64 {
+    (z * (p_gauge / ROELANDS_P0).ln_1p() - s0 * (t_celsius / 135.0).ln_1p()).exp()
 }
 
 /// Roelands' `G0` that gives viscosity `mu0` (Pa·s) at ambient pressure and `T` (°C).
@@ -421,6 +452,28 @@ mod tests {
             "nu100 = {} mm²/s",
             nu100 * 1e6
         );
+    }
+
+    #[test]
+    fn the_viscositys_temperature_slope_is_the_derivative_of_its_logarithm() {
+        let fluid = Fluid::new(FluidParams {
+            model: FluidModel::RoelandsDowsonHigginson,
+            ..FluidParams::default()
+        });
+        for p in [1e5, 320e5, 5e8, 1e9, 2e9] {
+            for t in [300.0, 330.0, 400.0] {
+                let (mu, slope) = fluid.viscosity_and_log_slope(p, t);
+                assert_eq!(mu, fluid.state(p, t).mu);
+                // Central difference of ln mu: error of order the third derivative times dT².
+                let dt = 1e-3;
+                let central =
+                    (fluid.state(p, t + dt).mu.ln() - fluid.state(p, t - dt).mu.ln()) / (2.0 * dt);
+                assert!(
+                    (slope / central - 1.0).abs() < 1e-6,
+                    "p {p:e}, T {t}: {slope:e} against {central:e}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -2073,7 +2073,7 @@ impl PistonGapModel {
         };
         let fluid = &self.fluid;
         let pressure = &self.state.pressure;
-        let of = |k: usize, t: f64| fluid.state(pressure[k], t).mu;
+        let of = |k: usize, t: f64| fluid.viscosity_and_log_slope(pressure[k], t);
         let viscosity = crate::thermal::film::Viscosity {
             of: &of,
             smooth: self.params.fluid.model != crate::params::FluidModel::Tabulated,

@@ -70,8 +70,10 @@ pub enum Wall<'a> {
 /// How the viscosity follows the temperature.
 #[derive(Clone, Copy)]
 pub struct Viscosity<'a> {
-    /// The viscosity of cell `k` at temperature `T` (K), Pa·s, at the cell's pressure.
-    pub of: &'a dyn Fn(usize, f64) -> f64,
+    /// The viscosity of cell `k` at temperature `T` (K), Pa·s, at the cell's pressure, and
+    /// the slope of its logarithm in the temperature, 1/K
+    /// ([`crate::fluid::Fluid::viscosity_and_log_slope`]).
+    pub of: &'a dyn Fn(usize, f64) -> (f64, f64),
     /// Whether `ln mu` is smooth in the temperature (the correlations; a table's interpolation
     /// has kinks at its temperatures): then a solve evaluates each cell's viscosity once per
     /// [`SMOOTH_OVER`] of its temperature and takes `ln mu` as linear in between, else at every
@@ -108,18 +110,17 @@ impl Linearized {
         log_slope: f64::NAN,
     };
 
-    /// The viscosity at `temp` and its derivative, from `mu` evaluated anew if `temp` lies
-    /// farther than `over` from where it last was.
-    fn at(&mut self, temp: f64, over: f64, mu: impl Fn(f64) -> f64) -> (f64, f64) {
-        const DT: f64 = 0.01;
+    /// The viscosity at `temp` and its derivative, from `mu` (the viscosity and the slope of
+    /// its logarithm) evaluated anew if `temp` lies farther than `over` from where it last was.
+    fn at(&mut self, temp: f64, over: f64, mu: impl Fn(f64) -> (f64, f64)) -> (f64, f64) {
         // Also where `t` is NaN (not yet evaluated).
         let near = (temp - self.t).abs() <= over;
         if !near {
-            let (a, b) = (mu(temp), mu(temp + DT));
+            let (mu, log_slope) = mu(temp);
             *self = Self {
                 t: temp,
-                mu: a,
-                log_slope: (b / a).ln() / DT,
+                mu,
+                log_slope,
             };
         }
         let m = self.mu * (self.log_slope * (temp - self.t)).exp();
@@ -453,8 +454,8 @@ impl FilmEnergySolver {
     /// carries the load follows from continuity (wedge and squeeze), so both dissipate in
     /// proportion to the viscosity.
     ///
-    /// A smooth viscosity is evaluated (with a difference of 0.01 K for its slope) at most
-    /// once per [`SMOOTH_OVER`] of temperature change of the cell within a solve, and taken as
+    /// A smooth viscosity is evaluated (with the slope of its logarithm) at most once per
+    /// [`SMOOTH_OVER`] of temperature change of the cell within a solve, and taken as
     /// exponential in the temperature in between (`ln mu` linear: the curvature of the
     /// correlations' `ln mu` leaves less than 1e-4 of `mu` over that interval, which stands
     /// for less than a thousandth of a kelvin in the film's temperature: test).
@@ -627,17 +628,18 @@ mod tests {
             for t_c in [30.0, 45.0, 60.0, 90.0, 120.0] {
                 let t0 = 273.15 + t_c;
                 let mu = |t: f64| fluid.state(p, t).mu;
+                let of = |t: f64| fluid.viscosity_and_log_slope(p, t);
                 let mut lin = Linearized::NONE;
-                lin.at(t0, SMOOTH_OVER, mu);
+                lin.at(t0, SMOOTH_OVER, of);
                 for d in [-0.25, -0.1, 0.05, 0.2, 0.25] {
-                    let (m, _) = lin.at(t0 + d, SMOOTH_OVER, mu);
+                    let (m, _) = lin.at(t0 + d, SMOOTH_OVER, of);
                     assert_eq!(lin.t, t0, "evaluated again within the interval");
                     let err = (m / mu(t0 + d)).ln().abs();
                     worst = worst.max(err);
                     worst_t = worst_t.max(err / lin.log_slope.abs());
                 }
                 // Beyond the interval it is evaluated anew.
-                let (m, _) = lin.at(t0 + 0.3, SMOOTH_OVER, mu);
+                let (m, _) = lin.at(t0 + 0.3, SMOOTH_OVER, of);
                 assert_eq!(lin.t, t0 + 0.3);
                 assert_eq!(m, mu(t0 + 0.3));
             }
