@@ -1918,21 +1918,27 @@ fn hd_levels_beyond_five_and_bad_thresholds_are_refused_by_name() {
     }
 }
 
+/// The deformed model at 35 × 25 from shaft angle `phi0_deg`, with one fixed internal step per
+/// communication step of the returned length (s).
+fn deformed_in_fixed_steps(phi0_deg: f64) -> (Parameters, f64) {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    params.deformation.enabled = true;
+    params.phi0 = phi0_deg.to_radians();
+    params.numerics.time_stepping = TimeStepping::Fixed;
+    let h = params.numerics.angle_step / Inputs::reference_pump(0.0).shaft_speed;
+    (params, h)
+}
+
 /// The pressure–deformation loop carries its secant pairs from one instant to the next in the
 /// state: a loop that loses them at every step needs more iterations, and a restored state
 /// continues bit for bit.
 #[test]
 fn the_coupling_keeps_its_secant_pairs_in_the_state() {
-    let mut params = Parameters::default();
-    params.numerics.n_circ = 35;
-    params.numerics.n_axial = 25;
-    params.deformation.enabled = true;
     // Along the displacement stroke, where the piston's edge nears the bore.
-    params.phi0 = 80f64.to_radians();
+    let (params, h) = deformed_in_fixed_steps(80.0);
     let inputs = |phi: f64| Inputs::reference_pump(phi);
-    // One internal step per communication step.
-    params.numerics.time_stepping = TimeStepping::Fixed;
-    let h = params.numerics.angle_step / inputs(0.0).shaft_speed;
     let run = |forget: bool, steps: usize| {
         let mut m = PistonGapModel::new(params).unwrap();
         m.initialize(&inputs(params.phi0)).unwrap();
@@ -2006,16 +2012,9 @@ fn the_coupling_keeps_its_secant_pairs_in_the_state() {
 /// iterate (an eighth fewer here).
 #[test]
 fn the_next_coupling_starts_from_the_last_ones_estimate() {
-    let mut params = Parameters::default();
-    params.numerics.n_circ = 35;
-    params.numerics.n_axial = 25;
-    params.deformation.enabled = true;
     // The suction stroke, where a loop needs few iterations and the first one counts.
-    params.phi0 = 180f64.to_radians();
+    let (params, h) = deformed_in_fixed_steps(180.0);
     let inputs = |phi: f64| Inputs::reference_pump(phi);
-    // One internal step per communication step.
-    params.numerics.time_stepping = TimeStepping::Fixed;
-    let h = params.numerics.angle_step / inputs(0.0).shaft_speed;
     let run = |forget: bool| {
         let mut m = PistonGapModel::new(params).unwrap();
         m.initialize(&inputs(params.phi0)).unwrap();
