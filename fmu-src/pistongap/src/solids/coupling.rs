@@ -343,7 +343,11 @@ impl Solids {
             if let Some(s) = &solution {
                 warm.clone_from(&s.sigma);
             }
-            let opening = solution.as_ref().map(|s| s.opening.clone());
+            // The contact's opening of the converged iterate, for the estimate.
+            let opening = solution
+                .as_ref()
+                .filter(|_| converged)
+                .map(|s| s.opening.clone());
             if converged || best.as_ref().is_none_or(|(b, _)| ratio < *b) {
                 let coupled = Coupled {
                     value,
