@@ -87,7 +87,7 @@ impl Fluid {
                 let t_c = t - 273.15;
                 let (g0, s0, z) = (f.roelands_g0, f.roelands_s0, f.roelands_z);
                 let factor = roelands_factor(s0, z, pg, t_c);
-                let mu = 1e-3 * ((g0 * factor - 1.2) * std::f64::consts::LN_10).exp();
+                let mu = roelands_of_factor(g0, factor);
                 // d ln mu / dT = ln 10 G0 d(factor)/dT, d ln(factor)/dT = -S0 / (135 + T).
                 let slope = -std::f64::consts::LN_10 * g0 * factor * s0 / (135.0 + t_c);
                 (mu, slope)
@@ -389,7 +389,11 @@ impl OilTable {
 /// Roelands (thesis 5.3): `log10(1000 mu) = G0 (1 + p/p0)^Z (1 + T/135)^(-S0) - 1.2`, with
 /// `p` gauge in Pa and `T` in °C; returns `mu` in Pa·s.
 pub fn roelands_viscosity(g0: f64, s0: f64, z: f64, p_gauge: f64, t_celsius: f64) -> f64 {
-    let factor = roelands_factor(s0, z, p_gauge, t_celsius);
+    roelands_of_factor(g0, roelands_factor(s0, z, p_gauge, t_celsius))
+}
+
+/// Roelands' `mu = 1e-3 · 10^(G0 factor - 1.2)` Pa·s of its pressure–temperature factor.
+fn roelands_of_factor(g0: f64, factor: f64) -> f64 {
     1e-3 * ((g0 * factor - 1.2) * std::f64::consts::LN_10).exp()
 }
 
