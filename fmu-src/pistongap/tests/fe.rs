@@ -276,6 +276,40 @@ fn influence_matrices_are_cached_by_a_key_of_their_inputs() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Instances of one tube in a process (a pump's pistons) share one set of spectra: the second
+/// takes the first one's and applies it as the unshared form does; another material is
+/// another set.
+#[test]
+fn tube_spectra_are_shared_within_a_process() {
+    let dir = std::env::temp_dir().join(format!("pistongap-share-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    // A grid no other test uses: the registry is the process's.
+    let model = bushing(14, 5);
+    let (mut first, note) = model.load_or_build_spectral(&dir).unwrap();
+    assert!(note.is_none());
+    let (mut second, _) = model.load_or_build_spectral(&dir).unwrap();
+    assert!(first.shares_matrices_with(&second));
+    let mut other = model;
+    other.material.e *= 2.0;
+    let (third, _) = other.load_or_build_spectral(&dir).unwrap();
+    assert!(!third.shares_matrices_with(&first));
+    let p: Vec<f64> = (0..14 * 5)
+        .map(|k| 1e5 * (1.0 + (k * 7 % 11) as f64))
+        .collect();
+    let mut want = vec![0.0; p.len()];
+    model
+        .load_or_build(&dir)
+        .unwrap()
+        .spectral()
+        .apply(&p, 320e5, 1e5, &mut want);
+    for body in [&mut first, &mut second] {
+        let mut got = vec![0.0; p.len()];
+        body.apply(&p, 320e5, 1e5, &mut got);
+        assert_eq!(got, want);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The Gmsh-made quarter bushing of `example-systems/geometry/` (MSH 4.1, physical groups):
 /// read, supported on its symmetry planes and loaded on its "gap" group, it meets Lamé.
 #[test]

@@ -44,16 +44,12 @@ const NONE: usize = usize::MAX;
 pub struct Floor {
     topology: Topology,
     method: PressureSolver,
-    spd: SparseSpd,
+    /// The sparse Cholesky factorisation: the direct solver's, or multigrid's fallback, made
+    /// when it is first needed (its analysis is most of a multigrid instance's own memory).
+    direct: Option<Box<Direct>>,
     mg: Option<Multigrid>,
     /// No active set from a previous solve yet (see [`Cavitation::forget_active_set`]).
     cold: bool,
-    /// Positions in the value array: diagonal, east neighbour, north neighbour (`NONE` if
-    /// none), per cell.
-    pos_diag: Vec<usize>,
-    pos_east: Vec<usize>,
-    pos_north: Vec<usize>,
-    values: Vec<f64>,
     /// Active (cavitated) cells of the last solve, and the set the factorisation holds.
     active: Vec<bool>,
     factored_active: Option<Vec<bool>>,
@@ -68,9 +64,21 @@ pub struct Floor {
     contraction: Option<f64>,
 }
 
-impl Floor {
-    pub fn new(grid: &GapGrid, method: PressureSolver) -> Result<Self, ModelError> {
-        let topology = grid.topology();
+/// The five-point operator's sparse Cholesky factorisation: the pattern's analysis, the
+/// positions of each cell's entries in its value array, and the values of the last set.
+#[derive(Debug)]
+struct Direct {
+    spd: SparseSpd,
+    /// Positions in the value array: diagonal, east neighbour, north neighbour (`NONE` if
+    /// none), per cell.
+    pos_diag: Vec<usize>,
+    pos_east: Vec<usize>,
+    pos_north: Vec<usize>,
+    values: Vec<f64>,
+}
+
+impl Direct {
+    fn new(topology: &Topology) -> Result<Self, ModelError> {
         let n = topology.len();
         let mut entries = Vec::with_capacity(3 * n);
         for k in 0..n {
@@ -82,21 +90,62 @@ impl Floor {
             }
         }
         let spd = SparseSpd::new(n, &entries).map_err(ModelError::LinearSolver)?;
-        let pos_diag = (0..n).map(|k| spd.position(k, k)).collect();
-        let pos_east = (0..n).map(|k| spd.position(k, topology.east(k))).collect();
-        let pos_north = (0..n)
-            .map(|k| topology.north(k).map_or(NONE, |kn| spd.position(kn, k)))
-            .collect();
+        Ok(Self {
+            pos_diag: (0..n).map(|k| spd.position(k, k)).collect(),
+            pos_east: (0..n).map(|k| spd.position(k, topology.east(k))).collect(),
+            pos_north: (0..n)
+                .map(|k| topology.north(k).map_or(NONE, |kn| spd.position(kn, k)))
+                .collect(),
+            values: vec![0.0; spd.nnz()],
+            spd,
+        })
+    }
+
+    /// Factorises the operator with the `active` cells taken out (identity rows).
+    fn factorize(
+        &mut self,
+        topology: &Topology,
+        op: &Operator,
+        active: &[bool],
+    ) -> Result<(), ModelError> {
+        self.values.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..topology.len() {
+            if active[k] {
+                self.values[self.pos_diag[k]] = 1.0;
+                continue;
+            }
+            self.values[self.pos_diag[k]] = op.diagonal(k);
+            if !active[topology.east(k)] {
+                self.values[self.pos_east[k]] = -op.c_east[k];
+            }
+            if let Some(kn) = topology.north(k)
+                && !active[kn]
+            {
+                self.values[self.pos_north[k]] = -op.c_north[k];
+            }
+        }
+        self.spd
+            .factorize(&self.values)
+            .map_err(ModelError::LinearSolver)
+    }
+}
+
+impl Floor {
+    pub fn new(grid: &GapGrid, method: PressureSolver) -> Result<Self, ModelError> {
+        let topology = grid.topology();
+        let n = topology.len();
+        // The direct solver's analysis up front (a pattern it cannot analyse is an error of
+        // the set-up); multigrid's fallback makes it when it first falls back.
+        let direct = match method {
+            PressureSolver::Direct => Some(Box::new(Direct::new(&topology)?)),
+            PressureSolver::Multigrid { .. } => None,
+        };
         Ok(Self {
             topology,
             method,
-            values: vec![0.0; spd.nnz()],
-            spd,
+            direct,
             mg: None,
             cold: true,
-            pos_diag,
-            pos_east,
-            pos_north,
             active: vec![false; n],
             factored_active: None,
             reduced_rhs: vec![0.0; n],
@@ -104,11 +153,6 @@ impl Floor {
             fresh_hierarchy: false,
             contraction: None,
         })
-    }
-
-    /// Non-zeros of the operator's lower triangle and of its Cholesky factor.
-    pub fn nnz(&self) -> (usize, usize) {
-        (self.spd.nnz(), self.spd.factor_nnz())
     }
 
     fn factorize(&mut self, op: &Operator, totals: &mut SolverTotals) -> Result<(), ModelError> {
@@ -209,26 +253,13 @@ impl Floor {
         }
     }
 
+    /// The direct factorisation of the current active set (made the first time).
     fn factorize_direct(&mut self, op: &Operator) -> Result<(), ModelError> {
-        self.values.iter_mut().for_each(|v| *v = 0.0);
-        for k in 0..self.topology.len() {
-            if self.active[k] {
-                self.values[self.pos_diag[k]] = 1.0;
-                continue;
-            }
-            self.values[self.pos_diag[k]] = op.diagonal(k);
-            if !self.active[self.topology.east(k)] {
-                self.values[self.pos_east[k]] = -op.c_east[k];
-            }
-            if let Some(kn) = self.topology.north(k)
-                && !self.active[kn]
-            {
-                self.values[self.pos_north[k]] = -op.c_north[k];
-            }
-        }
-        self.spd
-            .factorize(&self.values)
-            .map_err(ModelError::LinearSolver)
+        let direct = match &mut self.direct {
+            Some(direct) => direct,
+            empty => empty.insert(Box::new(Direct::new(&self.topology)?)),
+        };
+        direct.factorize(&self.topology, op, &self.active)
     }
 
     /// The stop of the final solves (`Residual(0)` with the direct solver: exact).
@@ -403,9 +434,15 @@ impl Floor {
             totals.fallbacks += 1;
             self.factorize_direct(op)?;
             stats.factorizations += 1;
+        } else if self.direct.is_none() {
+            self.factorize_direct(op)?;
         }
+        let direct = self
+            .direct
+            .as_mut()
+            .expect("factorised with the active set or above");
         p.copy_from_slice(rb);
-        self.spd.solve_in_place(p);
+        direct.spd.solve_in_place(p);
         Ok(())
     }
 }

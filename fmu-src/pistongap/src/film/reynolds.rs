@@ -85,14 +85,6 @@ impl ReynoldsSolver {
         }
     }
 
-    /// Non-zeros of the operator's lower triangle and of its Cholesky factor (floor only).
-    pub fn nnz(&self) -> (usize, usize) {
-        match &self.strategy {
-            Strategy::Floor(f) => f.nnz(),
-            Strategy::MassConserving(_) => (0, 0),
-        }
-    }
-
     /// Assembles the operator and right-hand sides for a film, properties and conditions:
     /// the steady equation with every term the film carries (see [`Self::prepare_with`]).
     pub fn prepare(

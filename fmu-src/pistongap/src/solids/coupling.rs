@@ -473,10 +473,10 @@ enum Applied {
 
 impl BodyDeformation {
     pub fn new(model: &TubeModel, cache: &Path) -> Result<Self, String> {
-        let inf = model.load_or_build(cache)?;
+        let (spectral, cache_note) = model.load_or_build_spectral(cache)?;
         Ok(Self {
-            cache_note: inf.cache_note.clone(),
-            influence: Applied::Spectral(Box::new(inf.spectral())),
+            cache_note,
+            influence: Applied::Spectral(Box::new(spectral)),
             n_circ: model.n_circ,
             n_rings: model.n_axial,
             length: model.length,

@@ -29,9 +29,14 @@ use crate::solids::cache::{self, Fnv};
 use crate::solids::fe::{Body, Material, Mesh, structured};
 use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
+use std::collections::BTreeMap;
 use std::f64::consts::{PI, TAU};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, PoisonError, Weak};
+
+/// The spectra this process holds, by their tube's key: instances of one pump (same tube,
+/// material and grid) share one set.
+static SHARED: Mutex<BTreeMap<u64, Weak<Spectra>>> = Mutex::new(BTreeMap::new());
 
 /// Which body a tube is: which surface faces the gap, and the support.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -342,6 +347,27 @@ impl TubeModel {
         Ok(inf)
     }
 
+    /// The Fourier-space form of the matrices: this process's if another instance holds
+    /// them, else loaded or built as [`Self::load_or_build`] does (the registry is locked
+    /// meanwhile, so instances that start together build once). The second element is why
+    /// the cache entry was rebuilt, if it was.
+    pub fn load_or_build_spectral(
+        &self,
+        dir: &Path,
+    ) -> Result<(SpectralInfluence, Option<String>), String> {
+        let key = self.key();
+        let mut shared = SHARED.lock().unwrap_or_else(PoisonError::into_inner);
+        shared.retain(|_, w| w.strong_count() > 0);
+        if let Some(spectra) = shared.get(&key).and_then(Weak::upgrade) {
+            let note = spectra.cache_note.clone();
+            return Ok((SpectralInfluence::of(spectra), note));
+        }
+        let inf = self.load_or_build(dir)?;
+        let spectra = Arc::new(inf.spectra());
+        shared.insert(key, Arc::downgrade(&spectra));
+        Ok((SpectralInfluence::of(spectra), inf.cache_note))
+    }
+
     pub fn cache_path(&self, dir: &Path) -> PathBuf {
         dir.join(format!("{:?}-{:016x}.bin", self.kind, self.key()).to_lowercase())
     }
@@ -435,12 +461,7 @@ impl Influence {
 pub struct SpectralInfluence {
     n_circ: usize,
     n_axial: usize,
-    /// `re[(m * n_axial + jj) * n_axial + j]` (and `im`): mode `m` of the response on ring
-    /// `jj` to a unit load on cell `(0, j)`, for `m <= n_circ / 2`.
-    re: Vec<f64>,
-    im: Vec<f64>,
-    chamber_end: Vec<f64>,
-    case_end: Vec<f64>,
+    spectra: Arc<Spectra>,
     forward: Arc<dyn Fft<f64>>,
     inverse: Arc<dyn Fft<f64>>,
     load_hat: Vec<Complex64>,
@@ -461,14 +482,30 @@ impl std::fmt::Debug for SpectralInfluence {
     }
 }
 
+/// The matrices of a [`SpectralInfluence`], which instances share (the product's buffers are
+/// each instance's own).
+struct Spectra {
+    n_circ: usize,
+    n_axial: usize,
+    /// `re[(m * n_axial + jj) * n_axial + j]` (and `im`): mode `m` of the response on ring
+    /// `jj` to a unit load on cell `(0, j)`, for `m <= n_circ / 2`.
+    re: Vec<f64>,
+    im: Vec<f64>,
+    chamber_end: Vec<f64>,
+    case_end: Vec<f64>,
+    cache_note: Option<String>,
+}
+
 impl Influence {
     /// The Fourier-space form for fast application.
     pub fn spectral(&self) -> SpectralInfluence {
+        SpectralInfluence::of(Arc::new(self.spectra()))
+    }
+
+    fn spectra(&self) -> Spectra {
         let (nc, na) = (self.n_circ, self.n_axial);
         let half = nc / 2 + 1;
-        let mut planner = FftPlanner::<f64>::new();
-        let forward = planner.plan_fft_forward(nc);
-        let inverse = planner.plan_fft_inverse(nc);
+        let forward = FftPlanner::<f64>::new().plan_fft_forward(nc);
         let (mut re, mut im) = (vec![0.0; half * na * na], vec![0.0; half * na * na]);
         let mut scratch = vec![Complex64::default(); forward.get_inplace_scratch_len()];
         let mut row = vec![Complex64::default(); nc];
@@ -484,23 +521,14 @@ impl Influence {
                 }
             }
         }
-        let scratch_len = forward
-            .get_inplace_scratch_len()
-            .max(inverse.get_inplace_scratch_len());
-        SpectralInfluence {
+        Spectra {
             n_circ: nc,
             n_axial: na,
             re,
             im,
             chamber_end: self.chamber_end.clone(),
             case_end: self.case_end.clone(),
-            forward,
-            inverse,
-            load_hat: vec![Complex64::default(); na * nc],
-            out_hat: vec![Complex64::default(); na * nc],
-            mode_re: vec![0.0; na],
-            mode_im: vec![0.0; na],
-            scratch: vec![Complex64::default(); scratch_len],
+            cache_note: self.cache_note.clone(),
         }
     }
 }
@@ -533,6 +561,34 @@ fn complex_dot(a: &[f64], b: &[f64], c: &[f64], d: &[f64]) -> (f64, f64) {
 }
 
 impl SpectralInfluence {
+    /// The product of `spectra`, with buffers of its own.
+    fn of(spectra: Arc<Spectra>) -> Self {
+        let (nc, na) = (spectra.n_circ, spectra.n_axial);
+        let mut planner = FftPlanner::<f64>::new();
+        let forward = planner.plan_fft_forward(nc);
+        let inverse = planner.plan_fft_inverse(nc);
+        let scratch_len = forward
+            .get_inplace_scratch_len()
+            .max(inverse.get_inplace_scratch_len());
+        Self {
+            n_circ: nc,
+            n_axial: na,
+            spectra,
+            forward,
+            inverse,
+            load_hat: vec![Complex64::default(); na * nc],
+            out_hat: vec![Complex64::default(); na * nc],
+            mode_re: vec![0.0; na],
+            mode_im: vec![0.0; na],
+            scratch: vec![Complex64::default(); scratch_len],
+        }
+    }
+
+    /// Whether `other` applies the same matrices in memory (instances that share them).
+    pub fn shares_matrices_with(&self, other: &Self) -> bool {
+        Arc::ptr_eq(&self.spectra, &other.spectra)
+    }
+
     /// As [`Influence::apply`].
     pub fn apply(&mut self, p_cells: &[f64], p_chamber: f64, p_case: f64, out: &mut [f64]) {
         self.apply_rings(p_cells, p_chamber, p_case, out, 0..self.n_axial);
@@ -563,6 +619,7 @@ impl SpectralInfluence {
         rings: std::ops::Range<usize>,
     ) {
         let (nc, na) = (self.n_circ, self.n_axial);
+        let spectra = &*self.spectra;
         // The span of rings with a load that varies around the circumference.
         let (mut lo, mut hi) = (na, 0);
         for (j, (ring, hat)) in p_cells
@@ -592,8 +649,8 @@ impl SpectralInfluence {
             for jj in rings.clone() {
                 let row = (m * na + jj) * na;
                 let (re, im) = complex_dot(
-                    &self.re[row + span.start..row + span.end],
-                    &self.im[row + span.start..row + span.end],
+                    &spectra.re[row + span.start..row + span.end],
+                    &spectra.im[row + span.start..row + span.end],
                     &self.mode_re[span.clone()],
                     &self.mode_im[span.clone()],
                 );
@@ -608,9 +665,9 @@ impl SpectralInfluence {
             }
             self.inverse.process_with_scratch(ring, &mut self.scratch);
             let cells = jj * nc..(jj + 1) * nc;
-            let ends = self.chamber_end[cells.clone()]
+            let ends = spectra.chamber_end[cells.clone()]
                 .iter()
-                .zip(&self.case_end[cells.clone()]);
+                .zip(&spectra.case_end[cells.clone()]);
             for ((o, u), (c, e)) in out[cells.clone()]
                 .iter_mut()
                 .zip(&self.out_hat[cells])
