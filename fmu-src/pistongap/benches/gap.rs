@@ -35,6 +35,8 @@ use pistongap::film::multigrid::{FivePoint, MgStats, Multigrid};
 use pistongap::film::reynolds::{PressureSolver, ReynoldsSolver, SolveStats, reference_state};
 use pistongap::params::PressureSolverKind;
 use pistongap::{Inputs, Parameters, PistonGapModel};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 thread_local! {
@@ -53,6 +55,57 @@ macro_rules! out {
             r.push('\n');
         });
     }};
+}
+
+/// The system allocator, counting the bytes it holds and their peak (an instance's memory,
+/// apart from the process's).
+struct Counting;
+
+static HEAP_HELD: AtomicUsize = AtomicUsize::new(0);
+static HEAP_PEAK: AtomicUsize = AtomicUsize::new(0);
+
+impl Counting {
+    fn grew(size: usize) {
+        let held = HEAP_HELD.fetch_add(size, Ordering::Relaxed) + size;
+        HEAP_PEAK.fetch_max(held, Ordering::Relaxed);
+    }
+}
+
+// SAFETY: every call is the system allocator's; the counters do not touch the memory.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: as `System.alloc`, with the caller's layout.
+        let ptr = unsafe { System.alloc(layout) };
+        if !ptr.is_null() {
+            Self::grew(layout.size());
+        }
+        ptr
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: `ptr` was allocated by this allocator with `layout`.
+        unsafe { System.dealloc(ptr, layout) };
+        HEAP_HELD.fetch_sub(layout.size(), Ordering::Relaxed);
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: `ptr` was allocated by this allocator with `layout`.
+        let new = unsafe { System.realloc(ptr, layout, new_size) };
+        if !new.is_null() {
+            HEAP_HELD.fetch_sub(layout.size(), Ordering::Relaxed);
+            Self::grew(new_size);
+        }
+        new
+    }
+}
+
+#[global_allocator]
+static ALLOCATOR: Counting = Counting;
+
+/// The heap held now, and the peak since the last call (which starts the next from now).
+fn heap_held_and_peak() -> (usize, usize) {
+    let held = HEAP_HELD.load(Ordering::Relaxed);
+    (held, HEAP_PEAK.swap(held, Ordering::Relaxed))
 }
 
 fn peak_rss_mib() -> f64 {
@@ -81,6 +134,7 @@ fn shared_memory((nc, na): (usize, usize)) {
     p.deformation.enabled = true;
     p.deformation.bushing_support = BushingSupport::BlockSector;
     let before = status_mib("VmRSS:");
+    let (heap_before, _) = heap_held_and_peak();
     let inputs = Inputs::reference_pump;
     let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
     let mut models = Vec::new();
@@ -91,12 +145,16 @@ fn shared_memory((nc, na): (usize, usize)) {
         m.initialize(&inputs(0.0)).unwrap();
         m.do_step(h, &inputs(h)).unwrap();
         models.push(m);
-        rows.push((k, t.elapsed().as_secs_f64(), status_mib("VmRSS:") - before));
+        let heap = heap_held_and_peak().0.saturating_sub(heap_before);
+        let rss = status_mib("VmRSS:") - before;
+        rows.push((k, t.elapsed().as_secs_f64(), rss, heap as f64 / 1048576.0));
     }
-    out!("| grid | instances | build, initialise, one step | resident memory of the instances |");
-    out!("|---|---|---|---|");
-    for (k, wall, mib) in rows {
-        out!("| {nc} x {na} | {k} | {wall:.2} s | {mib:.0} MiB |");
+    out!(
+        "| grid | instances | build, initialise, one step | resident memory of the instances | heap they hold |"
+    );
+    out!("|---|---|---|---|---|");
+    for (k, wall, rss, heap) in rows {
+        out!("| {nc} x {na} | {k} | {wall:.2} s | {rss:.0} MiB | {heap:.1} MiB |");
     }
 }
 
@@ -328,6 +386,8 @@ struct Revolution {
     deformation: f64,
     /// Mean share of cavitated cells.
     cavitated: f64,
+    /// Heap bytes the instance holds after the revolution, and its peak over its life.
+    heap: (usize, usize),
     counters: pistongap::model::Counters,
 }
 
@@ -340,6 +400,7 @@ fn run_revolution(params: Parameters) -> Revolution {
 /// moved along its derivative over it (the valve plate's slope from the step's start to its
 /// end, as an importer's input derivatives give it).
 fn run_revolution_with(params: Parameters, ramped: bool) -> Revolution {
+    let (heap_before, _) = heap_held_and_peak();
     let mut model = if params.deformation.enabled
         && params.deformation.bushing_support == pistongap::params::BushingSupport::Mesh
     {
@@ -367,6 +428,7 @@ fn run_revolution_with(params: Parameters, ramped: bool) -> Revolution {
         ratio: 0.0,
         deformation: 0.0,
         cavitated: 0.0,
+        heap: (0, 0),
         counters: Default::default(),
     };
     for _ in 0..360 {
@@ -390,6 +452,11 @@ fn run_revolution_with(params: Parameters, ramped: bool) -> Revolution {
     }
     r.wall = t.elapsed().as_secs_f64();
     r.counters = model.counters;
+    let (held, peak) = heap_held_and_peak();
+    r.heap = (
+        held.saturating_sub(heap_before),
+        peak.saturating_sub(heap_before),
+    );
     r
 }
 
@@ -859,8 +926,13 @@ fn halved(c: &pistongap::model::Counters) -> String {
     }
 }
 
-/// [`compare_revolutions`] on a given grid.
-fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Variant]) {
+/// [`compare_revolutions`] on a given grid; the revolutions, in the variants' order.
+fn compare_revolutions_on(
+    (nc, na): (usize, usize),
+    option: &str,
+    variants: &[Variant],
+) -> Vec<Revolution> {
+    let mut revolutions = Vec::new();
     out!(
         "| grid | {option} | wall time | mean leakage | mean power loss | mean friction | smallest film | largest correction ratio | mean cavitated share | dry cells per balance | largest deformation | loop iterations per instant | unconverged instants | their largest last change |"
     );
@@ -885,7 +957,9 @@ fn compare_revolutions_on((nc, na): (usize, usize), option: &str, variants: &[Va
             halved(&c),
             c.worst_deformation_change * 1e9
         );
+        revolutions.push(r);
     }
+    revolutions
 }
 
 /// The displacement chamber's cost: the reference revolution with the ideal valve plate's
@@ -1327,16 +1401,24 @@ fn studies(args: &[String]) -> &'static str {
                 p.hd.levels = levels;
             }
         };
-        compare_revolutions_on(
-            grid,
-            "HD model (rigid surfaces)",
-            &[
-                ("standard", &|_| {}),
-                ("integrated, 1 level", &integrated(1)),
-                ("integrated, 3 levels", &integrated(3)),
-                ("integrated, 5 levels", &integrated(5)),
-            ],
-        );
+        let variants: [Variant; 4] = [
+            ("standard", &|_| {}),
+            ("integrated, 1 level", &integrated(1)),
+            ("integrated, 3 levels", &integrated(3)),
+            ("integrated, 5 levels", &integrated(5)),
+        ];
+        let revolutions = compare_revolutions_on(grid, "HD model (rigid surfaces)", &variants);
+        out!("");
+        out!("| HD model | instance's heap after the revolution | its peak |");
+        out!("|---|---|---|");
+        let mib = |b: usize| b as f64 / (1024.0 * 1024.0);
+        for ((label, _), r) in variants.iter().zip(&revolutions) {
+            out!(
+                "| {label} | {:.2} MiB | {:.2} MiB |",
+                mib(r.heap.0),
+                mib(r.heap.1)
+            );
+        }
         return "hd";
     }
     if has("--grid-cost") {
