@@ -45,3 +45,35 @@ fn multigrid_and_direct_solutions_agree_with_cavitation() {
         assert_eq!(mg.totals.fallbacks, 0);
     }
 }
+
+/// A multigrid solve that cannot reach its tolerance (zero) falls back to the sparse Cholesky
+/// factorisation, analysed when it is first needed, and gives the direct solver's solution.
+#[test]
+fn multigrid_falls_back_to_the_direct_solve() {
+    let (grid, film, props, cond) = reference_state(35, 25, 0.0);
+    let e_dot = Vec4::new(1e-4, -2e-4, 0.5e-4, 1e-4);
+    let mut direct = ReynoldsSolver::new(&grid, PressureSolver::Direct).unwrap();
+    direct.prepare(&grid, &film, &props, &cond);
+    let mut p_d = vec![1e5; grid.len()];
+    direct.solve(&e_dot, &mut p_d).unwrap();
+    let mut mg = ReynoldsSolver::new(
+        &grid,
+        PressureSolver::Multigrid {
+            stop: pistongap::film::multigrid::Stop::Residual(0.0),
+            gamma: 2,
+        },
+    )
+    .unwrap();
+    mg.prepare(&grid, &film, &props, &cond);
+    let mut p_m = vec![1e5; grid.len()];
+    mg.solve(&e_dot, &mut p_m).unwrap();
+    assert!(mg.totals.fallbacks > 0, "{:?}", mg.totals);
+    assert_eq!(direct.active_set(), mg.active_set());
+    let scale = p_d.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    let err = p_d
+        .iter()
+        .zip(&p_m)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(err <= 1e-12 * scale, "pressure difference {err} of {scale}");
+}
