@@ -32,12 +32,7 @@ fn multigrid_and_direct_solutions_agree_with_cavitation() {
         );
         assert!(sd.cavitated > 0, "the reference state cavitates");
         assert!(mg.relative_residual(&e_dot, &p_m) <= 1e-10);
-        let scale = p_d.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
-        let err = p_d
-            .iter()
-            .zip(&p_m)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
+        let (err, scale) = largest_difference(&p_d, &p_m);
         assert!(
             err <= 1e-7 * scale,
             "{nx} x {ny}: pressure difference {err} of {scale}"
@@ -69,11 +64,17 @@ fn multigrid_falls_back_to_the_direct_solve() {
     mg.solve(&e_dot, &mut p_m).unwrap();
     assert!(mg.totals.fallbacks > 0, "{:?}", mg.totals);
     assert_eq!(direct.active_set(), mg.active_set());
-    let scale = p_d.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
-    let err = p_d
+    let (err, scale) = largest_difference(&p_d, &p_m);
+    assert!(err <= 1e-12 * scale, "pressure difference {err} of {scale}");
+}
+
+/// The largest difference of two pressure fields, and the largest value of the first.
+fn largest_difference(reference: &[f64], other: &[f64]) -> (f64, f64) {
+    let scale = reference.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    let err = reference
         .iter()
-        .zip(&p_m)
+        .zip(other)
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
-    assert!(err <= 1e-12 * scale, "pressure difference {err} of {scale}");
+    (err, scale)
 }

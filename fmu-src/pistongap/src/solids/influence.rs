@@ -358,14 +358,16 @@ impl TubeModel {
         let key = self.key();
         let mut shared = SHARED.lock().unwrap_or_else(PoisonError::into_inner);
         shared.retain(|_, w| w.strong_count() > 0);
-        if let Some(spectra) = shared.get(&key).and_then(Weak::upgrade) {
-            let note = spectra.cache_note.clone();
-            return Ok((SpectralInfluence::of(spectra), note));
-        }
-        let inf = self.load_or_build(dir)?;
-        let spectra = Arc::new(inf.spectra());
-        shared.insert(key, Arc::downgrade(&spectra));
-        Ok((SpectralInfluence::of(spectra), inf.cache_note))
+        let spectra = match shared.get(&key).and_then(Weak::upgrade) {
+            Some(spectra) => spectra,
+            None => {
+                let spectra = Arc::new(self.load_or_build(dir)?.spectra());
+                shared.insert(key, Arc::downgrade(&spectra));
+                spectra
+            }
+        };
+        let note = spectra.cache_note.clone();
+        Ok((SpectralInfluence::of(spectra), note))
     }
 
     pub fn cache_path(&self, dir: &Path) -> PathBuf {
