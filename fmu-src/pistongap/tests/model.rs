@@ -1862,6 +1862,30 @@ fn the_integrated_hd_model_refines_the_balance_where_the_film_thins() {
     assert_eq!(last.unwrap().as_array(), end.as_array());
 }
 
+/// `hd_model = integrated` at five levels on the reference grid: every balance of the
+/// displacement stroke converges, down to the bottom dead centre where a box of some 500
+/// leaves sits at a piston end (where two balances stalled at 1-2 % of the load while a
+/// trial's standard solve started from the boxes' pressure: the solve's tolerance then made
+/// two evaluations at the same velocities differ by as much as a Jacobian column's change).
+#[test]
+fn the_integrated_hd_model_at_five_levels_balances_every_instant_of_the_stroke() {
+    let mut p = Parameters::default();
+    p.hd.model = pistongap::params::HdModel::Integrated;
+    p.hd.levels = 5;
+    let mut m = PistonGapModel::new(p).unwrap();
+    m.initialize(&Inputs::reference_pump(0.0)).unwrap();
+    let h = 1f64.to_radians() / Inputs::reference_pump(0.0).shaft_speed;
+    let mut most_leaves = 0.0f64;
+    for k in 0..180 {
+        let phi = m.state().phi;
+        let r = m.do_step(h, &Inputs::reference_pump(phi)).unwrap();
+        assert!(r.unconverged.is_empty(), "step {k}: {:?}", r.unconverged);
+        assert_eq!(m.outputs().hd_unsettled, 0.0, "step {k}");
+        most_leaves = most_leaves.max(m.outputs().hd_refined_cells);
+    }
+    assert!(most_leaves > 400.0, "{most_leaves} leaves at most");
+}
+
 /// `hd_half_space`: the integrated model's leaves elastic (the whole pressure on the
 /// half-space with rigid standard surfaces): finite outputs, refined boxes, and a motion that
 /// differs from the rigid leaves'.

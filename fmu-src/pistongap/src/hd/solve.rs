@@ -21,8 +21,11 @@
 //!
 //! A cell whose film closes (`h <= 0`) collapses the patch: the solve reports it.
 
+use std::cell::RefCell;
+
 use faer::MatMut;
 use faer::prelude::Solve;
+use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMat, Triplet};
 use nalgebra::{DMatrix, DVector};
 
@@ -282,15 +285,55 @@ pub(crate) fn newton_step_by_differences(
     Some(step.iter().map(|s| s * p_unit).collect())
 }
 
+/// How many sparsity patterns [`sparse_solve`] keeps the symbolic analysis of, per thread.
+const KEPT_PATTERNS: usize = 8;
+
+/// A sparsity pattern (column pointers, row indices) and its symbolic LU analysis.
+type KeptAnalysis = (Vec<usize>, Vec<usize>, SymbolicLu<usize>);
+
+thread_local! {
+    /// The symbolic LU analyses (fill-reducing ordering and elimination structure) of the
+    /// last sparsity patterns solved on this thread, newest first. A refined box keeps its leaves over a balance and
+    /// most of its cavitated leaves over a Newton solve, so its Jacobians repeat a few
+    /// patterns; the analysis depends on the pattern alone, so a kept one gives the same
+    /// factors to the bit as a new one.
+    static SYMBOLIC: RefCell<Vec<KeptAnalysis>> = const { RefCell::new(Vec::new()) };
+}
+
+/// The symbolic LU analysis of `a`'s sparsity pattern: kept from an earlier matrix of the
+/// same pattern on this thread, or made (and kept).
+fn symbolic_lu(a: &SparseColMat<usize, f64>) -> Option<SymbolicLu<usize>> {
+    let pattern = a.symbolic();
+    let (col_ptr, row_idx) = (pattern.col_ptr(), pattern.row_idx());
+    SYMBOLIC.with_borrow_mut(|kept| {
+        let found = kept
+            .iter()
+            .position(|(c, r, _)| c.as_slice() == col_ptr && r.as_slice() == row_idx);
+        let entry = match found {
+            Some(i) => kept.remove(i),
+            None => (
+                col_ptr.to_vec(),
+                row_idx.to_vec(),
+                SymbolicLu::try_new(pattern).ok()?,
+            ),
+        };
+        let symbolic = entry.2.clone();
+        kept.insert(0, entry);
+        kept.truncate(KEPT_PATTERNS);
+        Some(symbolic)
+    })
+}
+
 /// `A x = b` for the sparse `A` of `(row, column, value)` entries (repeated ones summed), by
-/// `faer`'s sparse LU; `None` where it is singular.
+/// `faer`'s sparse LU (its symbolic analysis kept per pattern, [`symbolic_lu`]); `None`
+/// where it is singular.
 fn sparse_solve(n: usize, entries: &[(usize, usize, f64)], b: &[f64]) -> Option<Vec<f64>> {
     let triplets: Vec<Triplet<usize, usize, f64>> = entries
         .iter()
         .map(|&(row, col, val)| Triplet::new(row, col, val))
         .collect();
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).ok()?;
-    let lu = a.sp_lu().ok()?;
+    let lu = Lu::try_new_with_symbolic(symbolic_lu(&a)?, a.as_ref()).ok()?;
     let mut x = b.to_vec();
     lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut x, n, 1));
     x.iter().all(|v| v.is_finite()).then_some(x)

@@ -29,9 +29,14 @@
 //! last balance's until the residual reaches the tolerance, and lag the motion.
 //!
 //! With the integrated HD model ([`BalanceProblem::refinement`]) every evaluation's pressure
-//! is the refined one in the thin film's boxes, and a Newton Jacobian's columns come from
-//! full evaluations at `e_dot + delta_v` (the refined boxes respond to the axis velocities
-//! otherwise than the standard grid's squeeze response says).
+//! is the refined one in the thin film's boxes. A Newton Jacobian's column is then the
+//! standard grid's squeeze response as above with the boxes solved at `e_dot + delta_v` in
+//! it (the refined boxes respond to the axis velocities otherwise than the standard grid's
+//! squeeze response says), and a trial's solve starts from the standard pressure of the
+//! iterate, not from the boxes' pressure in it: the standard solve is exact only to its
+//! tolerance, and from starts that differ in the boxes' cells two solves at the same
+//! velocities gave residuals up to 1e-4 of the load apart, as much as a column's change
+//! over `delta_v`, so that the columns by full solves misled Newton's step.
 //!
 //! Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms). Every evaluation is one
 //! pressure solve with the operator of the current film. A trial point's solve starts from
@@ -197,21 +202,38 @@ struct Evaluation {
     contact_cells: usize,
 }
 
-/// One residual: a pressure solve (the cavitation boundary found anew), the gap integrals,
-/// the loads and the contact.
+/// One residual: a pressure solve (the cavitation boundary found anew), the refined boxes'
+/// pressure in it, the gap integrals, the loads and the contact. `standard` takes the
+/// standard grid's pressure before the boxes replace theirs (with the integrated HD model).
 fn evaluate(
     problem: &BalanceProblem,
     solver: &mut ReynoldsSolver,
     e_dot: &Vec4,
     p: &mut [f64],
+    standard: &mut Vec<f64>,
 ) -> Result<Evaluation, ModelError> {
     let stats = solver.solve(e_dot, p)?;
-    if let Some(refinement) = problem.refinement {
-        refinement.apply(e_dot, p);
-    }
-    let mut ev = evaluate_at(problem, solver, e_dot, p)?;
+    let mut ev = evaluate_refined(problem, solver, e_dot, p, standard)?;
     ev.solve = stats;
     Ok(ev)
+}
+
+/// The residual for a given standard pressure `p`: the refined boxes' pressure in it (with
+/// the integrated HD model; `standard` then keeps `p` as given), the gap integrals, the loads
+/// and the contact.
+fn evaluate_refined(
+    problem: &BalanceProblem,
+    solver: &ReynoldsSolver,
+    e_dot: &Vec4,
+    p: &mut [f64],
+    standard: &mut Vec<f64>,
+) -> Result<Evaluation, ModelError> {
+    if let Some(refinement) = problem.refinement {
+        standard.clear();
+        standard.extend_from_slice(p);
+        refinement.apply(e_dot, p);
+    }
+    evaluate_at(problem, solver, e_dot, p)
 }
 
 /// The residual for a given pressure field.
@@ -259,7 +281,8 @@ pub fn solve(
     jacobian: Option<Jacobian>,
     response: &mut PressureResponse,
 ) -> Result<Balance, ModelError> {
-    let cur = evaluate(problem, solver, &e_dot, p)?;
+    let mut standard = Vec::new();
+    let cur = evaluate(problem, solver, &e_dot, p, &mut standard)?;
     // A direct solve does not depend on where it starts.
     let model = solver.starts_from_the_pressure().then_some(response);
     let mut it = Iteration {
@@ -267,6 +290,8 @@ pub fn solve(
         solver,
         settings,
         work: p.to_vec(),
+        standard,
+        work_standard: Vec::new(),
         response: vec![0.0; p.len()],
         model,
         solves: 1,
@@ -332,6 +357,13 @@ struct Iteration<'p, 'a, 's> {
     p: &'p mut [f64],
     /// Scratch pressure of a trial point, and a squeeze response.
     work: Vec<f64>,
+    /// With the integrated HD model, the standard grid's pressure of `cur` and of the trial
+    /// in `work` (before the refined boxes replaced theirs): where the trials' solves start
+    /// and what the pressure's response learns from, so that an evaluation depends on its
+    /// velocities and not on the boxes' pressure of the iterate it started from (empty
+    /// without it).
+    standard: Vec<f64>,
+    work_standard: Vec<f64>,
     response: Vec<f64>,
     /// The pressure's response to the velocities: where a trial's solve starts (with an
     /// iterative pressure solver).
@@ -357,14 +389,30 @@ impl Iteration<'_, '_, '_> {
     /// response, into `work`; the response then learns from it).
     fn trial(&mut self, x: &Vec4) -> Result<Evaluation, ModelError> {
         let step = x - self.x;
-        self.work.copy_from_slice(self.p);
+        let start = if self.problem.refinement.is_some() {
+            &self.standard
+        } else {
+            &*self.p
+        };
+        self.work.copy_from_slice(start);
         if let Some(model) = &self.model {
             model.predict(&step, &mut self.work);
         }
         self.solves += 1;
-        let ev = evaluate(self.problem, self.solver, x, &mut self.work)?;
+        let ev = evaluate(
+            self.problem,
+            self.solver,
+            x,
+            &mut self.work,
+            &mut self.work_standard,
+        )?;
         if let Some(model) = self.model.as_deref_mut() {
-            model.learn(&step, self.p, &self.work);
+            let (from, to) = if self.problem.refinement.is_some() {
+                (self.standard.as_slice(), self.work_standard.as_slice())
+            } else {
+                (&*self.p, self.work.as_slice())
+            };
+            model.learn(&step, from, to);
         }
         Ok(ev)
     }
@@ -374,6 +422,7 @@ impl Iteration<'_, '_, '_> {
         self.x = x;
         self.cur = ev;
         self.p.copy_from_slice(&self.work);
+        std::mem::swap(&mut self.standard, &mut self.work_standard);
     }
 
     /// One step along the kept Jacobian, taken only if it halves `|dF|`. `false` (and the
@@ -434,21 +483,27 @@ impl Iteration<'_, '_, '_> {
         for q in 0..4 {
             let mut xq = self.x;
             xq[q] += delta_v;
-            if self.problem.refinement.is_some() {
-                // The refined boxes' response is not the standard grid's: a column by a
-                // full evaluation (the standard solve and the refined boxes).
-                let ev = self.trial(&xq)?;
-                jac.set_column(q, &((ev.residual - self.cur.residual) / delta_v));
-                continue;
-            }
             self.solver.squeeze_response(q, &mut self.response)?;
             if let Some(model) = self.model.as_deref_mut() {
                 model.set_column(q, &self.response);
             }
-            for ((w, pk), rk) in self.work.iter_mut().zip(self.p.iter()).zip(&self.response) {
+            let standard = if self.problem.refinement.is_some() {
+                &self.standard
+            } else {
+                &*self.p
+            };
+            for ((w, pk), rk) in self.work.iter_mut().zip(standard).zip(&self.response) {
                 *w = pk + delta_v * rk;
             }
-            let ev = evaluate_at(self.problem, self.solver, &xq, &self.work)?;
+            // The refined boxes answer the velocities themselves (their squeeze is not the
+            // standard grid's).
+            let ev = evaluate_refined(
+                self.problem,
+                self.solver,
+                &xq,
+                &mut self.work,
+                &mut self.work_standard,
+            )?;
             self.solves += 1;
             jac.set_column(q, &((ev.residual - self.cur.residual) / delta_v));
         }
