@@ -238,6 +238,7 @@ pub fn analyse(
                 storage: None,
                 face_film: None,
                 film_floor: None,
+                kept: None,
             };
             let required = required_field
                 .iter()

@@ -21,14 +21,16 @@
 //! [`COUPLED_CELLS`] leaves. The adaptive grid is what lets 4 and 5 levels stay within that:
 //! only the film's steep parts are refined.
 
+use std::cell::RefCell;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::fluid::Fluid;
 use crate::hd::halfspace::{HalfSpace, love};
 use crate::hd::levels::{Hierarchy, Level};
 use crate::hd::solve::{
-    COUPLED_CELLS, CellFields, PatchFilm, RefinedFilm, cell_state, newton_on_the_floor,
-    newton_step_by_differences,
+    COUPLED_CELLS, CellFields, KeptJacobian, PatchFilm, RefinedFilm, cell_state,
+    newton_on_the_floor, newton_step_by_differences,
 };
 
 /// Most Newton solves of one compliance continuation ([`CompositeProblem::continuation`]).
@@ -384,6 +386,19 @@ pub struct CompositeProblem<'a> {
     /// The elastic film held at least at this, m (collapsed leaves, as the standard grid's
     /// cells at `h_min`); `None`: a film that closes collapses the solve.
     pub film_floor: Option<f64>,
+    /// Where the rigid leaves' last Newton Jacobian is kept for the next solves of the same
+    /// leaves (a balance's evaluations of one box): their first steps are its chord steps,
+    /// a fresh Jacobian only where one does not quarter the sum of squares. `None`: every
+    /// step a fresh Jacobian.
+    pub kept: Option<&'a RefCell<Option<KeptStep>>>,
+}
+
+/// A box's rigid leaves' Newton Jacobian kept from one solve to the next, with the rows'
+/// scale and the pressure unit it was made in (each solve scales its rows by its start).
+pub struct KeptStep {
+    jacobian: KeptJacobian,
+    scale: Vec<f64>,
+    p_unit: f64,
 }
 
 impl CompositeProblem<'_> {
@@ -568,12 +583,53 @@ impl CompositeProblem<'_> {
                 .map(|k| ((p[k] - self.p_cav) / p_unit).min(self.balance(k, p, &f).0 / scale[k]))
                 .collect()
         };
-        let step =
-            |p: &[f64], h: &[f64], r: &[f64]| self.newton_step(p, h, r, &scale, p_unit, compliance);
+        let step = |p: &[f64], h: &[f64], r: &[f64], fresh: bool| {
+            // Rigid leaves only: an elastic film's Jacobian is dense and not kept.
+            if !fresh
+                && (self.elastic.is_none() || compliance == 0.0)
+                && let Some(d) = self.kept_step(p, r, &scale, p_unit)
+            {
+                return Some((d, true));
+            }
+            self.newton_step(p, h, r, &scale, p_unit, compliance)
+                .map(|d| (d, false))
+        };
         let film_of = |p: &[f64]| self.film_of(p, offset, compliance);
         let (p, h, iterations, status) =
             newton_on_the_floor(p, h, self.p_cav, film_of, residual, step);
         self.result(p, h, offset, iterations, status)
+    }
+
+    /// The kept Jacobian's step for the residual `r` (rows scaled by `scale`, pressures in
+    /// units of `p_unit`), in Pa, if one is kept for these leaves: the rows rescaled to the
+    /// kept Jacobian's scale and unit.
+    fn kept_step(&self, p: &[f64], r: &[f64], scale: &[f64], p_unit: f64) -> Option<Vec<f64>> {
+        let kept = self.kept?.borrow();
+        let kept = kept.as_ref()?;
+        if kept.scale.len() != p.len() {
+            return None;
+        }
+        // A leaf's row is `min((p - p_cav) / p_unit, flux / scale)`: on the floor where the
+        // first is the smaller.
+        let on_floor: Vec<bool> = p
+            .iter()
+            .zip(r)
+            .map(|(p, r)| (p - self.p_cav) / p_unit <= *r)
+            .collect();
+        let r_kept: Vec<f64> = r
+            .iter()
+            .zip(&on_floor)
+            .zip(scale.iter().zip(&kept.scale))
+            .map(|((r, &floor), (s, s_kept))| {
+                if floor {
+                    r * p_unit / kept.p_unit
+                } else {
+                    r * s / s_kept
+                }
+            })
+            .collect();
+        let step = kept.jacobian.step(&r_kept)?;
+        Some(step.iter().map(|d| d * kept.p_unit).collect())
     }
 
     /// Newton's step for the residual `r` ([`newton_step_by_differences`]).
@@ -612,6 +668,18 @@ impl CompositeProblem<'_> {
             coefficient
                 .as_ref()
                 .map(|c| c as &dyn Fn(usize, usize) -> f64),
+            self.kept
+                .map(|kept| {
+                    move |jacobian| {
+                        *kept.borrow_mut() = Some(KeptStep {
+                            jacobian,
+                            scale: scale.to_vec(),
+                            p_unit,
+                        });
+                    }
+                })
+                .as_mut()
+                .map(|keep| keep as &mut dyn FnMut(KeptJacobian)),
         )
     }
 }
@@ -713,6 +781,7 @@ mod tests {
                 storage: None,
                 face_film: None,
                 film_floor: None,
+                kept: None,
             };
             // The uniform grid's rigid film is solved by Gauss–Seidel, the composite's by Newton.
             let (a, b) = (uniform.solve(0.0, &start), composite.solve(0.0, &start));
@@ -763,6 +832,7 @@ mod tests {
                 storage: None,
                 face_film: None,
                 film_floor: Some(0.1e-6),
+                kept: None,
             };
             let direct = problem.newton_at(0.0, &start, 1.0);
             let rigid = problem.newton_at(0.0, &start, 0.0);
@@ -834,9 +904,67 @@ mod tests {
             storage: None,
             face_film: None,
             film_floor: None,
+            kept: None,
         };
         let film = problem.solve(0.0, &vec![1e5; n]);
         (film.load, film.converged)
+    }
+
+    #[test]
+    fn a_kept_jacobian_solves_the_next_squeeze_to_the_fresh_film() {
+        // Rigid leaves over the valley, solved for one squeeze (keeping the Jacobian), then
+        // for others: the kept Jacobian's chord steps end at the film that fresh Newton
+        // steps give, to the solve's tolerance, from a small change (which they settle in
+        // fewer fresh steps) and from a large one (where the chord steps give way).
+        let grid = Composite::refine(4, 3, (1e-4, 1e-4), valley, 0.05, 2);
+        let n = grid.len();
+        let fluid = oil();
+        let border: Vec<f64> = grid.border.iter().map(|&q| border_pressure(q)).collect();
+        let kept = RefCell::new(None);
+        let solve = |squeeze: f64, keep: bool, start: &[f64]| {
+            let dh_dt: Vec<f64> = grid.leaves.iter().map(|l| squeeze * l.x / 4e-4).collect();
+            let problem = CompositeProblem {
+                grid: &grid,
+                h0: &grid.film,
+                dh_dt: &dh_dt,
+                u: (2.0, -1.0),
+                border: &border,
+                fluid: &fluid,
+                temperature: 323.15,
+                p_cav: 1e5,
+                elastic: None,
+                beyond: None,
+                storage: None,
+                face_film: None,
+                film_floor: Some(0.1e-6),
+                kept: keep.then_some(&kept),
+            };
+            problem.solve(0.0, start)
+        };
+        let first = solve(-1e-4, true, &vec![1e5; n]);
+        assert!(first.converged && kept.borrow().is_some());
+        let made = |kept: &RefCell<Option<KeptStep>>| kept.borrow().as_ref().unwrap().scale.clone();
+        let first_jacobian = made(&kept);
+        for squeeze in [-1.01e-4, -2e-4, 1e-4] {
+            let chord = solve(squeeze, true, &first.p);
+            if squeeze == -1.01e-4 {
+                // Settled by chord steps alone: no fresh Jacobian was made.
+                assert_eq!(made(&kept), first_jacobian);
+                assert!(chord.sweeps > 0);
+            }
+            let fresh = solve(squeeze, false, &first.p);
+            assert!(chord.converged && fresh.converged, "{squeeze}");
+            let p_max = fresh.p.iter().fold(0.0f64, |m, &p| m.max(p));
+            for (a, b) in chord.p.iter().zip(&fresh.p) {
+                assert!((a - b).abs() <= 1e-7 * p_max, "{squeeze}: {a} against {b}");
+            }
+            assert!(
+                (chord.load / fresh.load - 1.0).abs() < 1e-9,
+                "{squeeze}: {} against {}",
+                chord.load,
+                fresh.load
+            );
+        }
     }
 
     #[test]

@@ -45,7 +45,7 @@ use crate::film::assembly::{FlowConditions, open_share};
 use crate::fluid::Fluid;
 use crate::grid::GapGrid;
 use crate::hd::analysis::PatchBox;
-use crate::hd::composite::{Composite, CompositeProblem, LeafKernel};
+use crate::hd::composite::{Composite, CompositeProblem, KeptStep, LeafKernel};
 use crate::hd::halfspace::HalfSpace;
 use crate::hd::levels::Level;
 use crate::hd::patch::{GROWTH_FILMS, patches};
@@ -147,6 +147,10 @@ struct RefinedBox {
     cells: Vec<usize>,
     /// The oil's temperature in the box, K.
     temperature: f64,
+    /// The rigid leaves' last Newton Jacobian, for the chord steps of the balance's next
+    /// evaluations (made anew with the refinement at every balance, so that a restored
+    /// state solves the same way).
+    jacobian: RefCell<Option<KeptStep>>,
 }
 
 /// Where a border face of a box takes its pressure.
@@ -362,6 +366,7 @@ impl<'a> Refinement<'a> {
                     border,
                     storage,
                     cells,
+                    jacobian: RefCell::new(None),
                 }
             })
             .collect::<Vec<_>>();
@@ -517,6 +522,7 @@ impl<'a> Refinement<'a> {
                 // The faces' own film is the rigid one; elastic leaves' faces take the mean.
                 face_film: b.kernel.is_none().then_some(b.face_film.as_slice()),
                 film_floor: Some(self.cond.h_min),
+                kept: Some(&b.jacobian),
                 storage: b
                     .storage
                     .as_ref()

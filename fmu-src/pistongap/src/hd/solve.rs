@@ -231,6 +231,7 @@ pub(crate) fn newton_step_by_differences(
     stencil: impl Fn(usize) -> Vec<usize>,
     flux: impl Fn(usize, &[f64], &CellFields) -> f64,
     coefficient: Option<&dyn Fn(usize, usize) -> f64>,
+    keep: Option<&mut dyn FnMut(KeptJacobian)>,
 ) -> Option<Vec<f64>> {
     let n = p.len();
     let mut f = CellFields::of(p, h, &cell);
@@ -265,7 +266,14 @@ pub(crate) fn newton_step_by_differences(
     let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
     let step = match coefficient {
         // Rigid surfaces: the Jacobian has the stencil's sparsity.
-        None => sparse_solve(n, &local, &rhs)?,
+        None => {
+            let lu = sparse_lu(n, &local)?;
+            let step = lu_solve(&lu, &rhs)?;
+            if let Some(keep) = keep {
+                keep(KeptJacobian { lu, cells: n });
+            }
+            step
+        }
         Some(coefficient) => {
             let mut jac = DMatrix::<f64>::zeros(n, n);
             for &(k, m, v) in &local {
@@ -293,10 +301,10 @@ type KeptAnalysis = (Vec<usize>, Vec<usize>, SymbolicLu<usize>);
 
 thread_local! {
     /// The symbolic LU analyses (fill-reducing ordering and elimination structure) of the
-    /// last sparsity patterns solved on this thread, newest first. A refined box keeps its leaves over a balance and
-    /// most of its cavitated leaves over a Newton solve, so its Jacobians repeat a few
-    /// patterns; the analysis depends on the pattern alone, so a kept one gives the same
-    /// factors to the bit as a new one.
+    /// last sparsity patterns solved on this thread, newest first. A refined box keeps its
+    /// leaves over a balance and most of its cavitated leaves from one solve to the next, so
+    /// its Jacobians repeat a few patterns; the analysis depends on the pattern alone, so a
+    /// kept one gives the same factors to the bit as a new one.
     static SYMBOLIC: RefCell<Vec<KeptAnalysis>> = const { RefCell::new(Vec::new()) };
 }
 
@@ -324,19 +332,44 @@ fn symbolic_lu(a: &SparseColMat<usize, f64>) -> Option<SymbolicLu<usize>> {
     })
 }
 
-/// `A x = b` for the sparse `A` of `(row, column, value)` entries (repeated ones summed), by
-/// `faer`'s sparse LU (its symbolic analysis kept per pattern, [`symbolic_lu`]); `None`
+/// The sparse LU of the `n × n` matrix of `(row, column, value)` entries (repeated ones
+/// summed), by `faer` (its symbolic analysis kept per pattern, [`symbolic_lu`]); `None`
 /// where it is singular.
-fn sparse_solve(n: usize, entries: &[(usize, usize, f64)], b: &[f64]) -> Option<Vec<f64>> {
+fn sparse_lu(n: usize, entries: &[(usize, usize, f64)]) -> Option<Lu<usize, f64>> {
     let triplets: Vec<Triplet<usize, usize, f64>> = entries
         .iter()
         .map(|&(row, col, val)| Triplet::new(row, col, val))
         .collect();
     let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &triplets).ok()?;
-    let lu = Lu::try_new_with_symbolic(symbolic_lu(&a)?, a.as_ref()).ok()?;
+    Lu::try_new_with_symbolic(symbolic_lu(&a)?, a.as_ref()).ok()
+}
+
+/// `x` of `A x = b` by `A`'s LU; `None` if it is not finite.
+fn lu_solve(lu: &Lu<usize, f64>, b: &[f64]) -> Option<Vec<f64>> {
     let mut x = b.to_vec();
-    lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut x, n, 1));
+    lu.solve_in_place(MatMut::from_column_major_slice_mut(&mut x, b.len(), 1));
     x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+/// A rigid film's Newton Jacobian of one solve ([`newton_step_by_differences`]), its LU kept
+/// for the chord steps of the next ones.
+pub(crate) struct KeptJacobian {
+    lu: Lu<usize, f64>,
+    cells: usize,
+}
+
+impl KeptJacobian {
+    /// The step `-J⁻¹ r` of the kept Jacobian `J` for the residual `r` of a solve whose rows
+    /// are scaled as `J`'s were. Whatever cells are on the floor now: the row of a cell that
+    /// reached or left the floor since is wrong in `J`, and the caller's test of the step
+    /// (it must quarter the sum of squares) catches a step that such rows spoil.
+    pub(crate) fn step(&self, r: &[f64]) -> Option<Vec<f64>> {
+        if r.len() != self.cells {
+            return None;
+        }
+        let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
+        lu_solve(&self.lu, &rhs)
+    }
 }
 
 impl PatchFilm {
@@ -534,11 +567,14 @@ const NEWTON_ITERATIONS: usize = 60;
 const NEWTON_TOLERANCE: f64 = 1e-9;
 
 /// Newton's method on pressures above the floor `p_cav` whose film `film_of(p)` follows them
-/// (the refined films' coupled solve): from `(p, h)`, the step `step(p, h, r)` for the
+/// (the refined films' coupled solve): from `(p, h)`, the step `step(p, h, r, fresh)` for the
 /// residual `r = residual(p, h)`, projected on the floor (a cavitated cell's row asks for
 /// `p = p_cav`, and a step short of it must not leave the pressure below) and halved until it
 /// keeps the film open and lowers the sum of squares (Newton's step descends on it), until
-/// the largest residual is below [`NEWTON_TOLERANCE`]. Returns the last iterate, the
+/// the largest residual is below [`NEWTON_TOLERANCE`]. Unless `fresh`, `step` may answer with
+/// the step of a Jacobian kept from an earlier iterate or solve (saying so): that step is
+/// taken whole if it brings the sum of squares below a quarter, else the iterate asks for a
+/// fresh one (the chord method with Shamanskii's refresh). Returns the last iterate, the
 /// iterations, and whether it converged and whether the film collapsed (no step kept it open).
 pub(crate) fn newton_on_the_floor(
     mut p: Vec<f64>,
@@ -546,28 +582,45 @@ pub(crate) fn newton_on_the_floor(
     p_cav: f64,
     film_of: impl Fn(&[f64]) -> Vec<f64>,
     residual: impl Fn(&[f64], &[f64]) -> Vec<f64>,
-    step: impl Fn(&[f64], &[f64], &[f64]) -> Option<Vec<f64>>,
+    step: impl Fn(&[f64], &[f64], &[f64], bool) -> Option<(Vec<f64>, bool)>,
 ) -> (Vec<f64>, Vec<f64>, usize, (bool, bool)) {
     let norm = |r: &[f64]| r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let merit = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let projected = |p: &[f64], d: &[f64], t: f64| -> Vec<f64> {
+        p.iter()
+            .zip(d)
+            .map(|(p, d)| (p + t * d).max(p_cav))
+            .collect()
+    };
     let mut r = residual(&p, &h);
     let mut iterations = 0;
+    let mut fresh = false;
     while norm(&r) > NEWTON_TOLERANCE {
         if iterations == NEWTON_ITERATIONS {
             return (p, h, iterations, (false, false));
         }
         iterations += 1;
-        let Some(d) = step(&p, &h, &r) else {
+        let Some((d, kept)) = step(&p, &h, &r, fresh) else {
             return (p, h, iterations, (false, false));
         };
+        if kept {
+            let trial = projected(&p, &d, 1.0);
+            let h_trial = film_of(&trial);
+            if h_trial.iter().all(|&h| h > 0.0) {
+                let r_trial = residual(&trial, &h_trial);
+                if merit(&r_trial) < 0.25 * merit(&r) {
+                    (p, h, r) = (trial, h_trial, r_trial);
+                    continue;
+                }
+            }
+            fresh = true;
+            continue;
+        }
+        fresh = false;
         let mut t = 1.0;
         let mut open = false;
         loop {
-            let trial: Vec<f64> = p
-                .iter()
-                .zip(&d)
-                .map(|(p, d)| (p + t * d).max(p_cav))
-                .collect();
+            let trial = projected(&p, &d, t);
             let h_trial = film_of(&trial);
             if h_trial.iter().all(|&h| h > 0.0) {
                 open = true;
@@ -642,8 +695,10 @@ impl PatchProblem<'_> {
                 })
                 .collect()
         };
-        let step =
-            |p: &[f64], h: &[f64], r: &[f64]| self.newton_step(p, h, r, &scale, p_unit, kernel);
+        let step = |p: &[f64], h: &[f64], r: &[f64], _fresh: bool| {
+            self.newton_step(p, h, r, &scale, p_unit, kernel)
+                .map(|d| (d, false))
+        };
         let (p, h, iterations, status) =
             newton_on_the_floor(p, h, self.p_cav, film_of, residual, step);
         self.film(p, h, offset, iterations, status)
@@ -699,6 +754,7 @@ impl PatchProblem<'_> {
             stencil,
             flux,
             Some(&coefficient),
+            None,
         )
     }
 }
