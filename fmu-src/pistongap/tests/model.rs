@@ -1864,9 +1864,9 @@ fn the_integrated_hd_model_refines_the_balance_where_the_film_thins() {
 
 /// `hd_model = integrated` at five levels on the reference grid: every balance of the
 /// displacement stroke converges, down to the bottom dead centre where a box of some 500
-/// leaves sits at a piston end (where two balances stalled at 1-2 % of the load while a
-/// trial's standard solve started from the boxes' pressure: the solve's tolerance then made
-/// two evaluations at the same velocities differ by as much as a Jacobian column's change).
+/// leaves sits at a piston end (there two balances stall at 1-2 % of the load if a trial's
+/// standard solve starts from the boxes' pressure: the solve's tolerance then makes two
+/// evaluations at the same velocities differ by as much as a Jacobian column's change).
 #[test]
 fn the_integrated_hd_model_at_five_levels_balances_every_instant_of_the_stroke() {
     let mut p = Parameters::default();

@@ -33,10 +33,10 @@
 //! standard grid's squeeze response as above with the boxes solved at `e_dot + delta_v` in
 //! it (the refined boxes respond to the axis velocities otherwise than the standard grid's
 //! squeeze response says), and a trial's solve starts from the standard pressure of the
-//! iterate, not from the boxes' pressure in it: the standard solve is exact only to its
-//! tolerance, and from starts that differ in the boxes' cells two solves at the same
-//! velocities gave residuals up to 1e-4 of the load apart, as much as a column's change
-//! over `delta_v`, so that the columns by full solves misled Newton's step.
+//! iterate, not from the boxes' pressure in it. The standard solve is exact only to its
+//! tolerance: from starts that differ in the boxes' cells, two solves at the same velocities
+//! give residuals up to 1e-4 of the load apart, as much as a column's change over
+//! `delta_v`, so that columns made of full solves would mislead Newton's step.
 //!
 //! Converged when `|dF| <= tol * max(|F_ext|, 1 N)` (4-vector norms). Every evaluation is one
 //! pressure solve with the operator of the current film. A trial point's solve starts from
