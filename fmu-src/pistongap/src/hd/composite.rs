@@ -386,21 +386,19 @@ pub struct CompositeProblem<'a> {
     /// The elastic film held at least at this, m (collapsed leaves, as the standard grid's
     /// cells at `h_min`); `None`: a film that closes collapses the solve.
     pub film_floor: Option<f64>,
-    /// Where the leaves' last Newton Jacobian is kept for the next solves of the same
+    /// Where the rigid leaves' last Newton Jacobian is kept for the next solves of the same
     /// leaves (a balance's evaluations of one box): their first steps are its chord steps,
     /// a fresh Jacobian only where one does not quarter the sum of squares. `None`: every
     /// step a fresh Jacobian.
     pub kept: Option<&'a RefCell<Option<KeptStep>>>,
 }
 
-/// A box's Newton Jacobian kept from one solve to the next, with the rows' scale and the
-/// pressure unit it was made in (each solve scales its rows by its start) and the
-/// half-space's compliance it was made for (a continuation's steps each have their own).
+/// A box's rigid leaves' Newton Jacobian kept from one solve to the next, with the rows'
+/// scale and the pressure unit it was made in (each solve scales its rows by its start).
 pub struct KeptStep {
     jacobian: KeptJacobian,
     scale: Vec<f64>,
     p_unit: f64,
-    compliance: f64,
 }
 
 impl CompositeProblem<'_> {
@@ -586,7 +584,11 @@ impl CompositeProblem<'_> {
                 .collect()
         };
         let step = |p: &[f64], h: &[f64], r: &[f64], fresh: bool| {
-            if !fresh && let Some(d) = self.kept_step(p, r, &scale, p_unit, compliance) {
+            // Rigid leaves only: an elastic film's Jacobian is dense and not kept.
+            if !fresh
+                && (self.elastic.is_none() || compliance == 0.0)
+                && let Some(d) = self.kept_step(p, r, &scale, p_unit)
+            {
                 return Some((d, true));
             }
             self.newton_step(p, h, r, &scale, p_unit, compliance)
@@ -601,17 +603,10 @@ impl CompositeProblem<'_> {
     /// The kept Jacobian's step for the residual `r` (rows scaled by `scale`, pressures in
     /// units of `p_unit`), in Pa, if one is kept for these leaves: the rows rescaled to the
     /// kept Jacobian's scale and unit.
-    fn kept_step(
-        &self,
-        p: &[f64],
-        r: &[f64],
-        scale: &[f64],
-        p_unit: f64,
-        compliance: f64,
-    ) -> Option<Vec<f64>> {
+    fn kept_step(&self, p: &[f64], r: &[f64], scale: &[f64], p_unit: f64) -> Option<Vec<f64>> {
         let kept = self.kept?.borrow();
         let kept = kept.as_ref()?;
-        if kept.scale.len() != p.len() || kept.compliance != compliance {
+        if kept.scale.len() != p.len() {
             return None;
         }
         // A leaf's row is `min((p - p_cav) / p_unit, flux / scale)`: on the floor where the
@@ -680,7 +675,6 @@ impl CompositeProblem<'_> {
                             jacobian,
                             scale: scale.to_vec(),
                             p_unit,
-                            compliance,
                         });
                     }
                 })
@@ -918,20 +912,11 @@ mod tests {
 
     #[test]
     fn a_kept_jacobian_solves_the_next_squeeze_to_the_fresh_film() {
-        // Leaves over the valley, rigid and on a 20 GPa half-space, solved for one squeeze
-        // (keeping the Jacobian), then for others: the kept Jacobian's chord steps end at the
-        // film that fresh Newton steps give, to the solve's tolerance, from a small change
-        // (which they settle without a fresh Jacobian) and from large ones.
+        // Rigid leaves over the valley, solved for one squeeze (keeping the Jacobian), then
+        // for others: the kept Jacobian's chord steps end at the film that fresh Newton
+        // steps give, to the solve's tolerance, from a small change (which they settle in
+        // fewer fresh steps) and from a large one (where the chord steps give way).
         let grid = Composite::refine(4, 3, (1e-4, 1e-4), valley, 0.05, 2);
-        let half_space = HalfSpace::two_bodies(2e10, 0.3, 2e10, 0.3);
-        let kernel = LeafKernel::new(&half_space, &grid);
-        let p_std = vec![1e5; grid.len()];
-        for elastic in [None, Some((&kernel, p_std.as_slice()))] {
-            chord_steps_end_at_the_fresh_film(&grid, elastic);
-        }
-    }
-
-    fn chord_steps_end_at_the_fresh_film(grid: &Composite, elastic: Option<(&LeafKernel, &[f64])>) {
         let n = grid.len();
         let fluid = oil();
         let border: Vec<f64> = grid.border.iter().map(|&q| border_pressure(q)).collect();
@@ -939,7 +924,7 @@ mod tests {
         let solve = |squeeze: f64, keep: bool, start: &[f64]| {
             let dh_dt: Vec<f64> = grid.leaves.iter().map(|l| squeeze * l.x / 4e-4).collect();
             let problem = CompositeProblem {
-                grid,
+                grid: &grid,
                 h0: &grid.film,
                 dh_dt: &dh_dt,
                 u: (2.0, -1.0),
@@ -947,7 +932,7 @@ mod tests {
                 fluid: &fluid,
                 temperature: 323.15,
                 p_cav: 1e5,
-                elastic,
+                elastic: None,
                 beyond: None,
                 storage: None,
                 face_film: None,

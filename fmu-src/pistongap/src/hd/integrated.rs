@@ -147,7 +147,7 @@ struct RefinedBox {
     cells: Vec<usize>,
     /// The oil's temperature in the box, K.
     temperature: f64,
-    /// The leaves' last Newton Jacobian, for the chord steps of the balance's next
+    /// The rigid leaves' last Newton Jacobian, for the chord steps of the balance's next
     /// evaluations (made anew with the refinement at every balance, so that a restored
     /// state solves the same way).
     jacobian: RefCell<Option<KeptStep>>,

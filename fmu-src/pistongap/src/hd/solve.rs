@@ -270,10 +270,7 @@ pub(crate) fn newton_step_by_differences(
             let lu = sparse_lu(n, &local)?;
             let step = lu_solve(&lu, &rhs)?;
             if let Some(keep) = keep {
-                keep(KeptJacobian {
-                    lu: Factors::Sparse(Box::new(lu)),
-                    cells: n,
-                });
+                keep(KeptJacobian { lu, cells: n });
             }
             step
         }
@@ -289,19 +286,8 @@ pub(crate) fn newton_step_by_differences(
                     }
                 }
             }
-            let lu = jac.lu();
-            let step: Vec<f64> = lu
-                .solve(&DVector::from_column_slice(&rhs))?
-                .iter()
-                .copied()
-                .collect();
-            if let Some(keep) = keep {
-                keep(KeptJacobian {
-                    lu: Factors::Dense(lu),
-                    cells: n,
-                });
-            }
-            step
+            let step = jac.lu().solve(&DVector::from_column_slice(&rhs))?;
+            step.iter().copied().collect()
         }
     };
     Some(step.iter().map(|s| s * p_unit).collect())
@@ -365,18 +351,11 @@ fn lu_solve(lu: &Lu<usize, f64>, b: &[f64]) -> Option<Vec<f64>> {
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
-/// A film's Newton Jacobian of one solve ([`newton_step_by_differences`]), its LU kept for
-/// the chord steps of the next ones.
+/// A rigid film's Newton Jacobian of one solve ([`newton_step_by_differences`]), its LU kept
+/// for the chord steps of the next ones.
 pub(crate) struct KeptJacobian {
-    lu: Factors,
+    lu: Lu<usize, f64>,
     cells: usize,
-}
-
-/// The LU of a Newton Jacobian: sparse for rigid surfaces (the stencil's sparsity), dense
-/// with the half-space.
-enum Factors {
-    Sparse(Box<Lu<usize, f64>>),
-    Dense(nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>),
 }
 
 impl KeptJacobian {
@@ -389,15 +368,7 @@ impl KeptJacobian {
             return None;
         }
         let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
-        match &self.lu {
-            Factors::Sparse(lu) => lu_solve(lu, &rhs),
-            Factors::Dense(lu) => {
-                let x = lu.solve(&DVector::from_vec(rhs))?;
-                x.iter()
-                    .all(|v| v.is_finite())
-                    .then(|| x.iter().copied().collect())
-            }
-        }
+        lu_solve(&self.lu, &rhs)
     }
 }
 
