@@ -586,7 +586,7 @@ impl CompositeProblem<'_> {
         let step = |p: &[f64], h: &[f64], r: &[f64], fresh: bool| {
             // Rigid leaves only: an elastic film's Jacobian is dense and not kept.
             if !fresh
-                && (self.elastic.is_none() || compliance == 0.0)
+                && self.rigid_at(compliance)
                 && let Some(d) = self.kept_step(p, r, &scale, p_unit)
             {
                 return Some((d, true));
@@ -600,6 +600,12 @@ impl CompositeProblem<'_> {
         self.result(p, h, offset, iterations, status)
     }
 
+    /// Whether the leaves are rigid at the half-space's compliance times `compliance`
+    /// (without a half-space, or at none of its compliance).
+    fn rigid_at(&self, compliance: f64) -> bool {
+        self.elastic.is_none() || compliance <= 0.0
+    }
+
     /// The kept Jacobian's step for the residual `r` (rows scaled by `scale`, pressures in
     /// units of `p_unit`), in Pa, if one is kept for these leaves: the rows rescaled to the
     /// kept Jacobian's scale and unit.
@@ -611,20 +617,12 @@ impl CompositeProblem<'_> {
         }
         // A leaf's row is `min((p - p_cav) / p_unit, flux / scale)`: on the floor where the
         // first is the smaller.
-        let on_floor: Vec<bool> = p
-            .iter()
-            .zip(r)
-            .map(|(p, r)| (p - self.p_cav) / p_unit <= *r)
-            .collect();
-        let r_kept: Vec<f64> = r
-            .iter()
-            .zip(&on_floor)
-            .zip(scale.iter().zip(&kept.scale))
-            .map(|((r, &floor), (s, s_kept))| {
-                if floor {
-                    r * p_unit / kept.p_unit
+        let r_kept: Vec<f64> = (0..p.len())
+            .map(|k| {
+                if (p[k] - self.p_cav) / p_unit <= r[k] {
+                    r[k] * p_unit / kept.p_unit
                 } else {
-                    r * s / s_kept
+                    r[k] * scale[k] / kept.scale[k]
                 }
             })
             .collect();
@@ -647,7 +645,7 @@ impl CompositeProblem<'_> {
         let floor = self.film_floor.unwrap_or(f64::NEG_INFINITY);
         let coefficient = self
             .elastic
-            .filter(|_| compliance > 0.0)
+            .filter(|_| !self.rigid_at(compliance))
             .map(|(kernel, _)| {
                 move |m: usize, l: usize| {
                     if h[m] > floor {
@@ -914,8 +912,8 @@ mod tests {
     fn a_kept_jacobian_solves_the_next_squeeze_to_the_fresh_film() {
         // Rigid leaves over the valley, solved for one squeeze (keeping the Jacobian), then
         // for others: the kept Jacobian's chord steps end at the film that fresh Newton
-        // steps give, to the solve's tolerance, from a small change (which they settle in
-        // fewer fresh steps) and from a large one (where the chord steps give way).
+        // steps give, to the solve's tolerance, from a small change (which they settle
+        // without a fresh Jacobian) and from large ones.
         let grid = Composite::refine(4, 3, (1e-4, 1e-4), valley, 0.05, 2);
         let n = grid.len();
         let fluid = oil();

@@ -270,7 +270,7 @@ pub(crate) fn newton_step_by_differences(
             let lu = sparse_lu(n, &local)?;
             let step = lu_solve(&lu, &rhs)?;
             if let Some(keep) = keep {
-                keep(KeptJacobian { lu, cells: n });
+                keep(KeptJacobian { lu });
             }
             step
         }
@@ -293,7 +293,7 @@ pub(crate) fn newton_step_by_differences(
     Some(step.iter().map(|s| s * p_unit).collect())
 }
 
-/// How many sparsity patterns [`sparse_solve`] keeps the symbolic analysis of, per thread.
+/// How many sparsity patterns [`symbolic_lu`] keeps the analysis of, per thread.
 const KEPT_PATTERNS: usize = 8;
 
 /// A sparsity pattern (column pointers, row indices) and its symbolic LU analysis.
@@ -355,18 +355,15 @@ fn lu_solve(lu: &Lu<usize, f64>, b: &[f64]) -> Option<Vec<f64>> {
 /// for the chord steps of the next ones.
 pub(crate) struct KeptJacobian {
     lu: Lu<usize, f64>,
-    cells: usize,
 }
 
 impl KeptJacobian {
-    /// The step `-J⁻¹ r` of the kept Jacobian `J` for the residual `r` of a solve whose rows
-    /// are scaled as `J`'s were. Whatever cells are on the floor now: the row of a cell that
-    /// reached or left the floor since is wrong in `J`, and the caller's test of the step
-    /// (it must quarter the sum of squares) catches a step that such rows spoil.
+    /// The step `-J⁻¹ r` of the kept Jacobian `J` for the residual `r` (of its cells) of a
+    /// solve whose rows are scaled as `J`'s were. Whatever cells are on the floor now: the
+    /// row of a cell that reached or left the floor since is wrong in `J`, and the caller's
+    /// test of the step (it must quarter the sum of squares) catches a step that such rows
+    /// spoil.
     pub(crate) fn step(&self, r: &[f64]) -> Option<Vec<f64>> {
-        if r.len() != self.cells {
-            return None;
-        }
         let rhs: Vec<f64> = r.iter().map(|v| -v).collect();
         lu_solve(&self.lu, &rhs)
     }
