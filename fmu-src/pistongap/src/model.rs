@@ -60,7 +60,7 @@ use crate::params::{
 };
 use crate::sensors::{self, AtHole, FilmAtHoles, SENSORS};
 use crate::solids::block_mesh::BORES;
-use crate::solids::coupling::{CouplingSettings, Placement, Solids};
+use crate::solids::coupling::{CouplingSettings, JumpResponse, Placement, Solids};
 use crate::thermal::bodies::OnBody;
 use crate::thermal::{Placing, Thermal, ThermalState};
 use serde::{Deserialize, Serialize};
@@ -399,6 +399,10 @@ pub struct State {
     /// deformation): where the next loop's first guess starts.
     #[serde(default)]
     pub deformation_estimate: Vec<f64>,
+    /// How that estimate answered the last jump of the chamber pressure (empty without
+    /// deformation or before the first jump): the first guesses after the next jump add it.
+    #[serde(default)]
+    pub jump_response: JumpResponse,
     /// The piston's part of `deformation` (only kept for the variant that counts it in `h_K`).
     #[serde(default)]
     pub piston_deformation: Vec<f64>,
@@ -798,6 +802,7 @@ impl PistonGapModel {
             piston_deformation: Vec::new(),
             deformation_rate: Vec::new(),
             deformation_estimate: Vec::new(),
+            jump_response: JumpResponse::default(),
             contact_stress: Vec::new(),
             hd_leaves: Vec::new(),
             hd_leaves_before: Vec::new(),
@@ -1058,6 +1063,12 @@ impl PistonGapModel {
         if !state.pressure_response.fits(n) {
             return bad(format!(
                 "pressure_response: columns that are not four of {n} finite values"
+            ));
+        }
+        if !state.jump_response.fits(n) {
+            return bad(format!(
+                "jump_response: fields that are not {n} finite values each, or more than {} stages",
+                JumpResponse::STAGES
             ));
         }
         if state.coupling_memory.as_ref().is_some_and(|a| !a.fits(n)) {
@@ -1475,27 +1486,41 @@ impl PistonGapModel {
         };
         let rate = (self.state.deformation_rate.len() == n).then_some(&self.state.deformation_rate);
         let estimate = match &self.state.deformation_estimate {
-            e if e.len() == n => e,
-            _ => &now,
+            e if e.len() == n => e.clone(),
+            _ => now.clone(),
         };
-        let (start, guess): (Vec<f64>, Vec<f64>) = match (dt_back, rate) {
+        let had_rate = rate.is_some();
+        let jumps = &self.state.jump_response;
+        let jump = inputs.p_dc - self.state.inputs.p_dc;
+        let stage = jumps.stage(again);
+        let (start, base): (Vec<f64>, Vec<f64>) = match (dt_back, rate) {
             // Solved again: the step started from the deformation a step ago, and the last
             // solution's estimate is the guess.
             (Some(dtb), Some(rate)) if again => (
                 now.iter().zip(rate).map(|(d, r)| d - r * dtb).collect(),
                 estimate.clone(),
             ),
-            // The first guess: the last estimate carried on at the last rate over this step.
+            // The first guess: the last estimate carried on at the last rate over this step
+            // (right after a jump at the estimate's rate: the deformation's includes the jump).
             (Some(dtb), Some(rate)) => {
-                let guess = estimate
-                    .iter()
-                    .zip(rate)
-                    .map(|(d, r)| d + r * dtb)
-                    .collect();
+                let carried = |r: &mut dyn Iterator<Item = f64>| {
+                    estimate.iter().zip(r).map(|(d, r)| d + r * dtb).collect()
+                };
+                let guess = match &jumps.estimate_rate {
+                    r if stage.is_some() && r.len() == n => {
+                        carried(&mut r.iter().map(|&r| f64::from(r)))
+                    }
+                    _ => carried(&mut rate.iter().copied()),
+                };
                 (now, guess)
             }
             _ => (now.clone(), estimate.clone()),
         };
+        let jump_of_stage = if again { jump } else { jumps.jump };
+        let mut guess = base.clone();
+        if let Some(k) = stage.filter(|_| dt_back.is_some()) {
+            jumps.predict(k, jump_of_stage, &mut guess);
+        }
         let piston_start = if d.piston_in_h_k && self.state.piston_deformation.len() == n {
             self.state.piston_deformation.clone()
         } else {
@@ -1563,6 +1588,13 @@ impl PistonGapModel {
                 .collect();
         }
         self.state.deformation = best.deformation;
+        if let Some(dtb) = dt_back {
+            let stage = stage.filter(|_| had_rate);
+            let rate_over = (!again).then_some((estimate.as_slice(), dtb));
+            self.state
+                .jump_response
+                .learn(stage, jump, &base, &best.estimate, rate_over);
+        }
         self.state.deformation_estimate = best.estimate;
         self.state.contact_stress = best.contact_stress;
         if d.piston_in_h_k {
@@ -2447,16 +2479,22 @@ impl PistonGapModel {
     /// What [`Self::retry_from`] needs to solve an instant again: the state before it, and
     /// the counter of the worst unconverged change. Without the thermal state, the largest
     /// part with heat on (film and bodies' temperatures, the revolutions' acceleration): it
-    /// changes only in [`Self::heat`], after a step's retries are decided.
+    /// changes only in [`Self::heat`], after a step's retries are decided; and without the
+    /// loop's secant pairs, the largest part with deformation (a step taken again keeps the
+    /// pairs its first attempt left, see there).
     fn before_retry(&mut self) -> (State, f64) {
         let thermal = std::mem::take(&mut self.state.thermal);
+        let pairs = self.state.coupling_memory.take();
         let saved = self.state.clone();
         self.state.thermal = thermal;
+        self.state.coupling_memory = pairs;
         (saved, self.counters.worst_deformation_change)
     }
 
     /// Back to the state before an instant, to solve it again: an instant whose loop stopped
-    /// `unconverged` is not counted as such (its work stays counted).
+    /// `unconverged` is not counted as such (its work stays counted). The loop's secant pairs
+    /// are those the attempt left, forgotten if it stopped unconverged (they describe a map
+    /// whose active sets switched between iterates).
     fn retry_from(&mut self, (state, worst): (State, f64), unconverged: bool) {
         if unconverged {
             self.counters.unconverged_deformation -= 1;
@@ -2464,8 +2502,13 @@ impl PistonGapModel {
         self.counters.worst_deformation_change = worst;
         self.solver.set_active_set(&state.cavitated);
         let thermal = std::mem::take(&mut self.state.thermal);
+        let mut pairs = self.state.coupling_memory.take();
+        if let Some(pairs) = pairs.as_mut().filter(|_| unconverged) {
+            pairs.restart(self.params.deformation.relaxation);
+        }
         self.state = state;
         self.state.thermal = thermal;
+        self.state.coupling_memory = pairs;
     }
 
     fn advance(

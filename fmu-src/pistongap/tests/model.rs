@@ -2066,6 +2066,53 @@ fn the_next_coupling_starts_from_the_last_ones_estimate() {
     );
 }
 
+/// The chamber pressure, held over each communication step, falls in jumps across the valve
+/// plate's transition; the loops after a jump start from the last jump's response, learned
+/// in the state: fewer iterations than without it, the same fixed points (the leaked volume
+/// within the loop's tolerance), and every loop converged either way.
+#[test]
+fn the_loops_after_a_jump_of_the_chamber_pressure_start_from_the_last_ones_response() {
+    let mut params = Parameters::default();
+    params.numerics.n_circ = 35;
+    params.numerics.n_axial = 25;
+    params.deformation.enabled = true;
+    params.phi0 = 168f64.to_radians();
+    let inputs = |phi: f64| Inputs::reference_pump(phi);
+    let h = 1f64.to_radians() / inputs(0.0).shaft_speed;
+    let run = |forget: bool| {
+        let mut m = PistonGapModel::new(params).unwrap();
+        m.initialize(&inputs(params.phi0)).unwrap();
+        let mut learnt = 0;
+        for _ in 0..24 {
+            let phi = m.state().phi;
+            m.do_step(h, &inputs(phi)).unwrap();
+            learnt = learnt.max(m.state().jump_response.stages.len());
+            if forget {
+                let mut s = m.state().clone();
+                s.jump_response = Default::default();
+                m.set_state(s).unwrap();
+            }
+        }
+        (m.counters, m.state().v_leak, learnt)
+    };
+    let ((with, v_with, learnt), (without, v_without, _)) = (run(false), run(true));
+    assert_eq!(learnt, pistongap::solids::coupling::JumpResponse::STAGES);
+    assert_eq!(
+        with.unconverged_deformation + without.unconverged_deformation,
+        0
+    );
+    assert!(
+        (v_with - v_without).abs() < 1e-4 * v_without,
+        "leaked {v_with:e} against {v_without:e} m³"
+    );
+    assert!(
+        (with.deformation_iterations as f64) < 0.9 * without.deformation_iterations as f64,
+        "{} loop iterations with the response, {} without",
+        with.deformation_iterations,
+        without.deformation_iterations
+    );
+}
+
 /// A step whose pressure–deformation loop does not converge is taken again as a half step,
 /// up to `coupling_halvings` times (a loop of three iterations fails nearly everywhere, so
 /// most steps use every halving): the retries are counted, the communication point is

@@ -90,6 +90,117 @@ pub struct Coupled<T> {
     pub estimate: Vec<f64>,
 }
 
+/// How the loop's fixed point answers a step of the chamber pressure at a communication point
+/// (a held input's jump, at every degree of the valve plate's transitions), learned from the
+/// last such step: the first guesses of the balance solved again at the new inputs and of the
+/// internal steps right after it add the jump times what the last jump added beyond the guess
+/// without it. Consecutive steps of a transition are alike (a jump of the same size, the piston
+/// about where it was), so that the guesses start several times closer (at the reference point
+/// the balance again at the new inputs starts 30–150 nm off instead of 300–700 nm). Only a
+/// guess: where it misses, the loop takes more iterations, its fixed point is the same. The
+/// response is kept in single precision (a guess needs no more, and the state is smaller).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct JumpResponse {
+    /// The last jump of the chamber pressure at a communication point, Pa.
+    pub jump: f64,
+    /// Internal steps since that jump.
+    pub steps_since: usize,
+    /// Per stage (0: the balance again at the new inputs; `k`: the `k`-th internal step
+    /// after it), the fixed point's change beyond the stage's guess per pascal of the jump,
+    /// m/Pa (empty where none has been learned).
+    pub stages: Vec<Vec<f32>>,
+    /// The rate of the loop's estimate over the last internal step, m/s: the steps after a
+    /// jump carry their guess on at it (the deformation's rate includes the jump itself).
+    pub estimate_rate: Vec<f32>,
+}
+
+impl JumpResponse {
+    /// The stages learned: the balance again and the ten internal steps after it, a
+    /// communication step of 1° at the 0.1° steps near the dead centres, where the valve
+    /// plate's transitions lie (at the reference point over a revolution with 1°
+    /// communication steps: 6015 balances with eleven stages, 6245 with six, 6250 with
+    /// three, 6770 without; after the last stage the guess jumps back to one without the
+    /// response, which costs that step a few iterations).
+    pub const STAGES: usize = 11;
+
+    /// Jumps below this (Pa) are too small to learn from: the loop's tolerance, divided by the
+    /// jump, would be most of the response.
+    const LEARN_FROM: f64 = 1e5;
+
+    /// The stage of the next loop: the balance again at new inputs (0), an internal step
+    /// within the stages after the last jump (1, 2), or none.
+    pub fn stage(&self, again: bool) -> Option<usize> {
+        if again {
+            Some(0)
+        } else {
+            let learnt = self.jump.abs() >= Self::LEARN_FROM;
+            (learnt && self.steps_since + 1 < Self::STAGES).then_some(self.steps_since + 1)
+        }
+    }
+
+    /// Adds the response of `stage` to `jump` to the guess (where it has been learned for `n` cells).
+    pub fn predict(&self, stage: usize, jump: f64, guess: &mut [f64]) {
+        if let Some(r) = self.stages.get(stage).filter(|r| r.len() == guess.len()) {
+            guess
+                .iter_mut()
+                .zip(r)
+                .for_each(|(g, r)| *g += f64::from(*r) * jump);
+        }
+    }
+
+    /// After the loop of `stage` (`None`: a step beyond the stages) started from `base` (its
+    /// guess without the response) found `estimate`: learns the stage's response, counts the
+    /// steps, and keeps the estimate's rate over a step of `dt` from `before`.
+    pub fn learn(
+        &mut self,
+        stage: Option<usize>,
+        jump: f64,
+        base: &[f64],
+        estimate: &[f64],
+        rate_over: Option<(&[f64], f64)>,
+    ) {
+        if stage == Some(0) {
+            self.jump = jump;
+            self.steps_since = 0;
+        } else {
+            self.steps_since = self.steps_since.saturating_add(1);
+            if let Some((before, dt)) = rate_over.filter(|(b, _)| b.len() == estimate.len()) {
+                self.estimate_rate.clear();
+                self.estimate_rate.extend(
+                    estimate
+                        .iter()
+                        .zip(before)
+                        .map(|(e, b)| ((e - b) / dt) as f32),
+                );
+            }
+        }
+        let Some(k) = stage else { return };
+        if self.jump.abs() < Self::LEARN_FROM {
+            return;
+        }
+        if self.stages.len() <= k {
+            self.stages.resize(k + 1, Vec::new());
+        }
+        let r = &mut self.stages[k];
+        r.clear();
+        r.extend(
+            estimate
+                .iter()
+                .zip(base)
+                .map(|(e, b)| ((e - b) / self.jump) as f32),
+        );
+    }
+
+    /// Whether it fits a grid of `n` cells: every field empty or of `n` finite values.
+    pub fn fits(&self, n: usize) -> bool {
+        let fits = |v: &Vec<f32>| (v.is_empty() || v.len() == n) && v.iter().all(|x| x.is_finite());
+        self.jump.is_finite()
+            && self.stages.len() <= Self::STAGES
+            && self.stages.iter().all(fits)
+            && fits(&self.estimate_rate)
+    }
+}
+
 /// The bushing as the tube out to `d_outer` and the hollow piston, with the surface grids
 /// of `n_circ` cells around and the deformation's rings along each.
 pub fn tube_models(
