@@ -118,27 +118,28 @@ impl JumpResponse {
     /// The stages learned: the balance again and the ten internal steps after it, a
     /// communication step of 1° at the 0.1° steps near the dead centres, where the valve
     /// plate's transitions lie (at the reference point over a revolution with 1°
-    /// communication steps: 6015 balances with eleven stages, 6245 with six, 6250 with
-    /// three, 6770 without; after the last stage the guess jumps back to one without the
-    /// response, which costs that step a few iterations).
+    /// communication steps: about 6000 balances with eleven stages, 6250 with three or six,
+    /// 6770 without; after the last stage the guess jumps back to one without the response,
+    /// which costs that step a few iterations).
     pub const STAGES: usize = 11;
 
     /// Jumps below this (Pa) are too small to learn from: the loop's tolerance, divided by the
     /// jump, would be most of the response.
     const LEARN_FROM: f64 = 1e5;
 
-    /// The stage of the next loop: the balance again at new inputs (0), an internal step
-    /// within the stages after the last jump (1, 2), or none.
+    /// The stage of the next loop: the balance again at new inputs (0), the `k`-th internal
+    /// step after the last jump (`k`, below [`Self::STAGES`]), or none (no jump learned from).
     pub fn stage(&self, again: bool) -> Option<usize> {
         if again {
             Some(0)
         } else {
-            let learnt = self.jump.abs() >= Self::LEARN_FROM;
-            (learnt && self.steps_since + 1 < Self::STAGES).then_some(self.steps_since + 1)
+            let learned = self.jump.abs() >= Self::LEARN_FROM;
+            (learned && self.steps_since + 1 < Self::STAGES).then_some(self.steps_since + 1)
         }
     }
 
-    /// Adds the response of `stage` to `jump` to the guess (where it has been learned for `n` cells).
+    /// Adds the response of `stage` to `jump` to the guess (where one has been learned for as
+    /// many cells).
     pub fn predict(&self, stage: usize, jump: f64, guess: &mut [f64]) {
         if let Some(r) = self.stages.get(stage).filter(|r| r.len() == guess.len()) {
             guess
