@@ -288,16 +288,16 @@ impl Composite {
             .collect()
     }
 
-    /// The leaves that share a face with leaf `k`, and `k` itself.
-    fn stencil(&self, k: usize) -> Vec<usize> {
-        let mut s = vec![k];
+    /// The leaves that share a face with leaf `k`, and `k` itself, into `s`.
+    fn stencil(&self, k: usize, s: &mut Vec<usize>) {
+        s.clear();
+        s.push(k);
         for &f in &self.faces_of[k] {
             let face = &self.faces[f];
             if let Beyond::Leaf(b) = face.b {
                 s.push(if face.a == k { b } else { face.a });
             }
         }
-        s
     }
 }
 
@@ -661,7 +661,7 @@ impl CompositeProblem<'_> {
             r,
             (p_unit, self.p_cav),
             |k, p, h| self.cell(k, p, h),
-            |m| self.grid.stencil(m),
+            |m, s| self.grid.stencil(m, s),
             flux,
             coefficient
                 .as_ref()

@@ -217,7 +217,8 @@ impl CellFields {
 /// Newton's step for the residual `r` of a refined film's coupled solve
 /// ([`newton_on_the_floor`]; pressures in units of `p_unit`): each cell's scaled flux balance
 /// `flux(k, p, fields)`, its local derivatives by differences — perturbing cell `m` moves the
-/// balance of the cells of `stencil(m)` through its pressure and through its film (`cell`
+/// balance of the cells `stencil(m, into)` puts into `into` through its pressure and through
+/// its film (`cell`
 /// gives its properties) —, the film's response to the pressure the half-space's
 /// `coefficient(m, l) = dh_m / dp_l` (none for rigid surfaces), and a cavitated cell's row
 /// `p = p_cav`. `None` where the Jacobian is singular.
@@ -228,7 +229,7 @@ pub(crate) fn newton_step_by_differences(
     r: &[f64],
     (p_unit, p_cav): (f64, f64),
     cell: impl Fn(usize, f64, f64) -> (f64, f64, f64),
-    stencil: impl Fn(usize) -> Vec<usize>,
+    stencil: impl Fn(usize, &mut Vec<usize>),
     flux: impl Fn(usize, &[f64], &CellFields) -> f64,
     coefficient: Option<&dyn Fn(usize, usize) -> f64>,
     keep: Option<&mut dyn FnMut(KeptJacobian)>,
@@ -241,9 +242,10 @@ pub(crate) fn newton_step_by_differences(
     let mut local: Vec<(usize, usize, f64)> = Vec::with_capacity(6 * n);
     let mut d_h: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
     let mut p_t = p.to_vec();
+    let mut neighbours = Vec::new();
     for m in 0..n {
         let saved = (f.cond[m], f.rho_h[m], f.squeeze[m]);
-        let neighbours = stencil(m);
+        stencil(m, &mut neighbours);
         let dp = 1e-7 * p_unit;
         p_t[m] = p[m] + dp;
         (f.cond[m], f.rho_h[m], f.squeeze[m]) = cell(m, p_t[m], h[m]);
@@ -718,9 +720,10 @@ impl PatchProblem<'_> {
         kernel: &CellKernel,
     ) -> Option<Vec<f64>> {
         let (nx, ny) = (self.nx, self.ny);
-        let stencil = |k: usize| {
+        let stencil = |k: usize, s: &mut Vec<usize>| {
             let (i, j) = (k % nx, k / nx);
-            let mut s = vec![k];
+            s.clear();
+            s.push(k);
             if i > 0 {
                 s.push(k - 1);
             }
@@ -733,7 +736,6 @@ impl PatchProblem<'_> {
             if j + 1 < ny {
                 s.push(k + nx);
             }
-            s
         };
         let flux = |k: usize, p: &[f64], f: &CellFields| {
             let (diag, rhs) = self.row(k % nx, k / nx, p, &f.cond, &f.rho_h, f.squeeze[k]);
