@@ -1489,10 +1489,13 @@ impl PistonGapModel {
             e if e.len() == n => e.clone(),
             _ => now.clone(),
         };
-        let had_rate = rate.is_some();
+        // After a jump of the chamber pressure the guesses add the last jump's response
+        // (where the loop steps from a last rate, the only guesses it learns from).
         let jumps = &self.state.jump_response;
         let jump = inputs.p_dc - self.state.inputs.p_dc;
-        let stage = jumps.stage(again);
+        let stage = jumps
+            .stage(again)
+            .filter(|_| dt_back.is_some() && rate.is_some());
         let (start, base): (Vec<f64>, Vec<f64>) = match (dt_back, rate) {
             // Solved again: the step started from the deformation a step ago, and the last
             // solution's estimate is the guess.
@@ -1503,24 +1506,25 @@ impl PistonGapModel {
             // The first guess: the last estimate carried on at the last rate over this step
             // (right after a jump at the estimate's rate: the deformation's includes the jump).
             (Some(dtb), Some(rate)) => {
-                let carried = |r: &mut dyn Iterator<Item = f64>| {
-                    estimate.iter().zip(r).map(|(d, r)| d + r * dtb).collect()
-                };
                 let guess = match &jumps.estimate_rate {
                     r if stage.is_some() && r.len() == n => {
-                        carried(&mut r.iter().map(|&r| f64::from(r)))
+                        let carried = estimate.iter().zip(r);
+                        carried.map(|(d, &r)| d + f64::from(r) * dtb).collect()
                     }
-                    _ => carried(&mut rate.iter().copied()),
+                    _ => estimate
+                        .iter()
+                        .zip(rate)
+                        .map(|(d, r)| d + r * dtb)
+                        .collect(),
                 };
                 (now, guess)
             }
             _ => (now.clone(), estimate.clone()),
         };
-        let jump_of_stage = if again { jump } else { jumps.jump };
-        let mut guess = base.clone();
-        if let Some(k) = stage.filter(|_| dt_back.is_some()) {
-            jumps.predict(k, jump_of_stage, &mut guess);
-        }
+        let guess = match stage {
+            Some(k) => jumps.predict(k, if again { jump } else { jumps.jump }, &base),
+            None => base.clone(),
+        };
         let piston_start = if d.piston_in_h_k && self.state.piston_deformation.len() == n {
             self.state.piston_deformation.clone()
         } else {
@@ -1589,7 +1593,6 @@ impl PistonGapModel {
         }
         self.state.deformation = best.deformation;
         if let Some(dtb) = dt_back {
-            let stage = stage.filter(|_| had_rate);
             let rate_over = (!again).then_some((estimate.as_slice(), dtb));
             self.state
                 .jump_response

@@ -2082,21 +2082,21 @@ fn the_loops_after_a_jump_of_the_chamber_pressure_start_from_the_last_ones_respo
     let run = |forget: bool| {
         let mut m = PistonGapModel::new(params).unwrap();
         m.initialize(&inputs(params.phi0)).unwrap();
-        let mut learnt = 0;
+        let mut learned = 0;
         for _ in 0..24 {
             let phi = m.state().phi;
             m.do_step(h, &inputs(phi)).unwrap();
-            learnt = learnt.max(m.state().jump_response.stages.len());
+            learned = learned.max(m.state().jump_response.stages.len());
             if forget {
                 let mut s = m.state().clone();
                 s.jump_response = Default::default();
                 m.set_state(s).unwrap();
             }
         }
-        (m.counters, m.state().v_leak, learnt)
+        (m.counters, m.state().v_leak, learned)
     };
-    let ((with, v_with, learnt), (without, v_without, _)) = (run(false), run(true));
-    assert_eq!(learnt, pistongap::solids::coupling::JumpResponse::STAGES);
+    let ((with, v_with, learned), (without, v_without, _)) = (run(false), run(true));
+    assert_eq!(learned, pistongap::solids::coupling::JumpResponse::STAGES);
     assert_eq!(
         with.unconverged_deformation + without.unconverged_deformation,
         0

@@ -138,14 +138,16 @@ impl JumpResponse {
         }
     }
 
-    /// Adds the response of `stage` to `jump` to the guess (where one has been learned for as
-    /// many cells).
-    pub fn predict(&self, stage: usize, jump: f64, guess: &mut [f64]) {
-        if let Some(r) = self.stages.get(stage).filter(|r| r.len() == guess.len()) {
-            guess
-                .iter_mut()
+    /// The guess `base` with the response of `stage` to `jump` added (where one has been
+    /// learned for as many cells).
+    pub fn predict(&self, stage: usize, jump: f64, base: &[f64]) -> Vec<f64> {
+        match self.stages.get(stage).filter(|r| r.len() == base.len()) {
+            Some(r) => base
+                .iter()
                 .zip(r)
-                .for_each(|(g, r)| *g += f64::from(*r) * jump);
+                .map(|(b, r)| b + f64::from(*r) * jump)
+                .collect(),
+            None => base.to_vec(),
         }
     }
 
